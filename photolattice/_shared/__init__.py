@@ -1,0 +1,1 @@
+"""Pieces every layer may use: error types, input checks, table schemas."""

@@ -1,0 +1,227 @@
+"""Stress in a disk loaded by point forces on its rim (Michell 1902).
+
+The field is a superposition of one Flamant radial field per force plus one
+isotropic term that cancels the uniform normal traction the Flamant fields
+leave on the rim (PHYSICS.md section 2; the seed's two-force special case is
+Part I Appendix A1, eqs. A1.1-A1.3):
+
+    sigma(x) = -(2 / (pi t)) sum_k (F_k . r_k) r_k (x) r_k / |r_k|^4
+               + I sum_k (-F_k . n_k) / (pi D t),      r_k = x - p_k
+
+The solution exists only for a set in force and torque equilibrium; an
+unbalanced set is rejected (:func:`check_equilibrium`) or projected onto the
+nearest balanced set on request (:func:`project_to_equilibrium`).
+"""
+
+import numpy as np
+
+from .._shared.errors import InputError, UnbalancedForcesError
+from .._shared.validation import as_float_array, positive_number
+
+#: Relative tolerance of the equilibrium check: residual force over the largest
+#: force, residual torque over (largest force x radius). Loose enough for force
+#: tables written with six significant digits, tight enough that the stress
+#: error it admits (of the same relative size) is invisible in a fringe image.
+BALANCE_RTOL = 1e-4
+
+#: How far (relative to the radius) a given contact point may lie off the rim
+#: before it is rejected rather than projected onto the rim.
+RIM_RTOL = 0.05
+
+
+def _forces_and_points(center, radius, contact_points, forces):
+    center = as_float_array(center, "center", shape=(2,))
+    radius = positive_number(radius, "radius")
+    points = as_float_array(contact_points, "contact_points").reshape(-1, 2)
+    forces = as_float_array(forces, "forces").reshape(-1, 2)
+    if len(points) != len(forces):
+        raise InputError(
+            f"contact_points and forces: got {len(points)} points but {len(forces)} forces; "
+            "give one force per contact point"
+        )
+    return center, radius, points, forces
+
+
+def rim_points(center, radius, contact_points):
+    """Project contact points onto the rim and return them with their outward normals.
+
+    Parameters
+    ----------
+    center : (2,) array_like
+        Disk centre.
+    radius : float
+        Disk radius, same unit as ``center``.
+    contact_points : (K, 2) array_like
+        Points on or within ``RIM_RTOL * radius`` of the rim.
+
+    Returns
+    -------
+    points : (K, 2) ndarray
+        The points moved radially onto the rim.
+    normals : (K, 2) ndarray
+        Outward unit normals at those points.
+    """
+    center = as_float_array(center, "center", shape=(2,))
+    radius = positive_number(radius, "radius")
+    points = as_float_array(contact_points, "contact_points").reshape(-1, 2)
+    offset = points - center
+    dist = np.hypot(offset[:, 0], offset[:, 1])
+    bad = np.abs(dist - radius) > RIM_RTOL * radius
+    if np.any(bad):
+        k = int(np.flatnonzero(bad)[0])
+        raise InputError(
+            f"contact_points[{k}]: lies {dist[k] - radius:+.3g} from the rim of a disk of radius "
+            f"{radius:.4g}; put contact points on the rim"
+        )
+    normals = offset / dist[:, None]
+    return center + radius * normals, normals
+
+
+def normal_tangential(center, contact_points, forces):
+    """Split rim forces into normal and tangential components.
+
+    Returns
+    -------
+    normal : (K,) ndarray
+        ``-F . n``: positive in compression (force pointing into the disk).
+    tangential : (K,) ndarray
+        ``F . t`` with ``t = (-n_y, n_x)`` (PHYSICS.md section 1).
+    """
+    center = as_float_array(center, "center", shape=(2,))
+    points = as_float_array(contact_points, "contact_points").reshape(-1, 2)
+    forces = as_float_array(forces, "forces").reshape(-1, 2)
+    offset = points - center
+    n = offset / np.hypot(offset[:, 0], offset[:, 1])[:, None]
+    normal = -(forces * n).sum(axis=1)
+    tangential = -forces[:, 0] * n[:, 1] + forces[:, 1] * n[:, 0]
+    return normal, tangential
+
+
+def equilibrium_residual(center, contact_points, forces):
+    """Residual force (2,) and torque about ``center`` (scalar, x-cross-y sense)."""
+    center = as_float_array(center, "center", shape=(2,))
+    points = as_float_array(contact_points, "contact_points").reshape(-1, 2)
+    forces = as_float_array(forces, "forces").reshape(-1, 2)
+    arm = points - center
+    force = forces.sum(axis=0)
+    torque = float(np.sum(arm[:, 0] * forces[:, 1] - arm[:, 1] * forces[:, 0]))
+    return force, torque
+
+
+def check_equilibrium(center, radius, contact_points, forces, *, rtol=BALANCE_RTOL, name="disk"):
+    """Raise :class:`UnbalancedForcesError` if the set is not in equilibrium.
+
+    The residual force is compared with ``rtol`` times the largest force, the
+    residual torque with ``rtol`` times the largest force times the radius.
+    """
+    center, radius, points, forces = _forces_and_points(center, radius, contact_points, forces)
+    if len(forces) == 0:
+        return
+    force, torque = equilibrium_residual(center, points, forces)
+    scale = float(np.max(np.hypot(forces[:, 0], forces[:, 1])))
+    if scale == 0.0:
+        return
+    if np.hypot(*force) > rtol * scale or abs(torque) > rtol * scale * radius:
+        raise UnbalancedForcesError(
+            f"{name}: forces are not in equilibrium: residual force ({force[0]:.4g}, {force[1]:.4g}) N, "
+            f"residual torque {torque:.4g} N*(length unit) (largest force {scale:.4g} N); "
+            "give a balanced set or project it with project_to_equilibrium",
+            force,
+            torque,
+        )
+
+
+def project_to_equilibrium(center, contact_points, forces):
+    """The balanced force set nearest (least squares) to the given one.
+
+    Minimises ``sum |F_k - F_k0|^2`` subject to zero resultant force and zero
+    torque about ``center``: a linear projection ``f - A^T (A A^T)^+ A f``.
+
+    Returns
+    -------
+    (K, 2) ndarray
+        The projected forces.
+    """
+    center = as_float_array(center, "center", shape=(2,))
+    points = as_float_array(contact_points, "contact_points").reshape(-1, 2)
+    forces = as_float_array(forces, "forces").reshape(-1, 2)
+    arm = points - center
+    k = len(forces)
+    constraints = np.zeros((3, 2 * k))
+    constraints[0, 0::2] = 1.0
+    constraints[1, 1::2] = 1.0
+    constraints[2, 0::2] = -arm[:, 1]
+    constraints[2, 1::2] = arm[:, 0]
+    f = forces.reshape(-1)
+    correction = constraints.T @ (np.linalg.pinv(constraints @ constraints.T) @ (constraints @ f))
+    return (f - correction).reshape(-1, 2)
+
+
+def disk_stress(x, y, *, center, radius, thickness, contact_points, forces, rtol=BALANCE_RTOL):
+    """Plane-stress field of a disk under balanced rim point forces.
+
+    Parameters
+    ----------
+    x, y : array_like
+        Evaluation points (any broadcastable shapes), same length unit as ``radius``.
+    center : (2,) array_like
+        Disk centre.
+    radius : float
+        Disk radius R (> 0).
+    thickness : float
+        Disk thickness t (> 0), same length unit.
+    contact_points : (K, 2) array_like
+        Points where the forces act; projected radially onto the rim.
+    forces : (K, 2) array_like
+        Forces acting on the disk, N. Must balance within ``rtol``.
+    rtol : float
+        Tolerance of :func:`check_equilibrium`.
+
+    Returns
+    -------
+    sxx, syy, sxy : ndarray
+        Stress components (N per length unit squared), tension positive.
+
+    Notes
+    -----
+    Finite everywhere: at a load point itself the singular Flamant term is
+    evaluated with ``|r|`` floored at ``1e-9 R``. Valid inside the disk only.
+    """
+    center, radius, points, forces = _forces_and_points(center, radius, contact_points, forces)
+    thickness = positive_number(thickness, "thickness")
+    points, normals = rim_points(center, radius, points)
+    check_equilibrium(center, radius, points, forces, rtol=rtol)
+
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    shape = np.broadcast_shapes(x.shape, y.shape)
+    sxx = np.zeros(shape)
+    syy = np.zeros(shape)
+    sxy = np.zeros(shape)
+    floor = (1e-9 * radius) ** 2
+    for (px, py), (fx, fy) in zip(points, forces):
+        rx = x - px
+        ry = y - py
+        r2 = np.maximum(rx * rx + ry * ry, floor)
+        # Flamant radial field: -(2/(pi t)) (F.r) r r / |r|^4
+        w = (fx * rx + fy * ry) / (r2 * r2)
+        sxx -= w * rx * rx
+        syy -= w * ry * ry
+        sxy -= w * rx * ry
+    scale = 2.0 / (np.pi * thickness)
+    sxx *= scale
+    syy *= scale
+    sxy *= scale
+    # Isotropic term that makes the rim traction-free (PHYSICS.md section 2).
+    iso = float(np.sum(-(forces * normals).sum(axis=1))) / (np.pi * 2.0 * radius * thickness)
+    sxx += iso
+    syy += iso
+    return sxx, syy, sxy
+
+
+def principal_stress_difference(sxx, syy, sxy):
+    """Isochromatic quantity sigma_1 - sigma_2 = sqrt((sxx - syy)^2 + 4 sxy^2) (>= 0)."""
+    sxx = np.asarray(sxx, dtype=np.float64)
+    syy = np.asarray(syy, dtype=np.float64)
+    sxy = np.asarray(sxy, dtype=np.float64)
+    return np.sqrt((sxx - syy) ** 2 + 4.0 * sxy * sxy)

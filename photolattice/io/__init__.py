@@ -1,0 +1,23 @@
+"""Files: images, tables (CSV), JSON, provenance; every write is atomic."""
+
+from .atomic import OutputSet, atomic_write_bytes
+from .images import IMAGE_SUFFIXES, encode_image, write_image
+from .tables import encode_csv, read_table, write_table
+from .jsonio import encode_json, read_json, write_json
+from .provenance import file_sha256, provenance
+
+__all__ = [
+    "IMAGE_SUFFIXES",
+    "OutputSet",
+    "atomic_write_bytes",
+    "encode_csv",
+    "encode_image",
+    "encode_json",
+    "file_sha256",
+    "provenance",
+    "read_json",
+    "read_table",
+    "write_image",
+    "write_json",
+    "write_table",
+]
