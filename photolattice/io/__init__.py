@@ -1,7 +1,7 @@
 """Files: images, tables (CSV), JSON, provenance; every write is atomic."""
 
 from .atomic import OutputSet, atomic_write_bytes
-from .images import IMAGE_SUFFIXES, encode_image, write_image
+from .images import IMAGE_SUFFIXES, encode_image, read_image, write_image
 from .tables import encode_csv, read_table, write_table
 from .jsonio import encode_json, read_json, write_json
 from .provenance import file_sha256, provenance
@@ -15,6 +15,7 @@ __all__ = [
     "encode_json",
     "file_sha256",
     "provenance",
+    "read_image",
     "read_json",
     "read_table",
     "write_image",

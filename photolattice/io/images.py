@@ -40,3 +40,24 @@ def write_image(path, image):
     """Write an 8- or 16-bit grey image atomically; the suffix picks the format."""
     path = Path(path)
     atomic_write_bytes(path, encode_image(image, path.suffix))
+
+
+def read_image(path):
+    """Read an image file as an array, keeping its bit depth (uint8, uint16 or float).
+
+    Colour images come back as (H, W, 3) in RGB order. Multi-page files and
+    channel selection arrive with the analysis (issue "Measure contact forces").
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"image {path}: no such file")
+    if path.suffix.lower() in (".tif", ".tiff"):
+        import tifffile
+
+        return tifffile.imread(path)
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if image is None:
+        raise InputError(f"image {path}: OpenCV cannot read it; give a PNG, TIFF, JPEG or BMP file")
+    if image.ndim == 3:
+        image = cv2.cvtColor(image, cv2.COLOR_BGRA2RGB if image.shape[2] == 4 else cv2.COLOR_BGR2RGB)
+    return image

@@ -222,7 +222,9 @@ def scene_from_dict(spec):
         try:
             check_equilibrium(center, disks["r_px"][k], points, forces, name=f"scene.contacts of disk {disk}")
         except UnbalancedForcesError as exc:
-            raise InputError(str(exc).replace("N*(length unit)", "N*px")) from None
+            message = str(exc).replace("N*(length unit)", "N*px").split("; give a balanced set")[0]
+            raise InputError(f"{message}; fix the forces so they balance (the nearest balanced set is "
+                             "photolattice.elastic.project_to_equilibrium)") from None
     return Scene(shape=shape, px_per_m=px_per_m, field=field, disks=disks, contacts=contacts,
                  material=material_name, **values)
 
