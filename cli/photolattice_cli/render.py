@@ -22,12 +22,15 @@ from ._errors import UsageFailure, user_errors
 @click.option("--blur-px", type=float, default=0.0, help="Gaussian optical blur, standard deviation in px.")
 @click.option("--noise", type=float, default=0.0, help="Additive Gaussian noise, std as a fraction of full scale.")
 @click.option("--rim-px", type=float, default=0.0, help="Width of a dark band inside each disk edge, px.")
+@click.option("--vignetting", type=float, default=0.0,
+              help="Lens fall-off towards the corners, fraction of the centre level (0: none).")
 @click.option("--background", type=float, default=None,
               help="Level outside the disks (fraction of full scale); default: light 1, dark 0.")
 @click.option("--supersample", type=int, default=1, help="Sub-samples per pixel side (anti-aliasing).")
 @click.option("--seed", type=int, default=0, help="Seed of the noise generator.")
 @user_errors
-def render_command(scene_path, output, bit_depth, field, blur_px, noise, rim_px, background, supersample, seed):
+def render_command(scene_path, output, bit_depth, field, blur_px, noise, rim_px, vignetting, background, supersample,
+                   seed):
     """Render SCENE.json as a circular-polariscope fringe image."""
     start = time.perf_counter()
     suffix = output.suffix.lower()
@@ -37,7 +40,7 @@ def render_command(scene_path, output, bit_depth, field, blur_px, noise, rim_px,
     if bit_depth == "16" and suffix not in (".png", ".tif", ".tiff"):
         raise UsageFailure(f"--bit-depth 16: {suffix} holds 8 bits only; write a .png or .tif")
     scene = scene_from_dict(plio.read_json(scene_path, what="scene"))
-    options = dict(bit_depth=int(bit_depth), blur_px=blur_px, noise=noise, rim_px=rim_px,
+    options = dict(bit_depth=int(bit_depth), blur_px=blur_px, noise=noise, rim_px=rim_px, vignetting=vignetting,
                    background=background, supersample=supersample, rng=seed)
     if field is not None:
         options["field"] = field

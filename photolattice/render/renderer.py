@@ -24,7 +24,7 @@ def _subpixel_offsets(supersample):
 
 def render_packing(shape, disks, contacts, *, px_per_m, thickness_m, fringe_constant_N_per_m,
                    field="light", bit_depth=None, background=None, peak=1.0, blur_px=0.0,
-                   noise=0.0, rim_px=0.0, supersample=1, rng=None):
+                   noise=0.0, rim_px=0.0, vignetting=0.0, supersample=1, rng=None):
     """Synthetic circular-polariscope image of disks under rim point forces.
 
     Parameters
@@ -54,6 +54,9 @@ def render_packing(shape, disks, contacts, *, px_per_m, thickness_m, fringe_cons
         Standard deviation of additive Gaussian noise, fraction of full scale.
     rim_px : float
         Width of a dark band just inside each disk's edge, px (0: none).
+    vignetting : float
+        Lens fall-off: the image is multiplied by ``1 - vignetting (rho / rho_corner)^2``,
+        rho the distance from the image centre (0: none; must be < 1).
     supersample : int
         Sub-samples per pixel side averaged into each pixel (1: pixel centres).
     rng : None, int or numpy.random.Generator
@@ -77,6 +80,9 @@ def render_packing(shape, disks, contacts, *, px_per_m, thickness_m, fringe_cons
     blur_px = positive_number(blur_px, "blur_px", allow_zero=True)
     noise = positive_number(noise, "noise", allow_zero=True)
     rim_px = positive_number(rim_px, "rim_px", allow_zero=True)
+    vignetting = positive_number(vignetting, "vignetting", allow_zero=True)
+    if vignetting >= 1:
+        raise InputError(f"vignetting: must be in [0, 1), got {vignetting!r}")
     if isinstance(supersample, bool) or int(supersample) != supersample or supersample < 1:
         raise InputError(f"supersample: expected an integer >= 1, got {supersample!r}")
     supersample = int(supersample)
@@ -135,6 +141,11 @@ def render_packing(shape, disks, contacts, *, px_per_m, thickness_m, fringe_cons
 
     if blur_px > 0:
         image = ndimage.gaussian_filter(image, sigma=blur_px, mode="nearest")
+    if vignetting > 0:
+        yy, xx = np.ogrid[:height, :width]
+        rho2 = ((xx - (width - 1) / 2) ** 2 + (yy - (height - 1) / 2) ** 2) / (((width - 1) / 2) ** 2
+                                                                              + ((height - 1) / 2) ** 2 + 1e-12)
+        image = image * (1.0 - vignetting * rho2)
     if noise > 0:
         image = image + np.random.default_rng(rng).normal(0.0, noise, size=image.shape)
     image = np.clip(image, 0.0, 1.0)

@@ -105,3 +105,13 @@ def test_bad_options():
         render_diametral(100.0, blur_px=-1)
     with pytest.raises(InputError, match="supersample"):
         render_diametral(100.0, supersample=0)
+
+
+def test_vignetting_darkens_the_corners_only():
+    base, *_ = render_diametral(300.0, background=0.8)
+    vig, *_ = render_diametral(300.0, background=0.8, vignetting=0.3)
+    h, w = base.shape
+    assert vig[h // 2, w // 2] == pytest.approx(base[h // 2, w // 2], rel=1e-4)
+    assert vig[0, 0] == pytest.approx(0.8 * 0.7, rel=1e-9)
+    with pytest.raises(InputError, match="vignetting"):
+        render_diametral(300.0, vignetting=1.0)
