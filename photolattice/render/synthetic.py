@@ -42,13 +42,37 @@ def _overlap_energy(flat, radii, width, height):
     return energy, grad.ravel()
 
 
-def jammed_packing(n_disks, radius_px, *, size_ratio=1.4, aspect=1.0, packing_fraction=0.86, rng=None):
-    """A bidisperse packing of soft disks compressed in a box (origin at the box corner).
+def _max_overlap(xy, radii, width, height):
+    energy, _ = _overlap_energy(xy.ravel(), radii, width, height)
+    del energy
+    tree = cKDTree(xy)
+    pairs = tree.query_pairs(2 * radii.max(), output_type="ndarray")
+    worst = 0.0
+    if len(pairs):
+        d = xy[pairs[:, 1]] - xy[pairs[:, 0]]
+        worst = float(np.max(radii[pairs[:, 0]] + radii[pairs[:, 1]] - np.hypot(d[:, 0], d[:, 1])))
+    walls = np.concatenate([radii - xy[:, 0], xy[:, 0] + radii - width, radii - xy[:, 1], xy[:, 1] + radii - height])
+    return max(worst, float(walls.max()))
+
+
+def _relax(xy, radii, width, height):
+    result = optimize.minimize(_overlap_energy, xy.ravel(), args=(radii, width, height), jac=True,
+                               method="L-BFGS-B", options={"maxiter": 20000, "gtol": 1e-12, "ftol": 1e-16})
+    return result.x.reshape(-1, 2)
+
+
+def jammed_packing(n_disks, radius_px, *, size_ratio=1.4, aspect=1.0, max_overlap_px=0.3, rng=None):
+    """A bidisperse packing of soft disks compressed in a box just past jamming.
+
+    The box is shrunk step by step (relaxing the overlap energy each time) and
+    then bisected until the largest overlap lies in ``(max_overlap_px / 10,
+    max_overlap_px]``: the disks touch, and no contact point is further than
+    half that from either rim.
 
     Returns
     -------
     xy : (n, 2) ndarray
-        Centres, px.
+        Centres, px, origin at the box corner.
     radii : (n,) ndarray
         Half the disks ``radius_px``, half ``size_ratio * radius_px``.
     width, height : float
@@ -57,13 +81,37 @@ def jammed_packing(n_disks, radius_px, *, size_ratio=1.4, aspect=1.0, packing_fr
     rng = np.random.default_rng(rng)
     radii = np.where(np.arange(n_disks) % 2 == 0, radius_px, size_ratio * radius_px).astype(float)
     rng.shuffle(radii)
-    area = np.pi * np.sum(radii**2) / packing_fraction
-    height = np.sqrt(area / aspect)
-    width = aspect * height
-    xy = np.column_stack([rng.uniform(radii, width - radii), rng.uniform(radii, height - radii)])
-    result = optimize.minimize(_overlap_energy, xy.ravel(), args=(radii, width, height), jac=True,
-                               method="L-BFGS-B", options={"maxiter": 20000, "gtol": 1e-10, "ftol": 1e-15})
-    return result.x.reshape(-1, 2), radii, width, height
+    disk_area = np.pi * np.sum(radii**2)
+
+    def box(fraction):
+        height = np.sqrt(disk_area / fraction / aspect)
+        return aspect * height, height
+
+    fraction = 0.6
+    width, height = box(fraction)
+    xy = _relax(np.column_stack([rng.uniform(radii, width - radii), rng.uniform(radii, height - radii)]),
+                radii, width, height)
+    loose = (fraction, xy)
+    while True:
+        new_fraction = loose[0] + 0.01
+        new_w, new_h = box(new_fraction)
+        xy = _relax(loose[1] * [new_w / width, new_h / height], radii, new_w, new_h)
+        if _max_overlap(xy, radii, new_w, new_h) > max_overlap_px:
+            tight = new_fraction
+            break
+        loose, (width, height) = (new_fraction, xy), (new_w, new_h)
+    for _ in range(30):
+        middle = 0.5 * (loose[0] + tight)
+        mid_w, mid_h = box(middle)
+        xy = _relax(loose[1] * [mid_w / width, mid_h / height], radii, mid_w, mid_h)
+        worst = _max_overlap(xy, radii, mid_w, mid_h)
+        if worst > max_overlap_px:
+            tight = middle
+            continue
+        loose, (width, height) = (middle, xy), (mid_w, mid_h)
+        if worst > 0.1 * max_overlap_px:
+            break
+    return loose[1], radii, width, height
 
 
 def _contacts(xy, radii, width, height, gap_px):
@@ -140,7 +188,7 @@ def balanced_contact_forces(xy, radii, contacts, target_normal, *, friction=0.3,
 
 
 def synthetic_scene(n_disks, radius_px, *, mean_force_N, material="psm1", disk_diameter_m=None,
-                    size_ratio=1.4, aspect=1.0, packing_fraction=0.86, friction=0.3, field="light",
+                    size_ratio=1.4, aspect=1.0, friction=0.3, field="light",
                     margin_px=12.0, gap_px=0.5, rng=None):
     """A scene dict of a jammed bidisperse packing with balanced, Newton-consistent forces.
 
@@ -163,11 +211,10 @@ def synthetic_scene(n_disks, radius_px, *, mean_force_N, material="psm1", disk_d
     positive_number(radius_px, "radius_px")
     positive_number(mean_force_N, "mean_force_N")
     rng = np.random.default_rng(rng)
-    xy, radii, width, height = jammed_packing(n_disks, radius_px, size_ratio=size_ratio, aspect=aspect,
-                                              packing_fraction=packing_fraction, rng=rng)
+    xy, radii, width, height = jammed_packing(n_disks, radius_px, size_ratio=size_ratio, aspect=aspect, rng=rng)
     contacts = _contacts(xy, radii, width, height, gap_px)
     if not contacts:
-        raise NumericalError("synthetic_scene: the packing has no contacts; raise packing_fraction")
+        raise NumericalError("synthetic_scene: the packing has no contacts")
     overlap = []
     for i, j, n in contacts:
         if isinstance(j, str):
@@ -176,10 +223,14 @@ def synthetic_scene(n_disks, radius_px, *, mean_force_N, material="psm1", disk_d
             overlap.append(-clearance)
         else:
             overlap.append(radii[i] + radii[j] - np.hypot(*(xy[j] - xy[i])))
-    target = np.clip(np.array(overlap), 0, None) + 0.05 * radius_px * 1e-2
+    # stiffer where the overlap is larger, never zero: a jammed network's forces, roughly
+    target = np.clip(np.array(overlap), 0, None) + 0.02 * max(overlap)
     normal, tangential = balanced_contact_forces(xy, radii, contacts, target, friction=friction, rng=rng)
     scale = mean_force_N / np.mean(normal)
     normal, tangential = normal * scale, tangential * scale
+    # contacts the network leaves unloaded (rattlers' neighbours) carry exactly zero
+    unloaded = np.hypot(normal, tangential) < 1e-9 * mean_force_N
+    normal[unloaded], tangential[unloaded] = 0.0, 0.0
 
     d_m = disk_diameter_m if disk_diameter_m is not None else 0.75 * 0.0254
     offset = np.array([margin_px, margin_px])

@@ -1,0 +1,173 @@
+"""Disk detection with sub-pixel centres and radii.
+
+Two stages. (1) Candidates from OpenCV's gradient Hough transform over the
+radius range. (2) Each candidate is refined from radial intensity profiles:
+the disk edge is the *outermost* strong edge near the candidate radius, which
+is the rim's outer edge in a light-field frame with dark rims, and the
+bright-to-dark step of a disk channel (PeGS red); fringes inside a disk lie
+further in. Edge points are located to sub-pixel precision on each ray and a
+circle is fitted to them with a robust loss; rays that meet a touching
+neighbour or a fringe are rejected as outliers. Refined candidates are kept in
+order of edge support while they do not overlap an accepted disk.
+"""
+
+import logging
+
+import cv2
+import numpy as np
+from scipy import ndimage, optimize
+
+from .._shared.errors import InputError
+from .._shared.tables import empty_table
+from .preprocess import to_float_image
+
+log = logging.getLogger(__name__)
+
+DISK_TABLE_COLUMNS = ("disk", "x_px", "y_px", "r_px", "edge_support", "edge_residual_px")
+
+
+def _candidates(image, rmin, rmax, sensitivity):
+    lo, hi = np.percentile(image, [0.5, 99.5])
+    scaled = np.clip((image - lo) / max(hi - lo, 1e-12), 0, 1)
+    img8 = np.rint(scaled * 255).astype(np.uint8)
+    img8 = cv2.GaussianBlur(img8, (0, 0), max(1.0, rmin / 35.0))
+    found = cv2.HoughCircles(img8, cv2.HOUGH_GRADIENT, dp=1, minDist=0.7 * rmin, param1=60,
+                             param2=sensitivity, minRadius=int(np.floor(rmin)), maxRadius=int(np.ceil(rmax)))
+    return np.zeros((0, 3)) if found is None else found[0].astype(np.float64)
+
+
+def _fit_circle(points, x0):
+    def residual(p):
+        return np.hypot(points[:, 0] - p[0], points[:, 1] - p[1]) - p[2]
+
+    result = optimize.least_squares(residual, x0, loss="soft_l1", f_scale=0.5)
+    return result.x, residual(result.x)
+
+
+def _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays):
+    """Refined (cx, cy, r, support, rms) of one candidate, or None."""
+    height, width = smooth.shape
+    angles = np.linspace(0, 2 * np.pi, n_rays, endpoint=False)
+    step = 0.25
+    lo, hi = max(0.75 * r0, 0.8 * rmin), min(1.25 * r0, 1.1 * rmax)
+    radii = np.arange(lo, hi, step)
+    cos, sin = np.cos(angles)[:, None], np.sin(angles)[:, None]
+    xs = cx + radii[None, :] * cos
+    ys = cy + radii[None, :] * sin
+    valid_ray = (xs.min(axis=1) >= 0) & (xs.max(axis=1) <= width - 1) & (ys.min(axis=1) >= 0) \
+        & (ys.max(axis=1) <= height - 1)
+    if valid_ray.mean() < 0.3:
+        return None
+    profiles = ndimage.map_coordinates(smooth, [ys.ravel(), xs.ravel()], order=1, mode="nearest")
+    profiles = profiles.reshape(xs.shape)
+    grad = np.gradient(profiles, step, axis=1)
+    median_grad = np.median(grad[valid_ray], axis=0)
+    strength = np.abs(median_grad)
+    if strength.max() < grad_scale:
+        return None
+    strong = np.flatnonzero(strength >= 0.5 * strength.max())
+    # outermost strong local maximum of the ray-median gradient: the disk edge
+    peaks = [k for k in strong if 0 < k < len(radii) - 1
+             and strength[k] >= strength[k - 1] and strength[k] >= strength[k + 1]]
+    if not peaks:
+        return None
+    k_edge = peaks[-1]
+    polarity = np.sign(median_grad[k_edge])
+    r_edge = radii[k_edge]
+    window = np.abs(radii - r_edge) <= 3.0
+    idx = np.flatnonzero(window)
+    signed = polarity * grad[:, idx]
+    best = np.argmax(signed, axis=1)
+    k = idx[best]
+    rows = np.arange(n_rays)
+    ok = valid_ray & (best > 0) & (best < len(idx) - 1) & (signed[rows, best] > 0.3 * polarity * median_grad[k_edge])
+    # sub-pixel: parabola through the gradient peak and its neighbours
+    g0 = polarity * grad[rows, np.clip(k - 1, 0, len(radii) - 1)]
+    g1 = polarity * grad[rows, k]
+    g2 = polarity * grad[rows, np.clip(k + 1, 0, len(radii) - 1)]
+    denom = g0 - 2 * g1 + g2
+    shift = np.where(np.abs(denom) > 1e-12, 0.5 * (g0 - g2) / np.where(denom == 0, 1, denom), 0.0)
+    r_ray = radii[k] + np.clip(shift, -1, 1) * step
+    if ok.sum() < 0.25 * n_rays:
+        return None
+    points = np.column_stack([cx + r_ray[ok] * cos[ok, 0], cy + r_ray[ok] * sin[ok, 0]])
+    params, res = _fit_circle(points, np.array([cx, cy, r_edge]))
+    for _ in range(3):
+        keep = np.abs(res) < max(1.0, 2.5 * np.median(np.abs(res)))
+        if keep.sum() < 0.25 * n_rays:
+            return None
+        params, res_keep = _fit_circle(points[keep], params)
+        res = np.hypot(points[:, 0] - params[0], points[:, 1] - params[1]) - params[2]
+    inliers = np.abs(res) < 1.0
+    support = inliers.sum() / valid_ray.sum()
+    rms = float(np.sqrt(np.mean(res[inliers] ** 2))) if inliers.any() else np.inf
+    return params[0], params[1], params[2], support, rms
+
+
+def detect_disks(image, radius_range, *, min_support=0.4, sensitivity=22, n_rays=180):
+    """Find disks in a one-channel frame.
+
+    Parameters
+    ----------
+    image : (M, N) ndarray
+        One channel, any of uint8, uint16, float (``io.select_channel`` for colour).
+    radius_range : (float, float)
+        Smallest and largest disk radius to look for, px.
+    min_support : float
+        Fraction of rays whose edge point lies within 1 px of the fitted circle
+        for a disk to be accepted.
+    sensitivity : int
+        Accumulator threshold of the Hough candidate stage (lower finds more candidates).
+    n_rays : int
+        Radial profiles per candidate.
+
+    Returns
+    -------
+    dict of arrays
+        ``disk`` (0, 1, ... in raster order of the centres), ``x_px``, ``y_px``
+        (origin at the centre of pixel (0, 0), y down), ``r_px``,
+        ``edge_support`` (fraction of rays on the fitted circle), and
+        ``edge_residual_px`` (rms distance of those edge points). Empty
+        columns where no disk is found (a warning is logged).
+    """
+    rmin, rmax = (float(v) for v in radius_range)
+    if not 0 < rmin <= rmax:
+        raise InputError(f"radius_range: expected 0 < MIN <= MAX px, got ({rmin:g}, {rmax:g})")
+    image = to_float_image(image)
+    if min(image.shape) < 2 * rmin:
+        raise InputError(f"radius_range: MIN = {rmin:g} px does not fit in an image of shape {image.shape}")
+    # pixel noise from the median absolute difference of neighbours (robust to edges)
+    noise = 1.4826 * np.median(np.abs(np.diff(image, axis=1))) / np.sqrt(2)
+    contrast = np.subtract(*np.percentile(image, [99, 1]))
+    # smooth more only where noise is heavy: smoothing biases the edge of a thin dark rim
+    sigma = 1.0 + 2.0 * float(np.clip((noise / max(contrast, 1e-12) - 0.05) / 0.1, 0.0, 1.0))
+    smooth = ndimage.gaussian_filter(image, sigma)
+    # the ray-median gradient of pure noise stays below this (per px)
+    grad_scale = 5.0 * noise / (sigma**1.5 * np.sqrt(n_rays))
+    rows = []
+    for cx, cy, r0 in _candidates(image, rmin, rmax, sensitivity):
+        refined = _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays)
+        if refined is None:
+            continue
+        x, y, r, support, rms = refined
+        if support >= min_support and 0.95 * rmin <= r <= 1.05 * rmax:
+            rows.append((x, y, r, support, rms))
+    rows.sort(key=lambda row: -row[3])
+    accepted = []
+    for row in rows:
+        x, y, r = row[:3]
+        if all(np.hypot(x - a[0], y - a[1]) > a[2] + r - 0.2 * min(r, a[2]) for a in accepted):
+            accepted.append(row)
+    if not accepted:
+        log.warning("no disks found with radius in [%g, %g] px", rmin, rmax)
+        return empty_table(DISK_TABLE_COLUMNS)
+    accepted.sort(key=lambda row: (round(row[1] / rmin), row[0]))
+    arr = np.array(accepted)
+    return {
+        "disk": np.arange(len(arr)),
+        "x_px": arr[:, 0],
+        "y_px": arr[:, 1],
+        "r_px": arr[:, 2],
+        "edge_support": arr[:, 3],
+        "edge_residual_px": arr[:, 4],
+    }
