@@ -44,7 +44,7 @@ def _fit_circle(points, x0):
     return result.x, residual(result.x)
 
 
-def _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays):
+def _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support):
     """Refined (cx, cy, r, support, rms) of one candidate, or None."""
     height, width = smooth.shape
     angles = np.linspace(0, 2 * np.pi, n_rays, endpoint=False)
@@ -66,12 +66,24 @@ def _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays):
     if strength.max() < grad_scale:
         return None
     strong = np.flatnonzero(strength >= 0.5 * strength.max())
-    # outermost strong local maximum of the ray-median gradient: the disk edge
     peaks = [k for k in strong if 0 < k < len(radii) - 1
              and strength[k] >= strength[k - 1] and strength[k] >= strength[k + 1]]
     if not peaks:
         return None
-    k_edge = peaks[-1]
+    # The disk edge is the outermost well-supported edge: the rim's outer edge
+    # in a light-field frame with dark rims (its inner edge and the fringes lie
+    # further in), the bright-to-dark step of a disk channel. A neighbour's edge
+    # inside the search window is told apart by its poor support on this circle.
+    fits = [f for f in (_fit_edge(grad, radii, median_grad, k, valid_ray, cos, sin, cx, cy, n_rays, step)
+                        for k in peaks[::-1][:4]) if f is not None]
+    if not fits:
+        return None
+    best_support = max(f[3] for f in fits)
+    good = [f for f in fits if f[3] >= max(min_support, best_support - 0.25)]
+    return good[0] if good else max(fits, key=lambda f: f[3])
+
+
+def _fit_edge(grad, radii, median_grad, k_edge, valid_ray, cos, sin, cx, cy, n_rays, step):
     polarity = np.sign(median_grad[k_edge])
     r_edge = radii[k_edge]
     window = np.abs(radii - r_edge) <= 3.0
@@ -96,7 +108,7 @@ def _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays):
         keep = np.abs(res) < max(1.0, 2.5 * np.median(np.abs(res)))
         if keep.sum() < 0.25 * n_rays:
             return None
-        params, res_keep = _fit_circle(points[keep], params)
+        params, _ = _fit_circle(points[keep], params)
         res = np.hypot(points[:, 0] - params[0], points[:, 1] - params[1]) - params[2]
     inliers = np.abs(res) < 1.0
     support = inliers.sum() / valid_ray.sum()
@@ -146,7 +158,7 @@ def detect_disks(image, radius_range, *, min_support=0.4, sensitivity=22, n_rays
     grad_scale = 5.0 * noise / (sigma**1.5 * np.sqrt(n_rays))
     rows = []
     for cx, cy, r0 in _candidates(image, rmin, rmax, sensitivity):
-        refined = _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays)
+        refined = _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support)
         if refined is None:
             continue
         x, y, r, support, rms = refined

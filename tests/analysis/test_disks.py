@@ -1,0 +1,65 @@
+import logging
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from photolattice import InputError
+from photolattice.analysis import detect_disks
+from photolattice.render import render_scene, scene_from_dict, synthetic_scene
+
+
+@pytest.fixture(scope="module")
+def frame():
+    # held-out style frame: bidisperse jammed packing, light field, dark rims, blur, noise, vignetting
+    scene = scene_from_dict(synthetic_scene(16, 70.0, mean_force_N=60.0, rng=11))
+    image = render_scene(scene, rim_px=3.0, blur_px=0.8, noise=0.02, vignetting=0.3, rng=2)
+    return scene, image
+
+
+def match(found, scene):
+    truth = np.column_stack([scene.disks["x_px"], scene.disks["y_px"]])
+    dist, idx = cKDTree(np.column_stack([found["x_px"], found["y_px"]])).query(truth)
+    return dist, idx
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.float32, np.float64])
+def test_finds_every_disk_to_sub_pixel_precision(frame, dtype):
+    scene, image = frame
+    if dtype in (np.uint8, np.uint16):
+        image = np.rint(image * np.iinfo(dtype).max).astype(dtype)
+    else:
+        image = image.astype(dtype)
+    found = detect_disks(image, (60, 105))
+    dist, idx = match(found, scene)
+    assert len(found["disk"]) == len(scene.disks["disk"])  # precision: nothing extra
+    assert np.all(dist < 2) and len(set(idx)) == len(idx)  # recall: every disk, once
+    assert np.median(dist) < 0.5
+    radius_error = np.abs(found["r_px"][idx] - scene.disks["r_px"])
+    assert np.median(radius_error) < 0.5
+    assert set(found) == {"disk", "x_px", "y_px", "r_px", "edge_support", "edge_residual_px"}
+
+
+def test_non_square_frame_and_coordinates_are_x_then_y(frame):
+    scene, image = frame
+    crop = image[:, : image.shape[1] - 150]  # cut disks at the right border away
+    found = detect_disks(crop, (60, 105))
+    keep = scene.disks["x_px"] + scene.disks["r_px"] < crop.shape[1] - 1
+    truth = np.column_stack([scene.disks["x_px"][keep], scene.disks["y_px"][keep]])
+    dist, _ = cKDTree(np.column_stack([found["x_px"], found["y_px"]])).query(truth)
+    assert np.all(dist < 1.0)
+
+
+def test_blank_frame_gives_empty_table_and_a_warning(caplog):
+    with caplog.at_level(logging.WARNING):
+        found = detect_disks(np.full((200, 300), 0.5), (20, 40))
+    assert all(len(col) == 0 for col in found.values()) and "no disks found" in caplog.text
+
+
+def test_bad_radius_range_and_colour_image():
+    with pytest.raises(InputError, match="radius_range"):
+        detect_disks(np.zeros((50, 50)), (30, 10))
+    with pytest.raises(InputError, match="radius_range"):
+        detect_disks(np.zeros((50, 50)), (40, 60))
+    with pytest.raises(InputError, match="channel"):
+        detect_disks(np.zeros((50, 50, 3)), (5, 10))
