@@ -43,8 +43,6 @@ def _overlap_energy(flat, radii, width, height):
 
 
 def _max_overlap(xy, radii, width, height):
-    energy, _ = _overlap_energy(xy.ravel(), radii, width, height)
-    del energy
     tree = cKDTree(xy)
     pairs = tree.query_pairs(2 * radii.max(), output_type="ndarray")
     worst = 0.0
@@ -172,7 +170,6 @@ def balanced_contact_forces(xy, radii, contacts, target_normal, *, friction=0.3,
         if residual_cone <= 1e-9 * np.max(np.abs(target_normal)):
             break
         # project onto the friction cone, contact by contact
-        norm = np.hypot(nrm, tan / friction)
         inside = np.abs(tan) <= friction * nrm
         below = friction * np.abs(tan) <= -nrm
         edge = ~inside & ~below
@@ -181,7 +178,6 @@ def balanced_contact_forces(xy, radii, contacts, target_normal, *, friction=0.3,
         tan = np.where(below, 0.0, tan)
         nrm[edge] = scale
         tan[edge] = friction * scale * np.sign(tan[edge])
-        del norm
         x[0::2], x[1::2] = nrm, tan
     x = x - a.T @ solve(a @ x)  # end on the balanced set
     return x[0::2], x[1::2]
