@@ -2,11 +2,15 @@
 
 from .atomic import OutputSet, atomic_write_bytes
 from .images import IMAGE_SUFFIXES, encode_image, read_image, write_image
+from .frames import CHANNELS, iter_frames, select_channel
 from .tables import encode_csv, read_table, write_table
 from .jsonio import encode_json, read_json, write_json
 from .provenance import file_sha256, provenance
 
 __all__ = [
+    "CHANNELS",
+    "iter_frames",
+    "select_channel",
     "IMAGE_SUFFIXES",
     "OutputSet",
     "atomic_write_bytes",

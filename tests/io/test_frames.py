@@ -1,0 +1,54 @@
+import numpy as np
+import pytest
+import tifffile
+
+from photolattice import InputError
+from photolattice import io as plio
+
+
+def test_select_channel_keeps_depth_and_order():
+    rgb = np.zeros((4, 5, 3), dtype=np.uint16)
+    rgb[..., 0], rgb[..., 1], rgb[..., 2] = 100, 2000, 30000
+    assert plio.select_channel(rgb, "red").dtype == np.uint16
+    assert plio.select_channel(rgb, "green")[0, 0] == 2000
+    assert plio.select_channel(rgb, "blue")[0, 0] == 30000
+    assert plio.select_channel(rgb, "gray")[0, 0] == pytest.approx((100 + 2000 + 30000) / 3)
+    grey = np.ones((4, 5), dtype=np.uint8)
+    assert plio.select_channel(grey, "gray") is grey
+    with pytest.raises(InputError, match="--fringe-channel: the frame is grey"):
+        plio.select_channel(grey, "green", name="--fringe-channel")
+    with pytest.raises(InputError, match="one of red, green, blue, gray"):
+        plio.select_channel(rgb, "infrared")
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.float32])
+def test_tiff_single_and_multi_page_keep_depth(tmp_path, dtype):
+    pages = np.arange(3 * 6 * 7).reshape(3, 6, 7).astype(dtype)
+    tifffile.imwrite(tmp_path / "stack.tif", pages, photometric="minisblack")
+    tifffile.imwrite(tmp_path / "one.tif", pages[0])
+    frames = list(plio.iter_frames(tmp_path / "stack.tif"))
+    assert [label for label, _ in frames] == ["stack.tif[0]", "stack.tif[1]", "stack.tif[2]"]
+    assert all(f.dtype == dtype for _, f in frames)
+    np.testing.assert_array_equal(frames[2][1], pages[2])
+    ((label, frame),) = plio.iter_frames(tmp_path / "one.tif")
+    assert label == "one.tif" and frame.dtype == dtype
+
+
+def test_folder_of_frames_reports_a_bad_frame_and_goes_on(tmp_path):
+    image = (np.arange(20 * 30) % 251).reshape(20, 30).astype(np.uint8)
+    plio.write_image(tmp_path / "a.png", image)
+    (tmp_path / "b.png").write_bytes(b"not a png")
+    plio.write_image(tmp_path / "c.png", image.astype(np.uint16) * 200)
+    (tmp_path / "notes.txt").write_text("skip me")
+    frames = list(plio.iter_frames(tmp_path))
+    assert [label for label, _ in frames] == ["a.png", "b.png", "c.png"]
+    assert isinstance(frames[1][1], InputError)
+    np.testing.assert_array_equal(frames[0][1], image)
+    assert frames[2][1].dtype == np.uint16
+
+
+def test_missing_and_empty_inputs(tmp_path):
+    with pytest.raises(InputError, match="no such file"):
+        list(plio.iter_frames(tmp_path / "none.png"))
+    with pytest.raises(InputError, match="holds no images"):
+        list(plio.iter_frames(tmp_path))
