@@ -80,6 +80,12 @@ def rim_points(center, radius, contact_points):
 def normal_tangential(center, contact_points, forces):
     """Split rim forces into normal and tangential components.
 
+    Parameters
+    ----------
+    center : (2,) or (K, 2) array_like
+        The disk centre, or one centre per contact (contacts of several disks).
+    contact_points, forces : (K, 2) array_like
+
     Returns
     -------
     normal : (K,) ndarray
@@ -87,9 +93,11 @@ def normal_tangential(center, contact_points, forces):
     tangential : (K,) ndarray
         ``F . t`` with ``t = (-n_y, n_x)`` (PHYSICS.md section 1).
     """
-    center = as_float_array(center, "center", shape=(2,))
     points = as_float_array(contact_points, "contact_points").reshape(-1, 2)
     forces = as_float_array(forces, "forces").reshape(-1, 2)
+    center = as_float_array(center, "center")
+    if center.shape not in ((2,), points.shape):
+        raise InputError(f"center: expected shape (2,) or {points.shape}, got {center.shape}")
     offset = points - center
     n = offset / np.hypot(offset[:, 0], offset[:, 1])[:, None]
     normal = -(forces * n).sum(axis=1)

@@ -43,10 +43,11 @@ def write_image(path, image):
 
 
 def read_image(path):
-    """Read an image file as an array, keeping its bit depth (uint8, uint16 or float).
+    """Read one image file as an array, keeping its bit depth (uint8, uint16 or float).
 
-    Colour images come back as (H, W, 3) in RGB order. Multi-page files and
-    channel selection arrive with the analysis (issue "Measure contact forces").
+    Colour images come back as (H, W, 3) in RGB order. For multi-page TIFF and
+    folders use :func:`~photolattice.io.iter_frames`; for one channel,
+    :func:`~photolattice.io.select_channel`.
     """
     path = Path(path)
     if not path.is_file():

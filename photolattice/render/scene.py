@@ -222,9 +222,14 @@ def scene_from_dict(spec):
         try:
             check_equilibrium(center, disks["r_px"][k], points, forces, name=f"scene.contacts of disk {disk}")
         except UnbalancedForcesError as exc:
-            message = str(exc).replace("N*(length unit)", "N*px").split("; give a balanced set")[0]
-            raise InputError(f"{message}; fix the forces so they balance (the nearest balanced set is "
-                             "photolattice.elastic.project_to_equilibrium)") from None
+            (fx, fy), torque = exc.residual_force, exc.residual_torque
+            largest = float(np.max(np.hypot(forces[:, 0], forces[:, 1])))
+            raise InputError(
+                f"scene.contacts of disk {disk}: forces are not in equilibrium: residual force "
+                f"({fx:.4g}, {fy:.4g}) N, residual torque {torque:.4g} N*px (largest force {largest:.4g} N); "
+                "fix the forces so they balance (the nearest balanced set is "
+                "photolattice.elastic.project_to_equilibrium)"
+            ) from None
     return Scene(shape=shape, px_per_m=px_per_m, field=field, disks=disks, contacts=contacts,
                  material=material_name, **values)
 
@@ -255,14 +260,11 @@ def scene_truth_tables(scene, *, frame=0):
         "y_m": d["y_px"] / scene.px_per_m,
         "r_m": d["r_px"] / scene.px_per_m,
     }
-    normal = np.zeros(n_c)
-    tangential = np.zeros(n_c)
     index = {int(k): i for i, k in enumerate(d["disk"])}
-    for j in range(n_c):
-        i = index[int(c["disk"][j])]
-        nrm, tan = normal_tangential((d["x_px"][i], d["y_px"][i]), [[c["x_px"][j], c["y_px"][j]]],
-                                     [[c["fx_N"][j], c["fy_N"][j]]])
-        normal[j], tangential[j] = nrm[0], tan[0]
+    row_disk = np.array([index[int(k)] for k in c["disk"]], dtype=np.int64)
+    normal, tangential = normal_tangential(np.column_stack([d["x_px"][row_disk], d["y_px"][row_disk]]),
+                                           np.column_stack([c["x_px"], c["y_px"]]),
+                                           np.column_stack([c["fx_N"], c["fy_N"]]))
     contacts = {
         "frame": np.full(n_c, frame, dtype=np.int64),
         "disk": c["disk"].copy(),
