@@ -12,6 +12,7 @@ import click
 from photolattice import __version__
 
 from .render import render_command
+from .simulate import simulate_command
 
 CONTEXT_SETTINGS = {"help_option_names": ["-h", "--help"], "show_default": True}
 
@@ -26,3 +27,4 @@ def main(verbose):
 
 
 main.add_command(render_command)
+main.add_command(simulate_command)

@@ -19,8 +19,11 @@ from .flamant import half_plane_stress
 from .displacement import (
     diametral_expansion,
     diametral_shortening,
+    disk_displacement,
+    hertz_core_radius,
     hertz_half_width,
     plane_strain_moduli,
+    rim_displacements,
 )
 
 __all__ = [
@@ -28,13 +31,16 @@ __all__ = [
     "check_equilibrium",
     "diametral_expansion",
     "diametral_shortening",
+    "disk_displacement",
     "disk_stress",
     "equilibrium_residual",
     "half_plane_stress",
+    "hertz_core_radius",
     "hertz_half_width",
     "normal_tangential",
     "plane_strain_moduli",
     "principal_stress_difference",
     "project_to_equilibrium",
+    "rim_displacements",
     "rim_points",
 ]

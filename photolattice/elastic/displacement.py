@@ -62,3 +62,149 @@ def diametral_shortening(force, radius, youngs_modulus, poisson_ratio, thickness
     del poisson_ratio
     half_width = positive_number(half_width, "half_width")
     return 2.0 * force / (np.pi * youngs_modulus * thickness) * (2.0 * np.log(4.0 * radius / half_width) - 1.0)
+
+
+def hertz_core_radius(half_width, poisson_ratio):
+    """Distance at which a load point's own Flamant displacement is evaluated.
+
+    The displacement of a load point under its own point force is logarithmically
+    infinite. Evaluating the Flamant log term at ``rho0 = (a / 2) exp(nu / 2)``
+    makes the superposition of :func:`rim_displacements` give exactly the
+    Hertz-regularised shortening of :func:`diametral_shortening` for a diametral
+    pair: ``(2P/(pi E t)) [2 ln(2R/rho0) - (1 - nu)] = (2P/(pi E t)) [2 ln(4R/a) - 1]``.
+    This is the one place that choice is made (PHYSICS.md section 4).
+    """
+    return 0.5 * np.asarray(half_width, dtype=np.float64) * np.exp(0.5 * poisson_ratio)
+
+
+def _flamant_unit_fields(dx, dy, mx, my, youngs_modulus, poisson_ratio, thickness):
+    """Plane-stress Flamant displacements of unit forces along the inward normal and the tangent.
+
+    ``(dx, dy)`` is the offset of the field point from the load point, ``(mx, my)``
+    the inward unit normal there (the tangent is ``t = (-n_y, n_x) = (my, -mx)``,
+    PHYSICS.md section 1). With theta measured from the force direction and
+    ``k = F / (pi E t)`` (rigid-body terms dropped; they change no chord length):
+        u_r     = -k [2 cos(theta) ln r + (1 - nu) theta sin(theta)]
+        u_theta =  k [2 sin(theta) ln r + (1 + nu) sin(theta) - (1 - nu) theta cos(theta)]
+    Field points lie in the disk, so the angle ``phi`` from the inward normal is in
+    (-pi/2, pi/2) and theta = phi (normal force) or phi + pi/2 (tangential force)
+    never crosses the branch cut. Returns ``(u_normal, u_tangential)``, each a pair
+    ``(ux, uy)`` per unit force.
+    """
+    nu = poisson_ratio
+    k = 1.0 / (np.pi * youngs_modulus * thickness)
+    r = np.hypot(dx, dy)
+    log_r = np.log(r)
+    # phi: angle of the offset measured from the inward normal, counter-clockwise.
+    phi = np.arctan2(mx * dy - my * dx, mx * dx + my * dy)
+    er_x, er_y = dx / r, dy / r
+    et_x, et_y = -er_y, er_x
+    fields = []
+    for theta in (phi, phi + 0.5 * np.pi):
+        sin_t, cos_t = np.sin(theta), np.cos(theta)
+        u_r = -k * (2.0 * cos_t * log_r + (1.0 - nu) * theta * sin_t)
+        u_t = k * (2.0 * sin_t * log_r + (1.0 + nu) * sin_t - (1.0 - nu) * theta * cos_t)
+        fields.append((u_r * er_x + u_t * et_x, u_r * er_y + u_t * et_y))
+    return fields
+
+
+def rim_displacements(offsets, forces, *, radius, youngs_modulus, poisson_ratio, thickness,
+                      core_radius):
+    """Displacements of the contact points of disks under balanced rim forces (Part I 3.1.6).
+
+    The superposition of eqs. 3.15-3.18, done exactly: one Flamant field per force
+    plus the isotropic term of the Michell solution (see :mod:`.michell`),
+    evaluated at every contact point of the same disk. A point's own force is
+    evaluated at ``core_radius`` (:func:`hertz_core_radius`), the other forces at
+    their true distances. Vectorised over disks.
+
+    Parameters
+    ----------
+    offsets : (D, K, 2) array_like
+        Contact points relative to their disk's centre, on the rim (m). Disks with
+        fewer than K points pad with any rim points carrying zero force.
+    forces : (D, K, 2) array_like
+        Forces on the disks at those points (N); each disk's set must balance.
+    radius : float or (D,) array_like
+        Disk radii, m.
+    youngs_modulus, poisson_ratio : float or (D,) array_like
+        Plane-stress moduli of each disk.
+    thickness : float
+        Disk thickness, m.
+    core_radius : (D, K) array_like
+        Self-term distance of each point, m (> 0).
+
+    Returns
+    -------
+    (D, K, 2) ndarray
+        Displacements of the points, up to a rigid-body motion of each disk.
+    """
+    offsets = np.asarray(offsets, dtype=np.float64)
+    forces = np.asarray(forces, dtype=np.float64)
+    n_disks = offsets.shape[0]
+    radius = np.broadcast_to(np.asarray(radius, dtype=np.float64), (n_disks,))
+    modulus = np.broadcast_to(np.asarray(youngs_modulus, dtype=np.float64), (n_disks,))
+    nu = np.broadcast_to(np.asarray(poisson_ratio, dtype=np.float64), (n_disks,))
+    core = np.asarray(core_radius, dtype=np.float64)
+    normals = offsets / np.hypot(offsets[..., 0], offsets[..., 1])[..., None]
+    inward = -normals
+    f_normal = (forces * inward).sum(axis=-1)                          # (D, K)
+    f_tangent = forces[..., 0] * normals[..., 1] * -1.0 + forces[..., 1] * normals[..., 0]
+    # Pairwise offsets field point a minus load point b: (D, Ka, Kb).
+    dx = offsets[:, :, None, 0] - offsets[:, None, :, 0]
+    dy = offsets[:, :, None, 1] - offsets[:, None, :, 1]
+    same = np.eye(offsets.shape[1], dtype=bool)[None]
+    # The self term keeps only its log part (-2 ln(rho0) F / (pi E t)), put in below;
+    # here a harmless unit offset along the normal stands in for the zero distance.
+    dx = np.where(same, -normals[:, None, :, 0], dx)
+    dy = np.where(same, -normals[:, None, :, 1], dy)
+    mx = inward[:, None, :, 0]
+    my = inward[:, None, :, 1]
+    (unx, uny), (utx, uty) = _flamant_unit_fields(
+        dx, dy, mx, my, modulus[:, None, None], nu[:, None, None], thickness)
+    fn = f_normal[:, None, :]
+    ft = f_tangent[:, None, :]
+    ux = np.where(same, 0.0, unx * fn + utx * ft).sum(axis=2)
+    uy = np.where(same, 0.0, uny * fn + uty * ft).sum(axis=2)
+    k = 1.0 / (np.pi * modulus[:, None] * thickness)
+    self_scale = -2.0 * k * np.log(core)                               # (D, K)
+    ux += self_scale * forces[..., 0]
+    uy += self_scale * forces[..., 1]
+    # Isotropic Michell term: sigma0 = sum(N) / (2 pi R t), strain sigma0 (1 - nu) / E.
+    sigma0 = f_normal.sum(axis=1) / (2.0 * np.pi * radius * thickness)
+    strain = sigma0 * (1.0 - nu) / modulus
+    ux += strain[:, None] * offsets[..., 0]
+    uy += strain[:, None] * offsets[..., 1]
+    return np.stack([ux, uy], axis=-1)
+
+
+def disk_displacement(x, y, *, center, contact_points, forces, radius, youngs_modulus,
+                      poisson_ratio, thickness):
+    """Displacement field inside one disk under balanced rim point forces (interior points).
+
+    The field of :func:`rim_displacements` at arbitrary points strictly inside the
+    disk (up to a rigid-body motion). Its strains are those of
+    :func:`photolattice.elastic.michell.disk_stress` through Hooke's law (tested).
+
+    Returns
+    -------
+    ux, uy : ndarray
+        Displacements, same unit as ``radius`` (forces in N, moduli in Pa).
+    """
+    center = np.asarray(center, dtype=np.float64)
+    points = np.asarray(contact_points, dtype=np.float64).reshape(-1, 2) - center
+    forces = np.asarray(forces, dtype=np.float64).reshape(-1, 2)
+    x = np.asarray(x, dtype=np.float64) - center[0]
+    y = np.asarray(y, dtype=np.float64) - center[1]
+    normals = points / np.hypot(points[:, 0], points[:, 1])[:, None]
+    f_normal = -(forces * normals).sum(axis=1)
+    f_tangent = -forces[:, 0] * normals[:, 1] + forces[:, 1] * normals[:, 0]
+    ux = np.zeros(np.broadcast_shapes(x.shape, y.shape))
+    uy = np.zeros_like(ux)
+    for p, n, fn, ft in zip(points, normals, f_normal, f_tangent):
+        (unx, uny), (utx, uty) = _flamant_unit_fields(
+            x - p[0], y - p[1], -n[0], -n[1], youngs_modulus, poisson_ratio, thickness)
+        ux += unx * fn + utx * ft
+        uy += uny * fn + uty * ft
+    strain = f_normal.sum() / (2.0 * np.pi * radius * thickness) * (1.0 - poisson_ratio) / youngs_modulus
+    return ux + strain * x, uy + strain * y

@@ -1,1 +1,5 @@
-"""Reserved for a later issue (see ARCHITECTURE.md)."""
+"""Pictures: force-chain overlays, contact maps and curves (matplotlib imported inside functions)."""
+
+from .forces import plot_contact_values, plot_force_vectors
+
+__all__ = ["plot_contact_values", "plot_force_vectors"]

@@ -1,0 +1,161 @@
+"""``photolattice simulate``: a packing -> lattice type model contact forces under the vertical load."""
+
+import io
+import time
+import warnings
+from pathlib import Path
+
+import click
+import numpy as np
+
+from photolattice import io as plio
+from photolattice import lattice
+from photolattice.optics import load_material
+
+from ._errors import UsageFailure, user_errors
+
+PACKINGS = ("loose", "dense", "random")
+
+
+def _figure_bytes(draw):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 6.5), dpi=110)
+    draw(ax)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", bbox_inches="tight")
+    plt.close(fig)
+    return buffer.getvalue()
+
+
+def _packing(spec, n_disks, seed, px_per_m, disk_diameter):
+    if spec == "loose":
+        return lattice.loose_packing(), None
+    if spec == "dense":
+        return lattice.dense_packing(), None
+    if spec == "random":
+        return lattice.deposited_packing(n_disks, rng=seed), None
+    path = Path(spec)
+    if not path.is_file():
+        raise UsageFailure(f"--packing: {spec!r} is neither one of {', '.join(PACKINGS)} nor a disks.csv file")
+    table = plio.read_table(path)
+    return lattice.packing_from_table(table, px_per_m=px_per_m, disk_diameter_m=disk_diameter,
+                                      name=f"packing from {path.name}"), path
+
+
+@click.command("simulate")
+@click.option("--packing", "packing_spec", default="dense", show_default=True,
+              help="loose (12 x 8 square), dense (9-row hexagonal), random (deposited bidisperse), "
+                   "or a disks.csv (x_m,y_m,r_m; or x_px,y_px,r_px with a scale).")
+@click.option("--material", default="quartz", show_default=True, help="Material preset name or JSON file.")
+@click.option("--vertical-load", type=float, default=268.0, show_default=True,
+              help="Total vertical load on the top platen, N (seed Part I 4.5).")
+@click.option("--n-disks", type=int, default=1000, show_default=True, help="Disks of a random packing.")
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the random packing.")
+@click.option("--px-per-m", type=float, default=None, help="Scale of a disks.csv in pixels.")
+@click.option("--disk-diameter", type=float, default=None,
+              help="Physical diameter (m) of the median disk of a disks.csv in pixels (gives the scale).")
+@click.option("--contact-tolerance", type=float, default=lattice.DEFAULT_GAP_RTOL, show_default=True,
+              help="Gap (or overlap) counted as a contact, as a fraction of the sum of the radii.")
+@click.option("--drop-floating", is_flag=True, help="Remove disks no load path holds (rattlers) instead of failing.")
+@click.option("--no-plots", is_flag=True, help="Skip the pictures.")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Folder for contacts.csv, disks.csv, bars.csv, summary.json and the pictures.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress messages.")
+@user_errors
+def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_per_m, disk_diameter,
+                     contact_tolerance, drop_floating, no_plots, out_dir, quiet):
+    """Contact forces of a packing under a vertical load by the lattice type model (seed Part I)."""
+    start = time.perf_counter()
+    if not vertical_load > 0:
+        raise UsageFailure(f"--vertical-load: must be > 0 N, got {vertical_load!r}")
+    record = load_material(material)
+    if record.friction_coefficient is None:
+        raise UsageFailure(f"--material {material}: has no friction coefficient 'mu'; add one to its JSON")
+    disk_material = lattice.DiskMaterial(record.youngs_modulus_Pa, record.poisson_ratio,
+                                         record.friction_coefficient, record.thickness_m, record.name)
+    packing, source = _packing(packing_spec, n_disks, seed, px_per_m, disk_diameter)
+    dropped = []
+    if drop_floating:
+        for _ in range(100):
+            contacts = lattice.find_contacts(packing, gap_rtol=contact_tolerance)
+            floating = lattice.floating_disks(len(packing), contacts)
+            if not len(floating):
+                break
+            dropped.extend(packing.disk_id[floating].tolist())
+            keep = np.ones(len(packing), dtype=bool)
+            keep[floating] = False
+            packing = packing.subset(keep)
+    if not quiet:
+        click.echo(f"{packing.name}: {len(packing)} disks, load {vertical_load:g} N, material {record.name}"
+                   + (f" ({len(dropped)} floating disks dropped)" if dropped else ""), err=True)
+
+    def progress(stage, iteration, change):
+        if not quiet and (iteration % 10 == 0 or iteration == 1):
+            click.echo(f"  bar areas (eq. 3.19), iteration {iteration}: change {change:.2g}", err=True)
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        state = lattice.solve_vertical_load(packing, disk_material, vertical_load,
+                                            gap_rtol=contact_tolerance, progress=progress)
+    for w in caught:
+        click.echo(f"warning: {w.message}", err=True)
+    contacts = lattice.lattice_contact_table(state)
+    disks = lattice.lattice_disk_table(state)
+    bars = lattice.lattice_bar_table(state)
+    magnitude = np.hypot(contacts["normal_N"], contacts["shear_N"])
+    walls = lattice.wall_force_sums(state)
+    results = {
+        "disks": len(packing),
+        "contacts": int(len(state.lattice.contacts)),
+        "max_contact_force_N": float(magnitude.max()),
+        "constraint_ratio": lattice.constraint_ratio(state),
+        "sliding_contacts": int(np.sum(lattice.contact_states(state) == "sliding")),
+        "debonded_contacts": int(np.sum(lattice.contact_states(state) == "debonded")),
+        "wall_normal_force_N": walls,
+        "bottom_over_applied": walls["bottom"] / vertical_load,
+        "void_ratio": packing.void_ratio(),
+        "dropped_floating_disks": dropped,
+        **state.report,
+    }
+    elapsed = time.perf_counter() - start
+    summary = plio.provenance(
+        "photolattice simulate",
+        {"packing": packing_spec, "material": record.name, "vertical_load_N": vertical_load,
+         "n_disks": n_disks if packing_spec == "random" else None, "seed": seed,
+         "px_per_m": px_per_m, "disk_diameter_m": disk_diameter, "contact_tolerance": contact_tolerance,
+         "drop_floating": drop_floating, "youngs_modulus_Pa": record.youngs_modulus_Pa,
+         "poisson_ratio": record.poisson_ratio, "friction_coefficient": record.friction_coefficient,
+         "thickness_m": record.thickness_m},
+        inputs=[source] if source else [],
+        timings={"total": elapsed, **{k: v for k, v in state.report["timings_s"].items()}},
+        results=results,
+    )
+    outputs = plio.OutputSet()
+    outputs.add(out_dir / "contacts.csv", plio.encode_csv(contacts).encode())
+    outputs.add(out_dir / "disks.csv", plio.encode_csv(disks).encode())
+    outputs.add(out_dir / "bars.csv", plio.encode_csv(bars).encode())
+    if not no_plots:
+        from photolattice.plot import plot_contact_values, plot_force_vectors
+
+        name = f"{packing.name}, vertical load {vertical_load:g} N"
+        outputs.add(out_dir / "force_vectors.png", _figure_bytes(
+            lambda ax: plot_force_vectors(disks, contacts, ax=ax, box=packing.box,
+                                          title=f"Contact forces: {name}")))
+        outputs.add(out_dir / "normal_forces.png", _figure_bytes(
+            lambda ax: plot_contact_values(disks, contacts, "normal_N", ax=ax, box=packing.box,
+                                           title=f"Normal forces: {name}", label="normal force (N)",
+                                           cmap="magma_r")))
+        outputs.add(out_dir / "shear_ratios.png", _figure_bytes(
+            lambda ax: plot_contact_values(disks, contacts, "shear_ratio", ax=ax, box=packing.box,
+                                           title=f"Shear stress ratios |S|/N (mu = {record.friction_coefficient:g}): {name}",
+                                           label="shear ratio |S|/N", cmap="coolwarm", vmin=0,
+                                           vmax=record.friction_coefficient)))
+    outputs.add(out_dir / "summary.json", plio.encode_json(summary))
+    outputs.commit()
+    click.echo(f"wrote {out_dir}: {len(packing)} disks, {len(state.lattice.contacts)} contacts, max contact force "
+               f"{results['max_contact_force_N']:.3f} N, CR {results['constraint_ratio']:.2f}, "
+               f"bottom/applied {results['bottom_over_applied']:.6f}, in {elapsed:.2f} s")

@@ -1,0 +1,171 @@
+"""Contacts of a packing: disk-disk and disk-wall, from geometry (Part I 3.1.1, 3.1.8).
+
+Two disks touch when the gap between their rims is within ``gap_rtol`` times the
+sum of their radii (either sign): the seed's stick-and-slip tolerance of 3.3.2 is
+0.2 %. A larger overlap is an error (the packing is not a set of touching
+rigid-ish disks). A disk touches a wall when its rim is within ``gap_rtol`` times
+its diameter of it.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import sparse
+from scipy.sparse import csgraph
+from scipy.spatial import cKDTree
+
+from .._shared.errors import InputError
+
+#: Wall codes used in the ``other`` array (negative, so disk ids stay >= 0).
+WALL_CODES = {"bottom": -1, "right": -2, "top": -3, "left": -4}
+WALL_NAMES = {code: name for name, code in WALL_CODES.items()}
+#: Outward normal of a disk touching each wall.
+WALL_NORMALS = {-1: (0.0, -1.0), -2: (1.0, 0.0), -3: (0.0, 1.0), -4: (-1.0, 0.0)}
+
+DEFAULT_GAP_RTOL = 2e-3
+
+
+class FloatingDisksError(InputError):
+    """Disks that no load path holds: the lattice would be singular (Part I Fig. 3.15).
+
+    Attributes
+    ----------
+    disks : list of int
+        Their ids.
+    """
+
+    def __init__(self, message, disks):
+        super().__init__(message)
+        self.disks = list(disks)
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """Contacts, one row each (a disk-disk contact appears once, with ``disk < other``).
+
+    Attributes
+    ----------
+    disk : (K,) int ndarray
+        Index (row in the packing) of the first disk.
+    other : (K,) int ndarray
+        Index of the second disk, or a negative wall code (:data:`WALL_CODES`).
+    point : (K, 2) ndarray
+        Contact point, m: on the line of centres, dividing the gap in the ratio of the radii.
+    normal : (K, 2) ndarray
+        Unit normal pointing out of ``disk`` (towards ``other``).
+    gap_m : (K,) ndarray
+        Rim-to-rim gap (negative: overlap).
+    """
+
+    disk: np.ndarray
+    other: np.ndarray
+    point: np.ndarray
+    normal: np.ndarray
+    gap_m: np.ndarray
+
+    def __len__(self):
+        return len(self.disk)
+
+    @property
+    def is_wall(self):
+        return self.other < 0
+
+
+def find_contacts(packing, *, gap_rtol=DEFAULT_GAP_RTOL):
+    """All disk-disk and disk-wall contacts of ``packing``.
+
+    Raises
+    ------
+    InputError
+        Disks overlapping each other or a wall by more than the tolerance.
+    """
+    x, y, r = packing.x_m, packing.y_m, packing.r_m
+    ids = packing.disk_id
+    centres = np.column_stack([x, y])
+    tree = cKDTree(centres)
+    pairs = tree.query_pairs(2 * r.max() * (1 + gap_rtol), output_type="ndarray")
+    if len(pairs) == 0:
+        pairs = np.zeros((0, 2), dtype=np.int64)
+    a, b = pairs[:, 0], pairs[:, 1]
+    delta = centres[b] - centres[a]
+    dist = np.hypot(delta[:, 0], delta[:, 1])
+    reach = r[a] + r[b]
+    gap = dist - reach
+    too_deep = gap < -gap_rtol * reach
+    if np.any(too_deep):
+        k = int(np.argmin(gap / reach))
+        raise InputError(
+            f"packing: disks {ids[a[k]]} and {ids[b[k]]} overlap by {-gap[k]:.3g} m "
+            f"({-gap[k] / reach[k]:.2%} of the sum of their radii, more than the contact tolerance "
+            f"{gap_rtol:.2%}); fix the disks table or raise the contact tolerance"
+        )
+    touch = np.abs(gap) <= gap_rtol * reach
+    a, b, delta, dist, gap = a[touch], b[touch], delta[touch], dist[touch], gap[touch]
+    normal = delta / dist[:, None]
+    # Divide the gap (or overlap) in proportion to the radii.
+    point = centres[a] + normal * (r[a] * dist / (r[a] + r[b]))[:, None]
+
+    left, right, bottom, top = packing.box
+    wall_rows = []
+    for code, position, axis, sign in ((-1, bottom, 1, -1.0), (-2, right, 0, 1.0),
+                                       (-3, top, 1, 1.0), (-4, left, 0, -1.0)):
+        coord = centres[:, axis]
+        wall_gap = sign * (position - coord) - r
+        deep = wall_gap < -gap_rtol * 2 * r
+        if np.any(deep):
+            k = int(np.argmin(wall_gap / r))
+            raise InputError(
+                f"packing: disk {ids[k]} crosses the {WALL_NAMES[code]} wall by {-wall_gap[k]:.3g} m; "
+                "fix the box or the disks table"
+            )
+        near = np.flatnonzero(np.abs(wall_gap) <= gap_rtol * 2 * r)
+        n = np.array(WALL_NORMALS[code])
+        for k in near:
+            p = centres[k].copy()
+            p[axis] = position
+            wall_rows.append((k, code, p, n, wall_gap[k]))
+    if wall_rows:
+        wa = np.array([w[0] for w in wall_rows], dtype=np.int64)
+        wb = np.array([w[1] for w in wall_rows], dtype=np.int64)
+        wp = np.array([w[2] for w in wall_rows])
+        wn = np.array([w[3] for w in wall_rows])
+        wg = np.array([w[4] for w in wall_rows])
+    else:
+        wa = wb = np.zeros(0, dtype=np.int64)
+        wp = wn = np.zeros((0, 2))
+        wg = np.zeros(0)
+    return Contacts(
+        disk=np.concatenate([a, wa]).astype(np.int64),
+        other=np.concatenate([b, wb]).astype(np.int64),
+        point=np.concatenate([point, wp]),
+        normal=np.concatenate([normal, wn]),
+        gap_m=np.concatenate([gap, wg]),
+    )
+
+
+def floating_disks(n_disks, contacts):
+    """Indices of disks no load path can hold, so the lattice would be singular.
+
+    A disk is floating if, after repeatedly discarding disks with fewer than two
+    contacts (a disk hinged at one point turns freely), it is not connected through
+    contacts to a supporting wall (bottom, left or right; the platen is free to move
+    vertically and supports nothing). This is the situation of Part I Fig. 3.15.
+    """
+    alive = np.ones(n_disks, dtype=bool)
+    disk, other = contacts.disk, contacts.other
+    pair = other >= 0
+    while True:
+        use_pair = pair & alive[disk] & alive[np.where(pair, other, 0)]
+        count = np.bincount(disk[use_pair], minlength=n_disks) + np.bincount(other[use_pair], minlength=n_disks)
+        count += np.bincount(disk[~pair], minlength=n_disks)
+        dropping = alive & (count < 2)
+        if not dropping.any():
+            break
+        alive &= ~dropping
+    use_pair = pair & alive[disk] & alive[np.where(pair, other, 0)]
+    graph = sparse.coo_matrix(
+        (np.ones(int(use_pair.sum())), (disk[use_pair], other[use_pair])), shape=(n_disks, n_disks))
+    _, label = csgraph.connected_components(graph, directed=False)
+    supported_disks = disk[(~pair) & (other != WALL_CODES["top"])]
+    held = np.isin(label, label[supported_disks[alive[supported_disks]]]) & alive
+    return np.flatnonzero(~held)

@@ -1,0 +1,89 @@
+"""Pictures of contact forces from the disks and contacts tables (Part I Figs. 4.8, 4.9, 4.11, 4.14).
+
+The functions take tables (column dicts) with ``x_m, y_m, r_m`` for disks and
+``disk, other, x_m, y_m, fx_N, fy_N`` plus a value column for contacts, so they
+draw predicted and measured forces alike. matplotlib is imported inside them.
+"""
+
+import numpy as np
+
+
+def _axes(ax):
+    if ax is None:
+        import matplotlib.pyplot as plt
+
+        _, ax = plt.subplots(figsize=(7, 6))
+    return ax
+
+
+def _draw_disks(ax, disks, box=None):
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Circle
+
+    circles = [Circle((x, y), r) for x, y, r in zip(disks["x_m"], disks["y_m"], disks["r_m"])]
+    ax.add_collection(PatchCollection(circles, facecolor="none", edgecolor="0.6", linewidth=0.6))
+    if box is not None:
+        left, right, bottom, top = box
+        ax.plot([left, right, right, left, left], [bottom, bottom, top, top, bottom], color="0.3", lw=1)
+    pad = float(np.max(disks["r_m"])) * 0.5
+    ax.set_xlim(np.min(disks["x_m"] - disks["r_m"]) - pad, np.max(disks["x_m"] + disks["r_m"]) + pad)
+    ax.set_ylim(np.min(disks["y_m"] - disks["r_m"]) - pad, np.max(disks["y_m"] + disks["r_m"]) + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+
+
+def plot_force_vectors(disks, contacts, *, ax=None, box=None, title=None, max_width=6.0):
+    """Contact force vectors, line width proportional to magnitude (Part I Figs. 4.9, 4.14).
+
+    Each contact force is drawn as a segment through its contact point along the
+    force, one radius long each way, on the side of the lower-numbered disk only.
+    """
+    from matplotlib.collections import LineCollection
+
+    ax = _axes(ax)
+    _draw_disks(ax, disks, box)
+    fx, fy = np.asarray(contacts["fx_N"], float), np.asarray(contacts["fy_N"], float)
+    mag = np.hypot(fx, fy)
+    keep = _one_side(contacts) & (mag > 0)
+    if np.any(keep):
+        r = float(np.median(disks["r_m"]))
+        ux, uy = fx[keep] / mag[keep], fy[keep] / mag[keep]
+        x, y = np.asarray(contacts["x_m"], float)[keep], np.asarray(contacts["y_m"], float)[keep]
+        segments = np.stack([np.column_stack([x - r * ux, y - r * uy]),
+                             np.column_stack([x + r * ux, y + r * uy])], axis=1)
+        widths = max_width * mag[keep] / mag[keep].max()
+        ax.add_collection(LineCollection(segments, linewidths=widths, colors="k", capstyle="butt"))
+        ax.set_title((title + "\n" if title else "") + f"maximum contact force {mag.max():.3f} N")
+    elif title:
+        ax.set_title(title)
+    return ax
+
+
+def plot_contact_values(disks, contacts, column, *, ax=None, box=None, title=None, label=None,
+                        cmap="viridis", vmin=None, vmax=None):
+    """A contact quantity (normal force, shear ratio, ...) as coloured marks at the contacts.
+
+    Part I Figs. 4.8 and 4.12 (normal forces) and 4.11 (shear stress ratios).
+    """
+    ax = _axes(ax)
+    _draw_disks(ax, disks, box)
+    keep = _one_side(contacts)
+    values = np.asarray(contacts[column], float)[keep]
+    x, y = np.asarray(contacts["x_m"], float)[keep], np.asarray(contacts["y_m"], float)[keep]
+    finite = np.isfinite(values)
+    mark = ax.scatter(x[finite], y[finite], c=values[finite], cmap=cmap, vmin=vmin, vmax=vmax,
+                      s=18, edgecolors="k", linewidths=0.3, zorder=3)
+    ax.figure.colorbar(mark, ax=ax, label=label or column, shrink=0.8)
+    if title:
+        ax.set_title(title)
+    return ax
+
+
+def _one_side(contacts):
+    """True for one row of each contact (walls always; disk pairs on the lower id's row)."""
+    other = np.asarray(contacts["other"]).astype(str)
+    disk = np.asarray(contacts["disk"]).astype(np.int64)
+    is_disk = np.char.isdigit(other)
+    other_id = np.where(is_disk, np.where(is_disk, other, "0"), "0").astype(np.int64)
+    return ~is_disk | (disk < other_id)

@@ -1,0 +1,110 @@
+"""The disk displacement field used for the lattice bar areas (Part I 3.1.6, A1)."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from photolattice.elastic import (
+    diametral_expansion,
+    diametral_shortening,
+    disk_stress,
+    hertz_half_width,
+    project_to_equilibrium,
+)
+from photolattice.elastic.displacement import disk_displacement, hertz_core_radius, rim_displacements
+
+E, NU, T, R = 50e9, 0.2, 2.54e-3, 1.27e-3
+
+
+def _balanced_set(seed, k):
+    rng = np.random.default_rng(seed)
+    angles = np.sort(rng.uniform(0, 2 * np.pi, k))
+    normals = np.column_stack([np.cos(angles), np.sin(angles)])
+    tangents = np.column_stack([-normals[:, 1], normals[:, 0]])
+    forces = -rng.uniform(5, 20, k)[:, None] * normals + rng.uniform(-2, 2, k)[:, None] * tangents
+    return R * normals, project_to_equilibrium((0, 0), R * normals, forces)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), k=st.integers(2, 7))
+def test_strains_of_the_displacement_field_obey_hooke_with_the_michell_stresses(seed, k):
+    points, forces = _balanced_set(seed, k)
+    rng = np.random.default_rng(seed + 1)
+    rho = R * np.sqrt(rng.uniform(0, 0.6, 12))
+    ang = rng.uniform(0, 2 * np.pi, 12)
+    x, y = rho * np.cos(ang), rho * np.sin(ang)
+    h = 1e-7 * R
+
+    def u(xx, yy):
+        return disk_displacement(xx, yy, center=(0, 0), contact_points=points, forces=forces,
+                                 radius=R, youngs_modulus=E, poisson_ratio=NU, thickness=T)
+
+    exx = (u(x + h, y)[0] - u(x - h, y)[0]) / (2 * h)
+    eyy = (u(x, y + h)[1] - u(x, y - h)[1]) / (2 * h)
+    gxy = (u(x, y + h)[0] - u(x, y - h)[0]) / (2 * h) + (u(x + h, y)[1] - u(x - h, y)[1]) / (2 * h)
+    sxx, syy, sxy = disk_stress(x, y, center=(0, 0), radius=R, thickness=T, contact_points=points, forces=forces)
+    scale = np.abs(forces).max() / (R * T) / E
+    np.testing.assert_allclose(exx, (sxx - NU * syy) / E, atol=1e-6 * scale)
+    np.testing.assert_allclose(eyy, (syy - NU * sxx) / E, atol=1e-6 * scale)
+    np.testing.assert_allclose(gxy, 2 * (1 + NU) * sxy / E, atol=1e-6 * scale)
+
+
+def _diametral(P, angle=0.0):
+    n = np.array([np.cos(angle), np.sin(angle)])
+    offsets = np.array([R * n, -R * n])
+    forces = np.array([-P * n, P * n])
+    return offsets, forces
+
+
+@pytest.mark.parametrize("angle", [0.0, 0.7, np.pi / 2])
+def test_diametral_pair_gives_the_hertz_shortening_and_the_exact_expansion(angle):
+    P = 22.0
+    offsets, forces = _diametral(P, angle)
+    a = hertz_half_width(P, T, (R, R), (E, E), (NU, NU))
+    core = np.full((1, 2), hertz_core_radius(a, NU))
+    u = rim_displacements(offsets[None], forces[None], radius=R, youngs_modulus=E, poisson_ratio=NU,
+                          thickness=T, core_radius=core)[0]
+    axis = offsets[0] / R
+    shortening = (u[1] - u[0]) @ axis
+    assert shortening == pytest.approx(diametral_shortening(P, R, E, NU, T, a), rel=1e-12)
+    # Transverse diameter, from the field at interior points close to the rim.
+    side = np.array([-axis[1], axis[0]]) * R * (1 - 1e-9)
+    ux, uy = disk_displacement(np.array([side[0], -side[0]]), np.array([side[1], -side[1]]),
+                               center=(0, 0), contact_points=offsets, forces=forces, radius=R,
+                               youngs_modulus=E, poisson_ratio=NU, thickness=T)
+    expansion = (np.array([ux[0], uy[0]]) - np.array([ux[1], uy[1]])) @ (side / np.linalg.norm(side))
+    assert expansion == pytest.approx(diametral_expansion(P, E, NU, T), rel=1e-6)
+
+
+def test_rim_displacements_equal_the_field_at_the_other_contact_points():
+    points, forces = _balanced_set(3, 5)
+    core = np.full((1, 5), 1e-6)
+    u = rim_displacements(points[None], forces[None], radius=R, youngs_modulus=E, poisson_ratio=NU,
+                          thickness=T, core_radius=core)[0]
+    # Point 0 from the field just inside the rim, minus its own (log) term.
+    inside = points[0] * (1 - 1e-10)
+    ux, uy = disk_displacement(inside[0], inside[1], center=(0, 0), contact_points=points[1:],
+                               forces=forces[1:], radius=R, youngs_modulus=E, poisson_ratio=NU, thickness=T)
+    # The field of points[1:] alone is unbalanced, but linear: add the isotropic share of force 0.
+    n0 = points[0] / R
+    share = (-(forces[0] @ n0)) / (2 * np.pi * R * T) * (1 - NU) / E * points[0]
+    own = -2 / (np.pi * E * T) * np.log(1e-6) * forces[0]
+    np.testing.assert_allclose(u[0], np.array([ux, uy]) + share + own, rtol=1e-6,
+                               atol=1e-9 * np.abs(u).max())
+
+
+def test_rigid_motions_do_not_matter_and_results_are_linear_in_force():
+    points, forces = _balanced_set(11, 4)
+    core = np.full((1, 4), 1e-6)
+    kw = dict(radius=R, youngs_modulus=E, poisson_ratio=NU, thickness=T, core_radius=core)
+    u1 = rim_displacements(points[None], forces[None], **kw)[0]
+    u2 = rim_displacements(points[None], 2 * forces[None], **kw)[0]
+    np.testing.assert_allclose(u2, 2 * u1, rtol=1e-12)
+    # Rotating the whole problem rotates the chord changes with it.
+    c, s = np.cos(0.9), np.sin(0.9)
+    rot = np.array([[c, -s], [s, c]])
+    u3 = rim_displacements((points @ rot.T)[None], (forces @ rot.T)[None], **kw)[0]
+    chords = lambda p, u: [(u[j] - u[i]) @ (p[j] - p[i]) / np.linalg.norm(p[j] - p[i])
+                           for i in range(4) for j in range(i + 1, 4)]
+    np.testing.assert_allclose(chords(points @ rot.T, u3), chords(points, u1), rtol=1e-9)
