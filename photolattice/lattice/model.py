@@ -1,19 +1,24 @@
 """The lattice type model under the vertical load (Part I 3.1, 4.4-4.5; flow chart Fig. 3.13).
 
-One analysis, in the seed's order:
+One analysis, in the seed's order, repeated until the bar areas settle:
 
-1. initial areas ``A = P L / (E delta)`` from a disk under a diametral load P
-   (3.1.1, Fig. 3.2);
+1. initial areas ``A = P L / (E delta)`` from a disk of the mean diameter under a
+   diametral load P = load / number of top contacts (3.1.1, Fig. 3.2);
 2. solve the truss; bars in tension get zero force and the area AWBAR = 1e-8 x the
-   largest area, and the unbalanced forces are redistributed by solving again
-   (3.1.6);
-3. contacts whose shear ratio exceeds mu get their excess ``dS = (r - mu) N``
-   (eq. 3.20) redistributed as initial bar forces, resolved into the bars of each
-   disk at the contact by their stiffnesses with the back nodes held (3.1.7, Fig.
-   3.8), until every ratio is <= mu within ``friction_rtol``;
-4. new areas from eq. 3.19 with the elastic disk's chord shortenings under the
-   current contact forces (superposition of 3.1.6, exact here); repeat from 2 until
-   the largest area changes by < ``area_rtol`` of the largest area.
+   largest area, and the unbalanced forces are redistributed by solving again (3.1.6);
+3. contacts whose shear ratio exceeds mu have their excess ``dS = (r - mu) N``
+   (eq. 3.20) moved off as initial bar forces, resolved into the bars of each disk at
+   the contact by their stiffnesses with the back nodes hinged (3.1.7, Fig. 3.8), and
+   the initial-stress analysis (a solve with the same factorisation) redistributes
+   it; repeated until every ratio is <= mu (1 + friction_rtol);
+4. new areas from eq. 3.19, ``A = F L / (E delta)``, with ``delta`` the chord
+   shortening of the elastic disk under its current contact forces (the
+   superposition of 3.1.6, done exactly: :func:`photolattice.elastic.rim_displacements`),
+   accelerated by Anderson mixing; back to 2 until the largest area and every contact
+   force change by less than ``area_rtol``.
+
+Contacts whose normal force is below 0.1 % of the largest are debonded (the seed's
+critical value, 3.3.2) and exempt from the friction test.
 """
 
 import time
@@ -26,11 +31,20 @@ from .._shared.errors import InputError, NumericalError
 from .._shared.validation import positive_number
 from ..elastic import diametral_shortening, hertz_core_radius, hertz_half_width, rim_displacements
 from .contacts import DEFAULT_GAP_RTOL, WALL_CODES, FloatingDisksError, find_contacts, floating_disks
-from .solver import TrussSolver
+from .solver import TrussSolver, bond_map
 from .truss import build_lattice
+
+#: Contacts below this fraction of the largest normal force are split (debonded): the seed's
+#: initial critical value, 0.1 % of the largest contact force (Part I 3.3.2).
+OPEN_RTOL = 1e-3
 
 #: Weak-bar area relative to the largest disk-bar area (Part I 3.1.6, 3.3.2).
 AWBAR_RATIO = 1e-8
+#: A bar that eq. 3.19 thins below this fraction of the largest area becomes weak (AWBAR).
+THIN_RATIO = 1e-6
+#: Steps of Anderson mixing kept for the eq. 3.19 iteration.
+ANDERSON_DEPTH = 5
+OVER = 1.9
 #: Platen-bar area relative to the largest disk-bar area (Part I 3.3.2).
 PLATEN_RATIO = 1e6
 
@@ -67,7 +81,7 @@ class LatticeState:
     bar_forces : (B,) ndarray
         Axial forces, compression positive, N.
     initial_forces : (B,) ndarray
-        Initial bar forces from the friction redistribution, N.
+        Initial bar forces left by the friction redistribution (Part I 3.1.7), N.
     slot_forces : (D * n_max, 2) ndarray
         Force on each disk at each of its nodes (eqs. 3.12-3.13 before resolving).
     normal_N, shear_N : (K, 2) ndarray
@@ -102,18 +116,18 @@ class LatticeState:
 
 
 def _slot_tables(lattice, packing):
-    """For each contact, its slot on each side, and each slot's outward normal."""
+    """For each contact, its slot on each side, and each slot's offset and outward normal."""
     n_disks, n_max = lattice.disk_nodes.shape
     contacts = lattice.contacts
-    slot_of = np.full((len(contacts), 2), -1, dtype=np.int64)
     flat_nodes = lattice.disk_nodes.ravel()
     slot_disk = np.repeat(np.arange(n_disks), n_max)
     valid = flat_nodes >= 0
-    node_contact = np.where(valid, lattice.node_contact[np.where(valid, flat_nodes, 0)], -1)
-    for slot in np.flatnonzero(node_contact >= 0):
-        k = node_contact[slot]
-        side = 0 if contacts.disk[k] == slot_disk[slot] else 1
-        slot_of[k, side] = slot
+    slot_of_node = np.full(lattice.n_nodes, -1, dtype=np.int64)
+    slot_of_node[flat_nodes[valid]] = np.flatnonzero(valid)
+    slot_of = np.full((len(contacts), 2), -1, dtype=np.int64)
+    slot_of[:, 0] = slot_of_node[lattice.contact_nodes[:, 0]]
+    pair = contacts.other >= 0
+    slot_of[pair, 1] = slot_of_node[lattice.contact_nodes[pair, 1]]
     centres = np.column_stack([packing.x_m, packing.y_m])
     offset = np.zeros((n_disks * n_max, 2))
     offset[valid] = lattice.node_xy[flat_nodes[valid]] - centres[slot_disk[valid]]
@@ -124,14 +138,17 @@ def _slot_tables(lattice, packing):
 
 
 def _slot_forces(lattice, bar_forces, direction, n_slots):
-    """Force on each disk at each node: sum of its bars' forces along the bar (eqs. 3.12-3.13)."""
-    forces = np.zeros((n_slots, 2))
+    """Force on each disk at each node: sum of its bars' forces along the bar (eqs. 3.12-3.13).
+
+    A compressed bar pushes its disk with ``F e`` at its back node and ``-F e`` at its fore node.
+    """
     disk_bar = ~lattice.is_platen_bar
     s0, s1 = lattice.bar_slots[disk_bar, 0], lattice.bar_slots[disk_bar, 1]
     push = bar_forces[disk_bar, None] * direction[disk_bar]
-    np.add.at(forces, s0, push)      # a compressed bar pushes its back node towards the fore node's side
-    np.add.at(forces, s1, -push)
-    return forces
+    slots = np.concatenate([s0, s1])
+    fx = np.bincount(slots, np.concatenate([push[:, 0], -push[:, 0]]), minlength=n_slots)
+    fy = np.bincount(slots, np.concatenate([push[:, 1], -push[:, 1]]), minlength=n_slots)
+    return np.column_stack([fx, fy])
 
 
 def _normal_shear(slot_forces, slot_normal, slots):
@@ -183,7 +200,7 @@ def _disk_bar_areas(state_parts, lattice, packing, material, length, direction, 
 
 def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_GAP_RTOL,
                         friction_rtol=1e-4, area_rtol=1e-6, tension_rtol=1e-9,
-                        max_area_iterations=30, max_friction_iterations=100, progress=None):
+                        max_area_iterations=300, max_friction_iterations=5000, progress=None):
     """Contact forces of ``packing`` under a vertical platen load (Part I 4.4-4.5).
 
     Parameters
@@ -256,7 +273,6 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     base_area = _initial_areas(packing, material, vertical_load_N / n_top)
     disk_area = np.full(int(disk_bar.sum()), base_area)
     weak = np.zeros(lattice.n_bars, dtype=bool)
-    prestress = np.zeros(lattice.n_bars)
 
     def areas_now():
         strong_max = float(np.max(disk_area[~weak[disk_bar]])) if np.any(~weak[disk_bar]) else base_area
@@ -269,167 +285,159 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
               "friction_solves": 0, "factorisations": 0}
     residuals = []
     timings = {"factorise_s": 0.0, "solve_s": 0.0, "areas_s": 0.0}
-    friction_converged = True
     contact_slots = slot_of[:, 0]
     has_b = slot_of[:, 1] >= 0
-    transfer = np.zeros(len(contacts))          # friction transfers (eq. 3.20), N, warm-started
-    active = np.zeros(len(contacts), dtype=bool)
-    slide_sign = np.zeros(len(contacts))
+    can_slide = ~np.isin(contacts.other, (WALL_CODES["left"], WALL_CODES["right"]))
+
+    unknowns = [0]
+
+    bonds = bond_map(lattice)
 
     def factorise():
         t0 = time.perf_counter()
-        solver = TrussSolver(lattice, areas_now(), e)
+        solver = TrussSolver(lattice, areas_now(), e, bonds=bonds)
+        unknowns[0] = solver.n_unknowns
         timings["factorise_s"] += time.perf_counter() - t0
         counts["factorisations"] += 1
         return solver
 
-    def state_of(solver, initial_forces):
+    def state_of(solver, prestress):
         t0 = time.perf_counter()
-        u, bar_forces = solver.solve(loads, initial_forces=initial_forces)
+        u, bar_forces = solver.solve(loads, initial_forces=prestress)
         timings["solve_s"] += time.perf_counter() - t0
         residuals.append(solver.last_residual)
         slot_forces = _slot_forces(lattice, bar_forces, direction, n_slots)
         normal, shear = _normal_shear(slot_forces, slot_normal, contact_slots)
         return u, bar_forces, slot_forces, normal, shear
 
-    def equilibrate(solver, with_friction):
-        """Tension (3.1.6) and friction (3.1.7) for the current areas; returns the solver too."""
-        nonlocal weak, friction_converged
-        best = None
+    def equilibrate(with_friction):
+        """Tension (3.1.6) and, if asked, friction (3.1.7) at the current areas.
+
+        Friction as the seed does it: every contact over mu has its excess
+        ``dS = (r - mu) N`` (eq. 3.20) moved off as initial bar forces, resolved into
+        the bars of each disk at the contact by their stiffnesses with the back nodes
+        hinged (Fig. 3.8); the initial-stress analysis (one more solve with the same
+        factorisation) redistributes it; repeat until every ratio is <= mu.
+        """
+        nonlocal weak
+        solver = factorise()
+        # Cold start: initial forces left from other areas are not a consistent starting point.
+        prestress = np.zeros(lattice.n_bars)
+        transfer = transfer_for = None
         for _ in range(max_friction_iterations):
-            counts["friction_passes"] += 1
-            rows = np.flatnonzero(active)
-            patterns = _transfer_patterns(lattice, solver.stiffness * ~weak, direction, slot_normal,
-                                          slot_of, rows, slide_sign[rows], n_slots)
-            if len(rows):
-                transfer[rows] = _solve_transfers(
-                    lambda f0: state_of(solver, f0)[3:], patterns, rows, slide_sign[rows], mu,
-                    transfer[rows], friction_rtol, counts)
-            prestress = patterns @ transfer[rows] if len(rows) else np.zeros(lattice.n_bars)
             u, bar_forces, slot_forces, normal, shear = state_of(solver, prestress)
             scale = float(np.max(np.abs(bar_forces[disk_bar])))
             tension = disk_bar & ~weak & (bar_forces < -tension_rtol * scale)
             if np.any(tension):
                 # 3.1.6: tension bars get AWBAR and zero force; solving again redistributes.
                 weak |= tension
+                prestress[tension] = 0.0
                 counts["tension_passes"] += 1
                 solver = factorise()
                 continue
             if not with_friction:
-                return solver, (u, bar_forces, slot_forces, normal, shear, prestress)
-            excess = np.where(normal > 0, np.abs(shear) - mu * normal, 0.0)
-            new = ~active & (excess > friction_rtol * mu * np.maximum(normal, 0.0))
-            # A contact that opened is no longer sliding; nor is one whose transfer had to reverse
-            # (it would stick), but those are released one at a time and only once no contact
-            # is newly over the limit: releasing all at once makes the active set cycle.
-            worst = float(np.max(excess / np.maximum(normal, 1e-300), initial=0.0))
-            if best is None or worst < best[0]:
-                best = (worst, (u, bar_forces, slot_forces, normal, shear, prestress))
-            opened = active & (normal <= 0)
-            released = opened.copy()
-            if not new.any() and not opened.any():
-                reversed_ = np.flatnonzero(active & (transfer < -friction_rtol * mu * np.abs(normal)))
-                if len(reversed_):
-                    released[reversed_[np.argmin(transfer[reversed_] / np.abs(normal[reversed_]))]] = True
-            if not new.any() and not released.any():
-                return solver, (u, bar_forces, slot_forces, normal, shear, prestress)
-            active[new] = True
-            slide_sign[new] = np.sign(shear[new])
-            active[released] = False
-            transfer[released] = 0.0
-        # The active set cycles without settling: keep the pass closest to the friction limit
-        # and say so (the summary records how far above mu its worst contact is).
-        friction_converged = False
-        warnings.warn(
-            f"friction redistribution (Part I 3.1.7): the set of sliding contacts did not settle in "
-            f"{max_friction_iterations} passes; the largest shear ratio exceeds mu by "
-            f"{best[0]:.3g} of N", RuntimeWarning, stacklevel=3)
-        return solver, best[1]
+                return prestress, (u, bar_forces, slot_forces, normal, shear)
+            excess = np.where(normal > 0, np.abs(shear) - mu * normal, -np.inf)
+            # Contacts below OPEN_RTOL of the largest force are debonded (3.3.2): no friction test.
+            loaded = normal > OPEN_RTOL * float(np.max(normal))
+            over = can_slide & loaded & (excess > friction_rtol * mu * normal)
+            if not over.any():
+                return prestress, (u, bar_forces, slot_forces, normal, shear)
+            counts["friction_passes"] += 1
+            rows = np.flatnonzero(over)
+            if transfer is None or transfer_for is not solver:
+                transfer, transfer_for = _ShearTransfer(lattice, solver.stiffness * ~weak, direction,
+                                                        slot_normal, slot_of), solver
+            prestress = prestress + transfer.initial_forces(rows, np.sign(shear[rows]) * excess[rows])
+        raise NumericalError(
+            f"the friction redistribution (Part I 3.1.7) left contacts above mu after "
+            f"{max_friction_iterations} passes; raise max_friction_iterations"
+        )
 
-    history = _Anderson(depth=6)
     area_change = np.inf
     previous_force = None
+    history = _Anderson(ANDERSON_DEPTH)
     weak_before = weak.copy()
     for area_iteration in range(1, max_area_iterations + 1):
         counts["area_iterations"] = area_iteration
-        solver, (u, bar_forces, slot_forces, normal, shear, prestress) = equilibrate(factorise(), False)
+        # The areas follow the contact forces after the tension and friction redistributions
+        # of this step (the flow chart of Fig. 3.13 repeats the whole analysis).
+        prestress, (u, bar_forces, slot_forces, normal, shear) = equilibrate(True)
+        used_areas, used_weak = areas_now(), weak.copy()
         t0 = time.perf_counter()
         rows, new_area, usable = _disk_bar_areas(
             (slot_forces, bar_forces), lattice, packing, material, length, direction,
             slot_offset, slot_valid, contact_radius)
         timings["areas_s"] += time.perf_counter() - t0
         strong = ~weak[rows]
+        reference = float(np.max(disk_area[strong]))
         target = disk_area.copy()
         take = strong & usable
-        # No bar weaker than a weak bar: eq. 3.19 gives a bar that carries almost nothing an
-        # area that tends to zero, which would make the lattice singular.
-        target[take] = np.maximum(new_area[take], AWBAR_RATIO * float(np.max(disk_area[strong])))
-        # The seed's criterion (3.1.6): the largest bar area settles to six decimals. Individual
-        # small areas may still drift (eq. 3.19 has a family of fixed points: a disk of n nodes
-        # has n(n-1)/2 bars but 2n-3 deformation modes); their largest change is reported.
-        reference = float(np.max(disk_area[strong]))
-        area_change = abs(float(np.max(target[strong])) - reference) / reference
-        bar_area_change = float(np.max(np.abs(target - disk_area)[strong]) / reference)
-        # ... so the contact forces, which those modes do not change, must settle too.
+        target[take] = new_area[take]
+        # Convergence: the seed's (the largest area settles, 3.1.6) and the contact forces'.
+        largest_change = abs(float(np.max(target[strong])) - reference) / reference
         contact_force = np.column_stack([normal, shear])
         force_change = (np.inf if previous_force is None else
                         float(np.max(np.abs(contact_force - previous_force)) / np.max(np.abs(contact_force))))
         previous_force = contact_force
-        area_change = max(area_change, force_change)
+        area_change = max(largest_change, force_change)
+        # Eq. 3.19 thins a bar that the elastic disk does not need (a chord towards an unloaded
+        # bondless node, say) geometrically towards zero; one thinner than THIN_RATIO of the
+        # largest becomes a weak bar (AWBAR), as a tension bar does, so the lattice never
+        # approaches singularity by degrees.
+        thin = rows[strong & (target < THIN_RATIO * reference)]
+        # Eq. 3.19 as a fixed point A = G(A), accelerated by Anderson mixing on log A; the
+        # history restarts whenever the set of weak bars changes.
+        if thin.size:
+            weak[thin] = True
+        if not np.array_equal(weak, weak_before):
+            history = _Anderson(ANDERSON_DEPTH)
+            weak_before = weak.copy()
+            disk_area = target
+        else:
+            mixed = history.step(np.log(disk_area[strong]), np.log(target[strong]))
+            plain = np.log(target[strong])
+            disk_area = target.copy()
+            # Keep each accelerated step within a factor e of the plain one.
+            disk_area[strong] = np.exp(np.clip(mixed, plain - 1.0, plain + 1.0))
         if progress is not None:
             progress("areas", area_iteration, area_change)
         if area_change < area_rtol:
             break
-        # Eq. 3.19 as a fixed point A = G(A), accelerated (Anderson mixing on log A); the
-        # history restarts whenever the set of weak bars changes.
-        if not np.array_equal(weak, weak_before):
-            history = _Anderson(depth=6)
-            weak_before = weak.copy()
-        log_target = np.log(target[strong])
-        mixed = history.step(np.log(disk_area[strong]), log_target)
-        if not np.all(np.abs(mixed - log_target) < 1.0):
-            # The extrapolation left the neighbourhood of the plain step: take the plain step.
-            history = _Anderson(depth=6)
-            mixed = log_target
-        disk_area = disk_area.copy()
-        disk_area[strong] = np.exp(mixed)
     else:
-        # Reported, not fatal: the state below is still an exact equilibrium of the lattice with
+        # Reported, not fatal: the state is still an exact equilibrium of the lattice with
         # these areas; only its closeness to the elastic disks is short of area_rtol.
         warnings.warn(
             f"bar areas (eq. 3.19) did not settle in {max_area_iterations} iterations: last change "
             f"{area_change:.2g} (limit {area_rtol:g}); results use the last areas",
             RuntimeWarning, stacklevel=2)
-    # With the converged areas (they changed by less than area_rtol in the last update), the
-    # friction redistribution of 3.1.7, tension checks included, gives the reported state.
-    used_areas = areas_now()
-    solver, (u, bar_forces, slot_forces, normal, shear, prestress) = equilibrate(solver, True)
-    if not np.array_equal(used_areas, areas_now()):
-        used_areas = areas_now()
-    prestress_final = prestress
+    # The reported state is the last analysis: its areas changed by less than area_rtol after it.
     normal_both = np.full((len(contacts), 2), np.nan)
     shear_both = np.full((len(contacts), 2), np.nan)
     normal_both[:, 0], shear_both[:, 0] = normal, shear
     nb, sb = _normal_shear(slot_forces, slot_normal, slot_of[has_b, 1])
     normal_both[has_b, 1], shear_both[has_b, 1] = nb, sb
+    closed = normal > OPEN_RTOL * float(np.max(normal))
     report = dict(counts)
     report.update(
         areas_converged=bool(area_change < area_rtol),
-        friction_converged=friction_converged,
-        max_shear_ratio=float(np.nanmax(np.where(normal > 0, np.abs(shear) / np.where(normal > 0, normal, 1.0), np.nan))) if np.any(normal > 0) else 0.0,
-        largest_change_area_or_force=area_change,
-        largest_single_bar_area_change=bar_area_change,
+        area_iteration_change=area_change,
+        max_shear_ratio=float(np.max(np.abs(shear[closed]) / normal[closed])) if closed.any() else 0.0,
+        debonded_contacts=int(np.sum(~closed)),
         max_relative_residual=float(max(residuals)),
         final_relative_residual=float(residuals[-1]),
         weak_bars=int(weak.sum()),
         bars=int(lattice.n_bars),
         nodes=int(lattice.n_nodes),
-        degrees_of_freedom=int((~lattice.fixed).sum()),
+        unknowns=int(unknowns[0]),
         timings_s={k: round(v, 4) for k, v in timings.items()},
         total_s=round(time.perf_counter() - started, 4),
     )
-    return LatticeState(packing, lattice, material, vertical_load_N, used_areas, weak.copy(),
-                        bar_forces, prestress_final, slot_forces, normal_both, shear_both, u, report)
+    return LatticeState(packing, lattice, material, vertical_load_N, used_areas, used_weak,
+                        bar_forces, prestress, slot_forces, normal_both, shear_both, u, report)
+
+
+
 
 
 class _Anderson:
@@ -452,85 +460,53 @@ class _Anderson:
         return x + f - (d_x + d_f) @ gamma
 
 
-def _transfer_patterns(lattice, stiffness, direction, slot_normal, slot_of, rows, signs, n_slots):
-    """Initial bar forces of a unit shear transfer at each sliding contact (3.1.7, Fig. 3.8).
+class _ShearTransfer:
+    """Initial bar forces that move shear off contacts (3.1.7, Fig. 3.8), for fixed stiffnesses.
 
-    Column c moves one newton of shear off contact ``rows[c]`` in the direction of its
-    shear ``signs[c]``: the first disk's contact force changes by ``-sign t``, the other
-    disk's by ``+sign t`` (the node stays in equilibrium). On each side the change is
-    resolved into that disk's bars at the node by their stiffnesses with the back
-    nodes hinged: the node moves by ``w``, ``(sum k e e^T) w = change``, and bar b takes
-    ``k_b e_b . w``; these act as initial bar forces (eq. 3.10).
-
-    Returns
-    -------
-    (B, len(rows)) scipy.sparse matrix
+    Moving ``dS`` off a contact changes the first disk's contact force by ``-dS t`` and the
+    other disk's by ``+dS t`` (the node stays in equilibrium). On each side the change
+    is resolved into that disk's bars at the node by their stiffnesses with the back
+    nodes hinged: the node moves by ``w`` with ``(sum k e e^T) w = change`` and bar b
+    takes ``k_b e_b . w`` as an initial force (eq. 3.10). The 2 x 2 inverses and the
+    slot-to-bar map depend only on the stiffnesses, so they are built once per
+    factorisation.
     """
-    from scipy import sparse
 
-    column_of_slot = np.full(n_slots, -1, dtype=np.int64)
-    change = np.zeros((n_slots, 2))
-    n = slot_normal[slot_of[rows, 0]]
-    t = np.column_stack([-n[:, 1], n[:, 0]]) * signs[:, None]
-    column_of_slot[slot_of[rows, 0]] = np.arange(len(rows))
-    change[slot_of[rows, 0]] = -t
-    two = slot_of[rows, 1] >= 0
-    column_of_slot[slot_of[rows[two], 1]] = np.flatnonzero(two)
-    change[slot_of[rows[two], 1]] = t[two]
+    def __init__(self, lattice, stiffness, direction, slot_normal, slot_of):
+        from scipy import sparse
 
-    disk_bar = np.flatnonzero(~lattice.is_platen_bar)
-    s0, s1 = lattice.bar_slots[disk_bar, 0], lattice.bar_slots[disk_bar, 1]
-    k = stiffness[disk_bar]
-    e = direction[disk_bar]
-    active_slots = np.flatnonzero(column_of_slot >= 0)
-    local = np.zeros((n_slots, 2, 2))
-    kee = k[:, None, None] * e[:, :, None] * e[:, None, :]
-    np.add.at(local, s0, kee)
-    np.add.at(local, s1, kee)
-    w = np.zeros((n_slots, 2))
-    # pinv: a node left with a single strong bar still gets the part of the change along it.
-    w[active_slots] = np.einsum("nij,nj->ni", np.linalg.pinv(local[active_slots], rcond=1e-10),
-                                change[active_slots])
-    # A bar pushes its disk with F e at the back node and -F e at the fore node (_slot_forces),
-    # so these forces change the sum over a node's bars by exactly (sum k e e^T) w.
-    rows_b, cols_b, vals_b = [], [], []
-    for slots, sign in ((s0, 1.0), (s1, -1.0)):
-        hit = column_of_slot[slots] >= 0
-        rows_b.append(disk_bar[hit])
-        cols_b.append(column_of_slot[slots[hit]])
-        vals_b.append(sign * k[hit] * (e[hit] * w[slots[hit]]).sum(axis=1))
-    return sparse.csc_matrix(
-        (np.concatenate(vals_b), (np.concatenate(rows_b), np.concatenate(cols_b))),
-        shape=(lattice.n_bars, len(rows)))
+        n_slots = lattice.disk_nodes.size
+        self.slot_of = slot_of
+        self.slot_normal = slot_normal
+        disk_bar = np.flatnonzero(~lattice.is_platen_bar)
+        s0, s1 = lattice.bar_slots[disk_bar, 0], lattice.bar_slots[disk_bar, 1]
+        k = stiffness[disk_bar]
+        e = direction[disk_bar]
+        local = np.zeros((n_slots, 2, 2))
+        kee = k[:, None, None] * e[:, :, None] * e[:, None, :]
+        np.add.at(local, s0, kee)
+        np.add.at(local, s1, kee)
+        # pinv with a cut-off: a node with one stiff bar (the others thin) takes only the part
+        # of the change along it, not a huge push into the thin bars.
+        self.inverse = np.linalg.pinv(local, rcond=1e-3)
+        # A bar pushes its disk with F e at the back node and -F e at the fore node
+        # (_slot_forces), so F_b = k_b e_b . w(back) - k_b e_b . w(fore) changes the sum over a
+        # node's bars by exactly (sum k e e^T) w.
+        rows = np.concatenate([disk_bar, disk_bar, disk_bar, disk_bar])
+        cols = np.concatenate([2 * s0, 2 * s0 + 1, 2 * s1, 2 * s1 + 1])
+        vals = np.concatenate([k * e[:, 0], k * e[:, 1], -k * e[:, 0], -k * e[:, 1]])
+        self.to_bars = sparse.csr_matrix((vals, (rows, cols)), shape=(lattice.n_bars, 2 * n_slots))
+        self.n_slots = n_slots
 
-
-def _solve_transfers(normal_shear_of, patterns, rows, signs, mu, start, rtol, counts):
-    """Transfers x (N) with ``sign S - mu N = 0`` at every sliding contact (eq. 3.20 made exact).
-
-    The seed applies ``dS = (r - mu) N`` and repeats until the ratios settle; the
-    ratios are linear in the transfers for a fixed set of sliding contacts, so the
-    repetition converges to the solution of this linear system, solved here directly
-    (dense for a few hundred contacts, GMRES beyond, warm-started). One lattice solve
-    per column or per Krylov step, reusing the factorisation.
-    """
-    from scipy.sparse import linalg as splinalg
-
-    def residual(x):
-        counts["friction_solves"] += 1
-        normal, shear = normal_shear_of(patterns @ x)
-        return signs * shear[rows] - mu * normal[rows]
-
-    base = residual(np.zeros(len(rows)))
-    m = len(rows)
-    if m <= 400:
-        columns = np.column_stack([residual(col) - base for col in np.eye(m)])
-        # Least squares: a contact whose bars are all weak has an empty column.
-        return np.linalg.lstsq(columns, -base, rcond=1e-12)[0]
-    operator = splinalg.LinearOperator((m, m), matvec=lambda v: residual(v) - base, dtype=np.float64)
-    x, info = splinalg.gmres(operator, -base, x0=start, rtol=rtol * 1e-2, atol=0.0, restart=60,
-                             maxiter=20)
-    if info != 0:
-        raise NumericalError(
-            f"the friction transfers (Part I 3.1.7) did not converge for {m} sliding contacts "
-            f"(GMRES info {info})")
-    return x
+    def initial_forces(self, rows, signed_amount):
+        """Initial bar forces moving ``signed_amount`` (N, along +t) off contacts ``rows``."""
+        change = np.zeros((self.n_slots, 2))
+        n = self.slot_normal[self.slot_of[rows, 0]]
+        t = np.column_stack([-n[:, 1], n[:, 0]]) * signed_amount[:, None]
+        change[self.slot_of[rows, 0]] = -t
+        two = self.slot_of[rows, 1] >= 0
+        change[self.slot_of[rows[two], 1]] = t[two]
+        touched = np.unique(np.concatenate([self.slot_of[rows, 0], self.slot_of[rows[two], 1]]))
+        w = np.zeros((self.n_slots, 2))
+        w[touched] = np.einsum("nij,nj->ni", self.inverse[touched], change[touched])
+        return self.to_bars @ w.ravel()

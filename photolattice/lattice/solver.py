@@ -2,16 +2,23 @@
 
 The element matrix of eq. 3.7 is ``(A E / L) g g^T`` with ``g = (-c, -s, c, s)``;
 K is their sum (eq. 3.2), assembled at once from COO triplets. The three load
-types of 3.1.3 enter as: nodal loads added to R; prescribed displacements moved
-to the right-hand side (eq. 3.9) with their rows and columns removed, which is
-eq. 3.9's "1 on the diagonal" without the extra unknowns; initial bar forces F0
-(compression positive) as the end forces of eq. 3.10, ``R += G^T F0``.
+types of 3.1.3 enter as: nodal loads added to R; prescribed displacements as an
+offset ``u0`` moved to the right-hand side (eq. 3.9), with their rows and columns
+removed (eq. 3.9's "1 on the diagonal" without the extra unknowns); initial bar
+forces F0 (compression positive) as the end forces of eq. 3.10, ``R += G^T F0``.
 
-One factorisation serves every right-hand side with the same areas: the friction
-iterations only change initial forces, so they reuse it (PHYSICS.md section 6).
-After every solve the relative residual ``||K u - f|| / ||f||`` is checked: the
-areas span 1e-8 to 1e6 of the typical (condition numbers near 1e14), and a
-singular lattice must be reported, never returned as NaN.
+Supports and contact bonds are a linear map ``u = T q + u0`` from the unknowns q to
+the nodal displacements u (:func:`bond_map`); the solved system is
+``T^T K T q = T^T (R + G^T F0 - K u0)``. Each contact has a node per side; they
+move together (the seed's single shared node). Bottom-wall nodes are hinged,
+side-wall nodes are frictionless rollers, platen nodes are restrained in x and
+free in y (Part I 4.4), and a top contact's disk node follows its platen node.
+
+One factorisation serves every right-hand side with the same areas, so the
+friction iterations, which change only initial forces, reuse it (PHYSICS.md section 6). After every solve the
+relative residual is checked: the areas span 1e-8 to 1e6 of the typical
+(condition numbers near 1e14), and a singular lattice must be reported, never
+returned as NaN.
 """
 
 import numpy as np
@@ -19,9 +26,11 @@ from scipy import sparse
 from scipy.sparse import linalg as splinalg
 
 from .._shared.errors import NumericalError
+from .contacts import WALL_CODES
 
-#: Largest acceptable relative residual of a solve.
-RESIDUAL_RTOL = 1e-8
+#: Largest acceptable relative residual of a solve: 1e-6 is the equilibrium target of the
+#: contact forces; a singular matrix gives residuals of order one.
+RESIDUAL_RTOL = 1e-6
 
 
 class SingularLatticeError(NumericalError):
@@ -30,8 +39,8 @@ class SingularLatticeError(NumericalError):
     Attributes
     ----------
     disks : list of int
-        Disk indices with the largest displacements in the failed solve (or all
-        disks touching the zero pivot), the likely floating part (Part I Fig. 3.15).
+        Disk indices with the largest displacements in the failed solve, the likely
+        floating part (Part I Fig. 3.15).
     """
 
     def __init__(self, message, disks):
@@ -39,8 +48,67 @@ class SingularLatticeError(NumericalError):
         self.disks = list(disks)
 
 
+def contact_tangents(lattice):
+    """Unit tangent ``t = (-n_y, n_x)`` of each contact, from the first disk's outward normal."""
+    n = lattice.contacts.normal
+    return np.column_stack([-n[:, 1], n[:, 0]])
+
+
+def bond_map(lattice):
+    """The map T (2M x nq) from the unknowns to the nodal displacements.
+
+    A contact's second node moves with its first (the seed's shared node) or, at the
+    top wall, the disk's node with its platen node; bottom nodes are hinged; side-wall
+    nodes are frictionless rollers (one unknown along the wall); platen nodes move
+    in y only; every other node has its own two unknowns.
+    """
+    n_nodes = lattice.n_nodes
+    contacts = lattice.contacts
+    other = contacts.other
+    pair = other >= 0
+    top = other == WALL_CODES["top"]
+    side = np.isin(other, (WALL_CODES["left"], WALL_CODES["right"]))
+    # Nodes that follow another node (or a wall) rather than owning unknowns.
+    follower = np.zeros(n_nodes, dtype=bool)
+    follower[lattice.contact_nodes[pair, 1]] = True
+    follower[lattice.contact_nodes[~pair, 0]] = True
+    platen = np.zeros(n_nodes, dtype=bool)
+    platen[lattice.platen_nodes] = True
+    free = ~follower & ~platen
+
+    dof_x = np.full(n_nodes, -1, dtype=np.int64)
+    dof_y = np.full(n_nodes, -1, dtype=np.int64)
+    free_nodes = np.flatnonzero(free)
+    dof_x[free_nodes] = 2 * np.arange(len(free_nodes))
+    dof_y[free_nodes] = 2 * np.arange(len(free_nodes)) + 1
+    nq = 2 * len(free_nodes)
+    platen_nodes = np.flatnonzero(platen)
+    dof_y[platen_nodes] = nq + np.arange(len(platen_nodes))
+    nq += len(platen_nodes)
+    # Followers take their leader's unknowns.
+    leader = np.zeros(n_nodes, dtype=np.int64) - 1
+    leader[lattice.contact_nodes[pair, 1]] = lattice.contact_nodes[pair, 0]
+    leader[lattice.contact_nodes[top, 0]] = lattice.contact_nodes[top, 1]
+    led = np.flatnonzero(leader >= 0)
+    dof_x[led] = dof_x[leader[led]]
+    dof_y[led] = dof_y[leader[led]]
+    rows = [2 * np.flatnonzero(dof_x >= 0), 2 * np.flatnonzero(dof_y >= 0) + 1]
+    cols = [dof_x[dof_x >= 0], dof_y[dof_y >= 0]]
+    vals = [np.ones(len(rows[0])), np.ones(len(rows[1]))]
+    # Side-wall rollers: one unknown along the wall (the tangent).
+    roller = lattice.contact_nodes[side, 0]
+    tangents = contact_tangents(lattice)[side]
+    roller_dofs = nq + np.arange(len(roller))
+    nq += len(roller)
+    rows += [2 * roller, 2 * roller + 1]
+    cols += [roller_dofs, roller_dofs]
+    vals += [tangents[:, 0], tangents[:, 1]]
+    return sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                             shape=(2 * n_nodes, nq))
+
+
 class TrussSolver:
-    """Factorised stiffness of a lattice for given bar areas.
+    """Factorised stiffness of a lattice for given bar areas and contact bonds.
 
     Parameters
     ----------
@@ -49,9 +117,11 @@ class TrussSolver:
         Bar cross-sections, m^2.
     youngs_modulus : float or (B,) array_like
         Bar moduli, Pa.
+    bonds : scipy.sparse matrix, optional
+        :func:`bond_map` of the lattice (pass it to avoid rebuilding it).
     """
 
-    def __init__(self, lattice, areas, youngs_modulus):
+    def __init__(self, lattice, areas, youngs_modulus, *, bonds=None):
         self.lattice = lattice
         self.length, self.direction = lattice.bar_geometry()
         self.stiffness = np.asarray(areas, dtype=np.float64) * youngs_modulus / self.length
@@ -65,24 +135,29 @@ class TrussSolver:
         cols = np.tile(self.g_dofs, (1, 4)).ravel()
         vals = (self.stiffness[:, None, None] * self.g_vals[:, :, None] * self.g_vals[:, None, :]).ravel()
         self.K = sparse.csr_matrix((vals, (rows, cols)), shape=(n_dof, n_dof))
-        self.free = np.flatnonzero(~lattice.fixed)
-        self.K_ff = self.K[self.free][:, self.free].tocsc()
+        self.T = bond_map(lattice) if bonds is None else bonds
+        self.K_red = (self.T.T @ self.K @ self.T).tocsc()
         try:
-            self.lu = splinalg.splu(self.K_ff, permc_spec="MMD_AT_PLUS_A")
+            self.lu = splinalg.splu(self.K_red, permc_spec="MMD_AT_PLUS_A")
         except RuntimeError as exc:   # "Factor is exactly singular"
             raise SingularLatticeError(
                 f"the lattice stiffness matrix is singular ({exc}); some disks are not held by "
                 "any load path: remove floating disks or rattlers from the packing",
                 [],
             ) from None
+        self.last_residual = 0.0
+
+    @property
+    def n_unknowns(self):
+        return self.K_red.shape[0]
 
     def initial_force_load(self, initial_forces):
-        """Nodal loads of initial (compression-positive) bar forces, eq. 3.10-3.11."""
+        """Nodal loads of initial (compression-positive) bar forces, eqs. 3.10-3.11."""
         load = np.zeros(2 * self.lattice.n_nodes)
         np.add.at(load, self.g_dofs.ravel(), (self.g_vals * initial_forces[:, None]).ravel())
         return load
 
-    def solve(self, nodal_loads, *, initial_forces=None, prescribed=None):
+    def solve(self, nodal_loads, *, initial_forces=None, offsets=None):
         """Displacements and compression-positive bar forces.
 
         Parameters
@@ -91,8 +166,8 @@ class TrussSolver:
             External loads, N.
         initial_forces : (B,) ndarray, optional
             Initial bar forces, compression positive (N).
-        prescribed : (2M,) ndarray, optional
-            Displacements of the fixed dofs (zero by default).
+        offsets : (2M,) ndarray, optional
+            Prescribed displacements ``u0`` (supports moved, e.g. simple shear).
 
         Returns
         -------
@@ -103,23 +178,21 @@ class TrussSolver:
         load = np.array(nodal_loads, dtype=np.float64)
         f0 = np.zeros(self.lattice.n_bars) if initial_forces is None else initial_forces
         load += self.initial_force_load(f0)
-        u = np.zeros_like(load)
-        if prescribed is not None:
-            u[self.lattice.fixed] = prescribed[self.lattice.fixed]
-            load = load - self.K @ u
-        rhs = load[self.free]
-        u_free = self.lu.solve(rhs)
-        residual = self.K_ff @ u_free - rhs
+        u0 = np.zeros_like(load) if offsets is None else np.asarray(offsets, dtype=np.float64)
+        if offsets is not None:
+            load -= self.K @ u0
+        rhs = self.T.T @ load
+        q = self.lu.solve(rhs)
+        residual = self.K_red @ q - rhs
         # One step of iterative refinement: the areas span 14 decades, and it costs one
         # back-substitution to win back the digits the pivoting lost.
-        u_free -= self.lu.solve(residual)
-        residual = self.K_ff @ u_free - rhs
-        scale = max(np.linalg.norm(rhs), 1e-300)
-        rel = float(np.linalg.norm(residual) / scale) if np.linalg.norm(rhs) > 0 else 0.0
-        if not np.all(np.isfinite(u_free)) or rel > RESIDUAL_RTOL:
-            u_bad = np.where(np.isfinite(u_free), np.abs(u_free), np.inf)
-            worst_dofs = self.free[np.argsort(u_bad)[::-1][:8]]
-            nodes = np.unique(worst_dofs // 2)
+        q -= self.lu.solve(residual)
+        residual = self.K_red @ q - rhs
+        norm = np.linalg.norm(rhs)
+        rel = float(np.linalg.norm(residual) / norm) if norm > 0 else 0.0
+        if not np.all(np.isfinite(q)) or rel > RESIDUAL_RTOL:
+            u_bad = np.abs(self.T @ np.where(np.isfinite(q), q, 1e300))
+            nodes = np.unique(np.argsort(u_bad)[::-1][:8] // 2)
             disks = sorted(set(np.flatnonzero(np.isin(self.lattice.disk_nodes, nodes).any(axis=1)).tolist()))
             raise SingularLatticeError(
                 f"the lattice solve failed (relative residual {rel:.2g}, limit {RESIDUAL_RTOL:g}): the "
@@ -128,6 +201,6 @@ class TrussSolver:
                 disks,
             )
         self.last_residual = rel
-        u[self.free] = u_free
+        u = self.T @ q + u0
         elongation = (self.g_vals * u[self.g_dofs]).sum(axis=1)
         return u, -self.stiffness * elongation + f0

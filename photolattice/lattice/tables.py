@@ -4,9 +4,8 @@ import numpy as np
 
 from .._shared.tables import LATTICE_CONTACT_COLUMNS
 from .contacts import WALL_NAMES
+from .model import OPEN_RTOL
 
-#: A contact whose normal force is below this fraction of the largest is open (debonded).
-OPEN_RTOL = 1e-6
 #: A contact whose ratio is within this fraction of mu is sliding.
 SLIDING_RTOL = 1e-3
 

@@ -3,11 +3,16 @@
 Nodes sit at the contacts; a disk with fewer than four contacts gets bondless
 nodes on its rim (in the middle of its widest free arcs) so that every disk has at
 least four; every pair of a disk's nodes is linked by a bar with the disk's E.
-The top platen is a rigid truss (Part I 3.3.2): its bottom chord is the top contact
-nodes, its top chord lies one mean diameter above, panels braced both ways.
+The top platen is a rigid truss (Part I 3.3.2): its bottom chord lies at the top
+contacts, its top chord one mean diameter above, panels braced both ways.
 
-Boundary conditions (4.4): bottom contact nodes hinged (x and y fixed), side-wall
-contact nodes on rollers (x fixed), every platen node restrained in x and free in y.
+Each contact has one node *per side* at the same point: the node of the first
+disk, and the node of the second disk or of the wall (the platen's bottom-chord
+node for the top wall). A *bond* ties the two sides together: a bonded contact
+is the seed's single shared node; a sliding one keeps the normal tie and frees
+the tangential one (see :mod:`.solver`). Boundary conditions (4.4): bottom nodes
+hinged, side-wall nodes on (frictionless) rollers, platen nodes restrained in x
+and free in y.
 """
 
 from dataclasses import dataclass
@@ -32,8 +37,9 @@ class Lattice:
         Node positions, m.
     node_kind : (M,) int ndarray
         ``NODE_CONTACT``, ``NODE_BONDLESS`` or ``NODE_PLATEN``.
-    node_contact : (M,) int ndarray
-        Contact row of a contact node, -1 otherwise.
+    contact_nodes : (K, 2) int ndarray
+        Node of each side of each contact: column 0 on ``contacts.disk``, column 1 on
+        ``contacts.other`` (the platen node for the top wall; -1 for the other walls).
     bar_nodes : (B, 2) int ndarray
         End nodes (back, fore) of each bar.
     bar_disk : (B,) int ndarray
@@ -42,8 +48,8 @@ class Lattice:
         Each disk's nodes in counter-clockwise order, padded with -1.
     bar_slots : (B, 2) int ndarray
         Flat index ``disk * n_max + position`` of each end in ``disk_nodes`` (-1 for platen bars).
-    fixed : (2M,) bool ndarray
-        Restrained degrees of freedom (x of node m is 2m, y is 2m + 1).
+    platen_nodes : (P,) int ndarray
+        Every node of the platen truss (restrained in x, free in y).
     top_chord : (T,) int ndarray
         Platen nodes that carry the vertical load.
     contacts : Contacts
@@ -51,12 +57,12 @@ class Lattice:
 
     node_xy: np.ndarray
     node_kind: np.ndarray
-    node_contact: np.ndarray
+    contact_nodes: np.ndarray
     bar_nodes: np.ndarray
     bar_disk: np.ndarray
     disk_nodes: np.ndarray
     bar_slots: np.ndarray
-    fixed: np.ndarray
+    platen_nodes: np.ndarray
     top_chord: np.ndarray
     contacts: Contacts
 
@@ -81,10 +87,10 @@ class Lattice:
 
 def _bondless_angles(contact_angles, n_missing):
     """Angles for new rim nodes: each one bisects the currently widest free arc."""
-    angles = list(np.sort(np.mod(contact_angles, 2 * np.pi)))
-    new = []
-    if not angles:
+    if len(contact_angles) == 0:
         return list(np.arange(n_missing) * 2 * np.pi / n_missing)
+    angles = list(np.mod(contact_angles, 2 * np.pi))
+    new = []
     for _ in range(n_missing):
         ordered = np.sort(np.array(angles))
         gaps = np.diff(np.concatenate([ordered, [ordered[0] + 2 * np.pi]]))
@@ -100,37 +106,40 @@ def build_lattice(packing, contacts: Contacts):
     n_disks = len(packing)
     centres = np.column_stack([packing.x_m, packing.y_m])
     k_contacts = len(contacts)
-    node_xy = [contacts.point]
-    node_kind = [np.full(k_contacts, NODE_CONTACT)]
-    node_contact = [np.arange(k_contacts)]
+    pair = contacts.other >= 0
 
-    # Each disk's contact nodes (a disk-disk contact node belongs to both disks).
+    xy, kind = [], []
+
+    def new_nodes(points, what):
+        start = sum(len(p) for p in xy)
+        xy.append(np.asarray(points, dtype=np.float64).reshape(-1, 2))
+        kind.append(np.full(len(xy[-1]), what))
+        return start + np.arange(len(xy[-1]))
+
+    contact_nodes = np.full((k_contacts, 2), -1, dtype=np.int64)
+    contact_nodes[:, 0] = new_nodes(contacts.point, NODE_CONTACT)
+    contact_nodes[pair, 1] = new_nodes(contacts.point[pair], NODE_CONTACT)
+
     members = [[] for _ in range(n_disks)]
-    for k, (a, b) in enumerate(zip(contacts.disk, contacts.other)):
-        members[a].append(k)
-        if b >= 0:
-            members[b].append(k)
+    for k in range(k_contacts):
+        members[contacts.disk[k]].append(contact_nodes[k, 0])
+        if pair[k]:
+            members[contacts.other[k]].append(contact_nodes[k, 1])
 
-    next_node = k_contacts
-    extra_xy = []
+    node_points = np.concatenate(xy)
     disk_node_lists = []
     for d in range(n_disks):
         nodes = list(members[d])
-        offsets = contacts.point[nodes] - centres[d] if nodes else np.zeros((0, 2))
+        offsets = node_points[nodes] - centres[d] if nodes else np.zeros((0, 2))
         angles = list(np.arctan2(offsets[:, 1], offsets[:, 0])) if nodes else []
         missing = MIN_NODES_PER_DISK - len(nodes)
         if missing > 0:
-            for a in _bondless_angles(angles, missing):
-                extra_xy.append(centres[d] + packing.r_m[d] * np.array([np.cos(a), np.sin(a)]))
-                nodes.append(next_node)
-                angles.append(a)
-                next_node += 1
+            extra = _bondless_angles(angles, missing)
+            points = centres[d] + packing.r_m[d] * np.column_stack([np.cos(extra), np.sin(extra)])
+            nodes.extend(new_nodes(points, NODE_BONDLESS).tolist())
+            angles.extend(extra)
         order = np.argsort(np.mod(angles, 2 * np.pi))
         disk_node_lists.append([nodes[i] for i in order])
-    if extra_xy:
-        node_xy.append(np.array(extra_xy))
-        node_kind.append(np.full(len(extra_xy), NODE_BONDLESS))
-        node_contact.append(np.full(len(extra_xy), -1))
 
     n_max = max(len(n) for n in disk_node_lists)
     disk_nodes = np.full((n_disks, n_max), -1, dtype=np.int64)
@@ -143,45 +152,35 @@ def build_lattice(packing, contacts: Contacts):
                 bar_disk.append(d)
                 slots.append((d * n_max + i, d * n_max + j))
 
-    # Rigid platen truss over the top contact nodes (Part I 3.3.2, Fig. 4.1).
-    top_nodes = np.flatnonzero(contacts.other == WALL_CODES["top"])
-    if len(top_nodes) == 0:
+    # Rigid platen truss over the top contacts (Part I 3.3.2, Fig. 4.1).
+    top = np.flatnonzero(contacts.other == WALL_CODES["top"])
+    if len(top) == 0:
         raise InputError("packing: no disk touches the top platen; the vertical load has nowhere to go")
-    top_nodes = top_nodes[np.argsort(contacts.point[top_nodes, 0])]
+    top = top[np.argsort(contacts.point[top, 0])]
     depth = 2 * float(np.mean(packing.r_m))
-    chord_xy = contacts.point[top_nodes] + np.array([0.0, depth])
-    chord = next_node + np.arange(len(top_nodes))
-    node_xy.append(chord_xy)
-    node_kind.append(np.full(len(chord), NODE_PLATEN))
-    node_contact.append(np.full(len(chord), -1))
-    for i in range(len(top_nodes)):
-        bars.append((int(top_nodes[i]), int(chord[i])))
-        if i + 1 < len(top_nodes):
-            bars.extend([(int(top_nodes[i]), int(top_nodes[i + 1])), (int(chord[i]), int(chord[i + 1])),
-                         (int(top_nodes[i]), int(chord[i + 1])), (int(chord[i]), int(top_nodes[i + 1]))])
-    n_platen_bars = len(bars) - len(bar_disk)
-    bar_disk.extend([-1] * n_platen_bars)
-    slots.extend([(-1, -1)] * n_platen_bars)
+    bottom_chord = new_nodes(contacts.point[top], NODE_PLATEN)
+    contact_nodes[top, 1] = bottom_chord
+    top_chord = new_nodes(contacts.point[top] + np.array([0.0, depth]), NODE_PLATEN)
+    n_disk_bars = len(bars)
+    for i in range(len(top)):
+        bars.append((int(bottom_chord[i]), int(top_chord[i])))
+        if i + 1 < len(top):
+            b0, b1, t0, t1 = (int(bottom_chord[i]), int(bottom_chord[i + 1]),
+                              int(top_chord[i]), int(top_chord[i + 1]))
+            bars.extend([(b0, b1), (t0, t1), (b0, t1), (t0, b1)])
+    n_platen = len(bars) - n_disk_bars
+    bar_disk.extend([-1] * n_platen)
+    slots.extend([(-1, -1)] * n_platen)
 
-    node_xy = np.concatenate(node_xy)
-    node_kind = np.concatenate(node_kind)
-    fixed = np.zeros(2 * len(node_xy), dtype=bool)
-    other = contacts.other
-    bottom = np.flatnonzero(other == WALL_CODES["bottom"])
-    sides = np.flatnonzero((other == WALL_CODES["left"]) | (other == WALL_CODES["right"]))
-    fixed[2 * bottom] = fixed[2 * bottom + 1] = True
-    fixed[2 * sides] = True
-    fixed[2 * top_nodes] = True
-    fixed[2 * chord] = True
     return Lattice(
-        node_xy=node_xy,
-        node_kind=node_kind,
-        node_contact=np.concatenate(node_contact),
+        node_xy=np.concatenate(xy),
+        node_kind=np.concatenate(kind),
+        contact_nodes=contact_nodes,
         bar_nodes=np.array(bars, dtype=np.int64),
         bar_disk=np.array(bar_disk, dtype=np.int64),
         disk_nodes=disk_nodes,
         bar_slots=np.array(slots, dtype=np.int64),
-        fixed=fixed,
-        top_chord=chord,
+        platen_nodes=np.concatenate([bottom_chord, top_chord]),
+        top_chord=top_chord,
         contacts=contacts,
     )
