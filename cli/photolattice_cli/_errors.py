@@ -1,10 +1,10 @@
-"""Turn the library's input errors into one-line messages and exit code 2."""
+"""Turn the library's errors into one-line messages: exit code 2 for bad input, 1 for numerics."""
 
 import functools
 
 import click
 
-from photolattice import InputError
+from photolattice import InputError, NumericalError
 
 
 class UsageFailure(click.ClickException):
@@ -13,8 +13,14 @@ class UsageFailure(click.ClickException):
     exit_code = 2
 
 
+class ComputationFailure(click.ClickException):
+    """A numerical step that failed (singular lattice, iterations that did not settle): exit code 1."""
+
+    exit_code = 1
+
+
 def user_errors(func):
-    """Decorator: re-raise :class:`photolattice.InputError` as a click error with exit code 2."""
+    """Decorator: :class:`photolattice.InputError` -> exit 2, :class:`NumericalError` -> exit 1."""
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
@@ -22,5 +28,7 @@ def user_errors(func):
             return func(*args, **kwargs)
         except InputError as exc:
             raise UsageFailure(str(exc)) from None
+        except NumericalError as exc:
+            raise ComputationFailure(str(exc)) from None
 
     return wrapper

@@ -115,8 +115,8 @@ def rim_displacements(offsets, forces, *, radius, youngs_modulus, poisson_ratio,
     The superposition of eqs. 3.15-3.18, done exactly: one Flamant field per force
     plus the isotropic term of the Michell solution (see :mod:`.michell`),
     evaluated at every contact point of the same disk. A point's own force is
-    evaluated at ``core_radius`` (:func:`hertz_core_radius`), the other forces at
-    their true distances. Vectorised over disks.
+    evaluated at ``core_radius`` (:func:`hertz_core_radius`) inside the rim along
+    the normal, the other forces at their true distances. Vectorised over disks.
 
     Parameters
     ----------
@@ -154,22 +154,21 @@ def rim_displacements(offsets, forces, *, radius, youngs_modulus, poisson_ratio,
     dx = offsets[:, :, None, 0] - offsets[:, None, :, 0]
     dy = offsets[:, :, None, 1] - offsets[:, None, :, 1]
     same = np.eye(offsets.shape[1], dtype=bool)[None]
-    # The self term keeps only its log part (-2 ln(rho0) F / (pi E t)), put in below;
-    # here a harmless unit offset along the normal stands in for the zero distance.
-    dx = np.where(same, -normals[:, None, :, 0], dx)
-    dy = np.where(same, -normals[:, None, :, 1], dy)
+    # A point's own force is evaluated at core_radius from it along the inward normal: the
+    # same gauge (branch of theta, rigid terms) as at every other point, so the chord changes
+    # do not depend on it (a log-only self term would break mirror symmetry by a
+    # tangential-force translation).
+    core = np.broadcast_to(core, offsets.shape[:2])
+    dx = np.where(same, (inward[..., 0] * core)[:, None, :], dx)
+    dy = np.where(same, (inward[..., 1] * core)[:, None, :], dy)
     mx = inward[:, None, :, 0]
     my = inward[:, None, :, 1]
     (unx, uny), (utx, uty) = _flamant_unit_fields(
         dx, dy, mx, my, modulus[:, None, None], nu[:, None, None], thickness)
     fn = f_normal[:, None, :]
     ft = f_tangent[:, None, :]
-    ux = np.where(same, 0.0, unx * fn + utx * ft).sum(axis=2)
-    uy = np.where(same, 0.0, uny * fn + uty * ft).sum(axis=2)
-    k = 1.0 / (np.pi * modulus[:, None] * thickness)
-    self_scale = -2.0 * k * np.log(core)                               # (D, K)
-    ux += self_scale * forces[..., 0]
-    uy += self_scale * forces[..., 1]
+    ux = (unx * fn + utx * ft).sum(axis=2)
+    uy = (uny * fn + uty * ft).sum(axis=2)
     # Isotropic Michell term: sigma0 = sum(N) / (2 pi R t), strain sigma0 (1 - nu) / E.
     sigma0 = f_normal.sum(axis=1) / (2.0 * np.pi * radius * thickness)
     strain = sigma0 * (1.0 - nu) / modulus

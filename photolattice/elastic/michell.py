@@ -143,7 +143,8 @@ def project_to_equilibrium(center, contact_points, forces):
     """The balanced force set nearest (least squares) to the given one.
 
     Minimises ``sum |F_k - F_k0|^2`` subject to zero resultant force and zero
-    torque about ``center``: a linear projection ``f - A^T (A A^T)^+ A f``.
+    torque about ``center``: a linear projection ``f - A^T (A A^T)^+ A f``, computed
+    with an orthonormal basis of the rows of A.
 
     Returns
     -------
@@ -161,8 +162,11 @@ def project_to_equilibrium(center, contact_points, forces):
     constraints[2, 0::2] = -arm[:, 1]
     constraints[2, 1::2] = arm[:, 0]
     f = forces.reshape(-1)
-    correction = constraints.T @ (np.linalg.pinv(constraints @ constraints.T) @ (constraints @ f))
-    return (f - correction).reshape(-1, 2)
+    # Orthonormal basis of the constraints' row space (SVD): projecting with it keeps full
+    # precision where A A^T is ill-conditioned (two nearly coincident or opposite points).
+    _, singular, vt = np.linalg.svd(constraints, full_matrices=False)
+    basis = vt[singular > 1e-12 * singular.max()]
+    return (f - basis.T @ (basis @ f)).reshape(-1, 2)
 
 
 def disk_stress(x, y, *, center, radius, thickness, contact_points, forces, rtol=BALANCE_RTOL):

@@ -41,9 +41,12 @@ OPEN_RTOL = 1e-3
 #: Weak-bar area relative to the largest disk-bar area (Part I 3.1.6, 3.3.2).
 AWBAR_RATIO = 1e-8
 #: A bar that eq. 3.19 thins below this fraction of the largest area becomes weak (AWBAR).
-THIN_RATIO = 1e-6
+THIN_RATIO = 1e-3
+#: Bar forces and chord shortenings below this fraction of the largest are round-off.
+NOISE_RTOL = 1e-9
 #: Steps of Anderson mixing kept for the eq. 3.19 iteration.
 ANDERSON_DEPTH = 5
+FRICTION_ANDERSON = 5
 OVER = 1.9
 #: Platen-bar area relative to the largest disk-bar area (Part I 3.3.2).
 PLATEN_RATIO = 1e6
@@ -194,8 +197,20 @@ def _disk_bar_areas(state_parts, lattice, packing, material, length, direction, 
     f = bar_forces[disk_bar]
     with np.errstate(divide="ignore", invalid="ignore"):
         area = f * length[disk_bar] / (e * shortening)
-    usable = (f > 0) & (shortening > 0) & np.isfinite(area)
-    return disk_bar, area, usable
+    # A force or shortening at round-off level gives an area that is noise (and would break
+    # the symmetry of a symmetric packing): such a bar is not needed, and gets area 0 (thin).
+    noise = NOISE_RTOL * float(np.max(np.abs(f)))
+    usable = (f > noise) & (shortening > NOISE_RTOL * float(np.max(np.abs(shortening))))
+    # A disk that carries nothing (a stress-free zone, Part I 3.3.2; the model has no weight)
+    # has no forces to match: its bars keep their areas (returned as NaN) instead of all
+    # thinning into weak bars, which would leave the disk held by nothing.
+    owner = lattice.bar_disk[disk_bar]
+    disk_force = np.zeros(n_disks)
+    np.maximum.at(disk_force, owner, np.abs(f))
+    idle = disk_force[owner] <= noise
+    area = np.where(usable, area, 0.0)
+    area[idle] = np.nan
+    return disk_bar, area, usable & ~idle
 
 
 def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_GAP_RTOL,
@@ -281,7 +296,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         areas[platen] = PLATEN_RATIO * strong_max
         return areas
 
-    counts = {"area_iterations": 0, "tension_passes": 0, "friction_passes": 0,
+    counts = {"area_iterations": 0, "tension_passes": 0, "friction_passes": 0, "friction_debonds": 0,
               "friction_solves": 0, "factorisations": 0}
     residuals = []
     timings = {"factorise_s": 0.0, "solve_s": 0.0, "areas_s": 0.0}
@@ -321,9 +336,10 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         """
         nonlocal weak
         solver = factorise()
-        # Cold start: initial forces left from other areas are not a consistent starting point.
+        # Cold start: initial forces left by other areas are not a consistent starting point
+        # (warm starts were tried: the friction path then differs and the areas do not settle).
         prestress = np.zeros(lattice.n_bars)
-        transfer = transfer_for = None
+        transfer = transfer_for = mixing = mixing_rows = None
         for _ in range(max_friction_iterations):
             u, bar_forces, slot_forces, normal, shear = state_of(solver, prestress)
             scale = float(np.max(np.abs(bar_forces[disk_bar])))
@@ -344,11 +360,31 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
             if not over.any():
                 return prestress, (u, bar_forces, slot_forces, normal, shear)
             counts["friction_passes"] += 1
+            if counts["friction_passes"] % 25 == 0:
+                # A contact side held by a single strong bar can only push along that bar: if
+                # the bar leans further from the normal than friction allows, no redistribution
+                # helps; the contact lets go (debonds, 3.1.8): its bars on that side go weak.
+                stuck = _single_bar_sides(lattice, weak, slot_of, np.flatnonzero(over))
+                if stuck.any():
+                    weak |= stuck
+                    prestress[stuck] = 0.0
+                    counts["friction_debonds"] += 1
+                    solver = factorise()
+                    continue
             rows = np.flatnonzero(over)
             if transfer is None or transfer_for is not solver:
                 transfer, transfer_for = _ShearTransfer(lattice, solver.stiffness * ~weak, direction,
                                                         slot_normal, slot_of), solver
-            prestress = prestress + transfer.initial_forces(rows, np.sign(shear[rows]) * excess[rows])
+                mixing, mixing_rows = _Anderson(FRICTION_ANDERSON), None
+            step = prestress + transfer.initial_forces(rows, np.sign(shear[rows]) * excess[rows])
+            if FRICTION_ANDERSON and mixing_rows is not None and np.array_equal(rows, mixing_rows):
+                # Same sliding set as last pass: the passes are a fixed-point iteration on the
+                # initial forces; Anderson mixing reaches its limit in far fewer solves.
+                prestress = mixing.step(prestress, step)
+            else:
+                mixing, mixing_rows = _Anderson(FRICTION_ANDERSON), rows
+                mixing.step(prestress, step)
+                prestress = step
         raise NumericalError(
             f"the friction redistribution (Part I 3.1.7) left contacts above mu after "
             f"{max_friction_iterations} passes; raise max_friction_iterations"
@@ -372,8 +408,8 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         strong = ~weak[rows]
         reference = float(np.max(disk_area[strong]))
         target = disk_area.copy()
-        take = strong & usable
-        target[take] = new_area[take]
+        update = strong & np.isfinite(new_area)
+        target[update] = new_area[update]
         # Convergence: the seed's (the largest area settles, 3.1.6) and the contact forces'.
         largest_change = abs(float(np.max(target[strong])) - reference) / reference
         contact_force = np.column_stack([normal, shear])
@@ -440,6 +476,20 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
 
 
 
+def _single_bar_sides(lattice, weak, slot_of, rows):
+    """Bars (mask) at the contact sides in ``rows`` that are held by at most one strong bar."""
+    n_slots = lattice.disk_nodes.size
+    strong = ~weak & (lattice.bar_disk >= 0)
+    slots = lattice.bar_slots
+    count = (np.bincount(slots[strong, 0], minlength=n_slots)
+             + np.bincount(slots[strong, 1], minlength=n_slots))
+    sides = slot_of[rows].ravel()
+    sides = sides[sides >= 0]
+    lonely = np.zeros(n_slots, dtype=bool)
+    lonely[sides[count[sides] <= 1]] = True
+    return strong & (lonely[np.maximum(slots[:, 0], 0)] | lonely[np.maximum(slots[:, 1], 0)])
+
+
 class _Anderson:
     """Anderson mixing for a fixed point x = G(x) (type II, least squares over the last steps)."""
 
@@ -486,9 +536,12 @@ class _ShearTransfer:
         kee = k[:, None, None] * e[:, :, None] * e[:, None, :]
         np.add.at(local, s0, kee)
         np.add.at(local, s1, kee)
-        # pinv with a cut-off: a node with one stiff bar (the others thin) takes only the part
-        # of the change along it, not a huge push into the thin bars.
-        self.inverse = np.linalg.pinv(local, rcond=1e-3)
+        # Pseudo-inverse with a cut-off: a node with one stiff bar (the others thin) takes only
+        # the part of the change along it, not a huge push into the thin bars.
+        values, vectors = np.linalg.eigh(local)
+        keep = values > 1e-3 * values[:, 1:2]
+        inv_values = np.where(keep, 1.0 / np.where(keep, values, 1.0), 0.0)
+        self.inverse = np.einsum("nij,nj,nkj->nik", vectors, inv_values, vectors)
         # A bar pushes its disk with F e at the back node and -F e at the fore node
         # (_slot_forces), so F_b = k_b e_b . w(back) - k_b e_b . w(fore) changes the sum over a
         # node's bars by exactly (sum k e e^T) w.

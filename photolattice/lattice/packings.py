@@ -8,8 +8,9 @@ PHYSICS.md section 5 gives the seed's geometry (Part I Fig. 3.12).
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.spatial import cKDTree
 
-from .._shared.errors import InputError
+from .._shared.errors import InputError, NumericalError
 from .._shared.validation import as_float_array, positive_number
 
 #: The seed's disk diameter (Part I 4.1).
@@ -158,6 +159,13 @@ def deposited_packing(n_disks, *, width_m=None, radius_m=SEED_DIAMETER_M / 2, si
     for r in radii:
         placed.drop(float(r), rng.uniform(r, width - r))
     x, y, r = placed.arrays()
+    centres = np.column_stack([x, y])
+    pairs = cKDTree(centres).query_pairs(2 * r_large, output_type="ndarray")
+    if len(pairs):
+        overlap = r[pairs[:, 0]] + r[pairs[:, 1]] - np.hypot(*(centres[pairs[:, 0]] - centres[pairs[:, 1]]).T)
+        if overlap.max() > 1e-9 * r_small:
+            raise NumericalError(f"deposition placed overlapping disks (by {overlap.max():.3g} m); "
+                                 "report this with the seed used")
     top = float(np.max(y + r))
     return Packing(x, y, r, (0.0, width, 0.0, top),
                    f"deposited bidisperse packing of {n_disks} disks (size ratio {size_ratio:g})")
@@ -252,7 +260,15 @@ class _Deposit:
                 for ang in (base + half, base - half):
                     travel = (a0 - ang) * side          # clockwise for side > 0
                     travel = np.mod(travel, 2 * np.pi)
-                    if 1e-12 < travel <= travel_max:
+                    if travel > 2 * np.pi - 1e-9:
+                        travel = 0.0                    # touching k already
+                    if travel <= 1e-9:
+                        # Touching k at the start: a stop only if rolling on would move into k.
+                        step = a0 - side * 1e-6
+                        gap = np.hypot(dist * np.cos(step) - cxk, dist * np.sin(step) - cyk) - crk
+                        if gap < 0:
+                            stops.append((0.0, "disk", int(k)))
+                    elif travel <= travel_max:
                         stops.append((travel, "disk", int(k)))
         # Side walls and floor along the arc x = xj + dist cos(a), y = yj + dist sin(a).
         for wall_x in (r, self.width - r):

@@ -31,6 +31,7 @@ from .contacts import WALL_CODES
 #: Largest acceptable relative residual of a solve: 1e-6 is the equilibrium target of the
 #: contact forces; a singular matrix gives residuals of order one.
 RESIDUAL_RTOL = 1e-6
+PIVOT = 0.0
 
 
 class SingularLatticeError(NumericalError):
@@ -128,17 +129,22 @@ class TrussSolver:
         n_dof = 2 * lattice.n_nodes
         i, j = lattice.bar_nodes[:, 0], lattice.bar_nodes[:, 1]
         c, s = self.direction[:, 0], self.direction[:, 1]
-        # g: elongation = g . (u_i, v_i, u_j, v_j)
-        self.g_dofs = np.column_stack([2 * i, 2 * i + 1, 2 * j, 2 * j + 1])
-        self.g_vals = np.column_stack([-c, -s, c, s])
-        rows = np.repeat(self.g_dofs, 4, axis=1).ravel()
-        cols = np.tile(self.g_dofs, (1, 4)).ravel()
-        vals = (self.stiffness[:, None, None] * self.g_vals[:, :, None] * self.g_vals[:, None, :]).ravel()
-        self.K = sparse.csr_matrix((vals, (rows, cols)), shape=(n_dof, n_dof))
+        # G: elongation = G u, one row g = (-c, -s, c, s) per bar (eq. 3.7 is k g g^T).
+        self.G = sparse.csr_matrix(
+            (np.column_stack([-c, -s, c, s]).ravel(),
+             (np.repeat(np.arange(lattice.n_bars), 4),
+              np.column_stack([2 * i, 2 * i + 1, 2 * j, 2 * j + 1]).ravel())),
+            shape=(lattice.n_bars, n_dof))
         self.T = bond_map(lattice) if bonds is None else bonds
-        self.K_red = (self.T.T @ self.K @ self.T).tocsc()
+        self.T_t = self.T.T.tocsr()
+        # Reduced elongation map G T: K_red = (G T)^T diag(k) (G T) = T^T K T (eq. 3.2).
+        self.G_red = (self.G @ self.T).tocsr()
+        self.G_red_t = self.G_red.T.tocsr()
+        self.K_red = (self.G_red_t @ sparse.diags(self.stiffness) @ self.G_red).tocsc()
         try:
-            self.lu = splinalg.splu(self.K_red, permc_spec="MMD_AT_PLUS_A")
+            # K_red is symmetric positive definite: symmetric ordering, no pivoting search.
+            self.lu = splinalg.splu(self.K_red, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=PIVOT,
+                                    options={"SymmetricMode": True})
         except RuntimeError as exc:   # "Factor is exactly singular"
             raise SingularLatticeError(
                 f"the lattice stiffness matrix is singular ({exc}); some disks are not held by "
@@ -151,11 +157,14 @@ class TrussSolver:
     def n_unknowns(self):
         return self.K_red.shape[0]
 
+    @property
+    def K(self):
+        """The full stiffness matrix (2M x 2M), eq. 3.2 (built on request)."""
+        return (self.G.T @ sparse.diags(self.stiffness) @ self.G).tocsr()
+
     def initial_force_load(self, initial_forces):
-        """Nodal loads of initial (compression-positive) bar forces, eqs. 3.10-3.11."""
-        load = np.zeros(2 * self.lattice.n_nodes)
-        np.add.at(load, self.g_dofs.ravel(), (self.g_vals * initial_forces[:, None]).ravel())
-        return load
+        """Nodal loads of initial (compression-positive) bar forces, eqs. 3.10-3.11: ``G^T F0``."""
+        return self.G.T @ initial_forces
 
     def solve(self, nodal_loads, *, initial_forces=None, offsets=None):
         """Displacements and compression-positive bar forces.
@@ -175,13 +184,13 @@ class TrussSolver:
         bar_forces : (B,) ndarray
             ``-k (g . u) + F0``: compression positive.
         """
-        load = np.array(nodal_loads, dtype=np.float64)
         f0 = np.zeros(self.lattice.n_bars) if initial_forces is None else initial_forces
-        load += self.initial_force_load(f0)
-        u0 = np.zeros_like(load) if offsets is None else np.asarray(offsets, dtype=np.float64)
+        # T^T (R + G^T F0 - K u0), with K u0 = G^T k (G u0).
+        bar_load = f0.copy()
         if offsets is not None:
-            load -= self.K @ u0
-        rhs = self.T.T @ load
+            u0 = np.asarray(offsets, dtype=np.float64)
+            bar_load -= self.stiffness * (self.G @ u0)
+        rhs = self.T_t @ np.asarray(nodal_loads, dtype=np.float64) + self.G_red_t @ bar_load
         q = self.lu.solve(rhs)
         residual = self.K_red @ q - rhs
         # One step of iterative refinement: the areas span 14 decades, and it costs one
@@ -201,6 +210,7 @@ class TrussSolver:
                 disks,
             )
         self.last_residual = rel
-        u = self.T @ q + u0
-        elongation = (self.g_vals * u[self.g_dofs]).sum(axis=1)
-        return u, -self.stiffness * elongation + f0
+        u = self.T @ q
+        if offsets is not None:
+            u = u + u0
+        return u, -self.stiffness * (self.G @ u) + f0

@@ -77,21 +77,35 @@ def test_diametral_pair_gives_the_hertz_shortening_and_the_exact_expansion(angle
     assert expansion == pytest.approx(diametral_expansion(P, E, NU, T), rel=1e-6)
 
 
-def test_rim_displacements_equal_the_field_at_the_other_contact_points():
+def test_rim_displacements_equal_the_field_with_the_own_force_at_the_core_distance():
     points, forces = _balanced_set(3, 5)
-    core = np.full((1, 5), 1e-6)
+    rho = 1e-6 * R
+    core = np.full((1, 5), rho)
     u = rim_displacements(points[None], forces[None], radius=R, youngs_modulus=E, poisson_ratio=NU,
                           thickness=T, core_radius=core)[0]
-    # Point 0 from the field just inside the rim, minus its own (log) term.
-    inside = points[0] * (1 - 1e-10)
-    ux, uy = disk_displacement(inside[0], inside[1], center=(0, 0), contact_points=points[1:],
-                               forces=forces[1:], radius=R, youngs_modulus=E, poisson_ratio=NU, thickness=T)
-    # The field of points[1:] alone is unbalanced, but linear: add the isotropic share of force 0.
-    n0 = points[0] / R
-    share = (-(forces[0] @ n0)) / (2 * np.pi * R * T) * (1 - NU) / E * points[0]
-    own = -2 / (np.pi * E * T) * np.log(1e-6) * forces[0]
-    np.testing.assert_allclose(u[0], np.array([ux, uy]) + share + own, rtol=1e-6,
-                               atol=1e-9 * np.abs(u).max())
+    kw = dict(radius=R, youngs_modulus=E, poisson_ratio=NU, thickness=T)
+    # Point 0: the other forces' field just inside the rim, plus force 0's own field at rho
+    # inside along the normal (the field is linear in the forces; each part balances its
+    # isotropic share through the Michell term, so the parts add up).
+    inside = points[0] * (1 - 1e-12)
+    ux1, uy1 = disk_displacement(inside[0], inside[1], center=(0, 0), contact_points=points[1:],
+                                 forces=forces[1:], **kw)
+    own_at = points[0] * (1 - rho / R)
+    ux0, uy0 = disk_displacement(own_at[0], own_at[1], center=(0, 0), contact_points=points[:1],
+                                 forces=forces[:1], **kw)
+    np.testing.assert_allclose(u[0], [ux1 + ux0, uy1 + uy0], rtol=1e-6, atol=1e-6 * np.abs(u).max())
+
+
+def test_chord_changes_are_mirror_symmetric():
+    points, forces = _balanced_set(5, 5)
+    mirror = np.diag([-1.0, 1.0])
+    core = np.full((1, 5), 1e-5)
+    kw = dict(radius=R, youngs_modulus=E, poisson_ratio=NU, thickness=T, core_radius=core)
+    u = rim_displacements(points[None], forces[None], **kw)[0]
+    um = rim_displacements((points @ mirror)[None], (forces @ mirror)[None], **kw)[0]
+    chords = lambda p, u: np.array([(u[j] - u[i]) @ (p[j] - p[i]) / np.linalg.norm(p[j] - p[i])
+                                    for i in range(5) for j in range(i + 1, 5)])
+    np.testing.assert_allclose(chords(points @ mirror, um), chords(points, u), rtol=1e-9)
 
 
 def test_rigid_motions_do_not_matter_and_results_are_linear_in_force():

@@ -1,0 +1,94 @@
+"""``photolattice simulate``: files, tables, pictures and bad input."""
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from photolattice import io as plio
+from photolattice._shared.tables import LATTICE_CONTACT_COLUMNS
+from photolattice_cli import main
+
+
+@pytest.fixture
+def runner():
+    return CliRunner()
+
+
+def test_simulate_loose_writes_tables_pictures_and_summary(runner, tmp_path):
+    out = tmp_path / "loose"
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--out", str(out), "-q"])
+    assert result.exit_code == 0, result.output
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["bars.csv", "contacts.csv", "disks.csv", "force_vectors.png", "normal_forces.png",
+                     "shear_ratios.png", "summary.json"]
+    contacts = plio.read_table(out / "contacts.csv")
+    assert tuple(contacts)[: len(LATTICE_CONTACT_COLUMNS)] == LATTICE_CONTACT_COLUMNS
+    bottom = np.asarray(contacts["other"]).astype(str) == "bottom"
+    assert np.sum(contacts["normal_N"][bottom]) == pytest.approx(268.0, rel=1e-6)
+    summary = json.loads((out / "summary.json").read_text())
+    results = summary["results"]
+    assert results["max_contact_force_N"] == pytest.approx(22.386, rel=0.05)
+    assert results["bottom_over_applied"] == pytest.approx(1.0, abs=1e-6)
+    for key in ("constraint_ratio", "area_iterations", "friction_passes", "max_relative_residual"):
+        assert key in results
+    assert summary["parameters"]["vertical_load_N"] == 268.0
+    bars = plio.read_table(out / "bars.csv")
+    assert len(bars["bar"]) == results["bars"]
+
+
+def test_simulate_reads_a_disks_table_in_pixels_with_a_scale(runner, tmp_path):
+    # A 3 x 2 square array in image coordinates (y down), 40 px radius.
+    x, y = np.meshgrid(40.0 + 80.0 * np.arange(3), 40.0 + 80.0 * np.arange(2))
+    table = {"disk": np.arange(6), "x_px": x.ravel(), "y_px": y.ravel(), "r_px": np.full(6, 40.0)}
+    path = tmp_path / "disks.csv"
+    plio.write_table(path, table)
+    out = tmp_path / "sim"
+    result = runner.invoke(main, ["simulate", "--packing", str(path), "--disk-diameter", "0.01",
+                                  "--vertical-load", "30", "--no-plots", "--out", str(out), "-q"])
+    assert result.exit_code == 0, result.output
+    contacts = plio.read_table(out / "contacts.csv")
+    bottom = np.asarray(contacts["other"]).astype(str) == "bottom"
+    assert np.sum(contacts["normal_N"][bottom]) == pytest.approx(30.0, rel=1e-6)
+    disks = plio.read_table(out / "disks.csv")
+    assert disks["r_m"] == pytest.approx(np.full(6, 0.005))
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--vertical-load", "0"], "--vertical-load"),
+    (["--vertical-load", "-3"], "--vertical-load"),
+    (["--material", "unobtainium"], "unobtainium"),
+    (["--packing", "nowhere.csv"], "--packing"),
+])
+def test_simulate_bad_input_exits_2_and_writes_nothing(runner, tmp_path, args, message):
+    out = tmp_path / "never"
+    result = runner.invoke(main, ["simulate", *args, "--out", str(out), "-q"])
+    assert result.exit_code == 2, result.output
+    assert message in result.output
+    assert not out.exists()
+
+
+def test_simulate_disks_table_without_scale_names_the_options(runner, tmp_path):
+    path = tmp_path / "disks.csv"
+    plio.write_table(path, {"x_px": np.array([10.0]), "y_px": np.array([10.0]), "r_px": np.array([10.0])})
+    result = runner.invoke(main, ["simulate", "--packing", str(path), "--out", str(tmp_path / "o"), "-q"])
+    assert result.exit_code == 2
+    assert "--px-per-m or --disk-diameter" in result.output
+    assert not (tmp_path / "o").exists()
+
+
+def test_simulate_floating_disk_is_named_or_dropped(runner, tmp_path):
+    # Two stacked pairs between floor and platen, and a disk on the floor alone between them.
+    table = {"x_m": np.array([1.0, 1.0, 3.0, 5.0, 5.0]) * 0.01, "y_m": np.array([1.0, 2.0, 1.0, 1.0, 2.0]) * 0.01,
+             "r_m": np.full(5, 0.005)}
+    path = tmp_path / "disks.csv"
+    plio.write_table(path, table)
+    out = tmp_path / "o"
+    result = runner.invoke(main, ["simulate", "--packing", str(path), "--no-plots", "--out", str(out), "-q"])
+    assert result.exit_code == 2 and "not held by any load path" in result.output
+    assert not out.exists()
+    result = runner.invoke(main, ["simulate", "--packing", str(path), "--drop-floating", "--no-plots",
+                                  "--out", str(out), "-q"])
+    assert result.exit_code == 0, result.output
+    assert json.loads((out / "summary.json").read_text())["results"]["dropped_floating_disks"] == [2]

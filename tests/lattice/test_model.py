@@ -1,0 +1,219 @@
+"""The lattice type model under the vertical load: closed forms, balance, symmetry, seed figures."""
+
+import warnings
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from photolattice import InputError
+from photolattice._shared.tables import LATTICE_CONTACT_COLUMNS
+from photolattice.elastic import diametral_expansion, diametral_shortening, hertz_half_width
+from photolattice.lattice import (
+    DiskMaterial,
+    Packing,
+    TrussSolver,
+    constraint_ratio,
+    contact_states,
+    dense_packing,
+    deposited_packing,
+    lattice_contact_table,
+    loose_packing,
+    solve_vertical_load,
+    wall_force_sums,
+)
+
+E, NU, T, D = 50e9, 0.2, 2.54e-3, 2.54e-3
+QUARTZ = DiskMaterial(E, NU, 0.5, T, "quartz")
+LOAD = 268.0
+
+
+@pytest.fixture(scope="module")
+def loose():
+    return solve_vertical_load(loose_packing(), QUARTZ, LOAD)
+
+
+@pytest.fixture(scope="module")
+def dense():
+    return solve_vertical_load(dense_packing(), QUARTZ, LOAD)
+
+
+@pytest.fixture(scope="module")
+def vacancies():
+    # The dense packing with three disks taken out: no symmetry left to hide behind.
+    packing = dense_packing()
+    keep = np.ones(len(packing), dtype=bool)
+    keep[[15, 40, 77]] = False
+    return solve_vertical_load(packing.subset(keep), QUARTZ, LOAD)
+
+
+def _one_disk(width):
+    r = D / 2
+    return Packing(np.array([width / 2]), np.array([r]), np.array([r]), (0.0, width, 0.0, D), "one disk")
+
+
+def test_free_disk_between_floor_and_platen_shortens_as_the_hertz_closed_form():
+    # Fig. 3.2: a disk under a diametral load, no lateral support (two bondless nodes).
+    P = 40.0
+    state = solve_vertical_load(_one_disk(3 * D), QUARTZ, P)
+    walls = wall_force_sums(state)
+    assert walls["bottom"] == pytest.approx(P, rel=1e-9)
+    assert walls["top"] == pytest.approx(P, rel=1e-9)
+    lat = state.lattice
+    top = lat.contact_nodes[lat.contacts.other == -3, 0][0]
+    shortening = -state.u[2 * top + 1]          # the bottom node is hinged
+    a = hertz_half_width(P, T, (D / 2, np.inf), (E, E), (NU, NU))
+    # The platen truss itself is 1e6 times stiffer: its own shortening is far below 1e-5.
+    assert shortening == pytest.approx(diametral_shortening(P, D / 2, E, NU, T, a), rel=1e-5)
+
+
+def test_laterally_restrained_disk_finds_the_elastic_lateral_reaction():
+    # Part I Fig. 3.7: the lateral reaction R makes the horizontal diameter keep its length:
+    # shortening under R (Hertz at the walls) = expansion under P.
+    P = 100.0
+    state = solve_vertical_load(_one_disk(D), QUARTZ, P)
+
+    def mismatch(q):
+        a = hertz_half_width(q, T, (D / 2, np.inf), (E, E), (NU, NU))
+        return diametral_shortening(q, D / 2, E, NU, T, a) - diametral_expansion(P, E, NU, T)
+
+    lateral = brentq(mismatch, 1e-3, P, xtol=1e-12)
+    walls = wall_force_sums(state)
+    assert walls["left"] == pytest.approx(lateral, rel=1e-5)
+    assert walls["right"] == pytest.approx(lateral, rel=1e-5)
+    assert state.report["areas_converged"]
+
+
+@pytest.mark.parametrize("case", ["loose", "dense", "vacancies"])
+def test_bottom_wall_carries_the_applied_load(case, request):
+    state = request.getfixturevalue(case)
+    assert wall_force_sums(state)["bottom"] == pytest.approx(state.vertical_load_N, rel=1e-6)
+
+
+@pytest.mark.parametrize("case", ["loose", "dense", "vacancies"])
+def test_every_disk_is_in_force_and_torque_balance(case, request):
+    state = request.getfixturevalue(case)
+    table = lattice_contact_table(state)
+    p = state.packing
+    index = {d: i for i, d in enumerate(p.disk_id)}
+    rows = np.array([index[d] for d in table["disk"]])
+    fx = np.bincount(rows, table["fx_N"], minlength=len(p))
+    fy = np.bincount(rows, table["fy_N"], minlength=len(p))
+    arm_x = table["x_m"] - p.x_m[rows]
+    arm_y = table["y_m"] - p.y_m[rows]
+    torque = np.bincount(rows, arm_x * table["fy_N"] - arm_y * table["fx_N"], minlength=len(p))
+    load = state.vertical_load_N
+    assert np.max(np.hypot(fx, fy)) < 1e-6 * load
+    assert np.max(np.abs(torque)) < 1e-6 * load * p.r_m.max()
+
+
+@pytest.mark.parametrize("case", ["loose", "dense", "vacancies"])
+def test_newtons_third_law_at_every_disk_pair(case, request):
+    state = request.getfixturevalue(case)
+    pair = state.lattice.contacts.other >= 0
+    load = state.vertical_load_N
+    np.testing.assert_allclose(state.normal_N[pair, 1], state.normal_N[pair, 0], atol=1e-6 * load)
+    # With t = (-n_y, n_x) on each side, the two sides' shear components are equal.
+    np.testing.assert_allclose(state.shear_N[pair, 1], state.shear_N[pair, 0], atol=1e-6 * load)
+
+
+@pytest.mark.parametrize("case", ["loose", "dense", "vacancies"])
+def test_no_loaded_contact_exceeds_the_friction_limit_and_no_bar_pulls(case, request):
+    state = request.getfixturevalue(case)
+    normal, shear = state.normal_N[:, 0], state.shear_N[:, 0]
+    loaded = contact_states(state) != "debonded"
+    assert np.all(np.abs(shear[loaded]) <= 0.5 * normal[loaded] * (1 + 1e-4))
+    disk_bar = state.lattice.bar_disk >= 0
+    strong = disk_bar & ~state.weak
+    assert np.min(state.bar_forces[strong]) >= -1e-9 * np.max(np.abs(state.bar_forces))
+
+
+@pytest.mark.parametrize("case", ["loose", "dense"])
+def test_symmetric_packings_give_mirror_symmetric_forces(case, request):
+    state = request.getfixturevalue(case)
+    c = state.lattice.contacts
+    width = state.packing.box[1]
+    mirror = np.column_stack([width - c.point[:, 0], c.point[:, 1]])
+    key = {tuple(np.round(p / D, 6)): k for k, p in enumerate(c.point)}
+    image = np.array([key[tuple(np.round(p / D, 6))] for p in mirror])
+    scale = np.max(np.abs(state.normal_N[:, 0]))
+    normal, shear = state.normal_N[:, 0], state.shear_N[:, 0]
+    # Mirroring keeps N and flips the sign of S (t = (-n_y, n_x) turns the other way).
+    assert np.max(np.abs(normal[image] - normal)) < 1e-6 * scale
+    assert np.max(np.abs(shear[image] + shear)) < 1e-6 * scale
+
+
+def test_loose_packing_maximum_force_is_within_5_percent_of_the_seed(loose):
+    # Part I Fig. 4.9a: 22.386 N. The columns carry 268/12 = 22.33 N each.
+    magnitude = np.hypot(loose.normal_N[:, 0], loose.shear_N[:, 0])
+    assert magnitude.max() == pytest.approx(22.386, rel=0.05)
+
+
+def test_dense_packing_maximum_force_is_within_5_percent_of_the_seed(dense):
+    # Part I Fig. 4.14a: 24.038 N.
+    magnitude = np.hypot(dense.normal_N[:, 0], dense.shear_N[:, 0])
+    assert magnitude.max() == pytest.approx(24.038, rel=0.05)
+    assert np.sum(contact_states(dense) == "sliding") > 0
+
+
+@pytest.mark.xfail(strict=True, reason="CR comes out 1.79 against the seed's 1.7 (+5.2 %): fewer "
+                   "contacts slide than the seed's '(n - 2) in most disks'")
+def test_dense_packing_constraint_ratio_is_within_5_percent_of_the_seed(dense):
+    # Part I 4.8.2: CR = 1.7 under the vertical load.
+    assert constraint_ratio(dense) == pytest.approx(1.7, rel=0.05)
+
+
+@pytest.mark.xfail(strict=True, reason="deposited packings (platen on one disk, many two-contact "
+                   "disks) leave nodes on one strong bar: the lattice becomes near-singular")
+def test_deposited_packing_solves():
+    solve_vertical_load(deposited_packing(120, rng=3), QUARTZ, 50.0)
+
+
+def test_contact_table_has_the_lattice_columns_and_one_row_per_disk_side(dense):
+    table = lattice_contact_table(dense)
+    assert tuple(table)[: len(LATTICE_CONTACT_COLUMNS)] == LATTICE_CONTACT_COLUMNS
+    c = dense.lattice.contacts
+    assert len(table["disk"]) == len(c) + int(np.sum(c.other >= 0))
+    assert set(table["state"]) <= {"bonded", "sliding", "debonded"}
+    assert set(table["other"]) >= {"top", "bottom", "left", "right"}
+    assert np.all(table["step"] == 0) and np.all(table["shear_strain"] == 0)
+
+
+def test_stiffness_is_the_sum_of_eq_3_7_element_matrices_and_positive_definite(loose):
+    solver = TrussSolver(loose.lattice, loose.areas, E)
+    length, direction = loose.lattice.bar_geometry()
+    n = 2 * loose.lattice.n_nodes
+    expected = np.zeros((n, n))
+    for b in range(loose.lattice.n_bars):
+        c, s = direction[b]
+        k = loose.areas[b] * E / length[b] * np.array(
+            [[c * c, c * s, -c * c, -c * s], [c * s, s * s, -c * s, -s * s],
+             [-c * c, -c * s, c * c, c * s], [-c * s, -s * s, c * s, s * s]])
+        i, j = loose.lattice.bar_nodes[b]
+        dofs = [2 * i, 2 * i + 1, 2 * j, 2 * j + 1]
+        expected[np.ix_(dofs, dofs)] += k
+    np.testing.assert_allclose(solver.K.toarray(), expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+    reduced = solver.K_red.toarray()
+    np.testing.assert_allclose(reduced, reduced.T, rtol=0, atol=1e-12 * np.abs(reduced).max())
+    np.linalg.cholesky(reduced)
+
+
+@pytest.mark.parametrize("load", [0.0, -5.0, float("nan")])
+def test_zero_negative_or_nan_load_is_refused(load):
+    with pytest.raises(InputError, match="vertical_load_N"):
+        solve_vertical_load(loose_packing(), QUARTZ, load)
+
+
+def test_packing_that_does_not_reach_the_platen_is_refused():
+    p = loose_packing()
+    lower = Packing(p.x_m, p.y_m, p.r_m, (p.box[0], p.box[1], p.box[2], p.box[3] + 0.5 * D))
+    with pytest.raises(InputError, match="no disk touches the top platen"):
+        solve_vertical_load(lower, QUARTZ, LOAD)
+
+
+def test_unsettled_area_iteration_warns_and_reports_it():
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        state = solve_vertical_load(loose_packing(), QUARTZ, LOAD, max_area_iterations=3)
+    assert any("did not settle" in str(w.message) for w in caught)
+    assert state.report["areas_converged"] is False
