@@ -46,6 +46,8 @@ THIN_RATIO = 1e-3
 NOISE_RTOL = 1e-9
 #: Steps of Anderson mixing kept for the eq. 3.19 iteration.
 ANDERSON_DEPTH = 5
+#: Thin bars are made weak every this many area iterations.
+THIN_EVERY = 5
 FRICTION_ANDERSON = 5
 OVER = 1.9
 #: Platen-bar area relative to the largest disk-bar area (Part I 3.3.2).
@@ -409,7 +411,9 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         reference = float(np.max(disk_area[strong]))
         target = disk_area.copy()
         update = strong & np.isfinite(new_area)
-        target[update] = new_area[update]
+        # Bars eq. 3.19 has no use for come back as 0; floor them at AWBAR (log-safe for the
+        # mixing below) until the thinning rule makes them weak.
+        target[update] = np.maximum(new_area[update], AWBAR_RATIO * float(np.max(disk_area[strong])))
         # Convergence: the seed's (the largest area settles, 3.1.6) and the contact forces'.
         largest_change = abs(float(np.max(target[strong])) - reference) / reference
         contact_force = np.column_stack([normal, shear])
@@ -422,6 +426,9 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         # largest becomes a weak bar (AWBAR), as a tension bar does, so the lattice never
         # approaches singularity by degrees.
         thin = rows[strong & (target < THIN_RATIO * reference)]
+        if area_iteration % THIN_EVERY:
+            # Thinning restarts the mixing history; doing it every few steps lets the mixing work.
+            thin = thin[:0]
         # Eq. 3.19 as a fixed point A = G(A), accelerated by Anderson mixing on log A; the
         # history restarts whenever the set of weak bars changes.
         if thin.size:

@@ -1,0 +1,92 @@
+"""Benchmark: the lattice type model under the vertical load (issue "Lattice type model I").
+
+Targets: the dense packing's whole vertical-load analysis (area and friction
+iterations included) < 2 s; a 10,000-disk random packing < 60 s; the time and
+memory curve from 1e2 to 1e5 disks. Each case runs in its own process so that its
+peak memory (max RSS) is its own. Run from the repository root:
+
+    python bench/bench_lattice.py                 # seed packings + curve up to 1e4 disks
+    python bench/bench_lattice.py --max-disks 100000
+"""
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+CASE = r"""
+import json, resource, sys, time, warnings
+import numpy as np
+sys.path.insert(0, {root!r})
+import photolattice.lattice as L
+kind, size = {kind!r}, {size!r}
+material = L.DiskMaterial(50e9, 0.2, 0.5, 2.54e-3, "quartz")
+if kind == "loose":
+    packing, load = L.loose_packing(), 268.0
+elif kind == "dense":
+    packing, load = L.dense_packing(), 268.0
+elif kind == "hexagonal":
+    side = int(round(np.sqrt(size)))
+    packing, load = L.dense_packing(columns=side, rows=side), 268.0 * side / 12
+else:
+    packing, load = L.deposited_packing(size, rng=0), 268.0 * np.sqrt(size) / 12
+start = time.perf_counter()
+row = dict(kind=kind, disks=len(packing))
+try:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        state = L.solve_vertical_load(packing, material, load)
+    row.update(seconds=time.perf_counter() - start, ok=True,
+               max_contact_N=float(np.hypot(state.normal_N[:, 0], state.shear_N[:, 0]).max()),
+               **{{k: state.report[k] for k in ("area_iterations", "friction_passes", "factorisations",
+                                                 "unknowns", "areas_converged", "timings_s")}})
+except Exception as exc:
+    row.update(seconds=time.perf_counter() - start, ok=False, error=f"{{type(exc).__name__}}: {{exc}}"[:300])
+row["max_rss_MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+print(json.dumps(row))
+"""
+
+
+def run(kind, size=None, timeout=900):
+    code = CASE.format(root=str(ROOT), kind=kind, size=size)
+    try:
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return dict(kind=kind, disks=size, ok=False, error=f"timed out after {timeout} s")
+    lines = [line for line in out.stdout.splitlines() if line.startswith("{")]
+    return json.loads(lines[-1]) if lines else dict(kind=kind, disks=size, ok=False, error=out.stderr[-300:])
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--max-disks", type=int, default=10_000)
+    parser.add_argument("--repeat", type=int, default=3, help="runs of the seed packings (best is kept)")
+    parser.add_argument("--timeout", type=float, default=900)
+    args = parser.parse_args()
+    rows = []
+    for kind in ("loose", "dense"):
+        runs = [run(kind) for _ in range(args.repeat)]
+        best = min(runs, key=lambda r: r["seconds"])
+        rows.append(best)
+        print(json.dumps(best), flush=True)
+    for size in (100, 1000, 10_000, 100_000):
+        if size > args.max_disks:
+            break
+        for kind in ("hexagonal", "deposited"):
+            row = run(kind, size, args.timeout)
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    print(f"\n{'case':<12}{'disks':>8}{'time s':>10}{'RSS MB':>9}{'areas':>7}{'friction':>10}  result")
+    for r in rows:
+        result = "ok" if r.get("ok") else r.get("error", "")[:70]
+        print(f"{r['kind']:<12}{r['disks']:>8}{r.get('seconds', float('nan')):>10.2f}"
+              f"{r.get('max_rss_MB', float('nan')):>9.0f}{r.get('area_iterations', ''):>7}"
+              f"{r.get('friction_passes', ''):>10}  {result}")
+
+
+if __name__ == "__main__":
+    main()
