@@ -11,6 +11,7 @@ import click
 
 from photolattice import __version__
 
+from .analyze import analyze_command
 from .render import render_command
 from .simulate import simulate_command
 
@@ -26,5 +27,6 @@ def main(verbose):
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
 
 
+main.add_command(analyze_command)
 main.add_command(render_command)
 main.add_command(simulate_command)

@@ -4,7 +4,11 @@ Shares physics with ``render`` through ``elastic`` and ``optics``, never code:
 the render -> analyze round trip is an honest test.
 """
 
+from .contacts import find_contacts
 from .disks import detect_disks
+from .pipeline import ANALYSIS_CONTACT_COLUMNS, analyze_frame, pixel_scale
 from .preprocess import to_float_image
+from .roi import roi_force
 
-__all__ = ["detect_disks", "to_float_image"]
+__all__ = ["ANALYSIS_CONTACT_COLUMNS", "analyze_frame", "detect_disks", "find_contacts", "pixel_scale",
+           "roi_force", "to_float_image"]

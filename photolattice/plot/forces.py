@@ -87,3 +87,36 @@ def _one_side(contacts):
     is_disk = np.char.isdigit(other)
     other_id = np.where(is_disk, np.where(is_disk, other, "0"), "0").astype(np.int64)
     return ~is_disk | (disk < other_id)
+
+
+def plot_overlay(image, contacts, *, ax=None, title=None, max_width=5.0, length_px=None):
+    """The frame with a force vector from each contact, width proportional to magnitude (Part II Fig. 5.12a).
+
+    ``contacts`` in image coordinates: ``x_px, y_px, fx_N, fy_N`` (and ``method``; rows
+    without a force are marked with a small open circle).
+    """
+    from matplotlib.collections import LineCollection
+
+    ax = _axes(ax)
+    image = np.asarray(image)
+    ax.imshow(image, cmap="gray" if image.ndim == 2 else None, interpolation="nearest")
+    x = np.asarray(contacts["x_px"], float)
+    y = np.asarray(contacts["y_px"], float)
+    fx = np.asarray(contacts["fx_N"], float)
+    fy = np.asarray(contacts["fy_N"], float)
+    mag = np.hypot(fx, fy)
+    ok = np.isfinite(mag) & (mag > 0)
+    if np.any(ok):
+        length = length_px if length_px is not None else 0.04 * max(image.shape[:2])
+        ux, uy = fx[ok] / mag[ok], fy[ok] / mag[ok]
+        segments = np.stack([np.column_stack([x[ok], y[ok]]),
+                             np.column_stack([x[ok] + length * ux, y[ok] + length * uy])], axis=1)
+        ax.add_collection(LineCollection(segments, linewidths=max_width * mag[ok] / mag[ok].max(),
+                                         colors="tab:red", capstyle="round"))
+    missing = ~np.isfinite(mag)
+    if np.any(missing):
+        ax.scatter(x[missing], y[missing], s=20, facecolors="none", edgecolors="tab:orange", linewidths=1.0)
+    ax.set_axis_off()
+    label = f"{int(ok.sum())} forces" + (f", largest {mag[ok].max():.3g} N" if np.any(ok) else "")
+    ax.set_title((title + "\n" if title else "") + label)
+    return ax

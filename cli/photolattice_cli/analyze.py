@@ -1,0 +1,163 @@
+"""``photolattice analyze``: frames -> disks, contacts and contact forces (seed Part II chapter 4)."""
+
+import io
+import time
+import warnings
+from pathlib import Path
+
+import click
+import numpy as np
+
+from photolattice import InputError
+from photolattice import io as plio
+from photolattice.analysis import ANALYSIS_CONTACT_COLUMNS, analyze_frame
+from photolattice.optics import load_material, material_from_dict, theoretical_pnd
+
+from ._errors import UsageFailure, user_errors
+
+
+def _overlay_png(image, contacts, title):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from photolattice.plot import plot_overlay
+
+    height, width = image.shape[:2]
+    fig, ax = plt.subplots(figsize=(8, 8 * height / width), dpi=120)
+    shown = image.astype(np.float64)
+    shown = shown / max(float(np.max(shown)), 1e-12)
+    plot_overlay(shown, contacts, ax=ax, title=title)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", bbox_inches="tight")
+    plt.close(fig)
+    return buffer.getvalue()
+
+
+def _concat(tables):
+    tables = [t for t in tables if len(next(iter(t.values()), []))]
+    if not tables:
+        return None
+    return {k: np.concatenate([np.asarray(t[k], dtype=object if k in ("other", "method") else None)
+                               for t in tables]) for k in tables[0]}
+
+
+@click.command("analyze")
+@click.argument("image_path", metavar="IMAGE", type=click.Path(path_type=Path))
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Folder for disks.csv, contacts.csv, overlay.png and summary.json.")
+@click.option("--material", default="psm1", show_default=True, help="Material preset name (or a JSON file).")
+@click.option("--material-file", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Material JSON file (overrides --material).")
+@click.option("--fringe-constant", type=float, default=None, help="f_sigma, N/m per fringe (overrides the material).")
+@click.option("--thickness", type=float, default=None, help="Disk thickness, m (overrides the material).")
+@click.option("--pnd", type=float, default=None,
+              help="P/Nd constant, N/m per fringe; default pi f_sigma / 2 (the theoretical value).")
+@click.option("--disk-diameter", type=float, default=None, help="Physical diameter of the median disk, m (gives the scale).")
+@click.option("--px-per-m", type=float, default=None, help="Image scale, pixels per metre.")
+@click.option("--radius-range", type=float, nargs=2, required=True, metavar="MIN MAX",
+              help="Disk radii to look for, px.")
+@click.option("--field", type=click.Choice(["light", "dark"]), default="light", show_default=True,
+              help="Polariscope field of the frames.")
+@click.option("--method", type=click.Choice(["roi"]), default="roi", show_default=True,
+              help="Force method (the seed's 0.1 d ROI).")
+@click.option("--disk-channel", type=click.Choice(plio.CHANNELS), default="gray", show_default=True,
+              help="Channel to find disks in (PeGS frames: red).")
+@click.option("--fringe-channel", type=click.Choice(plio.CHANNELS), default="gray", show_default=True,
+              help="Channel to read fringes from (PeGS frames: green).")
+@click.option("--box", "box_px", type=float, nargs=4, default=None, metavar="LEFT RIGHT TOP BOTTOM",
+              help="Wall positions, px: contacts with the walls are measured too.")
+@click.option("--applied-load", type=float, default=None,
+              help="Known load on the top wall, N: reported beside the sum of the top-wall forces.")
+@click.option("-q", "--quiet", is_flag=True, help="No progress messages.")
+@user_errors
+def analyze_command(image_path, out_dir, material, material_file, fringe_constant, thickness, pnd,
+                    disk_diameter, px_per_m, radius_range, field, method, disk_channel, fringe_channel,
+                    box_px, applied_load, quiet):
+    """Measure contact forces in IMAGE (a file, a multi-page TIFF or a folder of frames)."""
+    start = time.perf_counter()
+    record = load_material(str(material_file) if material_file else material)
+    if fringe_constant is not None or thickness is not None:
+        data = {"name": record.name, "E_Pa": record.youngs_modulus_Pa, "nu": record.poisson_ratio,
+                "f_sigma_N_per_m": fringe_constant if fringe_constant is not None else record.fringe_constant_N_per_m,
+                "thickness_m": thickness if thickness is not None else record.thickness_m,
+                "pnd_N_per_m": record.pnd_N_per_m, "mu": record.friction_coefficient, "source": record.source}
+        record = material_from_dict(data, where="material overrides")
+    if pnd is None:
+        if record.fringe_constant_N_per_m is None:
+            raise UsageFailure(f"--material {record.name}: no fringe constant; pass --fringe-constant or --pnd")
+        pnd = theoretical_pnd(record.fringe_constant_N_per_m)
+        pnd_source = "theoretical pi f_sigma / 2"
+    else:
+        pnd_source = "given (--pnd)"
+    if px_per_m is None and disk_diameter is None:
+        raise UsageFailure("forces need a pixel scale: pass --px-per-m or --disk-diameter")
+    if not 0 < radius_range[0] < radius_range[1]:
+        raise UsageFailure(f"--radius-range: need 0 < MIN < MAX, got {radius_range[0]:g} {radius_range[1]:g}")
+    frames = list(plio.iter_frames(image_path))
+    all_disks, all_contacts, failures, reports = [], [], [], []
+    first_image = first_contacts = None
+    for index, (label, frame) in enumerate(frames):
+        if isinstance(frame, Exception):
+            failures.append({"frame": index, "label": label, "error": str(frame)})
+            click.echo(f"frame {index} ({label}): skipped: {frame}", err=True)
+            continue
+        try:
+            disk_image = plio.select_channel(frame, disk_channel, name="--disk-channel")
+            fringe_image = plio.select_channel(frame, fringe_channel, name="--fringe-channel")
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", RuntimeWarning)
+                disks, contacts = analyze_frame(
+                    disk_image, fringe_image, radius_range=radius_range, pnd_N_per_m=pnd, field=field,
+                    px_per_m=px_per_m, disk_diameter_m=disk_diameter, box_px=box_px, frame=index)
+            for w in caught:
+                click.echo(f"warning: {w.message}", err=True)
+        except InputError as exc:
+            if len(frames) == 1:
+                raise
+            failures.append({"frame": index, "label": label, "error": str(exc)})
+            click.echo(f"frame {index} ({label}): failed: {exc}", err=True)
+            continue
+        methods = contacts["method"].astype(str) if len(contacts["method"]) else np.array([])
+        report = {"frame": index, "label": label, "disks": int(len(disks["disk"])),
+                  "contact_rows": int(len(methods)),
+                  "forces": int(np.sum(methods == "roi")), "unreadable": int(np.sum(methods == "roi-unreadable")),
+                  "unloaded": int(np.sum(methods == "unloaded"))}
+        if applied_load is not None:
+            top = np.asarray(contacts["other"]).astype(str) == "top"
+            report["top_wall_force_N"] = float(np.nansum(contacts["normal_N"][top].astype(float))) if top.any() else None
+            report["applied_load_N"] = applied_load
+        reports.append(report)
+        if not quiet:
+            click.echo(f"frame {index} ({label}): {report['disks']} disks, {report['forces']} forces, "
+                       f"{report['unreadable']} unreadable, {report['unloaded']} unloaded", err=True)
+        all_disks.append(disks)
+        all_contacts.append(contacts)
+        if first_image is None:
+            first_image, first_contacts = fringe_image, contacts
+    if not reports:
+        raise UsageFailure(f"{image_path}: no frame could be analysed ({failures[0]['error'] if failures else 'none'})")
+    disks = _concat(all_disks) or {c: np.array([]) for c in ("frame", "disk", "x_px", "y_px", "r_px", "x_m", "y_m", "r_m")}
+    contacts = _concat(all_contacts) or {c: np.array([]) for c in ANALYSIS_CONTACT_COLUMNS}
+    elapsed = time.perf_counter() - start
+    inputs = [image_path] if Path(image_path).is_file() else []
+    summary = plio.provenance(
+        "photolattice analyze",
+        {"image": str(image_path), "material": record.name, "fringe_constant_N_per_m": record.fringe_constant_N_per_m,
+         "thickness_m": record.thickness_m, "pnd_N_per_m": pnd, "pnd_source": pnd_source,
+         "pnd_report": record.pnd_report(), "px_per_m": px_per_m, "disk_diameter_m": disk_diameter,
+         "radius_range_px": list(radius_range), "field": field, "method": method, "disk_channel": disk_channel,
+         "fringe_channel": fringe_channel, "box_px": list(box_px) if box_px else None, "applied_load_N": applied_load},
+        inputs=inputs, timings={"total": elapsed}, results={"frames": reports, "failed_frames": failures},
+    )
+    outputs = plio.OutputSet()
+    outputs.add(out_dir / "disks.csv", plio.encode_csv(disks).encode())
+    outputs.add(out_dir / "contacts.csv", plio.encode_csv(contacts, ANALYSIS_CONTACT_COLUMNS).encode())
+    outputs.add(out_dir / "overlay.png", _overlay_png(first_image, first_contacts, f"{Path(image_path).name}: ROI forces"))
+    outputs.add(out_dir / "summary.json", plio.encode_json(summary))
+    outputs.commit()
+    line = f"wrote {out_dir}: {len(reports)} frame(s), {int(sum(r['forces'] for r in reports))} forces in {elapsed:.2f} s"
+    if applied_load is not None and reports[0].get("top_wall_force_N") is not None:
+        line += f"; top wall {reports[0]['top_wall_force_N']:.4g} N vs applied {applied_load:.4g} N"
+    click.echo(line)

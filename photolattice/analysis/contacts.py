@@ -1,0 +1,140 @@
+"""Contacts between detected disks: geometry first, then photoelastic evidence (seed Part II 4.2).
+
+Two disks are candidates when the gap between their rims is within ``gap_px``
+(either sign: detection scatters radii by a fraction of a pixel). A candidate is
+*loaded* when the fringe pattern just inside the rim at the contact is busier
+than the disk's rim elsewhere: the mean squared intensity gradient in a small
+patch at the contact, on either side, exceeds ``evidence_ratio`` times the median
+of the same measure at rim points away from every contact. Touching but unloaded
+neighbours are kept (with zero force); disks that do not touch never make a contact.
+"""
+
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import cKDTree
+
+
+#: Patch radius and depth below the rim, as fractions of the disk radius.
+PATCH_RADIUS = 0.08
+PATCH_DEPTH = 0.12
+
+
+def _gradient_energy(image, sigma):
+    smooth = ndimage.gaussian_filter(image, sigma)
+    gy, gx = np.gradient(smooth)
+    return gx * gx + gy * gy
+
+
+def _patch_mean(energy, x, y, radius):
+    """Mean of ``energy`` in discs of ``radius`` px around (x, y) (vectorised over points)."""
+    offsets = np.arange(-np.ceil(radius), np.ceil(radius) + 1)
+    ox, oy = np.meshgrid(offsets, offsets)
+    keep = ox**2 + oy**2 <= radius**2
+    ox, oy = ox[keep], oy[keep]
+    px = np.clip(np.rint(x[:, None] + ox[None]), 0, energy.shape[1] - 1).astype(int)
+    py = np.clip(np.rint(y[:, None] + oy[None]), 0, energy.shape[0] - 1).astype(int)
+    return energy[py, px].mean(axis=1)
+
+
+def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0):
+    """Contacts of detected disks, with a flag for photoelastic evidence of load.
+
+    Parameters
+    ----------
+    disks : dict of arrays
+        ``disk, x_px, y_px, r_px`` (as :func:`detect_disks` returns).
+    image : (M, N) float ndarray
+        The fringe channel, [0, 1].
+    gap_px : float, optional
+        Largest rim-to-rim gap (or overlap) counted as touching; default
+        ``max(2, 0.005 * (r_i + r_j))`` px (detection scatters radii by ~0.2 px on clean
+        frames, ~1 px on real ones: raise it there).
+    box_px : (left, right, top, bottom), optional
+        Wall positions in image coordinates; disks within ``gap_px`` of a wall touch it.
+    evidence_ratio : float
+        Patch energy over the rim baseline above which a contact counts as loaded.
+
+    Returns
+    -------
+    dict of arrays
+        One row per contact per disk side: ``disk, other`` (disk id or wall name),
+        ``x_px, y_px`` (contact point on this disk's rim), ``nx, ny`` (outward
+        normal of this disk), ``evidence`` (patch energy over baseline, the larger
+        of the two sides for a disk pair) and ``loaded`` (bool).
+    """
+    ids = np.asarray(disks["disk"])
+    x = np.asarray(disks["x_px"], dtype=np.float64)
+    y = np.asarray(disks["y_px"], dtype=np.float64)
+    r = np.asarray(disks["r_px"], dtype=np.float64)
+    n = len(x)
+    empty = {k: np.array([]) for k in ("disk", "other", "x_px", "y_px", "nx", "ny", "evidence", "loaded")}
+    if n == 0:
+        return empty
+    centres = np.column_stack([x, y])
+    pairs = cKDTree(centres).query_pairs(2 * r.max() + (gap_px or 0.06 * r.max()) + 2, output_type="ndarray")
+    if len(pairs) == 0:
+        pairs = np.zeros((0, 2), dtype=np.int64)
+    a, b = pairs[:, 0], pairs[:, 1]
+    delta = centres[b] - centres[a]
+    dist = np.hypot(delta[:, 0], delta[:, 1])
+    tolerance = np.maximum(2.0, 0.005 * (r[a] + r[b])) if gap_px is None else np.full(len(a), float(gap_px))
+    touch = np.abs(dist - r[a] - r[b]) <= tolerance
+    a, b, delta, dist = a[touch], b[touch], delta[touch], dist[touch]
+    normal = delta / dist[:, None]
+
+    rows = []   # (disk index, other index or wall name, normal)
+    for i, j, nrm in zip(a, b, normal):
+        rows.append((i, int(j), nrm))
+        rows.append((int(j), int(i), -nrm))
+    if box_px is not None:
+        left, right, top, bottom = (float(v) for v in box_px)
+        tol = 2.0 if gap_px is None else float(gap_px)
+        for k in range(n):
+            for name, gap, nrm in (("left", x[k] - r[k] - left, (-1.0, 0.0)), ("right", right - x[k] - r[k], (1.0, 0.0)),
+                                   ("top", y[k] - r[k] - top, (0.0, -1.0)), ("bottom", bottom - y[k] - r[k], (0.0, 1.0))):
+                if abs(gap) <= max(tol, 0.03 * r[k]):
+                    rows.append((k, name, np.array(nrm)))
+    if not rows:
+        return empty
+    disk_idx = np.array([row[0] for row in rows])
+    nrm = np.array([row[2] for row in rows])
+    point = centres[disk_idx] + r[disk_idx, None] * nrm
+
+    # Evidence: gradient energy just inside the rim at the contact against the rim elsewhere.
+    energy = _gradient_energy(image, max(1.0, 0.01 * float(np.median(r))))
+    depth = PATCH_DEPTH * r[disk_idx]
+    probe = point - nrm * depth[:, None]
+    patch = max(2.0, PATCH_RADIUS * float(np.median(r)))
+    at_contact = _patch_mean(energy, probe[:, 0], probe[:, 1], patch)
+    angles = np.arange(36) * np.pi / 18
+    ring = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    baseline = np.zeros(n)
+    for k in range(n):
+        mine = nrm[disk_idx == k]
+        away = ring if len(mine) == 0 else ring[np.min(np.arccos(np.clip(ring @ mine.T, -1, 1)), axis=1) > 0.6]
+        if len(away) == 0:
+            away = ring
+        pts = centres[k] + (1 - PATCH_DEPTH) * r[k] * away
+        values = _patch_mean(energy, pts[:, 0], pts[:, 1], patch)
+        baseline[k] = np.median(values)
+    floor = 1e-12 + 1e-6 * float(np.max(energy))
+    evidence = at_contact / np.maximum(baseline[disk_idx], floor)
+    # A disk pair is one contact: both sides share the larger evidence.
+    key = {}
+    for row_index, (i, j, _) in enumerate(rows):
+        if not isinstance(j, str):
+            key.setdefault((min(i, j), max(i, j)), []).append(row_index)
+    for members in key.values():
+        evidence[members] = np.max(evidence[members])
+    other = np.array([row[1] if isinstance(row[1], str) else ids[row[1]] for row in rows], dtype=object)
+    return {
+        "disk": ids[disk_idx],
+        "other": other,
+        "x_px": point[:, 0],
+        "y_px": point[:, 1],
+        "nx": nrm[:, 0],
+        "ny": nrm[:, 1],
+        "evidence": evidence,
+        "loaded": evidence > evidence_ratio,
+    }
+

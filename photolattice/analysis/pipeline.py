@@ -1,0 +1,108 @@
+"""One frame -> disks, contacts and contact forces by the ROI method (seed Part II chapter 4)."""
+
+import warnings
+
+import numpy as np
+
+from .._shared.errors import InputError
+from .._shared.tables import CONTACT_COLUMNS
+from .._shared.validation import positive_number
+from .contacts import find_contacts
+from .disks import detect_disks
+from .preprocess import to_float_image
+from .roi import roi_force
+
+#: Columns of the contacts table written by the analysis (ARCHITECTURE.md plus these).
+ANALYSIS_CONTACT_COLUMNS = CONTACT_COLUMNS + ("fringe_order", "roi_d_px", "residual", "evidence")
+
+
+def pixel_scale(disks, *, px_per_m=None, disk_diameter_m=None):
+    """Pixels per metre, given or from the median detected diameter (seed Part II 4.2.1)."""
+    if px_per_m is not None and disk_diameter_m is not None:
+        raise InputError("give either --px-per-m or --disk-diameter, not both")
+    if px_per_m is not None:
+        return positive_number(px_per_m, "px_per_m")
+    if disk_diameter_m is None:
+        raise InputError("forces need a pixel scale: pass --px-per-m or --disk-diameter (the disks' "
+                         "physical diameter, m)")
+    positive_number(disk_diameter_m, "disk_diameter_m")
+    if len(disks["r_px"]) == 0:
+        return None
+    return 2.0 * float(np.median(disks["r_px"])) / disk_diameter_m
+
+
+def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field="light", px_per_m=None,
+                  disk_diameter_m=None, box_px=None, frame=0, evidence_ratio=3.0):
+    """Disks, contacts and ROI forces of one frame.
+
+    Parameters
+    ----------
+    disk_image, fringe_image : (M, N) ndarray
+        The channels to find disks in and to read fringes from (any dtype).
+    radius_range : (float, float)
+        Disk radii to look for, px.
+    pnd_N_per_m : float
+        The P/Nd constant C (N/m per fringe).
+    field : {'light', 'dark'}
+    px_per_m, disk_diameter_m : float
+        The scale, given or from the disks' known diameter (one of the two).
+    box_px : (left, right, top, bottom), optional
+        Walls, image coordinates; contacts with them are reported too.
+
+    Returns
+    -------
+    disks : dict of arrays
+        ``frame, disk, x_px, y_px, r_px, x_m, y_m, r_m``.
+    contacts : dict of arrays
+        :data:`ANALYSIS_CONTACT_COLUMNS`, one row per contact per disk side; ``method`` is
+        ``roi``, ``roi-unreadable`` (loaded, order too low to read: no force) or
+        ``unloaded`` (touching, no photoelastic evidence: zero force).
+    """
+    found = detect_disks(disk_image, radius_range)
+    scale = pixel_scale(found, px_per_m=px_per_m, disk_diameter_m=disk_diameter_m)
+    n = len(found["disk"])
+    disks = {"frame": np.full(n, frame, dtype=np.int64), "disk": np.asarray(found["disk"]),
+             "x_px": found["x_px"], "y_px": found["y_px"], "r_px": found["r_px"]}
+    if n == 0:
+        warnings.warn(f"frame {frame}: no disks found in the radius range {tuple(radius_range)} px; "
+                      "check --radius-range and --disk-channel", RuntimeWarning, stacklevel=2)
+        disks.update(x_m=np.array([]), y_m=np.array([]), r_m=np.array([]))
+        return disks, {c: np.array([]) for c in ANALYSIS_CONTACT_COLUMNS}
+    disks.update(x_m=disks["x_px"] / scale, y_m=disks["y_px"] / scale, r_m=disks["r_px"] / scale)
+    fringes = to_float_image(fringe_image)
+    if fringes.shape != np.asarray(disk_image).shape[:2]:
+        raise InputError("fringe and disk channels differ in shape")
+    found_contacts = find_contacts(disks, fringes, box_px=box_px, evidence_ratio=evidence_ratio)
+    rows = len(found_contacts["disk"])
+    index = {d: k for k, d in enumerate(disks["disk"])}
+    out = {c: [] for c in ANALYSIS_CONTACT_COLUMNS}
+    for k in range(rows):
+        d = index[found_contacts["disk"][k]]
+        centre = (disks["x_px"][d], disks["y_px"][d])
+        point = (found_contacts["x_px"][k], found_contacts["y_px"][k])
+        nx, ny = found_contacts["nx"][k], found_contacts["ny"][k]
+        if found_contacts["loaded"][k]:
+            res = roi_force(fringes, centre, disks["r_px"][d], point, field=field, pnd_N_per_m=pnd_N_per_m,
+                            px_per_m=scale)
+            fx, fy, method = res["fx_N"], res["fy_N"], res["method"]
+            order, roi_d, residual = res["fringe_order"], res["roi_d_px"], res["residual"]
+        else:
+            fx = fy = 0.0
+            method, order, roi_d, residual = "unloaded", 0.0, np.nan, np.nan
+        out["frame"].append(frame)
+        out["disk"].append(found_contacts["disk"][k])
+        out["other"].append(found_contacts["other"][k])
+        out["x_px"].append(point[0])
+        out["y_px"].append(point[1])
+        out["fx_N"].append(fx)
+        out["fy_N"].append(fy)
+        # Normal (compression positive) and tangential with t = (-n_y, n_x) (PHYSICS.md section 1).
+        out["normal_N"].append(-(fx * nx + fy * ny))
+        out["tangential_N"].append(-fx * ny + fy * nx)
+        out["method"].append(method)
+        out["fringe_order"].append(order)
+        out["roi_d_px"].append(roi_d)
+        out["residual"].append(residual)
+        out["evidence"].append(found_contacts["evidence"][k])
+    contacts = {c: np.array(v, dtype=object if c in ("other", "method") else None) for c, v in out.items()}
+    return disks, contacts

@@ -1,0 +1,149 @@
+"""The ROI method of force measurement (seed Part II 4.1-4.2; de Josselin de Jong and Verruijt).
+
+Near a contact the isochromatics of a disk are those of a point force on a half-plane
+(Flamant): circles through the contact point, centred on the force's line of action,
+with ``sigma_1 - sigma_2 = 2P / (pi t d)`` on the circle of diameter d, so that
+``P = C N d`` with the P/Nd constant C (theory: pi f_sigma / 2). The seed places a
+circle of diameter 0.1 D there and reads its order; circles between about 0.07 D and
+0.14 D are free both of the distributed contact (closer) and of the curved boundary
+and the other forces (farther) (section 4.1).
+
+Automated here, per contact side:
+
+1. direction: the circles through the contact, centred on a trial force line, on which
+   the image is most nearly constant (least within-circle variance over the window of
+   diameters) give the force direction (4.2.2);
+2. order: along the window, the mean intensity of each circle against its diameter d is
+   ``a + b cos(2 pi A / d)`` (light field, I ~ cos^2(pi N), N = A / d; dark field
+   flips b's sign); the best A on a fine grid counts the fringes implicitly, fractional
+   orders included, and ``A = N d`` gives ``P = C A``;
+3. the reported ROI is the circle in the window nearest a fringe (a dark fringe in the
+   light field: half orders), as the seed's "reduce or enlarge the ROI to meet the nearest
+   fringe"; its order and diameter are in the table.
+
+A contact whose largest order in the window stays below ``min_order`` or whose fit is
+poor is reported as ``roi-unreadable`` with no force. The half-plane constant
+underestimates P in a disk by about 5-9 % at 0.1 D (PHYSICS.md section 3).
+"""
+
+import numpy as np
+from scipy import ndimage
+
+from .._shared.validation import choice, positive_number
+
+WINDOW = (0.07, 0.14)
+N_DIAMETERS = 28
+N_AROUND = 40
+#: Arc next to the contact point left out of each circle (radians either side).
+EXCLUDED_ARC = np.deg2rad(55.0)
+
+
+def _circle_samples(image, px, py, ux, uy, diameters):
+    """Intensity on circles through (px, py) centred along u: (n_diameters, n_around)."""
+    # Angle around each circle measured from its centre, 0 = far side, the contact at +-pi.
+    phi = np.linspace(-np.pi + EXCLUDED_ARC, np.pi - EXCLUDED_ARC, N_AROUND)
+    half = 0.5 * diameters[:, None]
+    # Point = contact + (d/2) u + (d/2) (cos(phi) u + sin(phi) u_perp)
+    along = half * (1 + np.cos(phi))[None, :]
+    across = half * np.sin(phi)[None, :]
+    qx = px + along * ux - across * uy
+    qy = py + along * uy + across * ux
+    return ndimage.map_coordinates(image, [qy.ravel(), qx.ravel()], order=1, mode="nearest").reshape(qx.shape)
+
+
+def _fit_order(mean_intensity, diameters, field, max_order):
+    """Best A in ``I = a + b cos(2 pi A / d)`` (b > 0 light, < 0 dark); returns (A, r2, a, b)."""
+    grid = np.linspace(0.0, max_order * diameters.min(), 1200)
+    basis = np.cos(2 * np.pi * grid[:, None] / diameters[None, :])          # (n_A, n_d)
+    y = mean_intensity - mean_intensity.mean()
+    c = basis - basis.mean(axis=1, keepdims=True)
+    denom = np.einsum("ij,ij->i", c, c)
+    b = np.where(denom > 1e-12, c @ y / np.maximum(denom, 1e-12), 0.0)
+    sign_ok = b > 0 if field == "light" else b < 0
+    sse = np.einsum("i,i->", y, y) - b * (c @ y)
+    sse = np.where(sign_ok, sse, np.inf)
+    k = int(np.argmin(sse))
+    total = float(np.dot(y, y))
+    r2 = 1.0 - float(sse[k]) / total if total > 0 else 0.0
+    a = float(mean_intensity.mean() - b[k] * basis[k].mean())
+    return float(grid[k]), r2, a, float(b[k])
+
+
+def roi_force(image, center_px, radius_px, contact_px, *, field="light", pnd_N_per_m, px_per_m,
+              window=WINDOW, max_angle_deg=60.0, min_order=0.5, min_fit=0.6, max_order=12.0):
+    """Force at one contact of one disk by the ROI method.
+
+    Parameters
+    ----------
+    image : (M, N) ndarray
+        Fringe channel as floats (any scale).
+    center_px, contact_px : (2,) array_like
+        Disk centre and contact point, px (image coordinates, y down).
+    radius_px : float
+    field : {'light', 'dark'}
+    pnd_N_per_m : float
+        The P/Nd constant C, N/m per fringe.
+    px_per_m : float
+        Image scale.
+    window : (float, float)
+        Range of ROI diameters as fractions of the disk diameter.
+
+    Returns
+    -------
+    dict
+        ``fx_N, fy_N`` (force on the disk, image axes), ``magnitude_N``,
+        ``direction_deg`` (angle of the force from the inward normal, positive from the
+        x axis towards the y axis: clockwise on screen, y down), ``fringe_order`` and ``roi_d_px`` of the reported ROI, ``fit`` (R^2 of
+        the order fit), ``residual`` (within-circle spread over total spread), ``method``
+        (``roi`` or ``roi-unreadable``; then the force entries are NaN).
+    """
+    field = choice(field, "field", ("light", "dark"))
+    pnd = positive_number(pnd_N_per_m, "pnd_N_per_m")
+    scale = positive_number(px_per_m, "px_per_m")
+    cx, cy = (float(v) for v in center_px)
+    px, py = (float(v) for v in contact_px)
+    inward = np.array([cx - px, cy - py])
+    inward /= np.hypot(*inward)
+    diameter = 2.0 * float(radius_px)
+    diameters = np.linspace(window[0], window[1], N_DIAMETERS) * diameter
+    image = np.asarray(image, dtype=np.float64)
+
+    def spread(angle):
+        c, s = np.cos(angle), np.sin(angle)
+        ux, uy = c * inward[0] - s * inward[1], s * inward[0] + c * inward[1]
+        samples = _circle_samples(image, px, py, ux, uy, diameters)
+        total = float(np.var(samples)) + 1e-18
+        # A point force's isochromatics are symmetric about its line of action: compare each
+        # circle's two halves (phi and -phi), and ask each circle to be near-constant.
+        mirror = float(np.mean((samples - samples[:, ::-1]) ** 2)) / (2 * total)
+        within = float(np.mean(np.var(samples, axis=1))) / total
+        return mirror + 0.25 * within, samples, (ux, uy)
+
+    angles = np.deg2rad(np.arange(-max_angle_deg, max_angle_deg + 1e-9, 2.0))
+    scores = np.array([spread(a)[0] for a in angles])
+    k = int(np.argmin(scores))
+    best = angles[k]
+    if 0 < k < len(angles) - 1:
+        # Parabola through the three lowest scores refines the direction below the grid step.
+        s0, s1, s2 = scores[k - 1], scores[k], scores[k + 1]
+        curvature = s0 - 2 * s1 + s2
+        if curvature > 0:
+            best = angles[k] + 0.5 * (s0 - s2) / curvature * (angles[1] - angles[0])
+    residual, samples, (ux, uy) = spread(best)
+    means = samples.mean(axis=1)
+    amount, fit, _, _ = _fit_order(means, diameters, field, max_order)
+    top_order = amount / diameters.min()
+    result = dict(direction_deg=float(np.rad2deg(best)), fit=fit, residual=residual)
+    if top_order < min_order or fit < min_fit:
+        result.update(fx_N=np.nan, fy_N=np.nan, magnitude_N=np.nan, fringe_order=top_order,
+                      roi_d_px=0.1 * diameter, method="roi-unreadable")
+        return result
+    # The ROI in the window nearest a fringe (light: half orders; dark: integers).
+    offset = 0.5 if field == "light" else 0.0
+    orders = amount / diameters
+    nearest = np.abs(orders - offset - np.round(orders - offset))
+    j = int(np.argmin(nearest + 1e-3 * np.abs(diameters / diameter - 0.1)))
+    magnitude = pnd * amount / scale       # P = C N d with N d = A (px) / px_per_m
+    result.update(fx_N=magnitude * ux, fy_N=magnitude * uy, magnitude_N=magnitude,
+                  fringe_order=float(orders[j]), roi_d_px=float(diameters[j]), method="roi")
+    return result
