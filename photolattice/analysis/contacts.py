@@ -1,7 +1,8 @@
 """Contacts between detected disks: geometry first, then photoelastic evidence (seed Part II 4.2).
 
-Two disks are candidates when the gap between their rims is within ``gap_px``
-(either sign: detection scatters radii by a fraction of a pixel). A candidate is
+Two disks touch when the gap between their rims is within ``gap_px`` (either sign:
+detection scatters radii by a fraction of a pixel), or a little more when both rims show
+strong fringes at the contact (a radius misread must not hide a loaded contact). A candidate is
 *loaded* when the fringe pattern just inside the rim at the contact is busier
 than the disk's rim elsewhere: the mean squared intensity gradient in a small
 patch at the contact, on either side, exceeds ``evidence_ratio`` times the median
@@ -47,8 +48,9 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0)
         The fringe channel, [0, 1].
     gap_px : float, optional
         Largest rim-to-rim gap (or overlap) counted as touching; default
-        ``max(2, 0.005 * (r_i + r_j))`` px (detection scatters radii by ~0.2 px on clean
-        frames, ~1 px on real ones: raise it there).
+        ``max(0.5, 0.002 * (r_i + r_j))`` px (detection scatters radii by ~0.2 px on clean
+        frames, ~1 px on real ones: raise it there). Pairs up to three times farther
+        apart count only when both sides show strong fringes.
     box_px : (left, right, top, bottom), optional
         Wall positions in image coordinates; disks within ``gap_px`` of a wall touch it.
     evidence_ratio : float
@@ -77,23 +79,29 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0)
     a, b = pairs[:, 0], pairs[:, 1]
     delta = centres[b] - centres[a]
     dist = np.hypot(delta[:, 0], delta[:, 1])
-    tolerance = np.maximum(2.0, 0.005 * (r[a] + r[b])) if gap_px is None else np.full(len(a), float(gap_px))
-    touch = np.abs(dist - r[a] - r[b]) <= tolerance
-    a, b, delta, dist = a[touch], b[touch], delta[touch], dist[touch]
+    tolerance = np.maximum(0.5, 0.002 * (r[a] + r[b])) if gap_px is None else np.full(len(a), float(gap_px))
+    gap = dist - r[a] - r[b]
+    # Pairs a little farther apart stay candidates: a radius misread by a few pixels must not
+    # hide a loaded contact, which its fringes on both sides then confirm (below).
+    near = np.abs(gap) <= np.maximum(3 * tolerance, 4.0)
+    a, b, delta, dist, gap, tolerance = a[near], b[near], delta[near], dist[near], gap[near], tolerance[near]
     normal = delta / dist[:, None]
 
     rows = []   # (disk index, other index or wall name, normal)
-    for i, j, nrm in zip(a, b, normal):
+    geometric = []
+    for i, j, nrm, g, tol in zip(a, b, normal, gap, tolerance):
         rows.append((i, int(j), nrm))
         rows.append((int(j), int(i), -nrm))
+        geometric.extend([abs(g) <= tol] * 2)
     if box_px is not None:
         left, right, top, bottom = (float(v) for v in box_px)
         tol = 2.0 if gap_px is None else float(gap_px)
         for k in range(n):
             for name, gap, nrm in (("left", x[k] - r[k] - left, (-1.0, 0.0)), ("right", right - x[k] - r[k], (1.0, 0.0)),
                                    ("top", y[k] - r[k] - top, (0.0, -1.0)), ("bottom", bottom - y[k] - r[k], (0.0, 1.0))):
-                if abs(gap) <= max(tol, 0.03 * r[k]):
+                if abs(gap) <= max(tol, 0.01 * r[k]):
                     rows.append((k, name, np.array(nrm)))
+                    geometric.append(True)
     if not rows:
         return empty
     disk_idx = np.array([row[0] for row in rows])
@@ -119,22 +127,27 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0)
         baseline[k] = np.median(values)
     floor = 1e-12 + 1e-6 * float(np.max(energy))
     evidence = at_contact / np.maximum(baseline[disk_idx], floor)
-    # A disk pair is one contact: both sides share the larger evidence.
+    # A disk pair is one contact: both sides share the larger evidence; a pair beyond the gap
+    # tolerance is kept only when both sides show strong fringes (twice the loaded threshold).
+    geometric = np.array(geometric)
+    keep = geometric.copy()
     key = {}
     for row_index, (i, j, _) in enumerate(rows):
         if not isinstance(j, str):
             key.setdefault((min(i, j), max(i, j)), []).append(row_index)
     for members in key.values():
+        if not geometric[members[0]] and np.min(evidence[members]) > 2 * evidence_ratio:
+            keep[members] = True
         evidence[members] = np.max(evidence[members])
     other = np.array([row[1] if isinstance(row[1], str) else ids[row[1]] for row in rows], dtype=object)
     return {
-        "disk": ids[disk_idx],
-        "other": other,
-        "x_px": point[:, 0],
-        "y_px": point[:, 1],
-        "nx": nrm[:, 0],
-        "ny": nrm[:, 1],
-        "evidence": evidence,
-        "loaded": evidence > evidence_ratio,
+        "disk": ids[disk_idx][keep],
+        "other": other[keep],
+        "x_px": point[keep, 0],
+        "y_px": point[keep, 1],
+        "nx": nrm[keep, 0],
+        "ny": nrm[keep, 1],
+        "evidence": evidence[keep],
+        "loaded": evidence[keep] > evidence_ratio,
     }
 

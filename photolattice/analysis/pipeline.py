@@ -32,7 +32,7 @@ def pixel_scale(disks, *, px_per_m=None, disk_diameter_m=None):
 
 
 def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field="light", px_per_m=None,
-                  disk_diameter_m=None, box_px=None, frame=0, evidence_ratio=3.0):
+                  disk_diameter_m=None, box_px=None, frame=0, evidence_ratio=3.0, gap_px=None):
     """Disks, contacts and ROI forces of one frame.
 
     Parameters
@@ -48,6 +48,8 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         The scale, given or from the disks' known diameter (one of the two).
     box_px : (left, right, top, bottom), optional
         Walls, image coordinates; contacts with them are reported too.
+    gap_px : float, optional
+        Contact gap tolerance (:func:`.contacts.find_contacts`).
 
     Returns
     -------
@@ -72,7 +74,7 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     fringes = to_float_image(fringe_image)
     if fringes.shape != np.asarray(disk_image).shape[:2]:
         raise InputError("fringe and disk channels differ in shape")
-    found_contacts = find_contacts(disks, fringes, box_px=box_px, evidence_ratio=evidence_ratio)
+    found_contacts = find_contacts(disks, fringes, gap_px=gap_px, box_px=box_px, evidence_ratio=evidence_ratio)
     rows = len(found_contacts["disk"])
     index = {d: k for k, d in enumerate(disks["disk"])}
     out = {c: [] for c in ANALYSIS_CONTACT_COLUMNS}

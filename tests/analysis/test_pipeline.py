@@ -1,0 +1,103 @@
+"""Frames -> disks, contacts and ROI forces on held-out synthetic frames (issue targets)."""
+
+import warnings
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from photolattice.analysis import analyze_frame, find_contacts
+from photolattice.optics import load_material
+from photolattice.render import render_scene, scene_from_dict, synthetic_scene
+
+PSM1 = load_material("psm1")
+WALLS = ("top", "bottom", "left", "right")
+
+
+@pytest.fixture(scope="module", params=[11, 12])
+def measured(request):
+    # Held out: these seeds were not used while the method was tuned (3, 4, 5 were).
+    seed = request.param
+    spec = synthetic_scene(12, 150.0, mean_force_N=60.0, rng=seed)
+    image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02,
+                         vignetting=0.3, rng=seed)
+    disks, contacts = analyze_frame(image, image, radius_range=(130, 220),
+                                    pnd_N_per_m=PSM1.theoretical_pnd_N_per_m, px_per_m=spec["px_per_m"])
+    return spec, disks, contacts
+
+
+def _truth(spec, contacts):
+    """True disk-pair contact points and forces, which of them are loaded, and the found points."""
+    pairs = [c for c in spec["contacts"] if c["other"] not in WALLS]
+    xy = np.array([[c["x_px"], c["y_px"]] for c in pairs])
+    force = np.array([[c["fx_N"], c["fy_N"]] for c in pairs])
+    magnitude = np.hypot(*force.T)
+    found = np.column_stack([contacts["x_px"], contacts["y_px"]]).astype(float)
+    return xy, force, magnitude > 0.02 * magnitude.max(), found
+
+
+def test_every_disk_is_found(measured):
+    spec, disks, _ = measured
+    truth = np.array([[d["x_px"], d["y_px"]] for d in spec["disks"]])
+    dist, _ = cKDTree(np.column_stack([disks["x_px"], disks["y_px"]])).query(truth)
+    assert len(disks["disk"]) == len(truth) and dist.max() < 0.5
+
+
+def test_loaded_contacts_are_found_and_none_invented(measured):
+    spec, _, contacts = measured
+    xy, _, loaded, found = _truth(spec, contacts)
+    dist, _ = cKDTree(found).query(xy)
+    assert np.mean(dist[loaded] < 3.0) >= 0.95
+    back, _ = cKDTree(xy).query(found)
+    assert np.all(back < 3.0), "a contact between disks that do not touch"
+
+
+def test_roi_forces_meet_the_targets_at_r_150(measured):
+    spec, _, contacts = measured
+    xy, force, loaded, found = _truth(spec, contacts)
+    _, index = cKDTree(found).query(xy)
+    methods = contacts["method"][index].astype(str)
+    read = loaded & (methods == "roi")
+    assert read.sum() >= 0.7 * loaded.sum()
+    est = np.column_stack([contacts["fx_N"][index], contacts["fy_N"][index]]).astype(float)[read]
+    true = force[read]
+    relative = np.hypot(*est.T) / np.hypot(*true.T) - 1
+    angle = np.degrees(np.arccos(np.clip(np.sum(est * true, axis=1)
+                                         / (np.hypot(*est.T) * np.hypot(*true.T)), -1, 1)))
+    assert np.median(np.abs(relative)) <= 0.08
+    assert np.median(angle) <= 5.0
+    # Unreadable contacts carry no force, not a guess.
+    unreadable = contacts["method"].astype(str) == "roi-unreadable"
+    assert np.all(np.isnan(contacts["fx_N"][unreadable].astype(float)))
+
+
+def test_normal_and_tangential_follow_the_sign_convention(measured):
+    _, disks, contacts = measured
+    index = {d: k for k, d in enumerate(disks["disk"])}
+    rows = np.array([index[d] for d in contacts["disk"]])
+    n = np.column_stack([contacts["x_px"] - disks["x_px"][rows], contacts["y_px"] - disks["y_px"][rows]])
+    n = n.astype(float) / np.hypot(*n.astype(float).T)[:, None]
+    f = np.column_stack([contacts["fx_N"], contacts["fy_N"]]).astype(float)
+    ok = np.isfinite(f[:, 0])
+    np.testing.assert_allclose(contacts["normal_N"][ok].astype(float), -(f[ok] * n[ok]).sum(axis=1), atol=1e-9)
+    assert np.all(contacts["normal_N"][ok].astype(float) >= 0)
+
+
+def test_touching_unloaded_disks_give_a_zero_force_contact_and_a_gap_gives_none():
+    image = np.full((300, 500), 0.9)
+    disks = {"disk": np.array([0, 1, 2]), "x_px": np.array([100.0, 200.0, 320.0]),
+             "y_px": np.array([150.0, 150.0, 150.0]), "r_px": np.array([50.0, 50.0, 50.0])}
+    found = find_contacts(disks, image)
+    pairs = {(int(a), str(b)) for a, b in zip(found["disk"], found["other"])}
+    assert pairs == {(0, "1"), (1, "0")}
+    assert not found["loaded"].any()
+
+
+def test_no_disks_is_a_warning_and_empty_tables():
+    image = np.full((200, 200), 0.5)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        disks, contacts = analyze_frame(image, image, radius_range=(30, 40), pnd_N_per_m=25000.0,
+                                        px_per_m=5000.0)
+    assert any("no disks found" in str(w.message) for w in caught)
+    assert len(disks["disk"]) == 0 and len(contacts["disk"]) == 0

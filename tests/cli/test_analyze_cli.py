@@ -1,0 +1,100 @@
+"""``photolattice analyze``: files, columns, batches and bad input."""
+
+import json
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from photolattice import io as plio
+from photolattice.analysis import ANALYSIS_CONTACT_COLUMNS
+from photolattice.render import render_scene, scene_from_dict, synthetic_scene
+from photolattice_cli import main
+
+
+@pytest.fixture(scope="module")
+def frame(tmp_path_factory):
+    spec = synthetic_scene(6, 90.0, mean_force_N=60.0, rng=21)
+    image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.01, rng=21)
+    path = tmp_path_factory.mktemp("frames") / "frame.png"
+    plio.write_image(path, image)
+    return path, spec
+
+
+def _args(path, out, spec):
+    return ["analyze", str(path), "--radius-range", "75", "140", "--px-per-m", str(spec["px_per_m"]),
+            "--out", str(out), "-q"]
+
+
+def test_analyze_writes_tables_overlay_and_summary(frame, tmp_path):
+    path, spec = frame
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, _args(path, out, spec))
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in out.iterdir()) == ["contacts.csv", "disks.csv", "overlay.png", "summary.json"]
+    contacts = plio.read_table(out / "contacts.csv")
+    assert tuple(contacts) == ANALYSIS_CONTACT_COLUMNS
+    assert set(np.asarray(contacts["method"]).astype(str)) <= {"roi", "roi-unreadable", "unloaded"}
+    disks = plio.read_table(out / "disks.csv")
+    assert len(disks["disk"]) == len(spec["disks"])
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["parameters"]["pnd_source"] == "theoretical pi f_sigma / 2"
+    assert summary["results"]["frames"][0]["disks"] == len(spec["disks"])
+
+
+def test_analyze_a_folder_reports_a_bad_frame_and_goes_on(frame, tmp_path):
+    path, spec = frame
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    (folder / "a.png").write_bytes(path.read_bytes())
+    (folder / "b.png").write_bytes(b"not a png")
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, _args(folder, out, spec))
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert len(summary["results"]["frames"]) == 1
+    assert summary["results"]["failed_frames"][0]["label"] == "b.png"
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--disk-channel", "red"], "--disk-channel"),
+    (["--radius-range", "50", "20"], "--radius-range"),
+])
+def test_analyze_usage_errors_exit_2_and_write_nothing(frame, tmp_path, extra, message):
+    path, spec = frame
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, _args(path, out, spec) + extra)
+    assert result.exit_code == 2, result.output
+    assert message in result.output
+    assert not out.exists()
+
+
+def test_analyze_without_a_scale_names_the_options(frame, tmp_path):
+    path, _ = frame
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["analyze", str(path), "--radius-range", "75", "140", "--out", str(out)])
+    assert result.exit_code == 2
+    assert "--px-per-m or --disk-diameter" in result.output
+    assert not out.exists()
+
+
+def test_analyze_an_unreadable_image_exits_2(tmp_path):
+    bad = tmp_path / "bad.png"
+    bad.write_bytes(b"\x89PNG garbage")
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["analyze", str(bad), "--radius-range", "10", "20", "--px-per-m", "1000",
+                                       "--out", str(out)])
+    assert result.exit_code == 2
+    assert "bad.png" in result.output
+    assert not out.exists()
+
+
+def test_analyze_with_no_disks_in_range_warns_and_writes_empty_tables(frame, tmp_path):
+    path, spec = frame
+    out = tmp_path / "out"
+    args = ["analyze", str(path), "--radius-range", "300", "340", "--px-per-m", str(spec["px_per_m"]),
+            "--out", str(out)]
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 0, result.output
+    assert "no disks found" in result.output
+    assert plio.read_table(out / "contacts.csv") == {} or len(plio.read_table(out / "contacts.csv")["disk"]) == 0
