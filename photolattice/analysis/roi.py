@@ -138,11 +138,16 @@ def roi_force(image, center_px, radius_px, contact_px, *, field="light", pnd_N_p
         result.update(fx_N=np.nan, fy_N=np.nan, magnitude_N=np.nan, fringe_order=top_order,
                       roi_d_px=0.1 * diameter, method="roi-unreadable")
         return result
-    # The ROI in the window nearest a fringe (light: half orders; dark: integers).
+    # The ROI in the window nearest a fringe (light: dark fringes at half orders 0.5, 1.5, ...;
+    # dark field: 1, 2, ...); without one in the window, the 0.1 D circle, interpolated.
     offset = 0.5 if field == "light" else 0.0
     orders = amount / diameters
-    nearest = np.abs(orders - offset - np.round(orders - offset))
-    j = int(np.argmin(nearest + 1e-3 * np.abs(diameters / diameter - 0.1)))
+    fringe = np.maximum(np.round(orders - offset), 0 if field == "light" else 1) + offset
+    distance = np.abs(orders - fringe)
+    if np.min(distance) < 0.25:
+        j = int(np.argmin(distance + 1e-3 * np.abs(diameters / diameter - 0.1)))
+    else:
+        j = int(np.argmin(np.abs(diameters / diameter - 0.1)))
     magnitude = pnd * amount / scale       # P = C N d with N d = A (px) / px_per_m
     result.update(fx_N=magnitude * ux, fy_N=magnitude * uy, magnitude_N=magnitude,
                   fringe_order=float(orders[j]), roi_d_px=float(diameters[j]), method="roi")
