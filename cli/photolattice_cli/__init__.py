@@ -12,6 +12,7 @@ import click
 from photolattice import __version__
 
 from .analyze import analyze_command
+from .calibrate import calibrate_group
 from .render import render_command
 from .simulate import simulate_command
 
@@ -28,5 +29,6 @@ def main(verbose):
 
 
 main.add_command(analyze_command)
+main.add_command(calibrate_group)
 main.add_command(render_command)
 main.add_command(simulate_command)

@@ -1,6 +1,5 @@
 """``photolattice analyze``: frames -> disks, contacts and contact forces (seed Part II chapter 4)."""
 
-import io
 import time
 import warnings
 from pathlib import Path
@@ -14,25 +13,17 @@ from photolattice.analysis import ANALYSIS_CONTACT_COLUMNS, analyze_frame
 from photolattice.optics import load_material, material_from_dict, theoretical_pnd
 
 from ._errors import UsageFailure, user_errors
+from ._figures import figure_png
 
 
 def _overlay_png(image, contacts, title):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from photolattice.plot import plot_overlay
 
     height, width = image.shape[:2]
-    fig, ax = plt.subplots(figsize=(8, 8 * height / width), dpi=120)
     shown = image.astype(np.float64)
     shown = shown / max(float(np.max(shown)), 1e-12)
-    plot_overlay(shown, contacts, ax=ax, title=title)
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", bbox_inches="tight")
-    plt.close(fig)
-    return buffer.getvalue()
+    return figure_png(lambda ax: plot_overlay(shown, contacts, ax=ax, title=title),
+                      figsize=(8, 8 * height / width), dpi=120)
 
 
 def _concat(tables):

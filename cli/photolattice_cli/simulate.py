@@ -1,6 +1,5 @@
 """``photolattice simulate``: a packing -> lattice type model contact forces under the vertical load."""
 
-import io
 import time
 import warnings
 from pathlib import Path
@@ -13,22 +12,9 @@ from photolattice import lattice
 from photolattice.optics import load_material
 
 from ._errors import UsageFailure, user_errors
+from ._figures import figure_png
 
 PACKINGS = ("loose", "dense", "random")
-
-
-def _figure_bytes(draw):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(8, 6.5), dpi=110)
-    draw(ax)
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", bbox_inches="tight")
-    plt.close(fig)
-    return buffer.getvalue()
 
 
 def _packing(spec, n_disks, seed, px_per_m, disk_diameter):
@@ -142,14 +128,14 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
         from photolattice.plot import plot_contact_values, plot_force_vectors
 
         name = f"{packing.name}, vertical load {vertical_load:g} N"
-        outputs.add(out_dir / "force_vectors.png", _figure_bytes(
+        outputs.add(out_dir / "force_vectors.png", figure_png(
             lambda ax: plot_force_vectors(disks, contacts, ax=ax, box=packing.box,
                                           title=f"Contact forces: {name}")))
-        outputs.add(out_dir / "normal_forces.png", _figure_bytes(
+        outputs.add(out_dir / "normal_forces.png", figure_png(
             lambda ax: plot_contact_values(disks, contacts, "normal_N", ax=ax, box=packing.box,
                                            title=f"Normal forces: {name}", label="normal force (N)",
                                            cmap="magma_r")))
-        outputs.add(out_dir / "shear_ratios.png", _figure_bytes(
+        outputs.add(out_dir / "shear_ratios.png", figure_png(
             lambda ax: plot_contact_values(disks, contacts, "shear_ratio", ax=ax, box=packing.box,
                                            title=f"Shear stress ratios |S|/N (mu = {record.friction_coefficient:g}): {name}",
                                            label="shear ratio |S|/N", cmap="coolwarm", vmin=0,

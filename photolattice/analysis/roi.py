@@ -51,22 +51,87 @@ def _circle_samples(image, px, py, ux, uy, diameters):
     return ndimage.map_coordinates(image, [qy.ravel(), qx.ravel()], order=1, mode="nearest").reshape(qx.shape)
 
 
-def _fit_order(mean_intensity, diameters, field, max_order):
-    """Best A in ``I = a + b cos(2 pi A / d)`` (b > 0 light, < 0 dark); returns (A, r2, a, b)."""
-    grid = np.linspace(0.0, max_order * diameters.min(), 1200)
-    basis = np.cos(2 * np.pi * grid[:, None] / diameters[None, :])          # (n_A, n_d)
-    y = mean_intensity - mean_intensity.mean()
+def fit_fringe_amount(values, shape, field, max_amount, n_grid=1200):
+    """Best A in ``I = a + b cos(2 pi A s)`` over samples with known shape s (N = A s).
+
+    Light field (I ~ cos^2(pi N)) needs b > 0, dark field b < 0. The grid over A runs from 0
+    to ``max_amount``: the fringe count is read from the whole profile at once.
+
+    Returns
+    -------
+    (A, r2)
+    """
+    grid = np.linspace(0.0, max_amount, n_grid)
+    basis = np.cos(2 * np.pi * grid[:, None] * np.asarray(shape)[None, :])
+    y = np.asarray(values, dtype=np.float64)
+    y = y - y.mean()
     c = basis - basis.mean(axis=1, keepdims=True)
     denom = np.einsum("ij,ij->i", c, c)
     b = np.where(denom > 1e-12, c @ y / np.maximum(denom, 1e-12), 0.0)
     sign_ok = b > 0 if field == "light" else b < 0
-    sse = np.einsum("i,i->", y, y) - b * (c @ y)
-    sse = np.where(sign_ok, sse, np.inf)
+    sse = np.where(sign_ok, np.dot(y, y) - b * (c @ y), np.inf)
     k = int(np.argmin(sse))
     total = float(np.dot(y, y))
-    r2 = 1.0 - float(sse[k]) / total if total > 0 else 0.0
-    a = float(mean_intensity.mean() - b[k] * basis[k].mean())
-    return float(grid[k]), r2, a, float(b[k])
+    return float(grid[k]), (1.0 - float(sse[k]) / total if total > 0 else 0.0)
+
+
+def fit_contact_fringes(image, contact_px, inward, diameters, *, field="light", max_angle_deg=60.0,
+                        max_order=12.0):
+    """Force direction and ``A = N d`` from the fringe circles through a load point.
+
+    The shared core of the ROI method and of the P/Nd calibration on a half-plane.
+
+    Parameters
+    ----------
+    image : (M, N) ndarray
+    contact_px : (2,) array_like
+        Load point, px.
+    inward : (2,) array_like
+        Unit vector into the body (the normal at the load point).
+    diameters : (K,) ndarray
+        Circle diameters to use, px (the validity window).
+
+    Returns
+    -------
+    dict
+        ``ux, uy`` (force direction, into the body), ``angle_deg`` (from ``inward``),
+        ``amount_px`` (A = N d, px), ``fit`` (R^2), ``residual`` (symmetry and
+        constancy misfit of the circles, over their total spread).
+    """
+    field = choice(field, "field", ("light", "dark"))
+    image = np.asarray(image, dtype=np.float64)
+    px, py = (float(v) for v in contact_px)
+    inward = np.asarray(inward, dtype=np.float64)
+    inward = inward / np.hypot(*inward)
+    diameters = np.asarray(diameters, dtype=np.float64)
+
+    def spread(angle):
+        c, s = np.cos(angle), np.sin(angle)
+        ux, uy = c * inward[0] - s * inward[1], s * inward[0] + c * inward[1]
+        samples = _circle_samples(image, px, py, ux, uy, diameters)
+        total = float(np.var(samples)) + 1e-18
+        # A point force's isochromatics are symmetric about its line of action: compare each
+        # circle's two halves (phi and -phi), and ask each circle to be near-constant.
+        mirror = float(np.mean((samples - samples[:, ::-1]) ** 2)) / (2 * total)
+        within = float(np.mean(np.var(samples, axis=1))) / total
+        return mirror + 0.25 * within, samples, (ux, uy)
+
+    angles = np.deg2rad(np.arange(-max_angle_deg, max_angle_deg + 1e-9, 2.0))
+    scores = np.array([spread(a)[0] for a in angles])
+    k = int(np.argmin(scores))
+    best = angles[k]
+    if 0 < k < len(angles) - 1:
+        # Parabola through the three lowest scores refines the direction below the grid step.
+        s0, s1, s2 = scores[k - 1], scores[k], scores[k + 1]
+        curvature = s0 - 2 * s1 + s2
+        if curvature > 0:
+            best = angles[k] + 0.5 * (s0 - s2) / curvature * (angles[1] - angles[0])
+    residual, samples, (ux, uy) = spread(best)
+    means = samples.mean(axis=1)
+    # N = A / d on the circle of diameter d (Flamant).
+    amount, fit = fit_fringe_amount(means, 1.0 / diameters, field, max_order * diameters.min())
+    return dict(ux=float(ux), uy=float(uy), angle_deg=float(np.rad2deg(best)), amount_px=amount, fit=fit,
+                residual=residual)
 
 
 def roi_force(image, center_px, radius_px, contact_px, *, field="light", pnd_N_per_m, px_per_m,
@@ -93,47 +158,23 @@ def roi_force(image, center_px, radius_px, contact_px, *, field="light", pnd_N_p
     dict
         ``fx_N, fy_N`` (force on the disk, image axes), ``magnitude_N``,
         ``direction_deg`` (angle of the force from the inward normal, positive from the
-        x axis towards the y axis: clockwise on screen, y down), ``fringe_order`` and ``roi_d_px`` of the reported ROI, ``fit`` (R^2 of
-        the order fit), ``residual`` (within-circle spread over total spread), ``method``
-        (``roi`` or ``roi-unreadable``; then the force entries are NaN).
+        x axis towards the y axis: clockwise on screen, y down), ``fringe_order`` and
+        ``roi_d_px`` of the reported ROI, ``fit`` (R^2 of the order fit), ``residual``
+        (misfit of the circles, over their total spread), ``method`` (``roi`` or
+        ``roi-unreadable``; then the force entries are NaN).
     """
     field = choice(field, "field", ("light", "dark"))
     pnd = positive_number(pnd_N_per_m, "pnd_N_per_m")
     scale = positive_number(px_per_m, "px_per_m")
     cx, cy = (float(v) for v in center_px)
     px, py = (float(v) for v in contact_px)
-    inward = np.array([cx - px, cy - py])
-    inward /= np.hypot(*inward)
     diameter = 2.0 * float(radius_px)
     diameters = np.linspace(window[0], window[1], N_DIAMETERS) * diameter
-    image = np.asarray(image, dtype=np.float64)
-
-    def spread(angle):
-        c, s = np.cos(angle), np.sin(angle)
-        ux, uy = c * inward[0] - s * inward[1], s * inward[0] + c * inward[1]
-        samples = _circle_samples(image, px, py, ux, uy, diameters)
-        total = float(np.var(samples)) + 1e-18
-        # A point force's isochromatics are symmetric about its line of action: compare each
-        # circle's two halves (phi and -phi), and ask each circle to be near-constant.
-        mirror = float(np.mean((samples - samples[:, ::-1]) ** 2)) / (2 * total)
-        within = float(np.mean(np.var(samples, axis=1))) / total
-        return mirror + 0.25 * within, samples, (ux, uy)
-
-    angles = np.deg2rad(np.arange(-max_angle_deg, max_angle_deg + 1e-9, 2.0))
-    scores = np.array([spread(a)[0] for a in angles])
-    k = int(np.argmin(scores))
-    best = angles[k]
-    if 0 < k < len(angles) - 1:
-        # Parabola through the three lowest scores refines the direction below the grid step.
-        s0, s1, s2 = scores[k - 1], scores[k], scores[k + 1]
-        curvature = s0 - 2 * s1 + s2
-        if curvature > 0:
-            best = angles[k] + 0.5 * (s0 - s2) / curvature * (angles[1] - angles[0])
-    residual, samples, (ux, uy) = spread(best)
-    means = samples.mean(axis=1)
-    amount, fit, _, _ = _fit_order(means, diameters, field, max_order)
+    found = fit_contact_fringes(image, (px, py), (cx - px, cy - py), diameters, field=field,
+                                max_angle_deg=max_angle_deg, max_order=max_order)
+    amount, fit, ux, uy = found["amount_px"], found["fit"], found["ux"], found["uy"]
     top_order = amount / diameters.min()
-    result = dict(direction_deg=float(np.rad2deg(best)), fit=fit, residual=residual)
+    result = dict(direction_deg=found["angle_deg"], fit=fit, residual=found["residual"])
     if top_order < min_order or fit < min_fit:
         result.update(fx_N=np.nan, fy_N=np.nan, magnitude_N=np.nan, fringe_order=top_order,
                       roi_d_px=0.1 * diameter, method="roi-unreadable")

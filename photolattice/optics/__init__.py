@@ -1,4 +1,4 @@
-"""Photoelasticity: stress-optic law, circular-polariscope intensity, materials."""
+"""Photoelasticity: stress-optic law, circular-polariscope intensity, materials, calibration arithmetic."""
 
 from .stress_optic import (
     fringe_order,
@@ -8,16 +8,19 @@ from .stress_optic import (
 )
 from .polariscope import FIELDS, intensity
 from .materials import Material, list_materials, load_material, material_from_dict
+from .calibration import fsigma_from_series, pnd_from_half_plane
 
 __all__ = [
     "FIELDS",
     "Material",
     "fringe_order",
+    "fsigma_from_series",
     "fringe_order_field",
     "intensity",
     "list_materials",
     "load_material",
     "material_from_dict",
+    "pnd_from_half_plane",
     "stress_difference_from_order",
     "theoretical_pnd",
 ]
