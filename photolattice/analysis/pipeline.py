@@ -13,7 +13,8 @@ from .preprocess import to_float_image
 from .roi import roi_force
 
 #: Columns of the contacts table written by the analysis (ARCHITECTURE.md plus these).
-ANALYSIS_CONTACT_COLUMNS = CONTACT_COLUMNS + ("fringe_order", "roi_d_px", "residual", "evidence")
+ANALYSIS_CONTACT_COLUMNS = CONTACT_COLUMNS + ("fringe_order", "roi_d_px", "order_counted", "ambiguous",
+                                               "residual", "evidence")
 
 
 def pixel_scale(disks, *, px_per_m=None, disk_diameter_m=None):
@@ -88,9 +89,11 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
                             px_per_m=scale)
             fx, fy, method = res["fx_N"], res["fy_N"], res["method"]
             order, roi_d, residual = res["fringe_order"], res["roi_d_px"], res["residual"]
+            counted, ambiguous = res["order_counted"], res["ambiguous"]
         else:
             fx = fy = 0.0
             method, order, roi_d, residual = "unloaded", 0.0, np.nan, np.nan
+            counted, ambiguous = 0.0, False
         out["frame"].append(frame)
         out["disk"].append(found_contacts["disk"][k])
         out["other"].append(found_contacts["other"][k])
@@ -104,6 +107,8 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         out["method"].append(method)
         out["fringe_order"].append(order)
         out["roi_d_px"].append(roi_d)
+        out["order_counted"].append(counted)
+        out["ambiguous"].append(int(ambiguous))
         out["residual"].append(residual)
         out["evidence"].append(found_contacts["evidence"][k])
     contacts = {c: np.array(v, dtype=object if c in ("other", "method") else None) for c, v in out.items()}

@@ -30,6 +30,7 @@ import numpy as np
 from scipy import ndimage
 
 from .._shared.validation import choice, positive_number
+from .fringes import count_fringe_order
 
 WINDOW = (0.07, 0.14)
 N_DIAMETERS = 28
@@ -160,8 +161,11 @@ def roi_force(image, center_px, radius_px, contact_px, *, field="light", pnd_N_p
         ``direction_deg`` (angle of the force from the inward normal, positive from the
         x axis towards the y axis: clockwise on screen, y down), ``fringe_order`` and
         ``roi_d_px`` of the reported ROI, ``fit`` (R^2 of the order fit), ``residual``
-        (misfit of the circles, over their total spread), ``method`` (``roi`` or
-        ``roi-unreadable``; then the force entries are NaN).
+        (misfit of the circles, over their total spread), ``order_counted`` (the ROI's
+        order counted fringe by fringe along the force line through the window,
+        :mod:`.fringes`), ``ambiguous`` (the count could not be made, or disagrees with the
+        fit by more than half an order over the window or 0.35 at the ROI), ``method`` (``roi`` or ``roi-unreadable``; then the force
+        entries are NaN).
     """
     field = choice(field, "field", ("light", "dark"))
     pnd = positive_number(pnd_N_per_m, "pnd_N_per_m")
@@ -177,7 +181,7 @@ def roi_force(image, center_px, radius_px, contact_px, *, field="light", pnd_N_p
     result = dict(direction_deg=found["angle_deg"], fit=fit, residual=found["residual"])
     if top_order < min_order or fit < min_fit:
         result.update(fx_N=np.nan, fy_N=np.nan, magnitude_N=np.nan, fringe_order=top_order,
-                      roi_d_px=0.1 * diameter, method="roi-unreadable")
+                      roi_d_px=0.1 * diameter, method="roi-unreadable", order_counted=np.nan, ambiguous=True)
         return result
     # The ROI in the window nearest a fringe (light: dark fringes at half orders 0.5, 1.5, ...;
     # dark field: 1, 2, ...); without one in the window, the 0.1 D circle, interpolated.
@@ -190,6 +194,38 @@ def roi_force(image, center_px, radius_px, contact_px, *, field="light", pnd_N_p
     else:
         j = int(np.argmin(np.abs(diameters / diameter - 0.1)))
     magnitude = pnd * amount / scale       # P = C N d with N d = A (px) / px_per_m
+    counted, ambiguous = _counted_order(image, (px, py), (ux, uy), amount, diameter, float(diameters[j]), field)
     result.update(fx_N=magnitude * ux, fy_N=magnitude * uy, magnitude_N=magnitude,
-                  fringe_order=float(orders[j]), roi_d_px=float(diameters[j]), method="roi")
+                  fringe_order=float(orders[j]), roi_d_px=float(diameters[j]), method="roi",
+                  order_counted=counted,
+                  ambiguous=bool(ambiguous or abs(counted - orders[j]) > 0.35))
     return result
+
+
+def _counted_order(image, contact, direction, amount, disk_diameter, roi_d, field):
+    """The fringes crossed along the force line through the window, counted (a cross-check).
+
+    Walking in along the force line from the window's outer end (0.14 D) to its inner end
+    (0.07 D), each intensity extremum is a half order crossed (:mod:`.fringes`). The fit
+    predicts how many: the half orders between A / 0.14 D and A / 0.07 D. The ROI's order is
+    then the outer end's fitted order plus the counted climb to d. Far from a contact the
+    other forces add to the order, so the count starts here rather than at an unloaded
+    region; it checks the fringe density that fixes A.
+
+    Returns (order at the ROI from the count, ambiguous).
+    """
+    outer, inner = 0.14 * disk_diameter, 0.07 * disk_diameter
+    r = np.linspace(outer, inner, 200)
+    x = contact[0] + r * direction[0]
+    y = contact[1] + r * direction[1]
+    values = ndimage.map_coordinates(image, [y, x], order=1, mode="nearest")
+    window = _circle_samples(image, contact[0], contact[1], direction[0], direction[1],
+                             np.linspace(0.07, 0.14, 8) * disk_diameter)
+    full = float(np.percentile(window, 98) - np.percentile(window, 2))
+    start = amount / outer
+    # The reference: the fitted order at the window's outer end fixes the branch to count from.
+    order, ambiguous = count_fringe_order(values, field=field, full_range=full,
+                                          start_branch=int(np.floor(2 * start)))
+    k = int(np.argmin(np.abs(r - roi_d)))
+    disagree = abs(order[-1] - amount / inner) > 0.5
+    return float(order[k]), bool(ambiguous or disagree)

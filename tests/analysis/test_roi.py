@@ -59,3 +59,37 @@ def test_a_contact_too_weak_to_read_is_reported_unreadable_with_no_force():
     out = roi_force(image, centre, R, point, pnd_N_per_m=PSM1.theoretical_pnd_N_per_m, px_per_m=PX_PER_M)
     assert out["method"] == "roi-unreadable"
     assert np.isnan(out["fx_N"]) and np.isnan(out["magnitude_N"])
+
+
+@pytest.mark.parametrize("field", ["light", "dark"])
+def test_counting_fringes_along_a_climbing_path_recovers_the_order(field):
+    from photolattice.analysis.fringes import count_fringe_order
+    from photolattice.optics import intensity
+
+    order = np.linspace(0.1, 3.3, 300)
+    rng = np.random.default_rng(0)
+    values = 0.1 + 0.8 * intensity(order, field) + 0.01 * rng.standard_normal(order.size)
+    counted, ambiguous = count_fringe_order(values, field=field)
+    assert not ambiguous
+    assert np.max(np.abs(counted - order)[5:-5]) < 0.06
+    # From a known start order on a later branch.
+    later = np.linspace(1.2, 2.9, 200)
+    counted, _ = count_fringe_order(0.1 + 0.8 * intensity(later, field), field=field,
+                                    start_branch=int(np.floor(2 * later[0])))
+    assert np.max(np.abs(counted - later)[5:-5]) < 0.06
+
+
+def test_a_path_with_almost_no_contrast_is_ambiguous():
+    from photolattice.analysis.fringes import count_fringe_order
+
+    values = 0.5 + 0.01 * np.sin(np.linspace(0, 1, 100))
+    _, ambiguous = count_fringe_order(values, full_range=0.8)
+    assert ambiguous
+
+
+def test_the_counted_order_agrees_with_the_fit_on_a_clean_diametral_disk():
+    # Counted on the load line, where the other contact adds ~5-10 % to the circle's order.
+    image, centre, point, _ = _diametral(100.0, 0.0)
+    out = roi_force(image, centre, R, point, pnd_N_per_m=PSM1.theoretical_pnd_N_per_m, px_per_m=PX_PER_M)
+    assert not out["ambiguous"]
+    assert out["order_counted"] == pytest.approx(out["fringe_order"], abs=0.2)
