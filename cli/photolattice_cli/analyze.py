@@ -51,8 +51,9 @@ def _concat(tables):
               help="Disk radii to look for, px.")
 @click.option("--field", type=click.Choice(["light", "dark"]), default="light", show_default=True,
               help="Polariscope field of the frames.")
-@click.option("--method", type=click.Choice(["roi"]), default="roi", show_default=True,
-              help="Force method (the seed's 0.1 d ROI).")
+@click.option("--method", type=click.Choice(["roi", "fit"]), default="roi", show_default=True,
+              help="Force method: the seed's 0.1 d ROI, or a full-field fit of each disk's fringe pattern "
+                   "(started from the ROI forces; needs every contact of a disk, walls via --box).")
 @click.option("--disk-channel", type=click.Choice(plio.CHANNELS), default="gray", show_default=True,
               help="Channel to find disks in (PeGS frames: red).")
 @click.option("--fringe-channel", type=click.Choice(plio.CHANNELS), default="gray", show_default=True,
@@ -105,7 +106,8 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
                 disks, contacts = analyze_frame(
                     disk_image, fringe_image, radius_range=radius_range, pnd_N_per_m=pnd, field=field,
                     px_per_m=px_per_m, disk_diameter_m=disk_diameter, box_px=box_px, frame=index,
-                    gap_px=contact_gap)
+                    gap_px=contact_gap, method=method, fringe_constant_N_per_m=record.fringe_constant_N_per_m,
+                    thickness_m=record.thickness_m)
             for w in caught:
                 click.echo(f"warning: {w.message}", err=True)
         except InputError as exc:
@@ -117,7 +119,8 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
         methods = contacts["method"].astype(str) if len(contacts["method"]) else np.array([])
         report = {"frame": index, "label": label, "disks": int(len(disks["disk"])),
                   "contact_rows": int(len(methods)),
-                  "forces": int(np.sum(methods == "roi")), "unreadable": int(np.sum(methods == "roi-unreadable")),
+                  "forces": int(np.sum(np.isin(methods, ("roi", "fit")))),
+                  "unreadable": int(np.sum(np.isin(methods, ("roi-unreadable", "fit-failed")))),
                   "unloaded": int(np.sum(methods == "unloaded"))}
         if applied_load is not None:
             top = np.asarray(contacts["other"]).astype(str) == "top"
@@ -150,7 +153,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     outputs = plio.OutputSet()
     outputs.add(out_dir / "disks.csv", plio.encode_csv(disks).encode())
     outputs.add(out_dir / "contacts.csv", plio.encode_csv(contacts, ANALYSIS_CONTACT_COLUMNS).encode())
-    outputs.add(out_dir / "overlay.png", _overlay_png(first_image, first_contacts, f"{Path(image_path).name}: ROI forces"))
+    outputs.add(out_dir / "overlay.png", _overlay_png(first_image, first_contacts, f"{Path(image_path).name}: {'ROI' if method == 'roi' else 'full-field fit'} forces"))
     outputs.add(out_dir / "summary.json", plio.encode_json(summary))
     outputs.commit()
     line = f"wrote {out_dir}: {len(reports)} frame(s), {int(sum(r['forces'] for r in reports))} forces in {elapsed:.2f} s"

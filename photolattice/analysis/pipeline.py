@@ -6,15 +6,19 @@ import numpy as np
 
 from .._shared.errors import InputError
 from .._shared.tables import CONTACT_COLUMNS
-from .._shared.validation import positive_number
+from .._shared.validation import choice, positive_number
 from .contacts import find_contacts
 from .disks import detect_disks
+from .fit import fit_disk_forces
 from .preprocess import to_float_image
 from .roi import roi_force
 
+#: A disk fit whose relative residual exceeds this is tried again from wider restarts.
+RETRY_RESIDUAL = 0.15
+
 #: Columns of the contacts table written by the analysis (ARCHITECTURE.md plus these).
 ANALYSIS_CONTACT_COLUMNS = CONTACT_COLUMNS + ("fringe_order", "roi_d_px", "order_counted", "ambiguous",
-                                               "residual", "evidence")
+                                               "residual", "evidence", "fx_raw_N", "fy_raw_N", "uncertainty_N")
 
 
 def pixel_scale(disks, *, px_per_m=None, disk_diameter_m=None):
@@ -33,7 +37,8 @@ def pixel_scale(disks, *, px_per_m=None, disk_diameter_m=None):
 
 
 def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field="light", px_per_m=None,
-                  disk_diameter_m=None, box_px=None, frame=0, evidence_ratio=3.0, gap_px=None):
+                  disk_diameter_m=None, box_px=None, frame=0, evidence_ratio=3.0, gap_px=None, method="roi",
+                  fringe_constant_N_per_m=None, thickness_m=None):
     """Disks, contacts and ROI forces of one frame.
 
     Parameters
@@ -51,6 +56,11 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         Walls, image coordinates; contacts with them are reported too.
     gap_px : float, optional
         Contact gap tolerance (:func:`.contacts.find_contacts`).
+    method : {'roi', 'fit'}
+        ``fit`` refines the ROI forces by fitting each disk's whole fringe pattern
+        (:func:`.fit.fit_disk_forces`; needs ``fringe_constant_N_per_m`` and
+        ``thickness_m``), then reconciles the two sides of each disk pair (Newton's third
+        law); ``fx_raw_N, fy_raw_N`` keep the per-disk result.
 
     Returns
     -------
@@ -59,8 +69,12 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     contacts : dict of arrays
         :data:`ANALYSIS_CONTACT_COLUMNS`, one row per contact per disk side; ``method`` is
         ``roi``, ``roi-unreadable`` (loaded, order too low to read: no force) or
-        ``unloaded`` (touching, no photoelastic evidence: zero force).
+        ``unloaded`` (touching, no photoelastic evidence: zero force); with ``fit``,
+        ``fit`` or ``fit-failed``.
     """
+    method = choice(method, "method", ("roi", "fit"))
+    if method == "fit" and (fringe_constant_N_per_m is None or thickness_m is None):
+        raise InputError("method fit: needs the fringe constant and the thickness (the material)")
     found = detect_disks(disk_image, radius_range)
     scale = pixel_scale(found, px_per_m=px_per_m, disk_diameter_m=disk_diameter_m)
     n = len(found["disk"])
@@ -87,12 +101,12 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         if found_contacts["loaded"][k]:
             res = roi_force(fringes, centre, disks["r_px"][d], point, field=field, pnd_N_per_m=pnd_N_per_m,
                             px_per_m=scale)
-            fx, fy, method = res["fx_N"], res["fy_N"], res["method"]
+            fx, fy, row_method = res["fx_N"], res["fy_N"], res["method"]
             order, roi_d, residual = res["fringe_order"], res["roi_d_px"], res["residual"]
             counted, ambiguous = res["order_counted"], res["ambiguous"]
         else:
             fx = fy = 0.0
-            method, order, roi_d, residual = "unloaded", 0.0, np.nan, np.nan
+            row_method, order, roi_d, residual = "unloaded", 0.0, np.nan, np.nan
             counted, ambiguous = 0.0, False
         out["frame"].append(frame)
         out["disk"].append(found_contacts["disk"][k])
@@ -104,12 +118,78 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         # Normal (compression positive) and tangential with t = (-n_y, n_x) (PHYSICS.md section 1).
         out["normal_N"].append(-(fx * nx + fy * ny))
         out["tangential_N"].append(-fx * ny + fy * nx)
-        out["method"].append(method)
+        out["method"].append(row_method)
         out["fringe_order"].append(order)
         out["roi_d_px"].append(roi_d)
         out["order_counted"].append(counted)
         out["ambiguous"].append(int(ambiguous))
         out["residual"].append(residual)
         out["evidence"].append(found_contacts["evidence"][k])
+        out["fx_raw_N"].append(fx)
+        out["fy_raw_N"].append(fy)
+        out["uncertainty_N"].append(np.nan)
     contacts = {c: np.array(v, dtype=object if c in ("other", "method") else None) for c, v in out.items()}
+    if method == "fit" and len(contacts["disk"]):
+        _fit_all(contacts, disks, fringes, field=field, fringe_constant=fringe_constant_N_per_m,
+                 thickness=thickness_m, px_per_m=scale)
     return disks, contacts
+
+
+def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_per_m):
+    """Replace the ROI forces by full-field fits, disk by disk, then reconcile the pairs."""
+    methods = contacts["method"].astype(str)
+    read = methods == "roi"
+    magnitudes = np.hypot(contacts["fx_N"][read].astype(float), contacts["fy_N"][read].astype(float))
+    typical = float(np.median(magnitudes)) if len(magnitudes) else 1.0
+    index = {d: k for k, d in enumerate(disks["disk"])}
+    for disk in np.unique(contacts["disk"]):
+        rows = np.flatnonzero(contacts["disk"] == disk)
+        d = index[disk]
+        centre = np.array([disks["x_px"][d], disks["y_px"][d]])
+        points = np.column_stack([contacts["x_px"][rows], contacts["y_px"][rows]]).astype(float)
+        inward = centre - points
+        inward /= np.hypot(inward[:, 0], inward[:, 1])[:, None]
+        start = np.column_stack([contacts["fx_N"][rows], contacts["fy_N"][rows]]).astype(float)
+        # Unreadable contacts start as a small push along the normal; unloaded ones as zero.
+        unread = methods[rows] == "roi-unreadable"
+        start[unread] = 0.1 * typical * inward[unread]
+        result = fit_disk_forces(fringes, centre, disks["r_px"][d], points, start, field=field,
+                                 fringe_constant_N_per_m=fringe_constant, thickness_m=thickness,
+                                 px_per_m=px_per_m)
+        if result["residual"] > RETRY_RESIDUAL:
+            # A poor fit is usually a neighbouring fringe-count minimum: wider restarts.
+            retry = fit_disk_forces(fringes, centre, disks["r_px"][d], points, start, field=field,
+                                    fringe_constant_N_per_m=fringe_constant, thickness_m=thickness,
+                                    px_per_m=px_per_m, restarts=(0.4, 0.6, 1.5, 2.0, 2.8, 4.0, 5.5))
+            if retry["residual"] < result["residual"]:
+                result = retry
+        forces = result["forces_N"]
+        ok = result["success"] and np.all(np.isfinite(forces))
+        contacts["fx_raw_N"][rows] = forces[:, 0]
+        contacts["fy_raw_N"][rows] = forces[:, 1]
+        contacts["uncertainty_N"][rows] = result["uncertainty_N"]
+        contacts["residual"][rows] = result["residual"]
+        contacts["method"][rows] = "fit" if ok else "fit-failed"
+    # Newton's third law: each disk pair's two fits become one force, opposite on the two
+    # disks, the sides weighted by how well their disks' fringe patterns were matched
+    # (inverse square of the relative residual): a side stuck in a wrong minimum hardly counts.
+    fx = contacts["fx_raw_N"].astype(float).copy()
+    fy = contacts["fy_raw_N"].astype(float).copy()
+    weight = 1.0 / np.maximum(contacts["residual"].astype(float), 1e-3) ** 2
+    other = contacts["other"].astype(str)
+    key = {(str(d), o): k for k, (d, o) in enumerate(zip(contacts["disk"], other))}
+    for k, (d, o) in enumerate(zip(contacts["disk"], other)):
+        mate = key.get((o, str(d)))
+        if mate is not None and mate > k:
+            wk, wm = weight[k], weight[mate]
+            mx = (wk * fx[k] - wm * fx[mate]) / (wk + wm)
+            my = (wk * fy[k] - wm * fy[mate]) / (wk + wm)
+            fx[k], fy[k], fx[mate], fy[mate] = mx, my, -mx, -my
+    contacts["fx_N"] = fx
+    contacts["fy_N"] = fy
+    n = np.column_stack([contacts["x_px"], contacts["y_px"]]).astype(float)
+    centres = np.array([[disks["x_px"][index[d]], disks["y_px"][index[d]]] for d in contacts["disk"]])
+    n = n - centres
+    n /= np.hypot(n[:, 0], n[:, 1])[:, None]
+    contacts["normal_N"] = -(fx * n[:, 0] + fy * n[:, 1])
+    contacts["tangential_N"] = -fx * n[:, 1] + fy * n[:, 0]

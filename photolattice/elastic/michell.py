@@ -139,6 +139,21 @@ def check_equilibrium(center, radius, contact_points, forces, *, rtol=BALANCE_RT
         )
 
 
+def equilibrium_matrix(center, contact_points):
+    """The (3, 2K) matrix A with ``A f = (sum F_x, sum F_y, torque about center)``.
+
+    ``f = (F_1x, F_1y, F_2x, ...)``; its null space is the balanced force sets.
+    """
+    center = as_float_array(center, "center", shape=(2,))
+    arm = as_float_array(contact_points, "contact_points").reshape(-1, 2) - center
+    constraints = np.zeros((3, 2 * len(arm)))
+    constraints[0, 0::2] = 1.0
+    constraints[1, 1::2] = 1.0
+    constraints[2, 0::2] = -arm[:, 1]
+    constraints[2, 1::2] = arm[:, 0]
+    return constraints
+
+
 def project_to_equilibrium(center, contact_points, forces):
     """The balanced force set nearest (least squares) to the given one.
 
@@ -151,16 +166,8 @@ def project_to_equilibrium(center, contact_points, forces):
     (K, 2) ndarray
         The projected forces.
     """
-    center = as_float_array(center, "center", shape=(2,))
-    points = as_float_array(contact_points, "contact_points").reshape(-1, 2)
     forces = as_float_array(forces, "forces").reshape(-1, 2)
-    arm = points - center
-    k = len(forces)
-    constraints = np.zeros((3, 2 * k))
-    constraints[0, 0::2] = 1.0
-    constraints[1, 1::2] = 1.0
-    constraints[2, 0::2] = -arm[:, 1]
-    constraints[2, 1::2] = arm[:, 0]
+    constraints = equilibrium_matrix(center, contact_points)
     f = forces.reshape(-1)
     # Orthonormal basis of the constraints' row space (SVD): projecting with it keeps full
     # precision where A A^T is ill-conditioned (two nearly coincident or opposite points).

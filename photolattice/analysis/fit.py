@@ -1,0 +1,128 @@
+"""Full-field force inversion: fit the elastic disk solution to a disk's whole fringe pattern.
+
+For one disk with K contacts the unknowns are the contact forces, restricted to the
+balanced ones: ``f = B p`` with B an orthonormal basis of the null space of the three
+equilibrium equations (force and torque), so every trial set balances by
+construction and there are 2K - 3 unknowns. The model image is the Michell stress of
+:func:`photolattice.elastic.disk_stress` through the stress-optic law and the
+polariscope, ``I = a + b cos^2(pi N)`` (light field; ``sin^2`` dark), with the disk's
+intensity offset a and scale b solved linearly for each trial (variable projection).
+The residual runs over the pixels inside the rim, leaving out a small neighbourhood of
+each contact (where the point-force solution is singular and real contacts are
+Hertzian). The initial guess comes from the ROI method; a few scaled restarts guard
+against the neighbouring fringe-count minima. The image cannot tell a force set from
+its reverse; the compressive one is returned.
+"""
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from .._shared.validation import choice, positive_number
+from ..elastic import disk_stress, equilibrium_matrix, principal_stress_difference, project_to_equilibrium
+
+
+def _balanced_basis(center, points):
+    """Orthonormal basis (2K, 2K-3) of the force sets on ``points`` in force and torque balance."""
+    _, singular, vt = np.linalg.svd(equilibrium_matrix(center, points))
+    rank = int(np.sum(singular > 1e-10 * singular.max()))
+    return vt[rank:].T
+
+
+def disk_pixels(shape, center_px, radius_px, contact_px, *, rim=0.05, exclusion=0.08, stride=1):
+    """Pixel centres used in a disk's fit: inside ``(1 - rim) R``, away from every contact."""
+    cx, cy = center_px
+    r = float(radius_px)
+    y0, y1 = max(int(cy - r), 0), min(int(cy + r) + 1, shape[0])
+    x0, x1 = max(int(cx - r), 0), min(int(cx + r) + 1, shape[1])
+    yy, xx = np.mgrid[y0:y1:stride, x0:x1:stride]
+    keep = (xx - cx) ** 2 + (yy - cy) ** 2 <= ((1 - rim) * r) ** 2
+    for px, py in np.asarray(contact_px, dtype=np.float64).reshape(-1, 2):
+        keep &= (xx - px) ** 2 + (yy - py) ** 2 > (exclusion * r) ** 2
+    return xx[keep].astype(np.float64), yy[keep].astype(np.float64)
+
+
+def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *, field="light",
+                    fringe_constant_N_per_m, thickness_m, px_per_m, stride=2, restarts=(1.0, 0.8, 1.25)):
+    """Contact forces of one disk fitted to its fringe pattern.
+
+    Parameters
+    ----------
+    image : (M, N) ndarray
+        Fringe channel, floats.
+    center_px : (2,)
+    radius_px : float
+    contact_px : (K, 2) array_like
+        Contact points on the rim, px (image axes, y down). K >= 2.
+    initial_forces_N : (K, 2) array_like
+        Starting forces (N, on the disk); projected onto the balanced ones.
+    stride : int
+        Use every ``stride``-th pixel in each direction.
+
+    Returns
+    -------
+    dict
+        ``forces_N`` (K, 2), ``uncertainty_N`` (K,) (one standard deviation of the force
+        vector, from the Jacobian at the optimum), ``residual`` (RMS intensity misfit over
+        the disk's intensity scale), ``scale`` and ``offset`` (b and a), ``success``,
+        ``message``, ``pixels``.
+    """
+    field = choice(field, "field", ("light", "dark"))
+    fsig = positive_number(fringe_constant_N_per_m, "fringe_constant_N_per_m")
+    t = positive_number(thickness_m, "thickness_m")
+    scale = positive_number(px_per_m, "px_per_m")
+    points_px = np.asarray(contact_px, dtype=np.float64).reshape(-1, 2)
+    k = len(points_px)
+    if k < 2:
+        return dict(forces_N=np.full((k, 2), np.nan), uncertainty_N=np.full(k, np.nan), residual=np.nan,
+                    scale=np.nan, offset=np.nan, success=False, message="fewer than two contacts", pixels=0)
+    center_m = np.asarray(center_px, dtype=np.float64) / scale
+    radius_m = float(radius_px) / scale
+    points_m = points_px / scale
+    offsets = points_m - center_m
+    points_m = center_m + offsets * (radius_m / np.hypot(offsets[:, 0], offsets[:, 1]))[:, None]
+    xs, ys = disk_pixels(image.shape, center_px, radius_px, points_px, stride=stride)
+    values = np.asarray(image, dtype=np.float64)[ys.astype(int), xs.astype(int)]
+    x_m, y_m = xs / scale, ys / scale
+    basis = _balanced_basis(center_m, points_m)
+
+    def model_shape(p):
+        forces = (basis @ p).reshape(-1, 2)
+        sxx, syy, sxy = disk_stress(x_m, y_m, center=center_m, radius=radius_m, thickness=t,
+                                    contact_points=points_m, forces=forces, rtol=1e-6)
+        order = principal_stress_difference(sxx, syy, sxy) * t / fsig
+        return np.cos(np.pi * order) ** 2 if field == "light" else np.sin(np.pi * order) ** 2
+
+    def residual(p):
+        shape = model_shape(p)
+        design = np.column_stack([np.ones_like(shape), shape])
+        coef, *_ = np.linalg.lstsq(design, values, rcond=None)
+        return design @ coef - values
+
+    start = project_to_equilibrium(center_m, points_m, np.asarray(initial_forces_N, dtype=np.float64).reshape(-1, 2))
+    p0 = basis.T @ start.reshape(-1)
+    best = None
+    for factor in restarts:
+        result = least_squares(residual, factor * p0, method="trf", x_scale="jac", max_nfev=200)
+        if best is None or result.cost < best.cost:
+            best = result
+    shape = model_shape(best.x)
+    design = np.column_stack([np.ones_like(shape), shape])
+    (offset, amplitude), *_ = np.linalg.lstsq(design, values, rcond=None)
+    forces = (basis @ best.x).reshape(-1, 2)
+    # The isochromatics do not change when every force reverses (they see |sigma_1 - sigma_2|);
+    # contacts push, so take the sign that makes the disk's contacts compressive overall.
+    outward = offsets / np.hypot(offsets[:, 0], offsets[:, 1])[:, None]
+    if np.sum(-(forces * outward).sum(axis=1)) < 0:
+        forces = -forces
+    dof = max(len(values) - len(best.x) - 2, 1)
+    sigma2 = 2 * best.cost / dof
+    try:
+        cov_p = np.linalg.inv(best.jac.T @ best.jac) * sigma2
+        cov_f = basis @ cov_p @ basis.T
+        uncertainty = np.sqrt(np.maximum(cov_f[0::2, 0::2].diagonal() + cov_f[1::2, 1::2].diagonal(), 0.0))
+    except np.linalg.LinAlgError:
+        uncertainty = np.full(k, np.nan)
+    rms = float(np.sqrt(2 * best.cost / len(values)))
+    return dict(forces_N=forces, uncertainty_N=uncertainty, residual=rms / max(abs(float(amplitude)), 1e-12),
+                scale=float(amplitude), offset=float(offset), success=bool(best.success),
+                message=str(best.message), pixels=int(len(values)))

@@ -1,0 +1,86 @@
+"""Full-field fit: per disk against the renderer (shared physics, separate code), and a frame."""
+
+import numpy as np
+import pytest
+from scipy.spatial import cKDTree
+
+from photolattice.analysis import analyze_frame
+from photolattice.analysis.fit import fit_disk_forces
+from photolattice.optics import load_material
+from photolattice.render import render_scene, scene_from_dict, synthetic_scene
+
+PSM1 = load_material("psm1")
+WALLS = ("top", "bottom", "left", "right")
+
+
+@pytest.fixture(scope="module")
+def frame():
+    # Held out from the development seeds (3, 4, 11).
+    spec = synthetic_scene(20, 70.0, mean_force_N=60.0, rng=17)
+    image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02,
+                         vignetting=0.3, rng=17)
+    return spec, image
+
+
+def test_each_disk_fit_recovers_its_forces_from_a_perturbed_start(frame):
+    spec, image = frame
+    image = image.astype(float) / 65535
+    rng = np.random.default_rng(1)
+    errors = []
+    for d in spec["disks"][:8]:
+        mine = [c for c in spec["contacts"] if c["disk"] == d["disk"]]
+        if len(mine) < 2:
+            continue
+        points = np.array([[c["x_px"], c["y_px"]] for c in mine])
+        forces = np.array([[c["fx_N"], c["fy_N"]] for c in mine])
+        start = forces * (1 + 0.15 * rng.standard_normal((len(forces), 1)))
+        out = fit_disk_forces(image, (d["x_px"], d["y_px"]), d["r_px"], points, start,
+                              fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
+                              thickness_m=PSM1.thickness_m, px_per_m=spec["px_per_m"])
+        # Balanced by construction.
+        arm = points / spec["px_per_m"] - np.array([d["x_px"], d["y_px"]]) / spec["px_per_m"]
+        assert np.abs(out["forces_N"].sum(axis=0)).max() < 1e-9 * np.abs(forces).max()
+        assert abs(np.sum(arm[:, 0] * out["forces_N"][:, 1] - arm[:, 1] * out["forces_N"][:, 0])) < 1e-9
+        big = np.hypot(*forces.T) > 3.0
+        errors += list(np.hypot(*(out["forces_N"][big] - forces[big]).T) / np.hypot(*forces[big].T))
+    assert np.median(errors) < 0.02
+
+
+def _frame_errors(frame):
+    spec, image = frame
+    height, width = spec["shape"]
+    box = (12.0, width - 12.0, 12.0, height - 12.0)
+    _, contacts = analyze_frame(image, image, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
+                                px_per_m=spec["px_per_m"], box_px=box, method="fit",
+                                fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m, thickness_m=PSM1.thickness_m)
+    xy = np.array([[c["x_px"], c["y_px"]] for c in spec["contacts"]])
+    force = np.array([[c["fx_N"], c["fy_N"]] for c in spec["contacts"]])
+    magnitude = np.hypot(*force.T)
+    loaded = magnitude >= 0.05 * magnitude.mean()
+    found = np.column_stack([contacts["x_px"], contacts["y_px"]]).astype(float)
+    dist, index = cKDTree(found).query(xy)
+    fitted = loaded & (dist < 3.0) & (contacts["method"][index].astype(str) == "fit")
+    est = np.column_stack([contacts["fx_N"][index], contacts["fy_N"][index]]).astype(float)[fitted]
+    true = force[fitted]
+    rel = np.abs(np.hypot(*est.T) / np.hypot(*true.T) - 1)
+    # Lines of action (the two sides of a contact share its point, so the sign is the row's side).
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cosang = np.abs(np.sum(est * true, axis=1)) / (np.hypot(*est.T) * np.hypot(*true.T))
+    angle = np.degrees(np.arccos(np.clip(cosang, -1, 1)))
+    return contacts, fitted[loaded].mean(), rel, angle
+
+
+def test_frame_fit_reads_nearly_every_contact_with_a_small_median_error(frame):
+    contacts, share, rel, angle = _frame_errors(frame)
+    assert share >= 0.9
+    assert np.median(rel) <= 0.02
+    assert np.nanmedian(angle) <= 2.0
+    assert {"fx_raw_N", "fy_raw_N", "uncertainty_N"} <= set(contacts)
+
+
+@pytest.mark.xfail(strict=True, reason="short: the 90th percentile is 31-90 % on held-out 20-disk frames "
+                   "(seeds 17-20): disks on the strongest chains (3-4 x the mean force, orders ~10 at "
+                   "r = 70 px) start from a misread ROI force and stay in a wrong fringe-count minimum")
+def test_frame_fit_90th_percentile_error_is_within_5_percent(frame):
+    _, _, rel, _ = _frame_errors(frame)
+    assert np.percentile(rel, 90) <= 0.05
