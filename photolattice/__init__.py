@@ -1,9 +1,10 @@
 """photolattice: measure, predict and compare contact forces in photoelastic disk packings.
 
 Subpackages: ``elastic`` (disk stress and displacements), ``optics``
-(stress-optic law, polariscope, materials), ``render`` (synthetic fringe
-images), ``io`` (files), and, as they arrive, ``analysis``, ``lattice``,
-``compare`` and ``plot``.
+(stress-optic law, polariscope, materials, calibration arithmetic), ``render``
+(synthetic fringe images), ``analysis`` (frames -> disks, contacts, forces by the
+ROI method or a full-field fit), ``lattice`` (the lattice type model), ``plot``
+(force pictures), ``io`` (files); ``compare`` is still to come.
 """
 
 from ._shared.errors import InputError, NumericalError, PhotolatticeError, UnbalancedForcesError

@@ -9,6 +9,8 @@ from .disks import detect_disks
 from .pipeline import ANALYSIS_CONTACT_COLUMNS, analyze_frame, pixel_scale
 from .preprocess import to_float_image
 from .roi import roi_force
+from .fit import fit_disk_forces
+from .fringes import count_fringe_order
 
-__all__ = ["ANALYSIS_CONTACT_COLUMNS", "analyze_frame", "detect_disks", "find_contacts", "pixel_scale",
-           "roi_force", "to_float_image"]
+__all__ = ["ANALYSIS_CONTACT_COLUMNS", "analyze_frame", "count_fringe_order", "detect_disks", "find_contacts",
+           "fit_disk_forces", "pixel_scale", "roi_force", "to_float_image"]
