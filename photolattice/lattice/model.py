@@ -47,7 +47,7 @@ NOISE_RTOL = 1e-9
 #: Steps of Anderson mixing kept for the eq. 3.19 iteration.
 ANDERSON_DEPTH = 5
 #: Thin bars are made weak every this many area iterations.
-THIN_EVERY = 5
+THIN_EVERY = 10
 FRICTION_ANDERSON = 5
 OVER = 1.9
 #: Platen-bar area relative to the largest disk-bar area (Part I 3.3.2).
