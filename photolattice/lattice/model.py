@@ -299,7 +299,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         return areas
 
     counts = {"area_iterations": 0, "tension_passes": 0, "friction_passes": 0, "friction_debonds": 0,
-              "friction_solves": 0, "factorisations": 0}
+              "factorisations": 0}
     residuals = []
     timings = {"factorise_s": 0.0, "solve_s": 0.0, "areas_s": 0.0}
     contact_slots = slot_of[:, 0]
@@ -327,8 +327,8 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         normal, shear = _normal_shear(slot_forces, slot_normal, contact_slots)
         return u, bar_forces, slot_forces, normal, shear
 
-    def equilibrate(with_friction):
-        """Tension (3.1.6) and, if asked, friction (3.1.7) at the current areas.
+    def equilibrate():
+        """Tension (3.1.6) and friction (3.1.7) at the current areas.
 
         Friction as the seed does it: every contact over mu has its excess
         ``dS = (r - mu) N`` (eq. 3.20) moved off as initial bar forces, resolved into
@@ -353,8 +353,6 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
                 counts["tension_passes"] += 1
                 solver = factorise()
                 continue
-            if not with_friction:
-                return prestress, (u, bar_forces, slot_forces, normal, shear)
             excess = np.where(normal > 0, np.abs(shear) - mu * normal, -np.inf)
             # Contacts below OPEN_RTOL of the largest force are debonded (3.3.2): no friction test.
             loaded = normal > OPEN_RTOL * float(np.max(normal))
@@ -400,7 +398,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         counts["area_iterations"] = area_iteration
         # The areas follow the contact forces after the tension and friction redistributions
         # of this step (the flow chart of Fig. 3.13 repeats the whole analysis).
-        prestress, (u, bar_forces, slot_forces, normal, shear) = equilibrate(True)
+        prestress, (u, bar_forces, slot_forces, normal, shear) = equilibrate()
         used_areas, used_weak = areas_now(), weak.copy()
         t0 = time.perf_counter()
         rows, new_area, usable = _disk_bar_areas(

@@ -217,3 +217,18 @@ def test_unsettled_area_iteration_warns_and_reports_it():
         state = solve_vertical_load(loose_packing(), QUARTZ, LOAD, max_area_iterations=3)
     assert any("did not settle" in str(w.message) for w in caught)
     assert state.report["areas_converged"] is False
+
+
+def test_prescribed_support_displacement_moves_a_free_column_rigidly():
+    # Part I 3.1.3, second load type. The platen is free vertically and unloaded, so lifting
+    # the hinged bottom support by delta lifts everything by delta and stresses nothing.
+    state = solve_vertical_load(_one_disk(3 * D), QUARTZ, 10.0)
+    lattice = state.lattice
+    solver = TrussSolver(lattice, state.areas, E)
+    bottom = lattice.contact_nodes[lattice.contacts.other == -1, 0][0]
+    offsets = np.zeros(2 * lattice.n_nodes)
+    offsets[2 * bottom + 1] = 1e-6
+    u, forces = solver.solve(np.zeros(2 * lattice.n_nodes), offsets=offsets)
+    top = lattice.contact_nodes[lattice.contacts.other == -3, 0][0]
+    assert u[2 * top + 1] == pytest.approx(1e-6, rel=1e-6)
+    assert np.max(np.abs(forces)) < 1e-6 * np.max(np.abs(state.bar_forces))
