@@ -2,7 +2,9 @@
 
 Two disks touch when the gap between their rims is within ``gap_px`` (either sign:
 detection scatters radii by a fraction of a pixel), or a little more when both rims show
-strong fringes at the contact (a radius misread must not hide a loaded contact). A candidate is
+strong fringes at the contact (a radius misread must not hide a loaded contact). A
+contact so loaded that its fringes are finer than the blur shows as a flat grey patch:
+its shift from the rim's level marks it loaded too. A candidate is
 *loaded* when the fringe pattern just inside the rim at the contact is busier
 than the disk's rim elsewhere: the mean squared intensity gradient in a small
 patch at the contact, on either side, exceeds ``evidence_ratio`` times the median
@@ -18,6 +20,9 @@ from scipy.spatial import cKDTree
 #: Patch radius and depth below the rim, as fractions of the disk radius.
 PATCH_RADIUS = 0.08
 PATCH_DEPTH = 0.12
+#: Shift of the mean level from the unloaded rim's, as a fraction of the frame's contrast,
+#: that marks a contact whose fringes are too fine to resolve.
+LEVEL_SHIFT = 0.25
 
 
 def _gradient_energy(image, sigma):
@@ -48,7 +53,7 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0)
         The fringe channel, [0, 1].
     gap_px : float, optional
         Largest rim-to-rim gap (or overlap) counted as touching; default
-        ``max(0.5, 0.002 * (r_i + r_j))`` px (detection scatters radii by ~0.2 px on clean
+        ``max(0.5, 0.002 * (r_i + r_j))`` px, twice that for an overlap (detection scatters radii by ~0.2 px on clean
         frames, ~1 px on real ones: raise it there). Pairs up to three times farther
         apart count only when both sides show strong fringes.
     box_px : (left, right, top, bottom), optional
@@ -81,6 +86,10 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0)
     dist = np.hypot(delta[:, 0], delta[:, 1])
     tolerance = np.maximum(0.5, 0.002 * (r[a] + r[b])) if gap_px is None else np.full(len(a), float(gap_px))
     gap = dist - r[a] - r[b]
+    # An apparent overlap can only be a touching pair (disks do not interpenetrate), so
+    # overlaps are given twice the tolerance gaps get; the blur of a strongly loaded contact
+    # can wash out the fringes the evidence test looks for, so geometry must carry it.
+    tolerance = np.where(gap < 0, 2 * tolerance, tolerance)
     # Pairs a little farther apart stay candidates: a radius misread by a few pixels must not
     # hide a loaded contact, which its fringes on both sides then confirm (below).
     near = np.abs(gap) <= np.maximum(3 * tolerance, 4.0)
@@ -116,17 +125,23 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0)
     at_contact = _patch_mean(energy, probe[:, 0], probe[:, 1], patch)
     angles = np.arange(36) * np.pi / 18
     ring = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    level_at_contact = _patch_mean(image, probe[:, 0], probe[:, 1], patch)
     baseline = np.zeros(n)
+    level_baseline = np.zeros(n)
     for k in range(n):
         mine = nrm[disk_idx == k]
         away = ring if len(mine) == 0 else ring[np.min(np.arccos(np.clip(ring @ mine.T, -1, 1)), axis=1) > 0.6]
         if len(away) == 0:
             away = ring
         pts = centres[k] + (1 - PATCH_DEPTH) * r[k] * away
-        values = _patch_mean(energy, pts[:, 0], pts[:, 1], patch)
-        baseline[k] = np.median(values)
+        baseline[k] = np.median(_patch_mean(energy, pts[:, 0], pts[:, 1], patch))
+        level_baseline[k] = np.median(_patch_mean(image, pts[:, 0], pts[:, 1], patch))
     floor = 1e-12 + 1e-6 * float(np.max(energy))
     evidence = at_contact / np.maximum(baseline[disk_idx], floor)
+    # Fringes finer than the optical blur wash out into a flat grey: no gradient left, but
+    # the level is far from that of the unloaded rim. Such a contact counts as loaded too.
+    contrast = float(np.percentile(image, 99) - np.percentile(image, 1)) + 1e-12
+    washed = np.abs(level_at_contact - level_baseline[disk_idx]) > LEVEL_SHIFT * contrast
     # A disk pair is one contact: both sides share the larger evidence; a pair beyond the gap
     # tolerance is kept only when both sides show strong fringes (twice the loaded threshold).
     geometric = np.array(geometric)
@@ -139,6 +154,7 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0)
         if not geometric[members[0]] and np.min(evidence[members]) > 2 * evidence_ratio:
             keep[members] = True
         evidence[members] = np.max(evidence[members])
+        washed[members] = np.any(washed[members])
     other = np.array([row[1] if isinstance(row[1], str) else ids[row[1]] for row in rows], dtype=object)
     return {
         "disk": ids[disk_idx][keep],
@@ -148,6 +164,6 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0)
         "nx": nrm[keep, 0],
         "ny": nrm[keep, 1],
         "evidence": evidence[keep],
-        "loaded": evidence[keep] > evidence_ratio,
+        "loaded": (evidence[keep] > evidence_ratio) | washed[keep],
     }
 

@@ -20,6 +20,9 @@ from scipy.optimize import least_squares
 from .._shared.validation import choice, positive_number
 from ..elastic import disk_stress, equilibrium_matrix, principal_stress_difference, project_to_equilibrium
 
+#: Scan the starting pattern's overall magnitude before the local fit.
+SCALE_SEARCH = True
+
 
 def _balanced_basis(center, points):
     """Orthonormal basis (2K, 2K-3) of the force sets on ``points`` in force and torque balance."""
@@ -42,7 +45,8 @@ def disk_pixels(shape, center_px, radius_px, contact_px, *, rim=0.05, exclusion=
 
 
 def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *, field="light",
-                    fringe_constant_N_per_m, thickness_m, px_per_m, stride=2, restarts=(1.0, 0.8, 1.25)):
+                    fringe_constant_N_per_m, thickness_m, px_per_m, stride=2, restarts=(1.0, 0.8, 1.25),
+                    uncertain=None):
     """Contact forces of one disk fitted to its fringe pattern.
 
     Parameters
@@ -57,6 +61,9 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         Starting forces (N, on the disk); projected onto the balanced ones.
     stride : int
         Use every ``stride``-th pixel in each direction.
+    uncertain : (K,) bool array_like, optional
+        Contacts whose starting magnitude is a guess (unreadable by the ROI method, or
+        washed out): each is first scanned alone along its normal over a wide range.
 
     Returns
     -------
@@ -98,8 +105,31 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         coef, *_ = np.linalg.lstsq(design, values, rcond=None)
         return design @ coef - values
 
-    start = project_to_equilibrium(center_m, points_m, np.asarray(initial_forces_N, dtype=np.float64).reshape(-1, 2))
+    start = np.asarray(initial_forces_N, dtype=np.float64).reshape(-1, 2).copy()
+    if uncertain is not None and np.any(uncertain):
+        # One contact at a time, the others held: the magnitude along the inward normal that
+        # matches the image best, over two and a half decades.
+        inward = -offsets / np.hypot(offsets[:, 0], offsets[:, 1])[:, None]
+        level = max(float(np.max(np.hypot(*start.T))), 1e-6)
+        for j in np.flatnonzero(uncertain):
+            best_cost, best_force = np.inf, start[j]
+            for magnitude in np.geomspace(0.02, 8.0, 25) * level:
+                trial = start.copy()
+                trial[j] = magnitude * inward[j]
+                p_trial = basis.T @ project_to_equilibrium(center_m, points_m, trial).reshape(-1)
+                cost = float(np.sum(residual(p_trial) ** 2))
+                if cost < best_cost:
+                    best_cost, best_force = cost, trial[j]
+            start[j] = best_force
+    start = project_to_equilibrium(center_m, points_m, start)
     p0 = basis.T @ start.reshape(-1)
+    if SCALE_SEARCH:
+        # The fringe count is what a local fit cannot change: scan the overall magnitude of the
+        # starting pattern first (cheap, one image per trial) and refine from the best scales.
+        trials = np.geomspace(0.25, 6.0, 29)
+        costs = [float(np.sum(residual(f * p0) ** 2)) for f in trials]
+        order = np.argsort(costs)[:2]
+        restarts = tuple(trials[order])
     best = None
     for factor in restarts:
         result = least_squares(residual, factor * p0, method="trf", x_scale="jac", max_nfev=200)

@@ -150,12 +150,15 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
         inward = centre - points
         inward /= np.hypot(inward[:, 0], inward[:, 1])[:, None]
         start = np.column_stack([contacts["fx_N"][rows], contacts["fy_N"][rows]]).astype(float)
-        # Unreadable contacts start as a small push along the normal; unloaded ones as zero.
+        # Unreadable contacts start as a small push along the normal and are scanned first
+        # (fit.fit_disk_forces); unloaded ones start at zero.
         unread = methods[rows] == "roi-unreadable"
         start[unread] = 0.1 * typical * inward[unread]
+        # ROI readings whose fringe count was ambiguous are guesses too.
+        doubtful = unread | ((methods[rows] == "roi") & (contacts["ambiguous"][rows].astype(int) == 1))
         result = fit_disk_forces(fringes, centre, disks["r_px"][d], points, start, field=field,
                                  fringe_constant_N_per_m=fringe_constant, thickness_m=thickness,
-                                 px_per_m=px_per_m)
+                                 px_per_m=px_per_m, uncertain=doubtful)
         if result["residual"] > RETRY_RESIDUAL:
             # A poor fit is usually a neighbouring fringe-count minimum: wider restarts.
             retry = fit_disk_forces(fringes, centre, disks["r_px"][d], points, start, field=field,
