@@ -78,9 +78,9 @@ def test_frame_fit_reads_nearly_every_contact_with_a_small_median_error(frame):
     assert {"fx_raw_N", "fy_raw_N", "uncertainty_N"} <= set(contacts)
 
 
-@pytest.mark.xfail(strict=True, reason="short: the 90th percentile is 31-90 % on held-out 20-disk frames "
-                   "(seeds 17-20): disks on the strongest chains (3-4 x the mean force, orders ~10 at "
-                   "r = 70 px) start from a misread ROI force and stay in a wrong fringe-count minimum")
+@pytest.mark.xfail(strict=True, reason="short: the 90th percentile is 33-68 % on held-out 20-disk frames "
+                   "(seeds 17, 18, 20; 1.8 % on 19): disks on the strongest chains (3-4 x the mean "
+                   "force, orders ~10 at r = 70 px) stay in a wrong fringe-count minimum")
 def test_frame_fit_90th_percentile_error_is_within_5_percent(frame):
     _, _, rel, _ = _frame_errors(frame)
     assert np.percentile(rel, 90) <= 0.05
