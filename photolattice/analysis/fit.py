@@ -92,18 +92,41 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     x_m, y_m = xs / scale, ys / scale
     basis = _balanced_basis(center_m, points_m)
 
+    # The stress is linear in the forces: the field of each balanced basis set, once, makes
+    # every trial a weighted sum and the Jacobian analytic.
+    fields = np.array([disk_stress(x_m, y_m, center=center_m, radius=radius_m, thickness=t,
+                                   contact_points=points_m, forces=basis[:, j].reshape(-1, 2), rtol=1e-6)
+                       for j in range(basis.shape[1])])          # (m, 3, n)
+    to_order = t / fsig
+
+    def orders(p):
+        sxx, syy, sxy = np.tensordot(p, fields, axes=1)
+        return sxx, syy, sxy, principal_stress_difference(sxx, syy, sxy) * to_order
+
     def model_shape(p):
-        forces = (basis @ p).reshape(-1, 2)
-        sxx, syy, sxy = disk_stress(x_m, y_m, center=center_m, radius=radius_m, thickness=t,
-                                    contact_points=points_m, forces=forces, rtol=1e-6)
-        order = principal_stress_difference(sxx, syy, sxy) * t / fsig
+        order = orders(p)[3]
         return np.cos(np.pi * order) ** 2 if field == "light" else np.sin(np.pi * order) ** 2
 
-    def residual(p):
-        shape = model_shape(p)
+    def solve_linear(shape):
         design = np.column_stack([np.ones_like(shape), shape])
         coef, *_ = np.linalg.lstsq(design, values, rcond=None)
+        return design, coef
+
+    def residual(p):
+        design, coef = solve_linear(model_shape(p))
         return design @ coef - values
+
+    def jacobian(p):
+        # d/dp of b * shape(N(p)), with a and b held (Kaufman's simplification of variable
+        # projection): dN/dp_j = (t/f) (D dD_j + 4 sxy dsxy_j) / S, D = sxx - syy.
+        sxx, syy, sxy, order = orders(p)
+        _, (_, amplitude) = solve_linear(model_shape(p))
+        difference = sxx - syy
+        magnitude = np.maximum(np.sqrt(difference**2 + 4 * sxy**2), 1e-300)
+        d_diff = fields[:, 0] - fields[:, 1]
+        d_order = to_order * (difference * d_diff + 4 * sxy * fields[:, 2]) / magnitude   # (m, n)
+        d_shape = -np.pi * np.sin(2 * np.pi * order) if field == "light" else np.pi * np.sin(2 * np.pi * order)
+        return (amplitude * d_shape * d_order).T
 
     start = np.asarray(initial_forces_N, dtype=np.float64).reshape(-1, 2).copy()
     if uncertain is not None and np.any(uncertain):
@@ -132,7 +155,7 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         restarts = tuple(trials[order])
     best = None
     for factor in restarts:
-        result = least_squares(residual, factor * p0, method="trf", x_scale="jac", max_nfev=200)
+        result = least_squares(residual, factor * p0, jac=jacobian, method="trf", x_scale="jac", max_nfev=200)
         if best is None or result.cost < best.cost:
             best = result
     shape = model_shape(best.x)
