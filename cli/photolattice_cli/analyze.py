@@ -26,6 +26,32 @@ def _overlay_png(image, contacts, title):
                       figsize=(8, 8 * height / width), dpi=120)
 
 
+def _refit_png(image, disks, contacts, *, field, thickness, fringe_constant):
+    """The frame beside the image rendered (Michell) from the fitted per-disk forces."""
+    from photolattice.render import render_packing
+
+    fitted = contacts["method"].astype(str) == "fit"
+    failed = set(contacts["disk"][~fitted])
+    keep_disk = np.array([d not in failed for d in disks["disk"]])
+    rows = fitted & np.array([d not in failed for d in contacts["disk"]])
+    scale = float(np.median(disks["x_px"] / disks["x_m"])) if len(disks["disk"]) else 1.0
+    shown_disks = {k: np.asarray(disks[k])[keep_disk] for k in ("disk", "x_px", "y_px", "r_px")}
+    shown_contacts = {"disk": contacts["disk"][rows], "x_px": contacts["x_px"][rows].astype(float),
+                      "y_px": contacts["y_px"][rows].astype(float), "fx_N": contacts["fx_raw_N"][rows].astype(float),
+                      "fy_N": contacts["fy_raw_N"][rows].astype(float)}
+    rendered = render_packing(image.shape, shown_disks, shown_contacts, px_per_m=scale, thickness_m=thickness,
+                              fringe_constant_N_per_m=fringe_constant, field=field)
+    frame = image.astype(np.float64) / max(float(np.max(image)), 1e-12)
+
+    def draw(ax):
+        ax.imshow(np.hstack([frame, rendered]), cmap="gray", interpolation="nearest")
+        ax.set_axis_off()
+        ax.set_title(f"frame (left) and the fringes of the fitted forces (right): {int(keep_disk.sum())} disks")
+
+    height, width = image.shape[:2]
+    return figure_png(draw, figsize=(12, 6 * height / width), dpi=110)
+
+
 def _concat(tables):
     tables = [t for t in tables if len(next(iter(t.values()), []))]
     if not tables:
@@ -37,7 +63,7 @@ def _concat(tables):
 @click.command("analyze")
 @click.argument("image_path", metavar="IMAGE", type=click.Path(path_type=Path))
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
-              help="Folder for disks.csv, contacts.csv, overlay.png and summary.json.")
+              help="Folder for disks.csv, contacts.csv, overlay.png, summary.json (and fit.png with --method fit).")
 @click.option("--material", default="psm1", show_default=True, help="Material preset name (or a JSON file).")
 @click.option("--material-file", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Material JSON file (overrides --material).")
@@ -92,7 +118,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
         raise UsageFailure(f"--radius-range: need 0 < MIN < MAX, got {radius_range[0]:g} {radius_range[1]:g}")
     frames = list(plio.iter_frames(image_path))
     all_disks, all_contacts, failures, reports = [], [], [], []
-    first_image = first_contacts = None
+    first_image = first_contacts = first_disks = None
     for index, (label, frame) in enumerate(frames):
         if isinstance(frame, Exception):
             failures.append({"frame": index, "label": label, "error": str(frame)})
@@ -133,7 +159,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
         all_disks.append(disks)
         all_contacts.append(contacts)
         if first_image is None:
-            first_image, first_contacts = fringe_image, contacts
+            first_image, first_contacts, first_disks = fringe_image, contacts, disks
     if not reports:
         raise UsageFailure(f"{image_path}: no frame could be analysed ({failures[0]['error'] if failures else 'none'})")
     disks = _concat(all_disks) or {c: np.array([]) for c in ("frame", "disk", "x_px", "y_px", "r_px", "x_m", "y_m", "r_m")}
@@ -154,6 +180,10 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     outputs.add(out_dir / "disks.csv", plio.encode_csv(disks).encode())
     outputs.add(out_dir / "contacts.csv", plio.encode_csv(contacts, ANALYSIS_CONTACT_COLUMNS).encode())
     outputs.add(out_dir / "overlay.png", _overlay_png(first_image, first_contacts, f"{Path(image_path).name}: {'ROI' if method == 'roi' else 'full-field fit'} forces"))
+    if method == "fit" and len(first_disks["disk"]):
+        outputs.add(out_dir / "fit.png", _refit_png(first_image, first_disks, first_contacts, field=field,
+                                                    thickness=record.thickness_m,
+                                                    fringe_constant=record.fringe_constant_N_per_m))
     outputs.add(out_dir / "summary.json", plio.encode_json(summary))
     outputs.commit()
     line = f"wrote {out_dir}: {len(reports)} frame(s), {int(sum(r['forces'] for r in reports))} forces in {elapsed:.2f} s"

@@ -98,3 +98,18 @@ def test_analyze_with_no_disks_in_range_warns_and_writes_empty_tables(frame, tmp
     assert result.exit_code == 0, result.output
     assert "no disks found" in result.output
     assert plio.read_table(out / "contacts.csv") == {} or len(plio.read_table(out / "contacts.csv")["disk"]) == 0
+
+
+def test_analyze_with_the_fit_method_writes_the_re_rendered_frame(frame, tmp_path):
+    path, spec = frame
+    out = tmp_path / "out"
+    height, width = spec["shape"]
+    result = CliRunner().invoke(main, _args(path, out, spec) + ["--method", "fit", "--box", "12", str(width - 12),
+                                                                "12", str(height - 12)])
+    assert result.exit_code == 0, result.output
+    assert (out / "fit.png").exists()
+    contacts = plio.read_table(out / "contacts.csv")
+    methods = set(np.asarray(contacts["method"]).astype(str))
+    assert methods <= {"fit", "fit-failed", "unloaded"} and "fit" in methods
+    raw = np.column_stack([contacts["fx_raw_N"], contacts["fy_raw_N"]]).astype(float)
+    assert np.isfinite(raw[np.asarray(contacts["method"]).astype(str) == "fit"]).all()
