@@ -91,11 +91,13 @@ def _concat(tables):
                    "for real frames, where radii scatter by about a pixel.")
 @click.option("--applied-load", type=float, default=None,
               help="Known load on the top wall, N: reported beside the sum of the top-wall forces.")
+@click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Processes for the per-disk fits of --method fit (same result for any number).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress messages.")
 @user_errors
 def analyze_command(image_path, out_dir, material, material_file, fringe_constant, thickness, pnd,
                     disk_diameter, px_per_m, radius_range, field, method, disk_channel, fringe_channel,
-                    box_px, contact_gap, applied_load, quiet):
+                    box_px, contact_gap, applied_load, jobs, quiet):
     """Measure contact forces in IMAGE (a file, a multi-page TIFF or a folder of frames)."""
     start = time.perf_counter()
     record = load_material(str(material_file) if material_file else material)
@@ -133,7 +135,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
                     disk_image, fringe_image, radius_range=radius_range, pnd_N_per_m=pnd, field=field,
                     px_per_m=px_per_m, disk_diameter_m=disk_diameter, box_px=box_px, frame=index,
                     gap_px=contact_gap, method=method, fringe_constant_N_per_m=record.fringe_constant_N_per_m,
-                    thickness_m=record.thickness_m)
+                    thickness_m=record.thickness_m, jobs=jobs)
             for w in caught:
                 click.echo(f"warning: {w.message}", err=True)
         except InputError as exc:
@@ -172,7 +174,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
          "thickness_m": record.thickness_m, "pnd_N_per_m": pnd, "pnd_source": pnd_source,
          "pnd_report": record.pnd_report(), "px_per_m": px_per_m, "disk_diameter_m": disk_diameter,
          "radius_range_px": list(radius_range), "field": field, "method": method, "disk_channel": disk_channel,
-         "fringe_channel": fringe_channel, "box_px": list(box_px) if box_px else None, "contact_gap_px": contact_gap,
+         "fringe_channel": fringe_channel, "box_px": list(box_px) if box_px else None, "contact_gap_px": contact_gap, "jobs": jobs,
          "applied_load_N": applied_load},
         inputs=inputs, timings={"total": elapsed}, results={"frames": reports, "failed_frames": failures},
     )

@@ -38,7 +38,7 @@ def pixel_scale(disks, *, px_per_m=None, disk_diameter_m=None):
 
 def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field="light", px_per_m=None,
                   disk_diameter_m=None, box_px=None, frame=0, evidence_ratio=3.0, gap_px=None, method="roi",
-                  fringe_constant_N_per_m=None, thickness_m=None):
+                  fringe_constant_N_per_m=None, thickness_m=None, jobs=1):
     """Disks, contacts and ROI forces of one frame.
 
     Parameters
@@ -61,6 +61,8 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         (:func:`.fit.fit_disk_forces`; needs ``fringe_constant_N_per_m`` and
         ``thickness_m``), then reconciles the two sides of each disk pair (Newton's third
         law); ``fx_raw_N, fy_raw_N`` keep the per-disk result.
+    jobs : int
+        Processes for the per-disk fits (the result does not depend on it).
 
     Returns
     -------
@@ -131,17 +133,40 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     contacts = {c: np.array(v, dtype=object if c in ("other", "method") else None) for c, v in out.items()}
     if method == "fit" and len(contacts["disk"]):
         _fit_all(contacts, disks, fringes, field=field, fringe_constant=fringe_constant_N_per_m,
-                 thickness=thickness_m, px_per_m=scale)
+                 thickness=thickness_m, px_per_m=scale, jobs=int(jobs))
     return disks, contacts
 
 
-def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_per_m):
-    """Replace the ROI forces by full-field fits, disk by disk, then reconcile the pairs."""
+_WORKER = {}
+
+
+def _init_worker(fringes, options):
+    _WORKER["fringes"] = fringes
+    _WORKER["options"] = options
+
+
+def _fit_one(task):
+    """One disk's fit (a worker's job): the first attempt, and wider restarts when it is poor."""
+    fringes, options = _WORKER["fringes"], _WORKER["options"]
+    centre, radius, points, start, doubtful = task
+    result = fit_disk_forces(fringes, centre, radius, points, start, uncertain=doubtful, **options)
+    if result["residual"] > RETRY_RESIDUAL:
+        # A poor fit is usually a neighbouring fringe-count minimum: wider restarts.
+        retry = fit_disk_forces(fringes, centre, radius, points, start, uncertain=doubtful,
+                                restarts=(0.4, 0.6, 1.5, 2.0, 2.8, 4.0, 5.5), **options)
+        if retry["residual"] < result["residual"]:
+            result = retry
+    return result
+
+
+def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_per_m, jobs=1):
+    """Replace the ROI forces by full-field fits, disk by disk (``jobs`` processes), then reconcile."""
     methods = contacts["method"].astype(str)
     read = methods == "roi"
     magnitudes = np.hypot(contacts["fx_N"][read].astype(float), contacts["fy_N"][read].astype(float))
     typical = float(np.median(magnitudes)) if len(magnitudes) else 1.0
     index = {d: k for k, d in enumerate(disks["disk"])}
+    tasks, task_rows = [], []
     for disk in np.unique(contacts["disk"]):
         rows = np.flatnonzero(contacts["disk"] == disk)
         d = index[disk]
@@ -156,16 +181,19 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
         start[unread] = 0.1 * typical * inward[unread]
         # ROI readings whose fringe count was ambiguous are guesses too.
         doubtful = unread | ((methods[rows] == "roi") & (contacts["ambiguous"][rows].astype(int) == 1))
-        result = fit_disk_forces(fringes, centre, disks["r_px"][d], points, start, field=field,
-                                 fringe_constant_N_per_m=fringe_constant, thickness_m=thickness,
-                                 px_per_m=px_per_m, uncertain=doubtful)
-        if result["residual"] > RETRY_RESIDUAL:
-            # A poor fit is usually a neighbouring fringe-count minimum: wider restarts.
-            retry = fit_disk_forces(fringes, centre, disks["r_px"][d], points, start, field=field,
-                                    fringe_constant_N_per_m=fringe_constant, thickness_m=thickness,
-                                    px_per_m=px_per_m, restarts=(0.4, 0.6, 1.5, 2.0, 2.8, 4.0, 5.5))
-            if retry["residual"] < result["residual"]:
-                result = retry
+        tasks.append((centre, float(disks["r_px"][d]), points, start, doubtful))
+        task_rows.append(rows)
+    options = dict(field=field, fringe_constant_N_per_m=fringe_constant, thickness_m=thickness, px_per_m=px_per_m)
+    if jobs > 1 and len(tasks) > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        # Each disk's fit depends on its own inputs only, so the result is the same for any jobs.
+        with ProcessPoolExecutor(max_workers=jobs, initializer=_init_worker, initargs=(fringes, options)) as pool:
+            results = list(pool.map(_fit_one, tasks, chunksize=max(1, len(tasks) // (4 * jobs))))
+    else:
+        _init_worker(fringes, options)
+        results = [_fit_one(task) for task in tasks]
+    for rows, result in zip(task_rows, results):
         forces = result["forces_N"]
         ok = result["success"] and np.all(np.isfinite(forces))
         contacts["fx_raw_N"][rows] = forces[:, 0]

@@ -84,3 +84,16 @@ def test_frame_fit_reads_nearly_every_contact_with_a_small_median_error(frame):
 def test_frame_fit_90th_percentile_error_is_within_5_percent(frame):
     _, _, rel, _ = _frame_errors(frame)
     assert np.percentile(rel, 90) <= 0.05
+
+
+def test_parallel_fits_give_the_same_result_as_one_process():
+    spec = synthetic_scene(8, 70.0, mean_force_N=60.0, rng=23)
+    image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02, rng=23)
+    height, width = spec["shape"]
+    kwargs = dict(radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m, px_per_m=spec["px_per_m"],
+                  box_px=(12.0, width - 12.0, 12.0, height - 12.0), method="fit",
+                  fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m, thickness_m=PSM1.thickness_m)
+    _, one = analyze_frame(image, image, jobs=1, **kwargs)
+    _, two = analyze_frame(image, image, jobs=2, **kwargs)
+    np.testing.assert_array_equal(one["fx_raw_N"].astype(float), two["fx_raw_N"].astype(float))
+    np.testing.assert_array_equal(one["fx_N"].astype(float), two["fx_N"].astype(float))
