@@ -46,6 +46,9 @@ THIN_RATIO = 1e-3
 NOISE_RTOL = 1e-9
 #: Steps of Anderson mixing kept for the eq. 3.19 iteration.
 ANDERSON_DEPTH = 5
+#: Area of the weak bars at a node that weak bars alone would hold, relative to the largest.
+FLOPPY_RATIO = 1e-3
+STIFFEN_FLOPPY = True
 #: Thin bars are made weak every this many area iterations.
 THIN_EVERY = 10
 FRICTION_ANDERSON = 5
@@ -111,6 +114,8 @@ class LatticeState:
     shear_N: np.ndarray
     u: np.ndarray
     report: dict = field(default_factory=dict)
+    #: Contacts with a strong bar on every side (the others are split in all but name).
+    held: np.ndarray = None
 
     @property
     def shear_ratio(self):
@@ -296,6 +301,15 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         areas = np.empty(lattice.n_bars)
         areas[disk_bar] = np.where(weak[disk_bar], AWBAR_RATIO * strong_max, disk_area)
         areas[platen] = PLATEN_RATIO * strong_max
+        if STIFFEN_FLOPPY:
+            # A node left without two strong bars in different directions hangs by weak bars
+            # alone (1e-8): the matrix is then singular to working precision. Its weak bars get
+            # FLOPPY_RATIO instead, which keeps it in place and still carries next to nothing.
+            floppy = _floppy_slots(lattice, areas, direction)
+            if floppy.any():
+                slots = lattice.bar_slots
+                at_floppy = disk_bar & weak & (floppy[np.maximum(slots[:, 0], 0)] | floppy[np.maximum(slots[:, 1], 0)])
+                areas[at_floppy] = FLOPPY_RATIO * strong_max
         return areas
 
     counts = {"area_iterations": 0, "tension_passes": 0, "friction_passes": 0, "friction_debonds": 0,
@@ -327,6 +341,13 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         normal, shear = _normal_shear(slot_forces, slot_normal, contact_slots)
         return u, bar_forces, slot_forces, normal, shear
 
+    def held_contacts(weak_now):
+        strong = ~weak_now & disk_bar
+        count = (np.bincount(lattice.bar_slots[strong, 0], minlength=n_slots)
+                 + np.bincount(lattice.bar_slots[strong, 1], minlength=n_slots))
+        held = count[slot_of[:, 0]] > 0
+        return held & np.where(slot_of[:, 1] >= 0, count[np.maximum(slot_of[:, 1], 0)] > 0, True)
+
     def equilibrate():
         """Tension (3.1.6) and friction (3.1.7) at the current areas.
 
@@ -356,7 +377,9 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
             excess = np.where(normal > 0, np.abs(shear) - mu * normal, -np.inf)
             # Contacts below OPEN_RTOL of the largest force are debonded (3.3.2): no friction test.
             loaded = normal > OPEN_RTOL * float(np.max(normal))
-            over = can_slide & loaded & (excess > friction_rtol * mu * normal)
+            # A contact whose side has no strong bar left is split in all but name: what it
+            # carries goes through weak bars, and no friction limit applies to it.
+            over = can_slide & loaded & held_contacts(weak) & (excess > friction_rtol * mu * normal)
             if not over.any():
                 return prestress, (u, bar_forces, slot_forces, normal, shear)
             counts["friction_passes"] += 1
@@ -458,7 +481,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     normal_both[:, 0], shear_both[:, 0] = normal, shear
     nb, sb = _normal_shear(slot_forces, slot_normal, slot_of[has_b, 1])
     normal_both[has_b, 1], shear_both[has_b, 1] = nb, sb
-    closed = normal > OPEN_RTOL * float(np.max(normal))
+    closed = (normal > OPEN_RTOL * float(np.max(normal))) & held_contacts(used_weak)
     report = dict(counts)
     report.update(
         areas_converged=bool(area_change < area_rtol),
@@ -474,11 +497,28 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         timings_s={k: round(v, 4) for k, v in timings.items()},
         total_s=round(time.perf_counter() - started, 4),
     )
-    return LatticeState(packing, lattice, material, vertical_load_N, used_areas, used_weak,
-                        bar_forces, prestress, slot_forces, normal_both, shear_both, u, report)
+    state = LatticeState(packing, lattice, material, vertical_load_N, used_areas, used_weak,
+                         bar_forces, prestress, slot_forces, normal_both, shear_both, u, report)
+    state.held = held_contacts(used_weak)
+    return state
 
 
 
+
+
+def _floppy_slots(lattice, areas, direction):
+    """Disk-node slots whose bars (weak ones aside) span less than two directions."""
+    n_slots = lattice.disk_nodes.size
+    disk_bar = lattice.bar_disk >= 0
+    strong = disk_bar & (areas > 100 * AWBAR_RATIO * float(np.max(areas[disk_bar])))
+    local = np.zeros((n_slots, 2, 2))
+    e = direction[strong]
+    kee = areas[strong, None, None] * e[:, :, None] * e[:, None, :]
+    np.add.at(local, lattice.bar_slots[strong, 0], kee)
+    np.add.at(local, lattice.bar_slots[strong, 1], kee)
+    values = np.linalg.eigvalsh(local)
+    used = lattice.disk_nodes.ravel() >= 0
+    return used & (values[:, 0] <= 1e-6 * np.maximum(values[:, 1], 1e-300))
 
 
 def _single_bar_sides(lattice, weak, slot_of, rows):

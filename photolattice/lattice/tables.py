@@ -26,6 +26,8 @@ def contact_states(state):
     mu = state.material.friction_coefficient
     scale = float(np.max(np.abs(normal))) if len(normal) else 0.0
     open_ = normal <= OPEN_RTOL * scale
+    if state.held is not None:
+        open_ |= ~state.held
     sliding = ~open_ & (np.abs(shear) >= mu * (1 - SLIDING_RTOL) * normal)
     return np.where(open_, "debonded", np.where(sliding, "sliding", "bonded"))
 

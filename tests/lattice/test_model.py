@@ -39,6 +39,12 @@ def dense():
 
 
 @pytest.fixture(scope="module")
+def deposited():
+    # Sequential deposition: the platen rests on the highest disk, many disks hang on two contacts.
+    return solve_vertical_load(deposited_packing(120, rng=3), QUARTZ, 50.0)
+
+
+@pytest.fixture(scope="module")
 def vacancies():
     # The dense packing with three disks taken out: no symmetry left to hide behind.
     packing = dense_packing()
@@ -84,13 +90,13 @@ def test_laterally_restrained_disk_finds_the_elastic_lateral_reaction():
     assert state.report["areas_converged"]
 
 
-@pytest.mark.parametrize("case", ["loose", "dense", "vacancies"])
+@pytest.mark.parametrize("case", ["loose", "dense", "vacancies", "deposited"])
 def test_bottom_wall_carries_the_applied_load(case, request):
     state = request.getfixturevalue(case)
     assert wall_force_sums(state)["bottom"] == pytest.approx(state.vertical_load_N, rel=1e-6)
 
 
-@pytest.mark.parametrize("case", ["loose", "dense", "vacancies"])
+@pytest.mark.parametrize("case", ["loose", "dense", "vacancies", "deposited"])
 def test_every_disk_is_in_force_and_torque_balance(case, request):
     state = request.getfixturevalue(case)
     table = lattice_contact_table(state)
@@ -107,7 +113,7 @@ def test_every_disk_is_in_force_and_torque_balance(case, request):
     assert np.max(np.abs(torque)) < 1e-6 * load * p.r_m.max()
 
 
-@pytest.mark.parametrize("case", ["loose", "dense", "vacancies"])
+@pytest.mark.parametrize("case", ["loose", "dense", "vacancies", "deposited"])
 def test_newtons_third_law_at_every_disk_pair(case, request):
     state = request.getfixturevalue(case)
     pair = state.lattice.contacts.other >= 0
@@ -117,7 +123,7 @@ def test_newtons_third_law_at_every_disk_pair(case, request):
     np.testing.assert_allclose(state.shear_N[pair, 1], state.shear_N[pair, 0], atol=1e-6 * load)
 
 
-@pytest.mark.parametrize("case", ["loose", "dense", "vacancies"])
+@pytest.mark.parametrize("case", ["loose", "dense", "vacancies", "deposited"])
 def test_no_loaded_contact_exceeds_the_friction_limit_and_no_bar_pulls(case, request):
     state = request.getfixturevalue(case)
     normal, shear = state.normal_N[:, 0], state.shear_N[:, 0]
@@ -161,12 +167,6 @@ def test_dense_packing_maximum_force_is_within_5_percent_of_the_seed(dense):
 def test_dense_packing_constraint_ratio_is_within_5_percent_of_the_seed(dense):
     # Part I 4.8.2: CR = 1.7 under the vertical load.
     assert constraint_ratio(dense) == pytest.approx(1.7, rel=0.05)
-
-
-@pytest.mark.xfail(strict=True, reason="deposited packings (platen on one disk, many two-contact "
-                   "disks) leave nodes on one strong bar: the lattice becomes near-singular")
-def test_deposited_packing_solves():
-    solve_vertical_load(deposited_packing(120, rng=3), QUARTZ, 50.0)
 
 
 def test_contact_table_has_the_lattice_columns_and_one_row_per_disk_side(dense):
