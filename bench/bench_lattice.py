@@ -7,6 +7,7 @@ peak memory (max RSS) is its own. Run from the repository root:
 
     python bench/bench_lattice.py                 # seed packings + curve up to 1e4 disks
     python bench/bench_lattice.py --max-disks 100000
+    python bench/bench_lattice.py --kinds deposited   # only the random packings
 """
 
 import argparse
@@ -65,9 +66,12 @@ def main():
     parser.add_argument("--max-disks", type=int, default=10_000)
     parser.add_argument("--repeat", type=int, default=3, help="runs of the seed packings (best is kept)")
     parser.add_argument("--timeout", type=float, default=900)
+    parser.add_argument("--kinds", default="loose,dense,hexagonal,deposited",
+                        help="comma-separated cases to run")
     args = parser.parse_args()
+    kinds = set(args.kinds.split(","))
     rows = []
-    for kind in ("loose", "dense"):
+    for kind in [k for k in ("loose", "dense") if k in kinds]:
         runs = [run(kind) for _ in range(args.repeat)]
         best = min(runs, key=lambda r: r["seconds"])
         rows.append(best)
@@ -75,7 +79,7 @@ def main():
     for size in (100, 1000, 10_000, 100_000):
         if size > args.max_disks:
             break
-        for kind in ("hexagonal", "deposited"):
+        for kind in [k for k in ("hexagonal", "deposited") if k in kinds]:
             row = run(kind, size, args.timeout)
             rows.append(row)
             print(json.dumps(row), flush=True)
