@@ -161,6 +161,11 @@ def detect_disks(image, radius_range, *, min_support=0.4, sensitivity=22, n_rays
         refined = _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support)
         if refined is None:
             continue
+        # Once more from the refined circle: from an off-centre Hough guess the rays see the
+        # outer edge smeared over a few pixels, and a sharper inner edge can win.
+        again = _refine(smooth, grad_scale, refined[0], refined[1], refined[2], rmin, rmax, n_rays, min_support)
+        if again is not None:
+            refined = again
         x, y, r, support, rms = refined
         if support >= min_support and 0.95 * rmin <= r <= 1.05 * rmax:
             rows.append((x, y, r, support, rms))

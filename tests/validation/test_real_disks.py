@@ -30,7 +30,7 @@ def test_pegs2_every_disk_found_once_within_5_px(real_data, k):
     assert np.median(dist) < 1.5
 
 
-@pytest.mark.xfail(strict=True, reason="short: 24-28 of 29 disks within 2 px of the (integer-radius) reference "
+@pytest.mark.xfail(strict=True, reason="short: 26-28 of 29 disks within 2 px of the (integer-radius) reference "
                                       "on the four frames; the reference itself scatters ~1 px")
 @pytest.mark.parametrize("k", [1, 2, 3, 4])
 def test_pegs2_target_all_within_2_px(real_data, k):
