@@ -20,8 +20,6 @@ from scipy.optimize import least_squares
 from .._shared.validation import choice, positive_number
 from ..elastic import disk_stress, equilibrium_matrix, principal_stress_difference, project_to_equilibrium
 
-#: Scan the starting pattern's overall magnitude before the local fit.
-SCALE_SEARCH = True
 
 
 def _balanced_basis(center, points):
@@ -61,6 +59,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         Starting forces (N, on the disk); projected onto the balanced ones.
     stride : int
         Use every ``stride``-th pixel in each direction.
+    restarts : sequence of float
+        Local fits start from these multiples of the best overall scale of the start.
     uncertain : (K,) bool array_like, optional
         Contacts whose starting magnitude is a guess (unreadable by the ROI method, or
         washed out): each is first scanned alone along its normal over a wide range.
@@ -146,15 +146,13 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
             start[j] = best_force
     start = project_to_equilibrium(center_m, points_m, start)
     p0 = basis.T @ start.reshape(-1)
-    if SCALE_SEARCH:
-        # The fringe count is what a local fit cannot change: scan the overall magnitude of the
-        # starting pattern first (cheap, one image per trial) and refine from the best scales.
-        trials = np.geomspace(0.25, 6.0, 29)
-        costs = [float(np.sum(residual(f * p0) ** 2)) for f in trials]
-        order = np.argsort(costs)[:2]
-        restarts = tuple(trials[order])
+    # The fringe count is what a local fit cannot change: scan the overall magnitude of the
+    # starting pattern first (cheap, one image per trial) and refine from the best scales.
+    trials = np.geomspace(0.25, 6.0, 29)
+    costs = [float(np.sum(residual(f * p0) ** 2)) for f in trials]
+    best_scale = float(trials[int(np.argmin(costs))])
     best = None
-    for factor in restarts:
+    for factor in best_scale * np.asarray(restarts):
         result = least_squares(residual, factor * p0, jac=jacobian, method="trf", x_scale="jac", max_nfev=200)
         if best is None or result.cost < best.cost:
             best = result

@@ -48,11 +48,10 @@ NOISE_RTOL = 1e-9
 ANDERSON_DEPTH = 5
 #: Area of the weak bars at a node that weak bars alone would hold, relative to the largest.
 FLOPPY_RATIO = 1e-3
-STIFFEN_FLOPPY = True
 #: Thin bars are made weak every this many area iterations.
 THIN_EVERY = 10
+#: Steps of Anderson mixing kept for the friction passes (while the sliding set holds).
 FRICTION_ANDERSON = 5
-OVER = 1.9
 #: Platen-bar area relative to the largest disk-bar area (Part I 3.3.2).
 PLATEN_RATIO = 1e6
 
@@ -301,15 +300,14 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         areas = np.empty(lattice.n_bars)
         areas[disk_bar] = np.where(weak[disk_bar], AWBAR_RATIO * strong_max, disk_area)
         areas[platen] = PLATEN_RATIO * strong_max
-        if STIFFEN_FLOPPY:
-            # A node left without two strong bars in different directions hangs by weak bars
-            # alone (1e-8): the matrix is then singular to working precision. Its weak bars get
-            # FLOPPY_RATIO instead, which keeps it in place and still carries next to nothing.
-            floppy = _floppy_slots(lattice, areas, direction)
-            if floppy.any():
-                slots = lattice.bar_slots
-                at_floppy = disk_bar & weak & (floppy[np.maximum(slots[:, 0], 0)] | floppy[np.maximum(slots[:, 1], 0)])
-                areas[at_floppy] = FLOPPY_RATIO * strong_max
+        # A node left without two strong bars in different directions hangs by weak bars
+        # alone (1e-8): the matrix is then singular to working precision. Its weak bars get
+        # FLOPPY_RATIO instead, which keeps it in place and still carries next to nothing.
+        floppy = _floppy_slots(lattice, areas, direction)
+        if floppy.any():
+            slots = lattice.bar_slots
+            at_floppy = disk_bar & weak & (floppy[np.maximum(slots[:, 0], 0)] | floppy[np.maximum(slots[:, 1], 0)])
+            areas[at_floppy] = FLOPPY_RATIO * strong_max
         return areas
 
     counts = {"area_iterations": 0, "tension_passes": 0, "friction_passes": 0, "friction_debonds": 0,
@@ -400,7 +398,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
                                                         slot_normal, slot_of), solver
                 mixing, mixing_rows = _Anderson(FRICTION_ANDERSON), None
             step = prestress + transfer.initial_forces(rows, np.sign(shear[rows]) * excess[rows])
-            if FRICTION_ANDERSON and mixing_rows is not None and np.array_equal(rows, mixing_rows):
+            if mixing_rows is not None and np.array_equal(rows, mixing_rows):
                 # Same sliding set as last pass: the passes are a fixed-point iteration on the
                 # initial forces; Anderson mixing reaches its limit in far fewer solves.
                 prestress = mixing.step(prestress, step)

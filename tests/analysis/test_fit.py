@@ -78,8 +78,8 @@ def test_frame_fit_reads_nearly_every_contact_with_a_small_median_error(frame):
     assert {"fx_raw_N", "fy_raw_N", "uncertainty_N"} <= set(contacts)
 
 
-@pytest.mark.xfail(strict=True, reason="short: the 90th percentile is 33-68 % on held-out 20-disk frames "
-                   "(seeds 17, 18, 20; 1.8 % on 19): disks on the strongest chains (3-4 x the mean "
+@pytest.mark.xfail(strict=True, reason="short: the 90th percentile is 24-65 % on held-out 20-disk frames "
+                   "(seeds 17, 18, 20; 1.6 % on 19): disks on the strongest chains (3-4 x the mean "
                    "force, orders ~10 at r = 70 px) stay in a wrong fringe-count minimum")
 def test_frame_fit_90th_percentile_error_is_within_5_percent(frame):
     _, _, rel, _ = _frame_errors(frame)
