@@ -66,15 +66,7 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
     packing, source = _packing(packing_spec, n_disks, seed, px_per_m, disk_diameter)
     dropped = []
     if drop_floating:
-        for _ in range(100):
-            contacts = lattice.find_contacts(packing, gap_rtol=contact_tolerance)
-            floating = lattice.floating_disks(len(packing), contacts)
-            if not len(floating):
-                break
-            dropped.extend(packing.disk_id[floating].tolist())
-            keep = np.ones(len(packing), dtype=bool)
-            keep[floating] = False
-            packing = packing.subset(keep)
+        packing, dropped = lattice.remove_floating(packing, gap_rtol=contact_tolerance)
     if not quiet:
         click.echo(f"{packing.name}: {len(packing)} disks, load {vertical_load:g} N, material {record.name}"
                    + (f" ({len(dropped)} floating disks dropped)" if dropped else ""), err=True)

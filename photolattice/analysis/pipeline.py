@@ -7,6 +7,7 @@ import numpy as np
 from .._shared.errors import InputError
 from .._shared.tables import CONTACT_COLUMNS
 from .._shared.validation import choice, positive_number
+from ..elastic import normal_tangential
 from .contacts import find_contacts
 from .disks import detect_disks
 from .fit import fit_disk_forces
@@ -99,7 +100,6 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         d = index[found_contacts["disk"][k]]
         centre = (disks["x_px"][d], disks["y_px"][d])
         point = (found_contacts["x_px"][k], found_contacts["y_px"][k])
-        nx, ny = found_contacts["nx"][k], found_contacts["ny"][k]
         if found_contacts["loaded"][k]:
             res = roi_force(fringes, centre, disks["r_px"][d], point, field=field, pnd_N_per_m=pnd_N_per_m,
                             px_per_m=scale)
@@ -117,9 +117,8 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         out["y_px"].append(point[1])
         out["fx_N"].append(fx)
         out["fy_N"].append(fy)
-        # Normal (compression positive) and tangential with t = (-n_y, n_x) (PHYSICS.md section 1).
-        out["normal_N"].append(-(fx * nx + fy * ny))
-        out["tangential_N"].append(-fx * ny + fy * nx)
+        out["normal_N"].append(np.nan)       # resolved below, once the forces are final
+        out["tangential_N"].append(np.nan)
         out["method"].append(row_method)
         out["fringe_order"].append(order)
         out["roi_d_px"].append(roi_d)
@@ -134,7 +133,24 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     if method == "fit" and len(contacts["disk"]):
         _fit_all(contacts, disks, fringes, field=field, fringe_constant=fringe_constant_N_per_m,
                  thickness=thickness_m, px_per_m=scale, jobs=int(jobs))
+    _resolve_components(contacts, disks)
     return disks, contacts
+
+
+def _resolve_components(contacts, disks):
+    """Normal (compression positive) and tangential (t = (-n_y, n_x)) force of every row with a force."""
+    index = {d: k for k, d in enumerate(disks["disk"])}
+    rows = np.array([index[d] for d in contacts["disk"]], dtype=np.int64)
+    force = np.column_stack([contacts["fx_N"], contacts["fy_N"]]).astype(float)
+    known = np.isfinite(force).all(axis=1)
+    normal = np.full(len(rows), np.nan)
+    tangential = np.full(len(rows), np.nan)
+    if known.any():
+        centres = np.column_stack([disks["x_px"][rows[known]], disks["y_px"][rows[known]]])
+        points = np.column_stack([contacts["x_px"][known], contacts["y_px"][known]]).astype(float)
+        normal[known], tangential[known] = normal_tangential(centres, points, force[known])
+    contacts["normal_N"] = normal
+    contacts["tangential_N"] = tangential
 
 
 _WORKER = {}
@@ -218,9 +234,3 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
             fx[k], fy[k], fx[mate], fy[mate] = mx, my, -mx, -my
     contacts["fx_N"] = fx
     contacts["fy_N"] = fy
-    n = np.column_stack([contacts["x_px"], contacts["y_px"]]).astype(float)
-    centres = np.array([[disks["x_px"][index[d]], disks["y_px"][index[d]]] for d in contacts["disk"]])
-    n = n - centres
-    n /= np.hypot(n[:, 0], n[:, 1])[:, None]
-    contacts["normal_N"] = -(fx * n[:, 0] + fy * n[:, 1])
-    contacts["tangential_N"] = -fx * n[:, 1] + fy * n[:, 0]

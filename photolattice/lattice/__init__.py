@@ -13,6 +13,7 @@ from .contacts import (
     FloatingDisksError,
     find_contacts,
     floating_disks,
+    remove_floating,
 )
 from .model import AWBAR_RATIO, PLATEN_RATIO, DiskMaterial, LatticeState, solve_vertical_load
 from .packings import (
@@ -40,6 +41,6 @@ __all__ = [
     "SingularLatticeError", "TrussSolver",
     "build_lattice", "constraint_ratio", "contact_states", "dense_packing", "deposited_packing",
     "find_contacts", "floating_disks", "lattice_bar_table", "lattice_contact_table",
-    "lattice_disk_table", "loose_packing", "packing_from_table", "solve_vertical_load",
+    "lattice_disk_table", "loose_packing", "packing_from_table", "remove_floating", "solve_vertical_load",
     "wall_force_sums",
 ]

@@ -169,3 +169,22 @@ def floating_disks(n_disks, contacts):
     supported_disks = disk[(~pair) & (other != WALL_CODES["top"])]
     held = np.isin(label, label[supported_disks[alive[supported_disks]]]) & alive
     return np.flatnonzero(~held)
+
+
+def remove_floating(packing, *, gap_rtol=DEFAULT_GAP_RTOL):
+    """The packing without the disks no load path holds, and their ids.
+
+    Removing a disk can leave a neighbour with too few contacts, so this repeats
+    :func:`floating_disks` until none is left.
+    """
+    dropped = []
+    while True:
+        floating = floating_disks(len(packing), find_contacts(packing, gap_rtol=gap_rtol))
+        if not len(floating):
+            return packing, dropped
+        dropped.extend(packing.disk_id[floating].tolist())
+        keep = np.ones(len(packing), dtype=bool)
+        keep[floating] = False
+        if not keep.any():
+            raise InputError("packing: every disk is floating; no load path reaches the walls")
+        packing = packing.subset(keep)

@@ -178,7 +178,11 @@ def _initial_areas(packing, material, load_per_contact):
 
 def _disk_bar_areas(state_parts, lattice, packing, material, length, direction, slot_offset,
                     slot_valid, contact_radius):
-    """Areas of eq. 3.19 from the elastic disks' chord shortenings under the current forces."""
+    """Areas of eq. 3.19 from the elastic disks' chord shortenings under the current forces.
+
+    Returns the disk-bar indices and their new areas: 0 for a bar with no use (round-off
+    force or a lengthening chord), NaN for the bars of a disk that carries nothing.
+    """
     slot_forces, bar_forces = state_parts
     n_disks, n_max = lattice.disk_nodes.shape
     e, nu, t = material.youngs_modulus_Pa, material.poisson_ratio, material.thickness_m
@@ -216,7 +220,7 @@ def _disk_bar_areas(state_parts, lattice, packing, material, length, direction, 
     idle = disk_force[owner] <= noise
     area = np.where(usable, area, 0.0)
     area[idle] = np.nan
-    return disk_bar, area, usable & ~idle
+    return disk_bar, area
 
 
 def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_GAP_RTOL,
@@ -235,7 +239,8 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     friction_rtol : float
         Friction iterations stop when every shear ratio is <= mu (1 + friction_rtol).
     area_rtol : float
-        Area iterations (eq. 3.19) stop when no area changes by more than this times the largest.
+        Area iterations (eq. 3.19) stop when the largest area and every contact force change by
+        less than this, relative to the largest.
     tension_rtol : float
         A bar force below ``-tension_rtol`` times the largest bar force is tension.
     progress : callable, optional
@@ -250,7 +255,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     InputError
         Zero or negative load, overlapping disks, no disk under the platen.
     FloatingDisksError
-        Disks that no load path holds (remove them, e.g. with :func:`remove_floating`).
+        Disks that no load path holds (remove them, e.g. with :func:`.contacts.remove_floating`).
     NumericalError
         Iterations that do not converge, or a singular lattice.
     """
@@ -340,9 +345,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         return u, bar_forces, slot_forces, normal, shear
 
     def held_contacts(weak_now):
-        strong = ~weak_now & disk_bar
-        count = (np.bincount(lattice.bar_slots[strong, 0], minlength=n_slots)
-                 + np.bincount(lattice.bar_slots[strong, 1], minlength=n_slots))
+        count = _strong_bar_count(lattice, weak_now)
         held = count[slot_of[:, 0]] > 0
         return held & np.where(slot_of[:, 1] >= 0, count[np.maximum(slot_of[:, 1], 0)] > 0, True)
 
@@ -422,7 +425,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         prestress, (u, bar_forces, slot_forces, normal, shear) = equilibrate()
         used_areas, used_weak = areas_now(), weak.copy()
         t0 = time.perf_counter()
-        rows, new_area, usable = _disk_bar_areas(
+        rows, new_area = _disk_bar_areas(
             (slot_forces, bar_forces), lattice, packing, material, length, direction,
             slot_offset, slot_valid, contact_radius)
         timings["areas_s"] += time.perf_counter() - t0
@@ -432,7 +435,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         update = strong & np.isfinite(new_area)
         # Bars eq. 3.19 has no use for come back as 0; floor them at AWBAR (log-safe for the
         # mixing below) until the thinning rule makes them weak.
-        target[update] = np.maximum(new_area[update], AWBAR_RATIO * float(np.max(disk_area[strong])))
+        target[update] = np.maximum(new_area[update], AWBAR_RATIO * reference)
         # Convergence: the seed's (the largest area settles, 3.1.6) and the contact forces'.
         largest_change = abs(float(np.max(target[strong])) - reference) / reference
         contact_force = np.column_stack([normal, shear])
@@ -495,26 +498,34 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         timings_s={k: round(v, 4) for k, v in timings.items()},
         total_s=round(time.perf_counter() - started, 4),
     )
-    state = LatticeState(packing, lattice, material, vertical_load_N, used_areas, used_weak,
-                         bar_forces, prestress, slot_forces, normal_both, shear_both, u, report)
-    state.held = held_contacts(used_weak)
-    return state
+    return LatticeState(packing, lattice, material, vertical_load_N, used_areas, used_weak,
+                        bar_forces, prestress, slot_forces, normal_both, shear_both, u, report,
+                        held_contacts(used_weak))
 
 
+def _node_stiffness(lattice, weights, direction, bars):
+    """Per disk-node slot, ``sum w e e^T`` over the given disk bars meeting there: (n_slots, 2, 2)."""
+    local = np.zeros((lattice.disk_nodes.size, 2, 2))
+    e = direction[bars]
+    kee = weights[bars, None, None] * e[:, :, None] * e[:, None, :]
+    np.add.at(local, lattice.bar_slots[bars, 0], kee)
+    np.add.at(local, lattice.bar_slots[bars, 1], kee)
+    return local
 
+
+def _strong_bar_count(lattice, weak):
+    """Per disk-node slot, how many strong (not weak) disk bars meet there."""
+    n_slots = lattice.disk_nodes.size
+    strong = ~weak & (lattice.bar_disk >= 0)
+    return (np.bincount(lattice.bar_slots[strong, 0], minlength=n_slots)
+            + np.bincount(lattice.bar_slots[strong, 1], minlength=n_slots))
 
 
 def _floppy_slots(lattice, areas, direction):
     """Disk-node slots whose bars (weak ones aside) span less than two directions."""
-    n_slots = lattice.disk_nodes.size
     disk_bar = lattice.bar_disk >= 0
-    strong = disk_bar & (areas > 100 * AWBAR_RATIO * float(np.max(areas[disk_bar])))
-    local = np.zeros((n_slots, 2, 2))
-    e = direction[strong]
-    kee = areas[strong, None, None] * e[:, :, None] * e[:, None, :]
-    np.add.at(local, lattice.bar_slots[strong, 0], kee)
-    np.add.at(local, lattice.bar_slots[strong, 1], kee)
-    values = np.linalg.eigvalsh(local)
+    strong = np.flatnonzero(disk_bar & (areas > 100 * AWBAR_RATIO * float(np.max(areas[disk_bar]))))
+    values = np.linalg.eigvalsh(_node_stiffness(lattice, areas, direction, strong))
     used = lattice.disk_nodes.ravel() >= 0
     return used & (values[:, 0] <= 1e-6 * np.maximum(values[:, 1], 1e-300))
 
@@ -524,8 +535,7 @@ def _single_bar_sides(lattice, weak, slot_of, rows):
     n_slots = lattice.disk_nodes.size
     strong = ~weak & (lattice.bar_disk >= 0)
     slots = lattice.bar_slots
-    count = (np.bincount(slots[strong, 0], minlength=n_slots)
-             + np.bincount(slots[strong, 1], minlength=n_slots))
+    count = _strong_bar_count(lattice, weak)
     sides = slot_of[rows].ravel()
     sides = sides[sides >= 0]
     lonely = np.zeros(n_slots, dtype=bool)
@@ -575,10 +585,7 @@ class _ShearTransfer:
         s0, s1 = lattice.bar_slots[disk_bar, 0], lattice.bar_slots[disk_bar, 1]
         k = stiffness[disk_bar]
         e = direction[disk_bar]
-        local = np.zeros((n_slots, 2, 2))
-        kee = k[:, None, None] * e[:, :, None] * e[:, None, :]
-        np.add.at(local, s0, kee)
-        np.add.at(local, s1, kee)
+        local = _node_stiffness(lattice, stiffness, direction, disk_bar)
         # Pseudo-inverse with a cut-off: a node with one stiff bar (the others thin) takes only
         # the part of the change along it, not a huge push into the thin bars.
         values, vectors = np.linalg.eigh(local)
