@@ -47,14 +47,26 @@ def _packing(spec, n_disks, seed, px_per_m, disk_diameter):
 @click.option("--contact-tolerance", type=float, default=lattice.DEFAULT_GAP_RTOL, show_default=True,
               help="Gap (or overlap) counted as a contact, as a fraction of the sum of the radii.")
 @click.option("--drop-floating", is_flag=True, help="Remove disks no load path holds (rattlers) instead of failing.")
+@click.option("--shear-strain", type=float, default=None,
+              help="Shear the packing (non-ideal simple shear, seed Part I 4.4-4.8) to this strain "
+                   "(platen displacement / initial height, e.g. 0.5 for 50 %) under the vertical load.")
+@click.option("--elastic-increment", type=float, default=1e-5, show_default=True,
+              help="Shear-strain increment while the lattice carries the load elastically (3.2.1).")
+@click.option("--mechanism-increment", type=float, default=1e-3, show_default=True,
+              help="Shear-strain increment of the mechanism framework (3.2.2).")
+@click.option("--picture-strains", default="0.0001,0.0004,0.1,0.3", show_default=True,
+              help="Shear strains (comma separated) at which to draw forces, frameworks and boundaries "
+                   "(besides the start, the first mechanism and the end).")
 @click.option("--no-plots", is_flag=True, help="Skip the pictures.")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Folder for contacts.csv, disks.csv, bars.csv, summary.json and the pictures.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress messages.")
 @user_errors
 def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_per_m, disk_diameter,
-                     contact_tolerance, drop_floating, no_plots, out_dir, quiet):
-    """Contact forces of a packing under a vertical load by the lattice type model (seed Part I)."""
+                     contact_tolerance, drop_floating, shear_strain, elastic_increment, mechanism_increment,
+                     picture_strains, no_plots, out_dir, quiet):
+    """Contact forces of a packing under a vertical load (and simple shear) by the lattice type model
+    (seed Part I)."""
     start = time.perf_counter()
     if not vertical_load > 0:
         raise UsageFailure(f"--vertical-load: must be > 0 N, got {vertical_load!r}")
@@ -70,6 +82,22 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
     if not quiet:
         click.echo(f"{packing.name}: {len(packing)} disks, load {vertical_load:g} N, material {record.name}"
                    + (f" ({len(dropped)} floating disks dropped)" if dropped else ""), err=True)
+
+    if shear_strain is not None:
+        from .simulate_shear import run_shear
+
+        return run_shear(packing, disk_material, record, vertical_load, shear_strain,
+                         elastic_increment=elastic_increment, mechanism_increment=mechanism_increment,
+                         picture_strains=picture_strains, contact_tolerance=contact_tolerance,
+                         no_plots=no_plots, out_dir=out_dir, quiet=quiet, source=source, dropped=dropped,
+                         parameters={"packing": packing_spec, "material": record.name,
+                                     "vertical_load_N": vertical_load, "shear_strain": shear_strain,
+                                     "elastic_increment": elastic_increment,
+                                     "mechanism_increment": mechanism_increment,
+                                     "n_disks": n_disks if packing_spec == "random" else None, "seed": seed,
+                                     "px_per_m": px_per_m, "disk_diameter_m": disk_diameter,
+                                     "contact_tolerance": contact_tolerance, "drop_floating": drop_floating},
+                         started=start)
 
     def progress(stage, iteration, change):
         if not quiet and (iteration % 10 == 0 or iteration == 1):

@@ -3,7 +3,9 @@
 Build a packing (:func:`loose_packing`, :func:`dense_packing`,
 :func:`deposited_packing`, :func:`packing_from_table`), solve it under the
 vertical load (:func:`solve_vertical_load`), read the tables
-(:func:`lattice_contact_table`, ...). Never touches images.
+(:func:`lattice_contact_table`, ...), or shear it to large strain (:func:`simple_shear`)
+and take the assembly measures of each step (:func:`steps_table`, :mod:`.measures`).
+Never touches images.
 """
 
 from .contacts import (
@@ -24,6 +26,18 @@ from .packings import (
     loose_packing,
     packing_from_table,
 )
+from .measures import assembly_measures, boundary_distribution, hill_stress, principal_stresses
+from .shear import (
+    STEP_COLUMNS,
+    ShearStep,
+    ShearStepError,
+    framework_table,
+    initial_shear_modulus,
+    mechanism_framework,
+    simple_shear,
+    step_disk_table,
+    steps_table,
+)
 from .solver import SingularLatticeError, TrussSolver
 from .tables import (
     constraint_ratio,
@@ -38,7 +52,10 @@ from .truss import Lattice, build_lattice
 __all__ = [
     "AWBAR_RATIO", "PLATEN_RATIO", "DEFAULT_GAP_RTOL", "SEED_DIAMETER_M", "WALL_CODES",
     "Contacts", "DiskMaterial", "FloatingDisksError", "Lattice", "LatticeState", "Packing",
-    "SingularLatticeError", "TrussSolver",
+    "STEP_COLUMNS", "ShearStep", "ShearStepError", "SingularLatticeError", "TrussSolver",
+    "assembly_measures", "boundary_distribution", "framework_table", "hill_stress",
+    "initial_shear_modulus", "mechanism_framework", "principal_stresses", "simple_shear",
+    "step_disk_table", "steps_table",
     "build_lattice", "constraint_ratio", "contact_states", "dense_packing", "deposited_packing",
     "find_contacts", "floating_disks", "lattice_bar_table", "lattice_contact_table",
     "lattice_disk_table", "loose_packing", "packing_from_table", "remove_floating", "solve_vertical_load",

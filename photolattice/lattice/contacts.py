@@ -71,8 +71,57 @@ class Contacts:
         return self.other < 0
 
 
-def find_contacts(packing, *, gap_rtol=DEFAULT_GAP_RTOL):
+def wall_lines(packing):
+    """Each wall as (code, a point on it, unit normal of the force it puts on a disk, reversed).
+
+    The side walls turn with ``packing.wall_slope`` about their bottom ends (Part I Fig. 3.9).
+    They are frictionless rollers that restrain the disks horizontally (4.4), so their
+    normal is horizontal even when they are turned.
+    """
+    left, right, bottom, top = packing.box
+    return (
+        (WALL_CODES["bottom"], np.array([left, bottom]), np.array(WALL_NORMALS[-1])),
+        (WALL_CODES["right"], np.array([right, bottom]), np.array(WALL_NORMALS[-2])),
+        (WALL_CODES["top"], np.array([left, top]), np.array(WALL_NORMALS[-3])),
+        (WALL_CODES["left"], np.array([left, bottom]), np.array(WALL_NORMALS[-4])),
+    )
+
+
+def wall_clearance(packing, centres, code):
+    """Centre-to-wall distance along the wall's normal (:func:`wall_lines`) and the foot point.
+
+    Bottom and top: the perpendicular distance of 3.1.8. Side walls: the distance along
+    the horizontal rollers, ``|x_wall(y) - x|`` with ``x_wall = left + slope (y - bottom)``.
+    (Measured perpendicular to a turned wall, a row of touching disks would not fit between
+    the walls, whose horizontal distance stays the box width.)
+    """
+    left, right, bottom, top = packing.box
+    x, y = centres[:, 0], centres[:, 1]
+    if code == WALL_CODES["bottom"]:
+        return y - bottom, np.column_stack([x, np.full_like(y, bottom)])
+    if code == WALL_CODES["top"]:
+        return top - y, np.column_stack([x, np.full_like(y, top)])
+    base = right if code == WALL_CODES["right"] else left
+    x_wall = base + packing.wall_slope * (y - bottom)
+    distance = (x_wall - x) if code == WALL_CODES["right"] else (x - x_wall)
+    return distance, np.column_stack([x_wall, y])
+
+
+def find_contacts(packing, *, gap_rtol=DEFAULT_GAP_RTOL, wall_gap_m=None, keep=None, keep_rtol=0.02):
     """All disk-disk and disk-wall contacts of ``packing``.
+
+    Parameters
+    ----------
+    gap_rtol : float
+        Two disks touch when their rim gap is within ``gap_rtol`` of the sum of their radii.
+    wall_gap_m : float, optional
+        A disk touches a wall when the perpendicular distance from its centre to the wall
+        line is less than its radius plus this (Part I 3.1.8, step 4; the seed's 0.0001 mm in
+        simple shear; :func:`wall_clearance`). Default: ``gap_rtol`` times the disk's diameter.
+    keep : set of (int, int), optional
+        Contacts that existed before, by disk id: ``(id_a, id_b)`` with ``id_a < id_b``, or
+        ``(id, wall code)``; they stay until their gap exceeds ``keep_rtol`` of the sum of the
+        radii (3.3.2: split beyond 2 %), or, at a wall, of the disk's diameter.
 
     Raises
     ------
@@ -81,9 +130,11 @@ def find_contacts(packing, *, gap_rtol=DEFAULT_GAP_RTOL):
     """
     x, y, r = packing.x_m, packing.y_m, packing.r_m
     ids = packing.disk_id
+    keep = set() if keep is None else keep
+    reach_rtol = max(gap_rtol, keep_rtol) if keep else gap_rtol
     centres = np.column_stack([x, y])
     tree = cKDTree(centres)
-    pairs = tree.query_pairs(2 * r.max() * (1 + gap_rtol), output_type="ndarray")
+    pairs = tree.query_pairs(2 * r.max() * (1 + reach_rtol), output_type="ndarray")
     if len(pairs) == 0:
         pairs = np.zeros((0, 2), dtype=np.int64)
     a, b = pairs[:, 0], pairs[:, 1]
@@ -100,17 +151,21 @@ def find_contacts(packing, *, gap_rtol=DEFAULT_GAP_RTOL):
             f"{gap_rtol:.2%}); fix the disks table or raise the contact tolerance"
         )
     touch = np.abs(gap) <= gap_rtol * reach
+    if keep:
+        kept = np.array([(min(ids[i], ids[j]), max(ids[i], ids[j])) in keep for i, j in zip(a, b)],
+                        dtype=bool)
+        touch |= kept & (gap <= keep_rtol * reach)
     a, b, delta, dist, gap = a[touch], b[touch], delta[touch], dist[touch], gap[touch]
     normal = delta / dist[:, None]
     # Divide the gap (or overlap) in proportion to the radii.
     point = centres[a] + normal * (r[a] * dist / (r[a] + r[b]))[:, None]
 
-    left, right, bottom, top = packing.box
     wall_rows = []
-    for code, position, axis, sign in ((-1, bottom, 1, -1.0), (-2, right, 0, 1.0),
-                                       (-3, top, 1, 1.0), (-4, left, 0, -1.0)):
-        coord = centres[:, axis]
-        wall_gap = sign * (position - coord) - r
+    wall_tol = gap_rtol * 2 * r if wall_gap_m is None else np.full(len(r), float(wall_gap_m))
+    for code, _, n in wall_lines(packing):
+        # Distance from each centre to the wall line (3.1.8, steps 1-3; wall_clearance).
+        distance, foot = wall_clearance(packing, centres, code)
+        wall_gap = distance - r
         deep = wall_gap < -gap_rtol * 2 * r
         if np.any(deep):
             k = int(np.argmin(wall_gap / r))
@@ -118,12 +173,11 @@ def find_contacts(packing, *, gap_rtol=DEFAULT_GAP_RTOL):
                 f"packing: disk {ids[k]} crosses the {WALL_NAMES[code]} wall by {-wall_gap[k]:.3g} m; "
                 "fix the box or the disks table"
             )
-        near = np.flatnonzero(np.abs(wall_gap) <= gap_rtol * 2 * r)
-        n = np.array(WALL_NORMALS[code])
-        for k in near:
-            p = centres[k].copy()
-            p[axis] = position
-            wall_rows.append((k, code, p, n, wall_gap[k]))
+        near = np.abs(wall_gap) <= wall_tol
+        if keep:
+            near |= np.array([(int(i), code) in keep for i in ids], dtype=bool) & (wall_gap <= 2 * r * keep_rtol)
+        for k in np.flatnonzero(near):
+            wall_rows.append((k, code, foot[k], n, wall_gap[k]))
     if wall_rows:
         wa = np.array([w[0] for w in wall_rows], dtype=np.int64)
         wb = np.array([w[1] for w in wall_rows], dtype=np.int64)

@@ -225,7 +225,9 @@ def _disk_bar_areas(state_parts, lattice, packing, material, length, direction, 
 
 def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_GAP_RTOL,
                         friction_rtol=1e-4, area_rtol=1e-6, tension_rtol=1e-9,
-                        max_area_iterations=300, max_friction_iterations=5000, progress=None):
+                        max_area_iterations=300, max_friction_iterations=5000, progress=None,
+                        contacts=None, boundary_shear=0.0, start_areas=None, start_forces=None,
+                        open_rtol=OPEN_RTOL, warn=True):
     """Contact forces of ``packing`` under a vertical platen load (Part I 4.4-4.5).
 
     Parameters
@@ -245,6 +247,24 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         A bar force below ``-tension_rtol`` times the largest bar force is tension.
     progress : callable, optional
         Called as ``progress(stage, iteration, change)`` after each area iteration.
+    contacts : Contacts, optional
+        The contacts to build the lattice on (default: :func:`.contacts.find_contacts`).
+    boundary_shear : float
+        Simple-shear distortion of the boundaries on top of the vertical load (Part I 4.5,
+        Fig. 4.1): side-wall nodes move by ``boundary_shear (y - bottom)`` in x and the
+        platen by ``boundary_shear (top - bottom)``, as prescribed displacements (3.1.3).
+    start_areas : callable, optional
+        ``start_areas(lattice)`` gives starting areas of the disk bars (NaN: the default of
+        Fig. 3.2), e.g. carried over from the previous step of a shear test.
+    start_forces : callable, optional
+        ``start_forces(lattice)`` gives initial forces of the disk bars (N, compression
+        positive; NaN or 0 for none): the previous step's bar forces carried into a re-formed
+        lattice, so that the analysis continues from them (the initial-load analysis of
+        3.2.2) and ``boundary_shear`` is an increment on top of them.
+    open_rtol : float
+        Critical normal force, relative to the largest, below which a contact is split (3.3.2).
+    warn : bool
+        Warn when the areas do not settle (otherwise only ``report["areas_converged"]``).
 
     Returns
     -------
@@ -263,7 +283,8 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     if not isinstance(vertical_load_N, (int, float)) or not vertical_load_N > 0:
         raise InputError(f"vertical_load_N: must be a load > 0 N, got {vertical_load_N!r}")
     vertical_load_N = float(vertical_load_N)
-    contacts = find_contacts(packing, gap_rtol=gap_rtol)
+    if contacts is None:
+        contacts = find_contacts(packing, gap_rtol=gap_rtol)
     floating = floating_disks(len(packing), contacts)
     if len(floating):
         ids = packing.disk_id[floating]
@@ -298,6 +319,14 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
 
     base_area = _initial_areas(packing, material, vertical_load_N / n_top)
     disk_area = np.full(int(disk_bar.sum()), base_area)
+    if start_areas is not None:
+        carried = np.asarray(start_areas(lattice), dtype=np.float64)
+        disk_area = np.where(np.isfinite(carried) & (carried > 0), carried, base_area)
+    offsets = _shear_offsets(lattice, packing, boundary_shear) if boundary_shear else None
+    carried_forces = np.zeros(lattice.n_bars)
+    if start_forces is not None:
+        given = np.asarray(start_forces(lattice), dtype=np.float64)
+        carried_forces[disk_bar] = np.where(np.isfinite(given), given, 0.0)
     weak = np.zeros(lattice.n_bars, dtype=bool)
 
     def areas_now():
@@ -337,7 +366,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
 
     def state_of(solver, prestress):
         t0 = time.perf_counter()
-        u, bar_forces = solver.solve(loads, initial_forces=prestress)
+        u, bar_forces = solver.solve(loads, initial_forces=prestress, offsets=offsets)
         timings["solve_s"] += time.perf_counter() - t0
         residuals.append(solver.last_residual)
         slot_forces = _slot_forces(lattice, bar_forces, direction, n_slots)
@@ -362,7 +391,8 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         solver = factorise()
         # Cold start: initial forces left by other areas are not a consistent starting point
         # (warm starts were tried: the friction path then differs and the areas do not settle).
-        prestress = np.zeros(lattice.n_bars)
+        # Forces carried from a previous step are the state this analysis continues from.
+        prestress = np.where(weak, 0.0, carried_forces)
         transfer = transfer_for = mixing = mixing_rows = None
         for _ in range(max_friction_iterations):
             u, bar_forces, slot_forces, normal, shear = state_of(solver, prestress)
@@ -377,7 +407,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
                 continue
             excess = np.where(normal > 0, np.abs(shear) - mu * normal, -np.inf)
             # Contacts below OPEN_RTOL of the largest force are debonded (3.3.2): no friction test.
-            loaded = normal > OPEN_RTOL * float(np.max(normal))
+            loaded = normal > open_rtol * float(np.max(normal))
             # A contact whose side has no strong bar left is split in all but name: what it
             # carries goes through weak bars, and no friction limit applies to it.
             over = can_slide & loaded & held_contacts(weak) & (excess > friction_rtol * mu * normal)
@@ -472,17 +502,18 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     else:
         # Reported, not fatal: the state is still an exact equilibrium of the lattice with
         # these areas; only its closeness to the elastic disks is short of area_rtol.
-        warnings.warn(
-            f"bar areas (eq. 3.19) did not settle in {max_area_iterations} iterations: last change "
-            f"{area_change:.2g} (limit {area_rtol:g}); results use the last areas",
-            RuntimeWarning, stacklevel=2)
+        if warn:
+            warnings.warn(
+                f"bar areas (eq. 3.19) did not settle in {max_area_iterations} iterations: last "
+                f"change {area_change:.2g} (limit {area_rtol:g}); results use the last areas",
+                RuntimeWarning, stacklevel=2)
     # The reported state is the last analysis: its areas changed by less than area_rtol after it.
     normal_both = np.full((len(contacts), 2), np.nan)
     shear_both = np.full((len(contacts), 2), np.nan)
     normal_both[:, 0], shear_both[:, 0] = normal, shear
     nb, sb = _normal_shear(slot_forces, slot_normal, slot_of[has_b, 1])
     normal_both[has_b, 1], shear_both[has_b, 1] = nb, sb
-    closed = (normal > OPEN_RTOL * float(np.max(normal))) & held_contacts(used_weak)
+    closed = (normal > open_rtol * float(np.max(normal))) & held_contacts(used_weak)
     report = dict(counts)
     report.update(
         areas_converged=bool(area_change < area_rtol),
@@ -497,10 +528,53 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         unknowns=int(unknowns[0]),
         timings_s={k: round(v, 4) for k, v in timings.items()},
         total_s=round(time.perf_counter() - started, 4),
+        open_rtol=float(open_rtol),
+        boundary_shear=float(boundary_shear),
     )
     return LatticeState(packing, lattice, material, vertical_load_N, used_areas, used_weak,
                         bar_forces, prestress, slot_forces, normal_both, shear_both, u, report,
                         held_contacts(used_weak))
+
+
+def _shear_offsets(lattice, packing, boundary_shear):
+    """Prescribed displacements of simple shear (Part I 4.5, Fig. 4.1): a triangular variation.
+
+    Side-wall nodes move by ``gamma (y - bottom)`` in x; the rigid platen (every platen
+    node, and the disk nodes that follow it) by ``gamma (top - bottom)``.
+    """
+    _, _, bottom, top = packing.box
+    contacts = lattice.contacts
+    u0 = np.zeros(2 * lattice.n_nodes)
+    side = np.isin(contacts.other, (WALL_CODES["left"], WALL_CODES["right"]))
+    nodes = lattice.contact_nodes[side, 0]
+    u0[2 * nodes] = boundary_shear * (lattice.node_xy[nodes, 1] - bottom)
+    top_nodes = np.concatenate([lattice.platen_nodes,
+                                lattice.contact_nodes[contacts.other == WALL_CODES["top"], 0]])
+    u0[2 * top_nodes] = boundary_shear * (top - bottom)
+    return u0
+
+
+def disk_bar_keys(lattice, packing):
+    """A name for each disk bar that survives re-forming the lattice at new positions.
+
+    ``(disk id, key_a, key_b)`` with ``key_a <= key_b``: a contact node's key is the id of the
+    disk across the contact (or the wall code), a bondless node's ``10**9 + its slot``.
+    """
+    n_disks, n_max = lattice.disk_nodes.shape
+    contacts = lattice.contacts
+    slot_key = np.full(n_disks * n_max, -1, dtype=np.int64)
+    slot_key[:] = 10**9 + np.tile(np.arange(n_max), n_disks)
+    slot_of, _, _, _ = _slot_tables(lattice, packing)
+    ids = packing.disk_id
+    other = contacts.other
+    slot_key[slot_of[:, 0]] = np.where(other >= 0, ids[np.maximum(other, 0)], other)
+    pair = slot_of[:, 1] >= 0
+    slot_key[slot_of[pair, 1]] = ids[contacts.disk[pair]]
+    disk_bar = np.flatnonzero(~lattice.is_platen_bar)
+    ka = slot_key[lattice.bar_slots[disk_bar, 0]]
+    kb = slot_key[lattice.bar_slots[disk_bar, 1]]
+    owner = ids[lattice.bar_disk[disk_bar]]
+    return list(zip(owner.tolist(), np.minimum(ka, kb).tolist(), np.maximum(ka, kb).tolist()))
 
 
 def _node_stiffness(lattice, weights, direction, bars):

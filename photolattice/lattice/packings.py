@@ -26,11 +26,15 @@ class Packing:
     x_m, y_m, r_m : (N,) ndarray
         Centres and radii.
     box : (left, right, bottom, top)
-        Wall positions, m. The top wall is the load platen.
+        Wall positions, m, at the bottom of the side walls. The top wall is the load platen.
     name : str
         What the packing is (for titles and summaries).
     disk_id : (N,) ndarray of int
         The id each disk carries in tables (its row in an input ``disks.csv``).
+    wall_slope : float
+        dx/dy of the side walls, which turn about their bottom ends in simple shear
+        (Part I Fig. 3.9): the left wall is the line ``x = left + wall_slope (y - bottom)``
+        and the right one ``x = right + wall_slope (y - bottom)``. 0 for an upright box.
     """
 
     x_m: np.ndarray
@@ -39,6 +43,7 @@ class Packing:
     box: tuple
     name: str = "packing"
     disk_id: np.ndarray = field(default=None)
+    wall_slope: float = 0.0
 
     def __post_init__(self):
         x = as_float_array(self.x_m, "x_m", ndim=1)
@@ -60,6 +65,9 @@ class Packing:
         object.__setattr__(self, "r_m", r)
         object.__setattr__(self, "box", (left, right, bottom, top))
         object.__setattr__(self, "disk_id", ids)
+        if not np.isfinite(self.wall_slope):
+            raise InputError(f"wall_slope: must be finite, got {self.wall_slope!r}")
+        object.__setattr__(self, "wall_slope", float(self.wall_slope))
 
     def __len__(self):
         return len(self.x_m)
@@ -73,7 +81,8 @@ class Packing:
         return self.box[3] - self.box[2]
 
     def void_ratio(self):
-        """Void ratio e = (box area - solid area) / solid area."""
+        """Void ratio e = (box area - solid area) / solid area (a sheared box keeps its
+        width and height, so its area is still width x height)."""
         solid = float(np.sum(np.pi * self.r_m**2))
         return (self.width_m * self.height_m - solid) / solid
 
@@ -81,7 +90,13 @@ class Packing:
         """The packing with only the disks where ``keep`` is true (ids kept)."""
         keep = np.asarray(keep, dtype=bool)
         return Packing(self.x_m[keep], self.y_m[keep], self.r_m[keep], self.box, self.name,
-                       self.disk_id[keep])
+                       self.disk_id[keep], self.wall_slope)
+
+    def moved(self, x_m, y_m, *, top=None, wall_slope=None):
+        """The same disks at new centres (and optionally a new platen height and wall slope)."""
+        left, right, bottom, old_top = self.box
+        return Packing(x_m, y_m, self.r_m, (left, right, bottom, old_top if top is None else top),
+                       self.name, self.disk_id, self.wall_slope if wall_slope is None else wall_slope)
 
 
 def loose_packing(*, columns=12, rows=8, diameter_m=SEED_DIAMETER_M):

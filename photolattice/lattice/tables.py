@@ -3,7 +3,7 @@
 import numpy as np
 
 from .._shared.tables import LATTICE_CONTACT_COLUMNS
-from .contacts import WALL_NAMES
+from .contacts import WALL_CODES, WALL_NAMES
 from .model import OPEN_RTOL
 
 #: A contact whose ratio is within this fraction of mu is sliding.
@@ -25,7 +25,7 @@ def contact_states(state):
     shear = state.shear_N[:, 0]
     mu = state.material.friction_coefficient
     scale = float(np.max(np.abs(normal))) if len(normal) else 0.0
-    open_ = normal <= OPEN_RTOL * scale
+    open_ = normal <= state.report.get("open_rtol", OPEN_RTOL) * scale
     if state.held is not None:
         open_ |= ~state.held
     sliding = ~open_ & (np.abs(shear) >= mu * (1 - SLIDING_RTOL) * normal)
@@ -36,14 +36,17 @@ def constraint_ratio(state):
     """CR = C (2 - S) / (3 N) (Cundall and Strack 1983; Part I eq. 3.21).
 
     C counts the closed contacts once each, walls included; S is the fraction of
-    them that slide; N is the number of disks.
+    them that slide; N is the number of disks. A contact with a frictionless side wall
+    (Part I 4.4) counts as sliding: like a sliding contact it imposes one constraint (the
+    normal one), not two, which is what the (2 - S) of eq. 3.21 counts.
     """
     states = contact_states(state)
     closed = states != "debonded"
     c = int(closed.sum())
     if c == 0:
         return 0.0
-    s = float(np.sum(states == "sliding")) / c
+    side = np.isin(state.lattice.contacts.other, (WALL_CODES["left"], WALL_CODES["right"]))
+    s = float(np.sum((states == "sliding") | (closed & side))) / c
     return c * (2.0 - s) / (3.0 * len(state.packing))
 
 

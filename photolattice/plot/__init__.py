@@ -1,5 +1,14 @@
 """Pictures: force-chain overlays, contact maps and curves (matplotlib imported inside functions)."""
 
 from .forces import plot_contact_values, plot_force_vectors, plot_overlay
+from .shear import (
+    plot_boundary_forces,
+    plot_displacements,
+    plot_framework,
+    plot_shear_ratios,
+    plot_stresses,
+    plot_volume_change,
+)
 
-__all__ = ["plot_contact_values", "plot_force_vectors", "plot_overlay"]
+__all__ = ["plot_boundary_forces", "plot_contact_values", "plot_displacements", "plot_force_vectors",
+           "plot_framework", "plot_overlay", "plot_shear_ratios", "plot_stresses", "plot_volume_change"]

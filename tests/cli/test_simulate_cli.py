@@ -92,3 +92,60 @@ def test_simulate_floating_disk_is_named_or_dropped(runner, tmp_path):
                                   "--out", str(out), "-q"])
     assert result.exit_code == 0, result.output
     assert json.loads((out / "summary.json").read_text())["results"]["dropped_floating_disks"] == [2]
+
+
+def test_simulate_shear_writes_every_step_and_the_steps_table(runner, tmp_path):
+    out = tmp_path / "shear"
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.002",
+                                  "--picture-strains", "0.0001", "--out", str(out), "-q"])
+    assert result.exit_code == 0, result.output
+    steps = plio.read_table(out / "steps.csv")
+    for column in ("step", "shear_strain", "mechanism", "constraint_ratio", "void_ratio", "volumetric_strain",
+                   "sxx_Pa", "syy_Pa", "txy_Pa", "psi_deg", "ratio_vertical", "ratio_horizontal",
+                   "ratio_vertical_core", "ratio_horizontal_core", "bottom_ratio", "bottom_ratio_middle",
+                   "max_contact_N"):
+        assert column in steps
+    contacts = plio.read_table(out / "contacts.csv")
+    assert sorted(np.unique(contacts["step"])) == list(steps["step"])
+    assert steps["shear_strain"][-1] == pytest.approx(0.002, abs=1e-4)
+    disks = plio.read_table(out / "disks.csv")
+    assert {"ux_m", "uy_m", "step"} <= set(disks)
+    names = {p.name for p in out.iterdir()}
+    assert {"shear_ratios.png", "volume_change.png", "stresses.png", "force_vectors_0pct.png",
+            "boundaries_0p01pct.png"} <= names
+    assert any(n.startswith("framework_") for n in names)
+    summary = json.loads((out / "summary.json").read_text())["results"]
+    assert summary["completed"] is True
+    assert summary["first_mechanism_shear_strain"] is not None
+
+
+@pytest.mark.parametrize("strain, message", [("-0.1", "must be >= 0"), ("5", "more than this model can take")])
+def test_simulate_shear_refuses_bad_strain_and_writes_nothing(runner, tmp_path, strain, message):
+    out = tmp_path / "bad"
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", strain, "--out", str(out)])
+    assert result.exit_code == 2
+    assert message in result.output
+    assert not out.exists()
+
+
+def test_simulate_shear_failure_keeps_the_steps_so_far_and_exits_nonzero(runner, tmp_path, monkeypatch):
+    from photolattice.lattice import SingularLatticeError
+    from photolattice.lattice import shear as shear_module
+
+    real = shear_module.solve_vertical_load
+    calls = iter(range(10**6))
+
+    def failing(*args, **kwargs):
+        if next(calls) >= 4:
+            raise SingularLatticeError("planted singular lattice", [])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(shear_module, "solve_vertical_load", failing)
+    out = tmp_path / "partial"
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.01", "--no-plots",
+                                  "--out", str(out), "-q"])
+    assert result.exit_code == 1
+    assert "step 4 (shear strain 4e-05)" in result.output
+    steps = plio.read_table(out / "steps.csv")
+    assert list(steps["step"]) == [0, 1, 2, 3]
+    assert json.loads((out / "summary.json").read_text())["results"]["completed"] is False

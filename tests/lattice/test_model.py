@@ -10,6 +10,7 @@ from photolattice import InputError
 from photolattice._shared.tables import LATTICE_CONTACT_COLUMNS
 from photolattice.elastic import diametral_expansion, diametral_shortening, hertz_half_width
 from photolattice.lattice import (
+    WALL_CODES,
     DiskMaterial,
     Packing,
     TrussSolver,
@@ -162,11 +163,21 @@ def test_dense_packing_maximum_force_is_within_5_percent_of_the_seed(dense):
     assert np.sum(contact_states(dense) == "sliding") > 0
 
 
-@pytest.mark.xfail(strict=True, reason="CR comes out 1.79 against the seed's 1.7 (+5.2 %): fewer "
-                   "contacts slide than the seed's '(n - 2) in most disks'")
 def test_dense_packing_constraint_ratio_is_within_5_percent_of_the_seed(dense):
-    # Part I 4.8.2: CR = 1.7 under the vertical load.
+    # Part I 4.8.2: CR = 1.7 under the vertical load. We get 1.769 (+4.1 %), counting the
+    # frictionless side-wall contacts as one constraint each (as sliding ones).
     assert constraint_ratio(dense) == pytest.approx(1.7, rel=0.05)
+
+
+def test_constraint_ratio_counts_each_frictionless_wall_contact_as_one_constraint(dense):
+    c = dense.lattice.contacts
+    states = contact_states(dense)
+    closed = states != "debonded"
+    side = np.isin(c.other, (WALL_CODES["left"], WALL_CODES["right"]))
+    sliding = (states == "sliding") | (closed & side)
+    expected = (2 * closed.sum() - sliding.sum()) / (3 * len(dense.packing))
+    assert constraint_ratio(dense) == pytest.approx(expected, rel=1e-12)
+    assert side.sum() > 0
 
 
 def test_contact_table_has_the_lattice_columns_and_one_row_per_disk_side(dense):

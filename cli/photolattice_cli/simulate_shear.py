@@ -1,0 +1,168 @@
+"""``photolattice simulate --shear-strain``: the lattice type model in simple shear (seed Part I 4.4-4.8)."""
+
+import sys
+import time
+
+import click
+import numpy as np
+
+from photolattice import io as plio
+from photolattice import lattice
+
+from ._errors import ComputationFailure, UsageFailure
+from ._figures import figure_png
+
+
+def _parse_strains(text):
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise UsageFailure(f"--picture-strains: expected numbers separated by commas, got {text!r}") from None
+    return values
+
+
+def _picture_steps(steps, wanted):
+    """Step indices to draw: the start, the first mechanism, the ones nearest ``wanted``, the end."""
+    strains = np.array([s.shear_strain for s in steps])
+    chosen = {0, len(steps) - 1}
+    mechanism = [k for k, s in enumerate(steps) if s.mechanism]
+    if mechanism:
+        chosen.add(mechanism[0])
+    for g in wanted:
+        if 0 < g <= strains[-1] * (1 + 1e-9):
+            chosen.add(int(np.argmin(np.abs(strains - g))))
+    return sorted(chosen)
+
+
+def _label(gamma):
+    return f"{100 * gamma:.4g}pct".replace(".", "p")
+
+
+def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic_increment, mechanism_increment,
+              picture_strains, contact_tolerance, no_plots, out_dir, quiet, source, dropped, parameters, started):
+    """Run the test, write its tables and pictures (also when a step fails), and report."""
+    wanted = _parse_strains(picture_strains)
+    steps = []
+    failure = None
+    if not quiet:
+        click.echo(f"{packing.name}: {len(packing)} disks, load {vertical_load:g} N, simple shear to "
+                   f"{shear_strain:g}", err=True)
+    generator = lattice.simple_shear(packing, material, vertical_load, shear_strain,
+                                     elastic_increment=elastic_increment,
+                                     mechanism_increment=mechanism_increment, gap_rtol=contact_tolerance)
+    length = 1000
+
+    def label(step):
+        return "" if step is None else f"gamma {100 * step.shear_strain:.4g} %"
+
+    bar = None if quiet else click.progressbar(length=length, label="simple shear", item_show_func=label,
+                                               show_pos=False, file=sys.stderr)
+    done = 0
+    try:
+        if bar is not None:
+            bar.__enter__()
+        for step in generator:
+            steps.append(step)
+            target = int(length * min(1.0, step.shear_strain / shear_strain)) if shear_strain else length
+            if bar is not None and target > done:
+                bar.update(target - done, step)
+                done = target
+    except lattice.ShearStepError as exc:
+        failure = exc
+    finally:
+        if bar is not None:
+            bar.__exit__(None, None, None)
+    if not steps:
+        raise ComputationFailure(str(failure))
+    elapsed = time.perf_counter() - started
+    steps_tab = lattice.steps_table(steps)
+    contacts = _concat([s.table for s in steps])
+    disks = _concat([lattice.step_disk_table(s, packing) for s in steps])
+    last = steps[-1]
+    bars = lattice.lattice_bar_table(last.state)
+    mechanism_steps = [s for s in steps if s.mechanism]
+    peak = int(np.nanargmax(steps_tab["ratio_vertical"])) if len(steps) > 1 else 0
+    results = {
+        "steps": len(steps),
+        "final_shear_strain": last.shear_strain,
+        "completed": failure is None,
+        "failure": None if failure is None else str(failure),
+        "first_mechanism_shear_strain": mechanism_steps[0].shear_strain if mechanism_steps else None,
+        "mechanism_steps": len(mechanism_steps),
+        "initial_shear_modulus_Pa": lattice.initial_shear_modulus(steps),
+        "initial_void_ratio": float(steps_tab["void_ratio"][0]),
+        "final_void_ratio": float(steps_tab["void_ratio"][-1]),
+        "peak_ratio_vertical": float(steps_tab["ratio_vertical"][peak]),
+        "peak_ratio_vertical_shear_strain": float(steps_tab["shear_strain"][peak]),
+        "max_contact_force_N": float(np.nanmax(steps_tab["max_contact_N"])),
+        "bars_csv_step": last.step,
+        "dropped_floating_disks": dropped,
+    }
+    if mechanism_steps:
+        m = mechanism_steps[0].measures
+        results.update(psi_deg_at_first_mechanism=m["psi_deg"],
+                       ratio_vertical_at_first_mechanism=m["ratio_vertical"],
+                       core_vertical_over_horizontal_at_first_mechanism=(
+                           m["ratio_vertical_core"] / m["ratio_horizontal_core"]
+                           if m.get("ratio_horizontal_core") else None),
+                       max_contact_N_at_first_mechanism=m["max_contact_N"])
+    summary = plio.provenance(
+        "photolattice simulate --shear-strain", dict(parameters, youngs_modulus_Pa=record.youngs_modulus_Pa,
+                                                     poisson_ratio=record.poisson_ratio,
+                                                     friction_coefficient=record.friction_coefficient,
+                                                     thickness_m=record.thickness_m),
+        inputs=[source] if source else [], timings={"total": elapsed}, results=results)
+    outputs = plio.OutputSet()
+    outputs.add(out_dir / "steps.csv", plio.encode_csv(steps_tab, lattice.STEP_COLUMNS).encode())
+    outputs.add(out_dir / "contacts.csv", plio.encode_csv(contacts).encode())
+    outputs.add(out_dir / "disks.csv", plio.encode_csv(disks).encode())
+    outputs.add(out_dir / "bars.csv", plio.encode_csv(bars).encode())
+    if not no_plots:
+        _pictures(outputs, out_dir, steps, steps_tab, contacts, disks, packing, wanted)
+    outputs.add(out_dir / "summary.json", plio.encode_json(summary))
+    outputs.commit()
+    first = results["first_mechanism_shear_strain"]
+    message = (f"wrote {out_dir}: {len(steps)} steps to shear strain {100 * last.shear_strain:.4g} %, first "
+               f"mechanism at {'none' if first is None else f'{100 * first:.4g} %'}, void ratio "
+               f"{results['initial_void_ratio']:.3f} -> {results['final_void_ratio']:.3f}, in {elapsed:.1f} s")
+    click.echo(message)
+    if failure is not None:
+        raise ComputationFailure(f"{failure}; the {len(steps)} steps before it are written to {out_dir}")
+
+
+def _concat(tables):
+    return {c: np.concatenate([np.asarray(t[c]) for t in tables]) for c in tables[0]}
+
+
+def _pictures(outputs, out_dir, steps, steps_tab, contacts, disks, packing, wanted):
+    from photolattice.plot import (plot_boundary_forces, plot_displacements, plot_force_vectors,
+                                   plot_framework, plot_shear_ratios, plot_stresses, plot_volume_change)
+
+    name = packing.name
+    outputs.add(out_dir / "shear_ratios.png", figure_png(
+        lambda ax: plot_shear_ratios(steps_tab, ax=ax, title=f"Shear stress ratios: {name} (Figs. 4.20-4.21)")))
+    outputs.add(out_dir / "volume_change.png", figure_png(
+        lambda ax: plot_volume_change(steps_tab, ax=ax, title=f"Void ratio and volumetric strain: {name}")))
+    outputs.add(out_dir / "stresses.png", figure_png(
+        lambda ax: plot_stresses(steps_tab, ax=ax, title=f"Hill average stresses: {name} (Fig. 4.22)")))
+    for k in _picture_steps(steps, wanted):
+        st = steps[k]
+        tag = _label(st.shear_strain)
+        rows_c = contacts["step"] == st.step
+        rows_d = disks["step"] == st.step
+        c = {key: v[rows_c] for key, v in contacts.items()}
+        d = {key: v[rows_d] for key, v in disks.items()}
+        box = st.packing.box + (st.packing.wall_slope,)
+        when = f"shear strain {100 * st.shear_strain:.4g} %"
+        outputs.add(out_dir / f"force_vectors_{tag}.png", figure_png(
+            lambda ax: plot_force_vectors(d, c, ax=ax, title=f"Contact forces, {when} (max "
+                                          f"{st.measures['max_contact_N']:.2f} N)")))
+        outputs.add(out_dir / f"boundaries_{tag}.png", figure_png(
+            lambda ax: plot_boundary_forces(c, ax=ax, title=f"Boundary forces, {when} (Figs. 4.15-4.16)")))
+        if st.step > 0:
+            outputs.add(out_dir / f"displacements_{tag}.png", figure_png(
+                lambda ax: plot_displacements(d, ax=ax, box=box, title=f"Displacements, {when} (Fig. 4.19)")))
+        if st.framework is not None:
+            links = lattice.framework_table(st.framework)
+            outputs.add(out_dir / f"framework_{tag}.png", figure_png(
+                lambda ax: plot_framework(d, links, ax=ax, box=box)))

@@ -1,0 +1,701 @@
+"""Non-ideal simple shear of a lattice to large strain (Part I 3.1.8, 3.2.2, 3.3.2, 4.4-4.8).
+
+The test follows the flow chart of Fig. 3.13:
+
+1. the vertical load alone (step 0, :func:`.model.solve_vertical_load`);
+2. elastic increments of the simple-shear boundary distortion (``1e-5`` each, 3.2.1):
+   side-wall nodes move by ``gamma (y - bottom)``, the platen by ``gamma H`` (Fig. 4.1),
+   with tension and friction redistributed at each, until a mechanism is found (3.2.2):
+   the shear load grows by less than 0.5 % of its first increment (3.3.2), or every disk
+   has at least ``n - 2`` of its ``n`` contacts at mu while CR < 1.2;
+3. then the mechanism framework (3.2.2, Fig. 3.11b): a node at every centroid, a bar
+   between the centroids of every two disks in contact, stiff (1e8) for non-sliding
+   contacts and weak (1) for sliding and stick-and-slip ones, hinges at the bottom,
+   rollers on the side walls, the rigid platen free vertically; increments of ``1e-3``.
+   After each increment the disks are moved, overlaps removed, the contacts re-formed
+   (old ones split beyond a 2 % gap, 3.3.2; new ones made within the contact tolerance,
+   beyond the seed: its recommendation 1 of 5.1) and the lattice re-formed at the new
+   positions, its bar areas carried over, and solved under the vertical load with the
+   boundary distortion at which the mechanism formed. The mechanism criterion is
+   checked again; if it fails, elastic increments follow until it holds.
+
+Where this differs from the seed: each lattice solve starts its friction
+redistribution from the current geometry (the path of the elastic increments is not
+replayed), and the bar forces are not carried as initial forces across a re-formed
+lattice (3.2.2); the areas are, bar by bar.
+"""
+
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import sparse
+from scipy.sparse import linalg as splinalg
+from scipy.spatial import cKDTree
+
+from .._shared.errors import InputError, NumericalError
+from .contacts import WALL_CODES, find_contacts, floating_disks, wall_clearance, wall_lines
+from .measures import assembly_measures, core_disks
+from .model import OPEN_RTOL, disk_bar_keys, solve_vertical_load
+from .solver import SingularLatticeError
+from .tables import constraint_ratio, contact_states, lattice_contact_table
+
+#: Shear-strain increment while the lattice carries the load elastically (3.2.1).
+ELASTIC_INCREMENT = 1e-5
+#: Shear-strain increment of the mechanism framework (3.2.2).
+MECHANISM_INCREMENT = 1e-3
+#: Mechanism when the shear load grows by less than this fraction of its first increment (3.3.2).
+LOAD_INCREMENT_RATIO = 5e-3
+#: Mechanism by the sliding rule only while CR is below this (3.2.2).
+MECHANISM_CR = 1.2
+#: Framework bars: non-sliding contacts are this much stiffer than the others (3.2.2).
+STIFF_RATIO = 1e8
+#: A framework bar lengthened (shortened) by more than this fraction of the platen's increment opens (holds).
+LOCK_RTOL = 1e-3
+#: A framework displacement above this multiple of the platen's increment is undetermined.
+UNDETERMINED_RATIO = 5.0
+#: Rounds of the contacts' active set per framework increment.
+LOCK_RELEASES = 200
+#: Stick-and-slip: disks within this fraction of the sum of their radii are linked by a weak bar (3.3.2).
+STICK_SLIP_RTOL = 2e-3
+#: Contacts split when their gap exceeds this fraction of the sum of the radii (3.3.2).
+SPLIT_RTOL = 2e-2
+#: The seed's rebonding tolerance at the boundary lines, 0.0001 mm (3.1.8 step 4).
+WALL_TOLERANCE_M = 1e-7
+#: The critical normal force rises from OPEN_RTOL to this as CR falls to 1 (3.3.2).
+OPEN_RTOL_AT_CR1 = 2e-2
+#: "Reached mu" in the mechanism test: within 1 % (the seed's computations lose about 2 %, 3.3.2).
+AT_MU_RTOL = 1e-2
+#: Over-relaxation of the projection sweeps that restore the contact geometry (1.6 was tried:
+#: faster for dense packings, but it bends the loose packing's columns).
+OVER_RELAXATION = 1.0
+#: Times the platen may come down onto the held disks, per solve.
+PLATEN_DROPS = 5
+#: Rounds of leaving out the disks a singular lattice names, per solve.
+SINGULAR_RETRIES = 5
+#: Largest shear strain accepted: a column of disks turning about its base lies flat at 1.
+MAX_SHEAR_STRAIN = 0.9
+
+
+class ShearStepError(NumericalError):
+    """A step of the shear test failed; ``steps`` are the ones computed before it."""
+
+    def __init__(self, message, step, shear_strain):
+        super().__init__(message)
+        self.step = step
+        self.shear_strain = shear_strain
+
+
+@dataclass
+class ShearStep:
+    """One step of the test.
+
+    ``phase`` is ``vertical`` (step 0), ``elastic`` or ``mechanism``; ``mechanism`` says whether
+    the criterion of 3.2.2 held after the step; ``state`` is the lattice solved at this step
+    (on the disks that a load path holds); ``packing`` is the whole packing at this step.
+    """
+
+    step: int
+    shear_strain: float
+    phase: str
+    mechanism: bool
+    packing: object
+    state: object
+    table: dict
+    measures: dict
+    framework: dict = field(default=None)
+    floating: list = field(default_factory=list)
+
+
+def _check_inputs(shear_strain, elastic_increment, mechanism_increment):
+    for name, value in (("shear_strain", shear_strain), ("elastic_increment", elastic_increment),
+                        ("mechanism_increment", mechanism_increment)):
+        if not isinstance(value, (int, float)) or not np.isfinite(value):
+            raise InputError(f"{name}: must be a number, got {value!r}")
+    if shear_strain < 0:
+        raise InputError(f"shear_strain: must be >= 0 (forward shear), got {shear_strain!r}")
+    if shear_strain > MAX_SHEAR_STRAIN:
+        raise InputError(
+            f"shear_strain: {shear_strain:g} is more than this model can take ({MAX_SHEAR_STRAIN:g}: a "
+            "column of disks turning about its base lies flat at 1); ask for less")
+    if not 0 < elastic_increment < mechanism_increment:
+        raise InputError(
+            f"elastic_increment {elastic_increment!r} and mechanism_increment {mechanism_increment!r}: need "
+            "0 < elastic < mechanism (the seed: 1e-5 and 1e-3)")
+    if mechanism_increment > 0.05:
+        raise InputError(
+            f"mechanism_increment: {mechanism_increment:g} is too coarse for the framework's linear steps "
+            "(the seed uses 1e-3); use <= 0.05")
+    if 0 < shear_strain < elastic_increment:
+        raise InputError(
+            f"shear_strain {shear_strain:g} is smaller than one elastic increment ({elastic_increment:g}); "
+            "ask for at least one increment, or lower --elastic-increment")
+
+
+def simple_shear(packing, material, vertical_load_N, shear_strain, *,
+                 elastic_increment=ELASTIC_INCREMENT, mechanism_increment=MECHANISM_INCREMENT,
+                 max_elastic_increments=400, elastic_per_step=10, area_iterations=5, gap_rtol=2e-3,
+                 progress=None):
+    """Simple shear of ``packing`` under a constant vertical load, step by step (a generator).
+
+    Parameters
+    ----------
+    packing : Packing
+        The packing before shear (upright walls).
+    material : DiskMaterial
+    vertical_load_N : float
+        Platen load, N, constant through the test (4.5).
+    shear_strain : float
+        Final shear strain: platen displacement over the initial height (>= 0).
+    elastic_increment, mechanism_increment : float
+        The seed's 1e-5 and 1e-3 (3.2.1-3.2.2).
+    max_elastic_increments : int
+        Elastic increments before the first mechanism; without one by then the test stops
+        with an error.
+    elastic_per_step : int
+        After a framework increment that leaves no mechanism, at most this many elastic
+        increments (each adding ``elastic_increment`` to the strain) to reach one again; the
+        step's ``mechanism`` says whether they did.
+    area_iterations : int
+        Eq. 3.19 iterations per step after step 0 (which iterates to convergence); the areas
+        continue from the previous step, bar by bar.
+    progress : callable, optional
+        ``progress(step, shear_strain, phase)`` after each step.
+
+    Yields
+    ------
+    ShearStep
+        Step 0 (vertical load), then one per increment until ``shear_strain``.
+
+    Raises
+    ------
+    InputError
+        Bad strain or increments.
+    ShearStepError
+        A step whose lattice cannot be solved (singular, or no load path left); the steps
+        already yielded stand.
+    """
+    _check_inputs(shear_strain, elastic_increment, mechanism_increment)
+    height0 = packing.height_m
+    area0 = packing.width_m * packing.height_m
+    thickness = material.thickness_m
+    core = core_disks(packing)
+    areas, forces = {}, {}
+
+    def remember(state):
+        """Carry this state's bar areas and forces into the next lattice, bar by bar."""
+        keys = disk_bar_keys(state.lattice, state.packing)
+        disk_bar = ~state.lattice.is_platen_bar
+        weak = state.weak[disk_bar]
+        areas.update(zip(keys, np.where(weak, np.nan, state.areas[disk_bar])))
+        forces.update(zip(keys, np.where(weak, 0.0, state.bar_forces[disk_bar])))
+
+    def carried(table, held):
+        return lambda lattice: np.array([table.get(k, np.nan) for k in disk_bar_keys(lattice, held)])
+
+    def solve(current, d_gamma, keep, open_rtol, step, gamma):
+        """The lattice at ``current`` positions, on the disks a load path holds, continuing
+        from the carried bar forces with a boundary distortion increment ``d_gamma``.
+
+        Disks that no load path holds are left out (Fig. 3.15): first those that
+        :func:`floating_disks` finds, then any group that still makes the lattice singular
+        (a few rounds), as the seed's rule of at least three held nodes does (3.3.2).
+        """
+        excluded = np.zeros(len(current), dtype=bool)
+        lowered = 0
+        last_singular = None
+        try:
+            for _ in range(SINGULAR_RETRIES + 1):
+                alive = ~excluded
+                while True:
+                    # Removing floating disks can leave others with too few contacts: repeat.
+                    held = current if alive.all() else current.subset(alive)
+                    contacts = find_contacts(held, gap_rtol=gap_rtol, wall_gap_m=WALL_TOLERANCE_M,
+                                             keep=keep, keep_rtol=SPLIT_RTOL)
+                    floating = floating_disks(len(held), contacts)
+                    if not len(floating):
+                        if np.any(contacts.other == WALL_CODES["top"]):
+                            break
+                        # The platen rested on disks no load path holds: it comes down, under
+                        # its load, onto the highest of the held ones.
+                        top = float(np.max(held.y_m + held.r_m))
+                        if top >= current.box[3] or lowered == PLATEN_DROPS:
+                            raise InputError("no disk held by a load path reaches the platen")
+                        current = _lower_platen(current, top)
+                        lowered += 1
+                        alive = ~excluded
+                        continue
+                    alive[np.flatnonzero(alive)[floating]] = False
+                    if not alive.any():
+                        raise InputError("no disk is held by a load path any more")
+                try:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore", RuntimeWarning)
+                        state = solve_vertical_load(
+                            held, material, vertical_load_N, contacts=contacts, boundary_shear=d_gamma,
+                            start_areas=carried(areas, held), start_forces=carried(forces, held),
+                            open_rtol=open_rtol, max_area_iterations=area_iterations, warn=False)
+                    break
+                except SingularLatticeError as singular:
+                    last_singular = singular
+                    excluded[np.flatnonzero(alive)[singular.disks]] = True
+            else:
+                raise last_singular
+        except (NumericalError, InputError) as exc:
+            raise ShearStepError(f"simple shear, step {step} (shear strain {gamma:.6g}): {exc}", step,
+                                 gamma) from exc
+        dropped = sorted(set(current.disk_id.tolist()) - set(held.disk_id.tolist()))
+        return state, dropped, current
+
+    def record(step, gamma, phase, mechanism, current, state, dropped, framework=None):
+        table = lattice_contact_table(state, step=step, shear_strain=gamma)
+        measures = assembly_measures(table, current, thickness, core_ids=core, initial_area_m2=area0)
+        measures["constraint_ratio"] = constraint_ratio(state)
+        measures["shear_load_N"] = shear_load(state)
+        result = ShearStep(step, gamma, phase, bool(mechanism), current, state, table, measures, framework,
+                           dropped)
+        if progress is not None:
+            progress(step, gamma, phase)
+        return result
+
+    # Step 0: the vertical load (Part I 4.5), areas to convergence.
+    try:
+        state0 = solve_vertical_load(packing, material, vertical_load_N, gap_rtol=gap_rtol, warn=False)
+    except (NumericalError, InputError) as exc:
+        raise ShearStepError(f"simple shear, step 0 (vertical load): {exc}", 0, 0.0) from exc
+    remember(state0)
+    cr0 = constraint_ratio(state0)
+    yield record(0, 0.0, "vertical", False, packing, state0, [])
+    if shear_strain == 0:
+        return
+
+    def open_rtol_for(cr):
+        # 3.3.2: 0.1 % of the largest contact force at the start, 2 % when CR reaches 1.
+        if cr0 <= 1.0:
+            return OPEN_RTOL_AT_CR1
+        f = np.clip((cr0 - cr) / (cr0 - 1.0), 0.0, 1.0)
+        return OPEN_RTOL + f * (OPEN_RTOL_AT_CR1 - OPEN_RTOL)
+
+    step = 0
+    gamma = 0.0
+    current = packing
+    state = state0
+    first_increment = None
+    in_mechanism = False
+    elastic_run = 0
+    cr = cr0
+    tol = 1e-12
+    while gamma < shear_strain - tol:
+        step += 1
+        keep = _closed_keys(state)
+        if not in_mechanism:
+            d_gamma = min(elastic_increment, shear_strain - gamma)
+            gamma += d_gamma
+            elastic_run += 1
+            if elastic_run > max_elastic_increments:
+                raise ShearStepError(
+                    f"simple shear, step {step} (shear strain {gamma:.6g}): no mechanism after "
+                    f"{max_elastic_increments} elastic increments of {elastic_increment:g}; raise "
+                    "max_elastic_increments or check the packing", step, gamma)
+            load_before = shear_load(state)
+            state, dropped, current = solve(current, d_gamma, keep, open_rtol_for(cr), step, gamma)
+            # The load increment per elastic increment (3.3.2's test is on this).
+            increment = (shear_load(state) - load_before) * elastic_increment / d_gamma
+            if first_increment is None:
+                first_increment = increment
+            remember(state)
+            cr = constraint_ratio(state)
+            in_mechanism = _is_mechanism(state, increment, first_increment)
+            if in_mechanism:
+                elastic_run = 0
+            yield record(step, gamma, "elastic", in_mechanism, current, state, dropped)
+            continue
+        # The mechanism framework (3.2.2): move the disks, re-form the lattice at the new
+        # positions and bring the carried bar forces to equilibrium there.
+        d_gamma = min(mechanism_increment, shear_strain - gamma)
+        framework = mechanism_framework(current, state)
+        try:
+            current = _advance(current, framework, d_gamma * height0)
+        except NumericalError as exc:
+            raise ShearStepError(f"simple shear, step {step} (shear strain {gamma + d_gamma:.6g}): {exc}",
+                                 step, gamma + d_gamma) from exc
+        gamma += d_gamma
+        state, dropped, current = solve(current, 0.0, keep, open_rtol_for(cr), step, gamma)
+        remember(state)
+        cr = constraint_ratio(state)
+        mechanism = _sliding_rule(state)
+        loaded = 0
+        while not mechanism and loaded < elastic_per_step:
+            # Not a mechanism on the new geometry: elastic increments (the incremental load of
+            # 3.2.2) until it is one again, at most elastic_per_step of them in this step.
+            load_before = shear_load(state)
+            gamma += elastic_increment
+            loaded += 1
+            state, dropped, current = solve(current, elastic_increment, _closed_keys(state),
+                                            open_rtol_for(cr), step, gamma)
+            remember(state)
+            cr = constraint_ratio(state)
+            mechanism = _is_mechanism(state, shear_load(state) - load_before, first_increment)
+        yield record(step, gamma, "mechanism", mechanism, current, state, dropped, framework)
+
+
+def shear_load(state):
+    """Shear force the bottom wall resists (the 'applied load' of simple shear, 3.3.2), N."""
+    contacts = state.lattice.contacts
+    bottom = contacts.other == WALL_CODES["bottom"]
+    # Force on the disk along +x is shear_N at the bottom (t = (1, 0) for n = (0, -1)).
+    return float(-np.sum(state.shear_N[bottom, 0]))
+
+
+def _closed_keys(state):
+    """The contacts of ``state`` that are closed, by disk id (for :func:`find_contacts` ``keep``)."""
+    contacts = state.lattice.contacts
+    ids = state.packing.disk_id
+    closed = contact_states(state) != "debonded"
+    keys = set()
+    for a, b in zip(contacts.disk[closed], contacts.other[closed]):
+        if b >= 0:
+            keys.add((min(int(ids[a]), int(ids[b])), max(int(ids[a]), int(ids[b]))))
+        else:
+            keys.add((int(ids[a]), int(b)))
+    return keys
+
+
+def _free_contacts(state):
+    """Per contact: closed (not debonded), and free to slide (at mu, or a frictionless wall)."""
+    contacts = state.lattice.contacts
+    states = contact_states(state)
+    closed = states != "debonded"
+    side = np.isin(contacts.other, (WALL_CODES["left"], WALL_CODES["right"]))
+    normal, shear = state.normal_N[:, 0], state.shear_N[:, 0]
+    mu = state.material.friction_coefficient
+    at_mu = np.abs(shear) >= mu * (1 - AT_MU_RTOL) * normal
+    return closed, closed & (at_mu | (states == "sliding") | side)
+
+
+def _sliding_rule(state, cr=None):
+    """3.2.2 (2): (n - 2) of the n contacts of every disk at mu, while CR < 1.2.
+
+    "At mu" is within AT_MU_RTOL here, in the per-disk count and in CR alike.
+    """
+    contacts = state.lattice.contacts
+    closed, free = _free_contacts(state)
+    c = int(closed.sum())
+    if c == 0 or c * (2.0 - free.sum() / c) / (3.0 * len(state.packing)) >= MECHANISM_CR:
+        return False
+    n_disks = len(state.packing)
+    pair = contacts.other >= 0
+    n = np.bincount(contacts.disk[closed], minlength=n_disks) + np.bincount(
+        contacts.other[closed & pair], minlength=n_disks)
+    s = np.bincount(contacts.disk[free], minlength=n_disks) + np.bincount(
+        contacts.other[free & pair], minlength=n_disks)
+    return bool(np.all(s >= n - 2))
+
+
+def _is_mechanism(state, increment, first_increment):
+    """3.2.2: the load increment rule (1) with the 0.5 % threshold of 3.3.2, or the sliding rule (2)."""
+    if first_increment is not None and first_increment > 0 and increment < LOAD_INCREMENT_RATIO * first_increment:
+        return True
+    return _sliding_rule(state)
+
+
+def mechanism_framework(packing, state):
+    """The framework of 3.2.2 for the packing at ``state``: bars between centroids.
+
+    Returns a dict of arrays: ``a, b`` (packing rows; ``b`` < 0 is a wall code), ``normal``
+    (unit, from ``a`` towards ``b``), ``stiff`` (non-sliding), and the same for weak
+    stick-and-slip links between disks within STICK_SLIP_RTOL that the lattice has split.
+    """
+    contacts = state.lattice.contacts
+    closed, free = _free_contacts(state)
+    rows_of = {int(i): k for k, i in enumerate(packing.disk_id)}
+    ids = state.packing.disk_id
+    a = np.array([rows_of[int(ids[i])] for i in contacts.disk], dtype=np.int64)
+    b = np.array([rows_of[int(ids[j])] if j >= 0 else int(j) for j in contacts.other], dtype=np.int64)
+    side = np.isin(contacts.other, (WALL_CODES["left"], WALL_CODES["right"]))
+    # Frictionless side walls are rollers: stiff along the wall normal (3.2.2).
+    stiff = (closed & ~free) | (closed & side)
+    link = closed.copy()
+    # Stick-and-slip (3.3.2): split contacts between disks still within 0.2 % are weak links.
+    centres = np.column_stack([packing.x_m, packing.y_m])
+    tree = cKDTree(centres)
+    pairs = tree.query_pairs(2 * packing.r_m.max() * (1 + STICK_SLIP_RTOL), output_type="ndarray")
+    have = set(zip(np.minimum(a, b)[link & (b >= 0)].tolist(), np.maximum(a, b)[link & (b >= 0)].tolist()))
+    extra = []
+    for i, j in pairs.reshape(-1, 2):
+        if (min(i, j), max(i, j)) in have:
+            continue
+        gap = np.hypot(*(centres[j] - centres[i])) - packing.r_m[i] - packing.r_m[j]
+        if gap <= STICK_SLIP_RTOL * (packing.r_m[i] + packing.r_m[j]):
+            extra.append((i, j))
+    # The same at the walls: a disk within 0.2 % of its diameter of a wall it has split from.
+    have_wall = set(zip(a[link & (b < 0)].tolist(), b[link & (b < 0)].tolist()))
+    for code, _, _ in wall_lines(packing):
+        gap = wall_clearance(packing, centres, code)[0] - packing.r_m
+        for i in np.flatnonzero(gap <= STICK_SLIP_RTOL * 2 * packing.r_m):
+            if (int(i), code) not in have_wall:
+                extra.append((int(i), code))
+    extra = np.array(extra, dtype=np.int64).reshape(-1, 2)
+    a = np.concatenate([a[link], extra[:, 0]])
+    b = np.concatenate([b[link], extra[:, 1]])
+    stiff = np.concatenate([stiff[link], np.zeros(len(extra), dtype=bool)])
+    normal = np.zeros((len(a), 2))
+    pair = b >= 0
+    stiff = stiff | (~pair & np.isin(b, (WALL_CODES["left"], WALL_CODES["right"])))
+    d = centres[b[pair]] - centres[a[pair]]
+    normal[pair] = d / np.hypot(d[:, 0], d[:, 1])[:, None]
+    wall_normal = {code: n for code, _, n in wall_lines(packing)}
+    end = np.zeros((len(a), 2))
+    end[pair] = centres[b[pair]]
+    for k in np.flatnonzero(~pair):
+        normal[k] = wall_normal[int(b[k])]
+        end[k] = wall_clearance(packing, centres[a[k]][None], int(b[k]))[1][0]
+    return {"a": a, "b": b, "normal": normal, "stiff": stiff, "start_xy": centres[a], "end_xy": end}
+
+
+def _framework_increment(packing, framework, platen_dx):
+    """Centroid displacements and platen rise for one framework increment (linear, 3.2.2).
+
+    Unknowns: (u, v) of every centroid and the platen's vertical displacement. Each bar
+    resists the change of the distance it spans, ``n . (u_b - u_a)``, with stiffness 1e8
+    (non-sliding) or 1 (sliding, stick-and-slip). Walls: the bottom is fixed (hinges), the
+    side walls turn about their bottom ends (the triangular displacement of Fig. 4.1, here
+    ``platen_dx (y - bottom) / H``), the platen moves by ``platen_dx`` and is free vertically.
+    """
+    n = len(packing)
+    a, b, normal, stiff = framework["a"], framework["b"], framework["normal"], framework["stiff"]
+    left, right, bottom, top = packing.box
+    height = top - bottom
+    rows, cols, vals, target = [], [], [], []
+    n_dof = 2 * n + 1
+    for idx in range(len(a)):
+        ai, bi, nn = int(a[idx]), int(b[idx]), normal[idx]
+        r = idx
+        if bi >= 0:
+            rows += [r] * 4
+            cols += [2 * ai, 2 * ai + 1, 2 * bi, 2 * bi + 1]
+            vals += [-nn[0], -nn[1], nn[0], nn[1]]
+            target.append(0.0)
+        else:
+            # n . (u_wall - u_a) = 0, the wall's motion at the disk moved to the right side.
+            y = packing.y_m[ai]
+            if bi == WALL_CODES["bottom"]:
+                wall = np.zeros(2)
+            elif bi == WALL_CODES["top"]:
+                wall = np.array([platen_dx, 0.0])
+                rows += [r]
+                cols += [2 * n]
+                vals += [nn[1]]
+            else:
+                wall = np.array([platen_dx * (y - bottom) / height, 0.0])
+            rows += [r, r]
+            cols += [2 * ai, 2 * ai + 1]
+            vals += [-nn[0], -nn[1]]
+            target.append(-float(nn @ wall))
+    g = sparse.csr_matrix((vals, (rows, cols)), shape=(len(a), n_dof))
+    target = np.asarray(target)
+    stiff = stiff.copy()
+    active = np.ones(len(a), dtype=bool)
+    pressed = np.zeros(len(a), dtype=bool)
+    rounds = 0
+    for rounds in range(1, LOCK_RELEASES + 1):
+        rigid = stiff | pressed
+        k = np.where(active, np.where(rigid, STIFF_RATIO, 1.0), 0.0)
+        stiffness = (g.T @ sparse.diags(k) @ g).tocsc()
+        # A tiny spring to where each centroid is keeps disks with no links (rattlers) in place.
+        stiffness = stiffness + sparse.identity(n_dof, format="csc") * 1e-6
+        u = splinalg.spsolve(stiffness, g.T @ (k * target))
+        if not np.all(np.isfinite(u)):
+            raise NumericalError("the mechanism framework could not be solved (non-finite displacements)")
+        # Contacts only push (an active set, a few rounds): a bar the motion lengthens is a
+        # contact that opens, and drops out; a weak bar it shortens would let two disks into
+        # each other, so it holds (becomes rigid) for this increment.
+        extension = g @ u - target
+        limit = LOCK_RTOL * abs(platen_dx)
+        # (A bar once held stays held in this increment, so the rounds cannot cycle.)
+        opening = active & ~pressed & (extension > limit)
+        closing = ~(active & rigid) & (extension < -limit)
+        if not opening.any() and not closing.any():
+            break
+        active = (active & ~opening) | closing
+        pressed |= closing
+    else:
+        raise NumericalError(
+            f"the mechanism framework did not settle which contacts open and which hold in "
+            f"{LOCK_RELEASES} rounds")
+    framework["opened"] = int((~active).sum())
+    framework["pressed"] = int(pressed.sum())
+    framework["rounds"] = rounds
+    framework["stiff"] = stiff
+    disp = u[: 2 * n].reshape(n, 2).copy()
+    # A disk the framework leaves undetermined (its links open, held by the tiny spring
+    # alone, or squeezed along a free direction) would move far more than the boundary does;
+    # it follows the homogeneous simple shear of the increment instead.
+    loose = np.hypot(disp[:, 0], disp[:, 1]) > UNDETERMINED_RATIO * abs(platen_dx)
+    disp[loose] = np.column_stack([platen_dx * (packing.y_m[loose] - bottom) / height,
+                                   np.zeros(int(loose.sum()))])
+    framework["undetermined"] = int(loose.sum())
+    return disp, float(u[2 * n])
+
+
+def _lower_platen(packing, top):
+    """The platen brought down to ``top``; disks above it pushed down with it and settled."""
+    y = np.minimum(packing.y_m, top - packing.r_m)
+    lowered = packing.moved(packing.x_m, y, top=top)
+    empty = {"a": np.zeros(0, dtype=np.int64), "b": np.zeros(0, dtype=np.int64),
+             "normal": np.zeros((0, 2)), "stiff": np.zeros(0, dtype=bool)}
+    return _advance(lowered, empty, 0.0)
+
+
+def _advance(packing, framework, platen_dx, *, sweeps=300):
+    """Move the disks by one framework increment and restore the contact geometry.
+
+    The linear step changes the lengths of the stiff bars and opens small overlaps to
+    second order; a few sweeps of projection put the stiff bars back to length, push
+    overlapping disks apart and keep every disk inside the walls. The platen then rests
+    on the highest disk; the side walls have turned by the increment's triangular
+    displacement.
+    """
+    u, dv = _framework_increment(packing, framework, platen_dx)
+    xy = np.column_stack([packing.x_m, packing.y_m]) + u
+    r = packing.r_m
+    left, right, bottom, top = packing.box
+    a, b, stiff = framework["a"], framework["b"], framework["stiff"]
+    pair_stiff = stiff & (b >= 0)
+    sa, sb = a[pair_stiff], b[pair_stiff]
+    before = np.column_stack([packing.x_m, packing.y_m])
+    length0 = np.hypot(*(before[sb] - before[sa]).T)
+    # The side walls turn about their bottom ends by the triangular displacement of the
+    # increment (Fig. 4.1): their slope grows by platen_dx / H.
+    slope = packing.wall_slope + platen_dx / (top - bottom)
+    held_by = {}
+    for code in WALL_CODES.values():
+        held_by[code] = np.zeros(len(r), dtype=bool)
+        held_by[code][a[stiff & (b == code)]] = True
+    for sweep in range(2 * sweeps):
+        # A framework that is not quite a mechanism cannot keep every stiff bar at length: after
+        # ``sweeps`` sweeps the stiff lengths are let go and only overlaps and walls are fixed.
+        restore_lengths = sweep < sweeps
+        moved = 0.0
+        worst = {}
+        tree = cKDTree(xy)
+        pa, pb = tree.query_pairs(2 * r.max(), output_type="ndarray").reshape(-1, 2).T
+        d = xy[pb] - xy[pa]
+        dist = np.hypot(d[:, 0], d[:, 1])
+        overlap = r[pa] + r[pb] - dist
+        deep = overlap > 0
+        corr = np.zeros_like(xy)
+        count = np.zeros(len(xy))
+        if deep.any():
+            e = d[deep] / dist[deep, None]
+            push = 0.5 * overlap[deep, None] * e
+            np.add.at(corr, pa[deep], -push)
+            np.add.at(corr, pb[deep], push)
+            np.add.at(count, pa[deep], 1)
+            np.add.at(count, pb[deep], 1)
+            moved = max(moved, float(overlap[deep].max()))
+            worst["overlap"] = float(overlap[deep].max())
+        if len(sa) and restore_lengths:
+            d = xy[sb] - xy[sa]
+            dist = np.hypot(d[:, 0], d[:, 1])
+            stretch = dist - length0
+            e = d / dist[:, None]
+            push = 0.5 * stretch[:, None] * e
+            np.add.at(corr, sa, push)
+            np.add.at(corr, sb, -push)
+            np.add.at(count, sa, 1)
+            np.add.at(count, sb, 1)
+            moved = max(moved, float(np.abs(stretch).max()))
+            worst["stiff bar length"] = float(np.abs(stretch).max())
+        # Averaged corrections converge slowly where a disk has many constraints; over-relax.
+        xy += OVER_RELAXATION * corr / np.maximum(count, 1)[:, None]
+        # Walls: the turned side walls (perpendicular distance, 3.1.8), the bottom and the
+        # platen. A stiff link to a wall keeps its disk at the wall; any disk stays inside.
+        for code, origin_x, sign in ((WALL_CODES["left"], left, -1.0), (WALL_CODES["right"], right, 1.0)):
+            # Along the horizontal rollers (contacts.wall_clearance).
+            inside = sign * (origin_x + slope * (xy[:, 1] - bottom) - xy[:, 0]) - r
+            fix = (inside < 0) | held_by[code]
+            xy[fix, 0] += sign * inside[fix]
+            moved = max(moved, float(np.abs(inside[fix]).max()) if fix.any() else 0.0)
+            worst["side wall"] = max(worst.get("side wall", 0.0), float(np.abs(inside[fix]).max()) if fix.any() else 0.0)
+        low = (xy[:, 1] < bottom + r) | held_by[WALL_CODES["bottom"]]
+        moved = max(moved, float(np.abs(xy[low, 1] - bottom - r[low]).max()) if low.any() else 0.0)
+        worst["bottom"] = float(np.abs(xy[low, 1] - bottom - r[low]).max()) if low.any() else 0.0
+        xy[low, 1] = bottom + r[low]
+        at_top = held_by[WALL_CODES["top"]]
+        if at_top.any() and restore_lengths:
+            # The rigid platen is flat: the disks it holds share one top height.
+            level = float(np.mean(xy[at_top, 1] + r[at_top]))
+            moved = max(moved, float(np.abs(xy[at_top, 1] + r[at_top] - level).max()))
+            worst["platen"] = float(np.abs(xy[at_top, 1] + r[at_top] - level).max())
+            xy[at_top, 1] = level - r[at_top]
+        if moved < 1e-7 * float(r.mean()):
+            break
+    if moved > 3e-3 * float(r.mean()):
+        # Below 3e-3 of a radius, what is left is inside the contact tolerance (0.2 % of the
+        # sum of the radii, 4e-3 of a radius): the re-formed contacts take it, and the next
+        # step starts afresh from the positions.
+        worst.pop("stiff bar length", None)
+        raise NumericalError(
+            "the disks could not be placed consistently after a framework increment (left, in radii: "
+            + ", ".join(f"{k} {v / r.mean():.2g}" for k, v in worst.items()) + "); use a smaller "
+            "mechanism increment")
+    new_top = float(np.max(xy[:, 1] + r))
+    return packing.moved(xy[:, 0], xy[:, 1], top=new_top, wall_slope=slope)
+
+
+#: Columns of the steps table (``steps.csv``), in order.
+STEP_COLUMNS = (
+    "step", "shear_strain", "phase", "mechanism", "constraint_ratio", "void_ratio", "volumetric_strain",
+    "sxx_Pa", "syy_Pa", "txy_Pa", "s1_Pa", "s3_Pa", "psi_deg", "ratio_vertical", "ratio_horizontal",
+    "sxx_core_Pa", "syy_core_Pa", "txy_core_Pa", "psi_deg_core", "ratio_vertical_core",
+    "ratio_horizontal_core", "bottom_ratio", "bottom_ratio_middle", "max_contact_N", "shear_load_N",
+    "disks_left_out",
+)
+
+
+def steps_table(steps):
+    """One row per step (:data:`STEP_COLUMNS`): the measures of 4.6 and 4.8 along the test."""
+    rows = {c: [] for c in STEP_COLUMNS}
+    for st in steps:
+        values = dict(st.measures, step=st.step, shear_strain=st.shear_strain, phase=st.phase,
+                      mechanism=int(st.mechanism), disks_left_out=len(st.floating))
+        for c in STEP_COLUMNS:
+            rows[c].append(values.get(c, np.nan))
+    table = {c: np.asarray(v) for c, v in rows.items()}
+    table["phase"] = np.asarray(rows["phase"], dtype=object)
+    return table
+
+
+def step_disk_table(step, initial):
+    """``step, shear_strain, disk, x_m, y_m, r_m, ux_m, uy_m, in_lattice`` for one step.
+
+    ``initial`` is the packing before shear; the displacements are measured from it (Fig. 4.19).
+    """
+    packing = step.packing
+    n = len(packing)
+    rows_of = {int(i): k for k, i in enumerate(initial.disk_id)}
+    start = np.array([rows_of[int(i)] for i in packing.disk_id])
+    return {"step": np.full(n, step.step), "shear_strain": np.full(n, step.shear_strain),
+            "disk": packing.disk_id, "x_m": packing.x_m, "y_m": packing.y_m, "r_m": packing.r_m,
+            "ux_m": packing.x_m - initial.x_m[start], "uy_m": packing.y_m - initial.y_m[start],
+            "in_lattice": (~np.isin(packing.disk_id, step.floating)).astype(np.int64)}
+
+
+def framework_table(framework):
+    """``xa_m, ya_m, xb_m, yb_m, stiff`` of a mechanism framework's bars (walls: the foot point)."""
+    return {"xa_m": framework["start_xy"][:, 0], "ya_m": framework["start_xy"][:, 1],
+            "xb_m": framework["end_xy"][:, 0], "yb_m": framework["end_xy"][:, 1],
+            "stiff": np.asarray(framework["stiff"]).astype(np.int64)}
+
+
+def initial_shear_modulus(steps):
+    """The initial shear modulus G0 = d tau_xy / d gamma over the first elastic increment, Pa.
+
+    The shear stress is the whole assembly's Hill stress (eq. 4.7).
+    """
+    steps = list(steps)
+    if len(steps) < 2:
+        return float("nan")
+    a, b = steps[0], steps[1]
+    return float((b.measures["txy_Pa"] - a.measures["txy_Pa"]) / (b.shear_strain - a.shear_strain))

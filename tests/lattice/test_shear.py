@@ -1,0 +1,166 @@
+"""Simple shear (Part I 3.1.8, 3.2.2, 4.4-4.8): closed forms, equilibrium, bad input."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from photolattice import InputError
+from photolattice.lattice import (
+    STEP_COLUMNS,
+    WALL_CODES,
+    DiskMaterial,
+    ShearStepError,
+    find_contacts,
+    hill_stress,
+    loose_packing,
+    principal_stresses,
+    simple_shear,
+    steps_table,
+)
+from photolattice.lattice import shear as shear_module
+from photolattice.lattice.measures import stress_ratios
+
+QUARTZ = DiskMaterial(5e10, 0.2, 0.5, 2.54e-3, "quartz")
+LOAD = 268.0
+
+
+@pytest.fixture(scope="module")
+def loose_steps():
+    # The elastic increments up to and past the first mechanism, and a few framework steps.
+    return list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.004))
+
+
+def test_step_zero_hill_stress_is_the_platen_pressure(loose_steps):
+    # Closed form: the wall forces of the vertical load alone give sigma_yy = P / (W t) and no shear.
+    p = loose_steps[0].packing
+    m = loose_steps[0].measures
+    assert m["syy_Pa"] == pytest.approx(LOAD / (p.width_m * QUARTZ.thickness_m), rel=1e-6)
+    assert abs(m["txy_Pa"]) < 1e-9 * m["syy_Pa"]
+    assert m["psi_deg"] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_every_step_is_in_equilibrium_with_the_vertical_load(loose_steps):
+    for st in loose_steps:
+        state = st.state
+        c = state.lattice.contacts
+        bottom = c.other == WALL_CODES["bottom"]
+        assert state.normal_N[bottom, 0].sum() == pytest.approx(LOAD, rel=1e-6)
+        # Each disk's contact forces add up to zero (force and torque about its centre).
+        table = st.table
+        ids = state.packing.disk_id
+        for disk in ids[:: max(1, len(ids) // 12)]:
+            rows = table["disk"] == disk
+            assert abs(table["fx_N"][rows].sum()) < 1e-6 * LOAD
+            assert abs(table["fy_N"][rows].sum()) < 1e-6 * LOAD
+
+
+def test_shear_load_grows_then_a_mechanism_forms(loose_steps):
+    loads = [st.measures["shear_load_N"] for st in loose_steps]
+    assert loads[0] == pytest.approx(0.0, abs=1e-9)
+    assert loads[1] > 0 and loads[2] > loads[1]
+    assert any(st.mechanism for st in loose_steps)
+    assert any(st.phase == "mechanism" for st in loose_steps)
+    # Shear ratios never exceed mu at a bonded contact (3.1.7).
+    for st in loose_steps:
+        closed = st.table["state"] != "debonded"
+        assert np.nanmax(st.table["shear_ratio"][closed]) <= 0.5 * (1 + 1e-3)
+
+
+def test_steps_table_has_the_issue_columns(loose_steps):
+    table = steps_table(loose_steps)
+    required = ("step, shear_strain, mechanism, constraint_ratio, void_ratio, volumetric_strain, sxx_Pa, "
+                "syy_Pa, txy_Pa, psi_deg, ratio_vertical, ratio_horizontal, ratio_vertical_core, "
+                "ratio_horizontal_core, bottom_ratio, bottom_ratio_middle, max_contact_N").split(", ")
+    assert set(required) <= set(STEP_COLUMNS)
+    assert len(table["step"]) == len(loose_steps)
+    assert set(np.unique(table["mechanism"])) <= {0, 1}
+    assert np.all(np.diff(table["shear_strain"]) > 0)
+
+
+def _column_framework(packing, keep):
+    """Framework of a square packing whose columns hold and whose rows slide (Fig. 3.11b)."""
+    c = find_contacts(packing, wall_gap_m=1e-7, keep=keep, keep_rtol=0.02)
+    ids = packing.disk_id
+    keep = {(min(ids[a], ids[b]), max(ids[a], ids[b])) if b >= 0 else (int(ids[a]), int(b))
+            for a, b in zip(c.disk, c.other)}
+    vertical = (c.other >= 0) & (np.abs(c.normal[:, 1]) > 0.7)
+    return {"a": c.disk, "b": c.other, "normal": c.normal.copy(), "stiff": vertical | (c.other < 0)}, keep
+
+
+def test_framework_tilts_the_columns_of_the_loose_packing_as_rigid_bodies():
+    # Closed form: columns of n disks hinged at the base, turning with the side walls: height
+    # 2r + (n - 1) d cos(theta), with tan(theta) = gamma H0 / H, so the volume falls with it.
+    packing = loose_packing()
+    h0, area0 = packing.height_m, packing.width_m * packing.height_m
+    d, rows, step = 2 * packing.r_m[0], 8, 5e-3
+    keep = None
+    for _ in range(20):
+        framework, keep = _column_framework(packing, keep)
+        packing = shear_module._advance(packing, framework, step * h0)
+    gamma = 20 * step
+    theta = 0.0
+    for _ in range(100):
+        height = d + (rows - 1) * d * np.cos(theta)
+        theta = np.arctan(gamma * h0 / height)
+    measured = packing.width_m * packing.height_m / area0 - 1
+    assert measured == pytest.approx(height / h0 - 1, rel=0.02)
+    assert packing.wall_slope == pytest.approx(np.tan(theta), rel=0.02)
+
+
+def test_hill_stress_of_a_uniform_boundary_traction_is_that_stress():
+    # A square of side L under sxx (compression) on its sides and txy: forces at the side midpoints.
+    side, t, sxx, syy, txy = 2.0, 0.5, 3.0, 5.0, 1.5
+    volume = side * side * t
+    f = side * t
+    points = np.array([[1, 0], [-1, 0], [0, 1], [0, -1]], dtype=float)
+    # Traction on a face with outward normal n: T = sigma n (tension positive), sigma = -[[sxx, -txy], ...].
+    sigma = -np.array([[sxx, -txy], [-txy, syy]])
+    forces = np.array([sigma @ n for n in points]) * f
+    measured = hill_stress(points, forces, volume)
+    assert measured == pytest.approx(sigma, rel=1e-12)
+    ratios = stress_ratios(measured)
+    assert ratios["sxx_Pa"] == pytest.approx(sxx) and ratios["syy_Pa"] == pytest.approx(syy)
+    # Forward shear: the tension-positive off-diagonal term is positive, and so is txy.
+    assert ratios["txy_Pa"] == pytest.approx(txy)
+
+
+@pytest.mark.parametrize("sxx, syy, txy", [(1.0, 3.0, 0.0), (1.0, 3.0, 0.8), (2.0, 2.0, 1.0), (4.0, 1.0, -0.5)])
+def test_principal_stresses_are_the_eigenvalues_and_psi_solves_eq_4_10(sxx, syy, txy):
+    s1, s3, psi = principal_stresses(sxx, syy, txy)
+    values = np.linalg.eigvalsh(np.array([[sxx, txy], [txy, syy]]))
+    assert (s3, s1) == pytest.approx(tuple(values))
+    if sxx != syy:
+        assert np.tan(np.radians(2 * psi)) == pytest.approx(2 * txy / (syy - sxx))
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"shear_strain": -0.1}, "must be >= 0"),
+    ({"shear_strain": 2.0}, "more than this model can take"),
+    ({"shear_strain": 0.1, "elastic_increment": 1e-2, "mechanism_increment": 1e-3}, "0 < elastic < mechanism"),
+    ({"shear_strain": 0.1, "mechanism_increment": 0.2}, "too coarse"),
+    ({"shear_strain": 1e-6}, "smaller than one elastic increment"),
+])
+def test_bad_shear_input_is_refused_before_any_work(kwargs, message):
+    strain = kwargs.pop("shear_strain")
+    with pytest.raises(InputError, match=message):
+        next(simple_shear(loose_packing(), QUARTZ, LOAD, strain, **kwargs))
+
+
+def test_a_step_that_fails_names_itself_and_keeps_the_steps_before(monkeypatch):
+    real = shear_module.solve_vertical_load
+    calls = itertools.count()
+
+    def failing(*args, **kwargs):
+        if next(calls) >= 3:
+            from photolattice.lattice import SingularLatticeError
+            raise SingularLatticeError("planted singular lattice", [])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(shear_module, "solve_vertical_load", failing)
+    done = []
+    with pytest.raises(ShearStepError, match=r"step 3 \(shear strain 3e-05\)") as info:
+        for st in simple_shear(loose_packing(), QUARTZ, LOAD, 1e-3):
+            done.append(st)
+    assert [st.step for st in done] == [0, 1, 2]
+    assert info.value.step == 3
