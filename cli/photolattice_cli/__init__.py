@@ -13,6 +13,8 @@ from photolattice import __version__
 
 from .analyze import analyze_command
 from .calibrate import calibrate_group
+from .compare import compare_command
+from .demo import demo_command
 from .render import render_command
 from .simulate import simulate_command
 
@@ -30,5 +32,7 @@ def main(verbose):
 
 main.add_command(analyze_command)
 main.add_command(calibrate_group)
+main.add_command(compare_command)
+main.add_command(demo_command)
 main.add_command(render_command)
 main.add_command(simulate_command)

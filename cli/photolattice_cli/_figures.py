@@ -3,14 +3,14 @@
 import io
 
 
-def figure_png(draw, *, figsize=(8, 6.5), dpi=110):
-    """Call ``draw(ax)`` on a new figure and return it encoded as PNG bytes."""
+def figure_png(draw, *, figsize=(8, 6.5), dpi=110, ncols=1):
+    """Call ``draw(ax)`` (``draw(axes)`` for ``ncols`` > 1) on a new figure; its PNG bytes."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=figsize, dpi=dpi)
+    fig, ax = plt.subplots(1, ncols, figsize=figsize, dpi=dpi)
     try:
         draw(ax)
         buffer = io.BytesIO()

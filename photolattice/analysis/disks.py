@@ -116,6 +116,23 @@ def _fit_edge(grad, radii, median_grad, k_edge, valid_ray, cos, sin, cx, cy, n_r
     return params[0], params[1], params[2], support, rms
 
 
+#: Seeds (in units of the candidate's radius) for a candidate whose refinement failed.
+SEED_OFFSETS = [(dx, dy) for dy in (0.0, -0.2, 0.2) for dx in (0.0, -0.2, 0.2) if dx or dy]
+
+
+def _refine_twice(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support):
+    """:func:`_refine`, then once more from its circle.
+
+    From an off-centre Hough guess the rays see the outer edge smeared over a few pixels,
+    and a sharper inner edge can win; the second pass starts centred.
+    """
+    refined = _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support)
+    if refined is None:
+        return None
+    again = _refine(smooth, grad_scale, refined[0], refined[1], refined[2], rmin, rmax, n_rays, min_support)
+    return refined if again is None else again
+
+
 def detect_disks(image, radius_range, *, min_support=0.4, sensitivity=22, n_rays=180):
     """Find disks in a one-channel frame.
 
@@ -158,14 +175,19 @@ def detect_disks(image, radius_range, *, min_support=0.4, sensitivity=22, n_rays
     grad_scale = 5.0 * noise / (sigma**1.5 * np.sqrt(n_rays))
     rows = []
     for cx, cy, r0 in _candidates(image, rmin, rmax, sensitivity):
-        refined = _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support)
+        refined = _refine_twice(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support)
+        if refined is None or refined[3] < min_support:
+            # A Hough centre far off (a disk full of fringes pulls it) can lock the rays onto
+            # a fringe inside the disk: try again from seeds around the candidate.
+            for dx, dy in SEED_OFFSETS:
+                retry = _refine_twice(smooth, grad_scale, cx + dx * r0, cy + dy * r0, r0, rmin, rmax, n_rays,
+                                      min_support)
+                if retry is not None and (refined is None or retry[3] > refined[3]):
+                    refined = retry
+                if refined is not None and refined[3] >= min_support:
+                    break
         if refined is None:
             continue
-        # Once more from the refined circle: from an off-centre Hough guess the rays see the
-        # outer edge smeared over a few pixels, and a sharper inner edge can win.
-        again = _refine(smooth, grad_scale, refined[0], refined[1], refined[2], rmin, rmax, n_rays, min_support)
-        if again is not None:
-            refined = again
         x, y, r, support, rms = refined
         if support >= min_support and 0.95 * rmin <= r <= 1.05 * rmax:
             rows.append((x, y, r, support, rms))

@@ -1,1 +1,12 @@
-"""Reserved for a later issue (see ARCHITECTURE.md)."""
+"""Compare measured and predicted force chains through their tables (ARCHITECTURE.md).
+
+:func:`compare_tables` aligns an ``analyze`` frame with a ``simulate`` step, matches
+disks and contacts and computes the frame's metrics; :mod:`.report` assembles the
+self-contained HTML page.
+"""
+
+from .matching import Alignment, Comparison, align_and_match_disks, compare_tables, frame_metrics
+from .report import figure_html, metrics_html, provenance_html, report_html, table_html
+
+__all__ = ["Alignment", "Comparison", "align_and_match_disks", "compare_tables", "figure_html", "frame_metrics",
+           "metrics_html", "provenance_html", "report_html", "table_html"]

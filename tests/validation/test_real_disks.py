@@ -38,9 +38,11 @@ def test_pegs2_target_all_within_2_px(real_data, k):
     assert np.all(dist < 2)
 
 
-@pytest.mark.xfail(strict=True, reason="short: salt-and-pepper noise at this level defeats the Hough stage; "
-                                      "1-3 of the 5 pepe circles found")
-@pytest.mark.parametrize("k", [1, 2, 3])
+PEPE_SHORT = pytest.mark.xfail(strict=True, reason="short: all 5 pepe circles found, but 1 of 5 (frame 1: "
+                                                   "3.7 px off; frame 3: 2.8 px off) misses the 1 px target")
+
+
+@pytest.mark.parametrize("k", [pytest.param(1, marks=PEPE_SHORT), 2, pytest.param(3, marks=PEPE_SHORT)])
 def test_pepe_circles_within_1_px(real_data, k):
     image = plio.read_image(real_data / "pepe_circles" / f"test_circles_{k}.bmp")
     truth = np.load(real_data / "pepe_circles" / f"test_circles_{k}_centers.npy")[:, ::-1]  # [y, x] -> [x, y]

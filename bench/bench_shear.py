@@ -1,0 +1,88 @@
+"""Benchmark: simple shear of the seed's packings to 50 % (issue "Lattice type model II").
+
+Target: each of the dense and loose packings from 0 to 50 % shear strain in < 60 s on
+this machine. Also prints the figures the closing note sets beside the seed's
+(first mechanism, void ratios, psi, ratios, maximum contact forces at the seed's
+strains, initial shear modulus). Run from the repository root:
+
+    python bench/bench_shear.py                   # both packings to 50 %
+    python bench/bench_shear.py --packings dense --strain 0.1
+"""
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import photolattice.lattice as L  # noqa: E402
+
+QUARTZ = L.DiskMaterial(50e9, 0.2, 0.5, 2.54e-3, "quartz")
+#: The seed's maximum contact forces (Figs. 4.9 and 4.14), N, at shear strains.
+SEED_MAX_FORCE = {"loose": {2e-5: 24.639, 0.1: 30.904, 0.3: 36.690},
+                  "dense": {1e-4: 28.069, 4e-4: 50.248, 0.1: 53.608}}
+
+
+def run(kind, strain):
+    packing = L.loose_packing() if kind == "loose" else L.dense_packing()
+    steps, failure = [], None
+    start = time.perf_counter()
+    try:
+        for step in L.simple_shear(packing, QUARTZ, 268.0, strain):
+            steps.append(step)
+    except L.ShearStepError as exc:
+        failure = str(exc)
+    elapsed = time.perf_counter() - start
+    table = L.steps_table(steps)
+    g = table["shear_strain"]
+    first = next((s for s in steps if s.mechanism), None)
+    row = {"packing": kind, "seconds": round(elapsed, 1), "steps": len(steps),
+           "reached_shear_strain": float(g[-1]), "failure": failure,
+           "first_mechanism": None if first is None else first.shear_strain,
+           "void_ratio_start": float(table["void_ratio"][0]), "void_ratio_end": float(table["void_ratio"][-1]),
+           "initial_shear_modulus_MPa": L.initial_shear_modulus(steps) / 1e6,
+           "max_contact_N_at": {}}
+    for gamma, seed in SEED_MAX_FORCE[kind].items():
+        if gamma <= g[-1] * (1 + 1e-9):
+            k = int(np.argmin(np.abs(g - gamma)))
+            row["max_contact_N_at"][f"{gamma:g}"] = {"ours": round(float(table["max_contact_N"][k]), 3),
+                                                     "seed": seed, "at": float(g[k])}
+    for gamma in (0.1, 0.3, 0.5):
+        if gamma <= g[-1] * (1 + 1e-9):
+            k = int(np.argmin(np.abs(g - gamma)))
+            row[f"void_ratio_at_{gamma:g}"] = round(float(table["void_ratio"][k]), 4)
+    if first is not None:
+        m = first.measures
+        row.update(psi_deg_at_mechanism=round(m["psi_deg"], 2),
+                   ratio_vertical_at_mechanism=round(m["ratio_vertical"], 3),
+                   ratio_vertical_core_at_mechanism=round(m["ratio_vertical_core"], 3),
+                   core_vertical_over_horizontal=round(m["ratio_vertical_core"] / m["ratio_horizontal_core"], 2))
+        early = g <= 2 * first.shear_strain
+        row["peak_ratio_vertical_to_twice_mechanism"] = round(float(np.nanmax(table["ratio_vertical"][early])), 3)
+    if kind == "loose":
+        # Obliquity of the vertical-plane (horizontal-normal) contact forces at the seed's 0.002 %.
+        k = int(np.argmin(np.abs(g - 2e-5)))
+        t = steps[k].table
+        other = np.asarray(t["other"]).astype(str)
+        rows = np.array([o.isdigit() for o in other])
+        horizontal = rows & (np.abs(t["fx_N"]) > np.abs(t["fy_N"]))
+        angle = np.degrees(np.arctan2(np.abs(t["fy_N"][horizontal]), np.abs(t["fx_N"][horizontal])))
+        row["vertical_plane_obliquity_deg_median"] = round(float(np.median(angle)), 2) if len(angle) else None
+    return row
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--packings", nargs="+", default=["dense", "loose"], choices=["dense", "loose"])
+    parser.add_argument("--strain", type=float, default=0.5)
+    args = parser.parse_args()
+    for kind in args.packings:
+        print(json.dumps(run(kind, args.strain)), flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,284 @@
+"""``photolattice compare``: a measured frame (``analyze``) against a prediction (``simulate``).
+
+Writes ``DIR/contacts.csv`` (the matched contacts), ``DIR/metrics.json``, the pictures and
+``DIR/report.html`` (self-contained), all at once or not at all.
+"""
+
+import json
+import time
+from pathlib import Path
+
+import click
+import numpy as np
+
+from photolattice import InputError
+from photolattice import io as plio
+from photolattice.compare import compare_tables, figure_html, metrics_html, provenance_html, report_html, table_html
+
+from ._errors import user_errors
+from ._figures import figure_png
+
+HEADLINE = ("matched_disks", "unmatched_disks", "matched_contacts", "matched_contacts_with_measured_force",
+            "contacts_in_error_statistics", "magnitude_err_median", "magnitude_err_p90", "angle_err_deg_median",
+            "rank_correlation", "strong_chain_overlap", "measured_balance_median", "measured_balance_max",
+            "alignment_rms_m")
+
+
+def _read(folder, name, what):
+    path = Path(folder) / name
+    if not path.is_file():
+        raise InputError(f"{what} {folder}: no {name}; give the --out folder of `photolattice "
+                         f"{'analyze' if what == 'measured folder' else 'simulate'}`")
+    return plio.read_table(path)
+
+
+def _summary(folder):
+    path = Path(folder) / "summary.json"
+    try:
+        return json.loads(path.read_text()) if path.is_file() else {}
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}: malformed JSON ({exc.msg} at line {exc.lineno})") from None
+
+
+def _require(table, columns, where):
+    missing = [c for c in columns if c not in table]
+    if missing:
+        raise InputError(f"{where}: missing columns {', '.join(missing)}")
+
+
+def load_measured(folder):
+    """disks, contacts, summary of an ``analyze`` output (its first frame)."""
+    disks = _read(folder, "disks.csv", "measured folder")
+    contacts = _read(folder, "contacts.csv", "measured folder")
+    _require(disks, ("disk", "x_px", "y_px", "r_px"), f"measured folder {folder}: disks.csv")
+    _require(contacts, ("disk", "other", "x_px", "y_px", "fx_N", "fy_N"), f"measured folder {folder}: contacts.csv")
+    if "frame" in disks and len(disks["frame"]):
+        first = np.asarray(disks["frame"])[0]
+        disks = {k: np.asarray(v)[np.asarray(disks["frame"]) == first] for k, v in disks.items()}
+        contacts = {k: np.asarray(v)[np.asarray(contacts["frame"]) == first] for k, v in contacts.items()}
+    return disks, contacts, _summary(folder)
+
+
+def load_predicted(folder, *, step=None, shear_strain=None):
+    """disks, contacts, summary, chosen step of a ``simulate`` output."""
+    disks = _read(folder, "disks.csv", "predicted folder")
+    contacts = _read(folder, "contacts.csv", "predicted folder")
+    _require(contacts, ("step", "shear_strain", "disk", "other", "x_m", "y_m", "fx_N", "fy_N"),
+             f"predicted folder {folder}: contacts.csv")
+    steps = np.unique(np.asarray(contacts["step"]).astype(int))
+    if step is None and shear_strain is None:
+        step = int(steps[0])
+    elif shear_strain is not None:
+        strains = np.array([float(np.asarray(contacts["shear_strain"])[np.asarray(contacts["step"]) == s][0])
+                            for s in steps])
+        k = int(np.argmin(np.abs(strains - shear_strain)))
+        if abs(strains[k] - shear_strain) > 0.01 * max(abs(shear_strain), 1e-5):
+            raise InputError(f"predicted folder {folder}: no step at shear strain {shear_strain:g} (nearest "
+                             f"{strains[k]:g}); choose one of its steps (steps.csv)")
+        step = int(steps[k])
+    if step not in steps:
+        raise InputError(f"predicted folder {folder}: has no step {step} (it has steps {steps.min()}-{steps.max()})")
+    rows = np.asarray(contacts["step"]).astype(int) == step
+    contacts = {k: np.asarray(v)[rows] for k, v in contacts.items()}
+    if "step" in disks:
+        rows = np.asarray(disks["step"]).astype(int) == step
+        disks = {k: np.asarray(v)[rows] for k, v in disks.items()}
+    return disks, contacts, _summary(folder), step
+
+
+def predicted_in_pixels(comparison, disks, contacts):
+    """The predicted tables moved into the frame's pixels (inverse of the alignment)."""
+    a = comparison.alignment
+    inv = a.rotation.T
+
+    def to_px(x, y):
+        p = (np.column_stack([x, y]) - a.offset) @ inv.T / a.scale
+        return p[:, 0], -p[:, 1]
+
+    x, y = to_px(np.asarray(disks["x_m"], float), np.asarray(disks["y_m"], float))
+    d = {"disk": np.asarray(disks["disk"]).astype(int), "x_px": x, "y_px": y,
+         "r_px": np.asarray(disks["r_m"], float) / a.scale}
+    f = np.column_stack([contacts["fx_N"], contacts["fy_N"]]).astype(float) @ inv.T
+    # Contact points on the rim of the predicted disk, along its line to the lattice point.
+    centre = {int(k): (xx, yy, rr) for k, xx, yy, rr in zip(d["disk"], d["x_px"], d["y_px"], d["r_px"])}
+    cx, cy = to_px(np.asarray(contacts["x_m"], float), np.asarray(contacts["y_m"], float))
+    px, py = [], []
+    for k, disk in enumerate(np.asarray(contacts["disk"]).astype(int)):
+        x0, y0, r = centre[disk]
+        dx, dy = cx[k] - x0, cy[k] - y0
+        norm = np.hypot(dx, dy) or 1.0
+        px.append(x0 + r * dx / norm)
+        py.append(y0 + r * dy / norm)
+    c = {"disk": np.asarray(contacts["disk"]).astype(int), "other": np.asarray(contacts["other"]).astype(str),
+         "x_px": np.array(px), "y_px": np.array(py), "fx_N": f[:, 0], "fy_N": -f[:, 1]}
+    return d, c
+
+
+def render_prediction(shape, disks_px, contacts_px, *, px_per_m, thickness_m, fringe_constant_N_per_m, field):
+    """Fringes (Michell) of the predicted forces, each disk's set made exactly balanced first."""
+    from photolattice.elastic import project_to_equilibrium
+    from photolattice.render import render_packing
+
+    fx, fy = contacts_px["fx_N"].copy(), contacts_px["fy_N"].copy()
+    for disk, x0, y0 in zip(disks_px["disk"], disks_px["x_px"], disks_px["y_px"]):
+        rows = np.flatnonzero(contacts_px["disk"] == disk)
+        if len(rows) >= 2:
+            pts = np.column_stack([contacts_px["x_px"][rows], contacts_px["y_px"][rows]])
+            balanced = project_to_equilibrium((x0, y0), pts, np.column_stack([fx[rows], fy[rows]]))
+            fx[rows], fy[rows] = balanced[:, 0], balanced[:, 1]
+    contacts = dict(contacts_px, fx_N=fx, fy_N=fy)
+    return render_packing(shape, disks_px, contacts, px_per_m=px_per_m, thickness_m=thickness_m,
+                          fringe_constant_N_per_m=fringe_constant_N_per_m, field=field)
+
+
+def build_report(outputs, out_dir, *, measured, predicted, image=None, material=None, field="light",
+                 inputs=None, parameters=None, started=None):
+    """Compare, then queue the matched table, metrics, pictures and report in ``outputs``."""
+    from photolattice.plot import plot_force_vectors, plot_overlay
+
+    m_disks, m_contacts, m_summary = measured
+    p_disks, p_contacts, p_summary, step = predicted
+    started = time.perf_counter() if started is None else started
+    comparison = compare_tables(m_disks, m_contacts, p_disks, p_contacts)
+    metrics = dict(comparison.metrics, predicted_step=step,
+                   predicted_shear_strain=float(p_contacts["shear_strain"][0]) if len(p_contacts["disk"]) else 0.0)
+    meas_d, meas_c = comparison.measured_in_m
+    figures = []
+
+    def pair(ax_left, ax_right):
+        plot_force_vectors(meas_d, meas_c, ax=ax_left, title="Measured contact forces")
+        plot_force_vectors(p_disks, p_contacts, ax=ax_right, title="Predicted contact forces (lattice type model)")
+
+    figures.append((figure_png(lambda axes: pair(*axes), ncols=2, figsize=(13, 6)),
+                    "Measured (left) and predicted (right) force chains, line width proportional to "
+                    "magnitude (the seed's Fig. 5.12 pair)."))
+    d_px, c_px = predicted_in_pixels(comparison, p_disks, p_contacts)
+    if image is not None:
+        shown = image.astype(np.float64) / max(float(np.max(image)), 1e-12)
+
+        def overlay(ax):
+            plot_overlay(shown, {"x_px": m_contacts["x_px"], "y_px": m_contacts["y_px"], "fx_N": m_contacts["fx_N"],
+                                 "fy_N": m_contacts["fy_N"]}, ax=ax, title="Measured (red) and predicted (blue)")
+            _overlay_predicted(ax, c_px, shown.shape)
+
+        figures.append((figure_png(overlay, figsize=(8, 8 * shown.shape[0] / shown.shape[1])),
+                        "Both force chains on the frame: measured in red, predicted in blue."))
+        if material is not None:
+            rendered = render_prediction(shown.shape[:2], d_px, c_px, px_per_m=1.0 / comparison.alignment.scale,
+                                         thickness_m=material.thickness_m,
+                                         fringe_constant_N_per_m=material.fringe_constant_N_per_m, field=field)
+            gray = shown if shown.ndim == 2 else shown.mean(axis=2)
+
+            def side(ax):
+                ax.imshow(np.hstack([gray, rendered]), cmap="gray", interpolation="nearest")
+                ax.set_axis_off()
+                ax.set_title("frame (left) and the fringes of the predicted forces (right, Michell)")
+
+            figures.append((figure_png(side, figsize=(13, 6.5 * shown.shape[0] / shown.shape[1])),
+                            "The frame beside the synthetic fringe image rendered from the predicted forces."))
+
+    def scatter(ax):
+        t = comparison.contacts
+        ax.plot(t["predicted_N"], t["measured_N"], "o", ms=4)
+        top = float(np.nanmax(np.concatenate([t["predicted_N"], t["measured_N"]]))) if len(t["disk"]) else 1.0
+        ax.plot([0, top], [0, top], "k--", lw=1)
+        ax.set_xlabel("predicted force (N)")
+        ax.set_ylabel("measured force (N)")
+        ax.set_title(f"Matched contacts: rank correlation {metrics['rank_correlation']:.3f}")
+        ax.grid(True, alpha=0.3)
+
+    figures.append((figure_png(scatter, figsize=(6, 5.5)), "Measured against predicted magnitude per contact."))
+    table = comparison.contacts
+    lists = {k: metrics[k] for k in ("unmatched_measured_disks", "unmatched_predicted_disks",
+                                     "unmatched_measured_contacts", "unmatched_predicted_contacts")}
+    walls = {"wall": list(metrics["wall_loads"]),
+             "measured_N": [v["measured_N"] for v in metrics["wall_loads"].values()],
+             "predicted_N": [v["predicted_N"] for v in metrics["wall_loads"].values()],
+             "ratio": [np.nan if v["ratio"] is None else v["ratio"] for v in metrics["wall_loads"].values()]}
+    provenance = plio.provenance("photolattice compare", parameters or {}, inputs=inputs or [],
+                                 timings={"total": time.perf_counter() - started}, results={
+                                     k: metrics[k] for k in HEADLINE if k in metrics})
+    sections = [
+        ("Metrics", metrics_html(metrics, HEADLINE)),
+        ("Pictures", "".join(figure_html(png, caption) for png, caption in figures)),
+        ("Wall loads (sum of normal forces)", table_html(walls)),
+        ("Per-contact comparison", table_html(table, ["disk", "other", "predicted_disk", "predicted_other",
+                                                      "measured_N", "predicted_N", "magnitude_err",
+                                                      "angle_err_deg", "method"])),
+        ("Not matched", "<pre>" + json.dumps(lists, indent=1) + "</pre>"),
+        ("Provenance: measured", provenance_html(m_summary)),
+        ("Provenance: predicted", provenance_html(p_summary)),
+        ("Provenance: this comparison", provenance_html(provenance)),
+    ]
+    page = report_html("photolattice comparison: measured vs predicted contact forces", sections)
+    outputs.add(out_dir / "contacts.csv", plio.encode_csv(table).encode())
+    outputs.add(out_dir / "metrics.json", plio.encode_json(metrics))
+    outputs.add(out_dir / "summary.json", plio.encode_json(provenance))
+    outputs.add(out_dir / "report.html", page.encode())
+    for k, (png, _) in enumerate(figures):
+        outputs.add(out_dir / f"figure_{k + 1}.png", png)
+    return comparison, metrics
+
+
+def _overlay_predicted(ax, contacts_px, shape):
+    from matplotlib.collections import LineCollection
+
+    f = np.hypot(contacts_px["fx_N"], contacts_px["fy_N"])
+    ok = f > 0
+    if not ok.any():
+        return
+    length = 0.04 * max(shape[:2])
+    ux, uy = contacts_px["fx_N"][ok] / f[ok], contacts_px["fy_N"][ok] / f[ok]
+    x, y = contacts_px["x_px"][ok], contacts_px["y_px"][ok]
+    segments = np.stack([np.column_stack([x, y]), np.column_stack([x + length * ux, y + length * uy])], axis=1)
+    ax.add_collection(LineCollection(segments, linewidths=5.0 * f[ok] / f[ok].max(), colors="tab:blue",
+                                     alpha=0.7, capstyle="round"))
+
+
+@click.command("compare")
+@click.argument("measured_dir", type=click.Path(file_okay=False, path_type=Path))
+@click.argument("predicted_dir", type=click.Path(file_okay=False, path_type=Path))
+@click.option("--image", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="The measured frame (default: the image named in the measured summary.json, if present).")
+@click.option("--step", type=int, default=None, help="Predicted step to compare (default: the first).")
+@click.option("--shear-strain", type=float, default=None, help="Predicted step nearest this shear strain.")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
+              help="Folder for report.html, metrics.json, contacts.csv and the pictures.")
+@user_errors
+def compare_command(measured_dir, predicted_dir, image, step, shear_strain, out_dir):
+    """Match a measured frame against a lattice prediction and write a side-by-side report."""
+    from photolattice.optics import load_material
+
+    started = time.perf_counter()
+    if step is not None and shear_strain is not None:
+        raise InputError("--step and --shear-strain: give one of them, not both")
+    measured = load_measured(measured_dir)
+    predicted = load_predicted(predicted_dir, step=step, shear_strain=shear_strain)
+    params = measured[2].get("parameters", {})
+    if image is None and params.get("image") and Path(params["image"]).is_file():
+        image = Path(params["image"])
+    frame = None
+    if image is not None:
+        frames = list(plio.iter_frames(image))
+        if not frames or isinstance(frames[0][1], Exception):
+            raise InputError(f"--image {image}: cannot read it as an image")
+        frame = frames[0][1]
+        if frame.ndim == 3:
+            frame = frame.mean(axis=2)
+    material = None
+    if params.get("material"):
+        try:
+            material = load_material(params["material"])
+        except InputError:
+            material = None
+    outputs = plio.OutputSet()
+    _, metrics = build_report(outputs, out_dir, measured=measured, predicted=predicted, image=frame,
+                              material=material, field=params.get("field", "light"),
+                              inputs=[p for p in (image,) if p is not None],
+                              parameters={"measured_dir": str(measured_dir), "predicted_dir": str(predicted_dir),
+                                          "image": None if image is None else str(image), "step": predicted[3]},
+                              started=started)
+    outputs.commit()
+    click.echo(f"wrote {out_dir}: {metrics['matched_disks']} disks and {metrics['matched_contacts']} contacts "
+               f"matched; median magnitude error {metrics['magnitude_err_median']:.1%}, strong-chain overlap "
+               f"{metrics['strong_chain_overlap']:.1%}, rank correlation {metrics['rank_correlation']:.3f}")

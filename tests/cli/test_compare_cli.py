@@ -1,0 +1,107 @@
+"""``photolattice compare`` and the report: files, metrics, bad input, and the page in a browser."""
+
+import json
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from photolattice import io as plio
+from photolattice_cli import main
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+@pytest.fixture(scope="module")
+def folders(tmp_path_factory):
+    """A simulate output (loose packing) and a measured folder made from it in image pixels."""
+    root = tmp_path_factory.mktemp("compare")
+    predicted = root / "predicted"
+    result = CliRunner().invoke(main, ["simulate", "--packing", "loose", "--no-plots", "--out", str(predicted), "-q"])
+    assert result.exit_code == 0, result.output
+    disks = plio.read_table(predicted / "disks.csv")
+    contacts = plio.read_table(predicted / "contacts.csv")
+    s, top = 8000.0, float(np.max(disks["y_m"] + disks["r_m"]))
+    measured = root / "measured"
+    measured.mkdir()
+    plio.write_table(measured / "disks.csv", {"frame": np.zeros(len(disks["disk"]), int), "disk": disks["disk"],
+                                              "x_px": disks["x_m"] * s + 20, "y_px": (top - disks["y_m"]) * s + 20,
+                                              "r_px": disks["r_m"] * s})
+    factor = 1.0 + 0.02 * np.cos(np.arange(len(contacts["disk"])))  # a few per cent of "measurement" error
+    plio.write_table(measured / "contacts.csv", {
+        "frame": np.zeros(len(contacts["disk"]), int), "disk": contacts["disk"], "other": contacts["other"],
+        "x_px": contacts["x_m"] * s + 20, "y_px": (top - contacts["y_m"]) * s + 20,
+        "fx_N": contacts["fx_N"] * factor, "fy_N": -contacts["fy_N"] * factor, "method": ["fit"] * len(factor)})
+    return measured, predicted
+
+
+def test_compare_writes_report_metrics_and_table(folders, tmp_path):
+    measured, predicted = folders
+    out = tmp_path / "cmp"
+    result = CliRunner().invoke(main, ["compare", str(measured), str(predicted), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    metrics = json.loads((out / "metrics.json").read_text())
+    for key in ("matched_disks", "unmatched_disks", "matched_contacts", "magnitude_err_median", "magnitude_err_p90",
+                "angle_err_deg_median", "rank_correlation", "strong_chain_overlap"):
+        assert key in metrics
+    assert metrics["matched_disks"] == 96 and metrics["unmatched_disks"] == 0
+    assert 0.005 < metrics["magnitude_err_median"] < 0.02
+    assert metrics["angle_err_deg_median"] < 1e-6
+    page = (out / "report.html").read_text()
+    assert "data:image/png;base64," in page
+    assert "http://" not in page and "https://" not in page
+    table = plio.read_table(out / "contacts.csv")
+    assert len(table["disk"]) == metrics["matched_contacts"]
+
+
+@pytest.mark.parametrize("extra, message", [(["--step", "7"], "has no step 7"),
+                                            (["--shear-strain", "0.3"], "no step at shear strain 0.3")])
+def test_compare_refuses_a_missing_step_and_writes_nothing(folders, tmp_path, extra, message):
+    measured, predicted = folders
+    out = tmp_path / "none"
+    result = CliRunner().invoke(main, ["compare", str(measured), str(predicted), "--out", str(out), *extra])
+    assert result.exit_code == 2
+    assert message in result.output
+    assert not out.exists()
+
+
+def test_compare_refuses_a_folder_that_is_not_an_output(folders, tmp_path):
+    _, predicted = folders
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    result = CliRunner().invoke(main, ["compare", str(empty), str(predicted), "--out", str(tmp_path / "x")])
+    assert result.exit_code == 2
+    assert "no disks.csv" in result.output
+
+
+def _browser_log(page, tmp_path):
+    """Open ``page`` in headless Chromium; its DOM and its log (console and network messages)."""
+    args = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+            "--disable-background-networking", "--disable-component-update", "--disable-sync",
+            f"--user-data-dir={tmp_path / 'profile'}", "--enable-logging=stderr", "--v=0",
+            "--virtual-time-budget=3000", "--dump-dom", page.as_uri()]
+    done = subprocess.run(args, capture_output=True, text=True, timeout=120)
+    return done.stdout, done.stderr
+
+
+def _problems(log):
+    return [line for line in log.splitlines()
+            if "CONSOLE" in line or "Failed to load resource" in line or "net::ERR_" in line]
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="Chromium is not installed (.ci/run installs Debian's chromium)")
+def test_the_report_renders_in_headless_chromium_with_no_missing_resource_or_console_error(folders, tmp_path):
+    measured, predicted = folders
+    out = tmp_path / "cmp"
+    assert CliRunner().invoke(main, ["compare", str(measured), str(predicted), "--out", str(out)]).exit_code == 0
+    dom, log = _browser_log(out / "report.html", tmp_path)
+    assert "photolattice comparison" in dom
+    assert dom.count("<img") >= 2 and "<table" in dom
+    assert _problems(log) == []
+    # The check sees what it is for: a page with a missing image and a console error fails it.
+    bad = tmp_path / "bad.html"
+    bad.write_text('<html><body><img src="missing.png"><script>console.error("planted")</script></body></html>')
+    _, bad_log = _browser_log(bad, tmp_path)
+    assert _problems(bad_log)

@@ -1,0 +1,109 @@
+"""Matching measured and predicted tables: alignment, assignment, metrics and bad input."""
+
+import numpy as np
+import pytest
+
+from photolattice import InputError
+from photolattice.compare import compare_tables
+
+
+def _predicted(n_side=4, r=0.01):
+    """A square array in metres with simple, distinct vertical forces (y up)."""
+    xs, ys = np.meshgrid(r + 2 * r * np.arange(n_side), r + 2 * r * np.arange(n_side))
+    disks = {"disk": np.arange(n_side * n_side), "x_m": xs.ravel(), "y_m": ys.ravel(),
+             "r_m": np.full(n_side * n_side, r)}
+    rows = {k: [] for k in ("step", "shear_strain", "disk", "other", "x_m", "y_m", "fx_N", "fy_N")}
+    for d in range(n_side * n_side):
+        above = d + n_side
+        load = 10.0 + d  # distinct magnitudes
+        for other, sign in ((above if above < n_side * n_side else "top", 1), (d - n_side if d >= n_side else "bottom", -1)):
+            rows["step"].append(0)
+            rows["shear_strain"].append(0.0)
+            rows["disk"].append(d)
+            rows["other"].append(str(other))
+            rows["x_m"].append(disks["x_m"][d])
+            rows["y_m"].append(disks["y_m"][d] + sign * r)
+            rows["fx_N"].append(0.0)
+            rows["fy_N"].append(-sign * load)
+    contacts = {k: np.asarray(v, dtype=object if k == "other" else None) for k, v in rows.items()}
+    return disks, contacts
+
+
+def _measured_from(disks, contacts, *, scale_px_per_m=5000.0, angle_deg=2.0, shift=(100.0, 900.0),
+                   force_factor=1.0, shuffle=True, rng=0):
+    """The same packing as an image would give it: px, y down, rotated, shuffled ids."""
+    rng = np.random.default_rng(rng)
+    a = np.radians(angle_deg)
+    rot = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+
+    def to_px(x, y):
+        p = np.column_stack([x, y]) @ rot.T * scale_px_per_m
+        return p[:, 0] + shift[0], shift[1] - p[:, 1]
+
+    n = len(disks["disk"])
+    new_id = rng.permutation(n) if shuffle else np.arange(n)
+    x, y = to_px(disks["x_m"], disks["y_m"])
+    m_disks = {"frame": np.zeros(n, int), "disk": new_id, "x_px": x, "y_px": y,
+               "r_px": disks["r_m"] * scale_px_per_m}
+    cx, cy = to_px(contacts["x_m"].astype(float), contacts["y_m"].astype(float))
+    f = np.column_stack([contacts["fx_N"], contacts["fy_N"]]).astype(float) @ rot.T * force_factor
+    other = np.array([o if not o.isdigit() else str(new_id[int(o)]) for o in contacts["other"]], dtype=object)
+    m_contacts = {"frame": np.zeros(len(cx), int), "disk": new_id[contacts["disk"].astype(int)], "other": other,
+                  "x_px": cx, "y_px": cy, "fx_N": f[:, 0], "fy_N": -f[:, 1], "method": np.full(len(cx), "fit")}
+    return m_disks, m_contacts
+
+
+def test_identical_packings_match_exactly_through_a_rotated_flipped_scaled_frame():
+    p_disks, p_contacts = _predicted()
+    m_disks, m_contacts = _measured_from(p_disks, p_contacts)
+    result = compare_tables(m_disks, m_contacts, p_disks, p_contacts)
+    m = result.metrics
+    assert m["matched_disks"] == 16 and m["unmatched_disks"] == 0
+    assert m["matched_contacts"] == 16 * 2 - 12  # each disk pair once, walls once each (4 + 4)
+    assert m["magnitude_err_median"] == pytest.approx(0.0, abs=1e-9)
+    assert m["angle_err_deg_median"] == pytest.approx(0.0, abs=1e-6)
+    assert m["rank_correlation"] == pytest.approx(1.0)
+    assert m["strong_chain_overlap"] == pytest.approx(1.0)
+    assert result.alignment.scale == pytest.approx(1 / 5000.0, rel=1e-9)
+    assert m["alignment_rms_m"] < 1e-12
+    # Each synthetic disk is pushed equally from above and below: balanced.
+    assert m["measured_balance_max"] < 1e-9
+
+
+def test_a_uniform_force_error_shows_as_the_median_magnitude_error():
+    p_disks, p_contacts = _predicted()
+    m_disks, m_contacts = _measured_from(p_disks, p_contacts, force_factor=1.1)
+    m = compare_tables(m_disks, m_contacts, p_disks, p_contacts).metrics
+    assert m["magnitude_err_median"] == pytest.approx(0.1, rel=1e-9)
+    assert m["rank_correlation"] == pytest.approx(1.0)
+
+
+def test_a_missing_disk_is_listed_not_dropped_silently():
+    p_disks, p_contacts = _predicted()
+    m_disks, m_contacts = _measured_from(p_disks, p_contacts, shuffle=False)
+    keep = m_disks["disk"] != 5
+    m_disks = {k: v[keep] for k, v in m_disks.items()}
+    rows = (m_contacts["disk"] != 5) & (m_contacts["other"] != "5")
+    m_contacts = {k: v[rows] for k, v in m_contacts.items()}
+    result = compare_tables(m_disks, m_contacts, p_disks, p_contacts)
+    assert result.metrics["unmatched_predicted_disks"] == [5]
+    assert any(c.startswith("5-") or c.endswith("-5") for c in result.metrics["unmatched_predicted_contacts"])
+
+
+def test_different_packings_are_refused():
+    p_disks, p_contacts = _predicted()
+    m_disks, m_contacts = _measured_from(p_disks, p_contacts)
+    rng = np.random.default_rng(3)
+    m_disks["x_px"] = rng.uniform(0, 4000, len(m_disks["x_px"]))
+    m_disks["y_px"] = rng.uniform(0, 4000, len(m_disks["y_px"]))
+    with pytest.raises(InputError, match="do not look like the same packing"):
+        compare_tables(m_disks, m_contacts, p_disks, p_contacts)
+
+
+def test_a_measurement_without_forces_is_refused():
+    p_disks, p_contacts = _predicted()
+    m_disks, m_contacts = _measured_from(p_disks, p_contacts)
+    m_contacts["fx_N"] = np.full(len(m_contacts["fx_N"]), np.nan)
+    m_contacts["fy_N"] = np.full(len(m_contacts["fy_N"]), np.nan)
+    with pytest.raises(InputError, match="carry no force"):
+        compare_tables(m_disks, m_contacts, p_disks, p_contacts)
