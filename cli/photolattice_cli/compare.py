@@ -114,21 +114,33 @@ def predicted_in_pixels(comparison, disks, contacts):
     return d, c
 
 
+def balanced_at_rims(disks_px, contacts_px):
+    """The contacts with each disk's forces made exactly balanced (least squares).
+
+    The lattice's contact points lie on the line of centres (off the rim where two disks
+    do not quite touch); moved onto the rim for rendering, a disk's forces can lose their
+    torque balance by a little, and the renderer needs balanced sets.
+    """
+    from photolattice.elastic import project_to_equilibrium
+
+    disk = np.asarray(contacts_px["disk"]).astype(int)
+    fx, fy = np.asarray(contacts_px["fx_N"], float).copy(), np.asarray(contacts_px["fy_N"], float).copy()
+    x, y = np.asarray(contacts_px["x_px"], float), np.asarray(contacts_px["y_px"], float)
+    for d, x0, y0 in zip(disks_px["disk"], disks_px["x_px"], disks_px["y_px"]):
+        rows = np.flatnonzero(disk == int(d))
+        if len(rows) >= 2:
+            balanced = project_to_equilibrium((x0, y0), np.column_stack([x[rows], y[rows]]),
+                                              np.column_stack([fx[rows], fy[rows]]))
+            fx[rows], fy[rows] = balanced[:, 0], balanced[:, 1]
+    return dict(contacts_px, fx_N=fx, fy_N=fy)
+
+
 def render_prediction(shape, disks_px, contacts_px, *, px_per_m, thickness_m, fringe_constant_N_per_m, field):
     """Fringes (Michell) of the predicted forces, each disk's set made exactly balanced first."""
-    from photolattice.elastic import project_to_equilibrium
     from photolattice.render import render_packing
 
-    fx, fy = contacts_px["fx_N"].copy(), contacts_px["fy_N"].copy()
-    for disk, x0, y0 in zip(disks_px["disk"], disks_px["x_px"], disks_px["y_px"]):
-        rows = np.flatnonzero(contacts_px["disk"] == disk)
-        if len(rows) >= 2:
-            pts = np.column_stack([contacts_px["x_px"][rows], contacts_px["y_px"][rows]])
-            balanced = project_to_equilibrium((x0, y0), pts, np.column_stack([fx[rows], fy[rows]]))
-            fx[rows], fy[rows] = balanced[:, 0], balanced[:, 1]
-    contacts = dict(contacts_px, fx_N=fx, fy_N=fy)
-    return render_packing(shape, disks_px, contacts, px_per_m=px_per_m, thickness_m=thickness_m,
-                          fringe_constant_N_per_m=fringe_constant_N_per_m, field=field)
+    return render_packing(shape, disks_px, balanced_at_rims(disks_px, contacts_px), px_per_m=px_per_m,
+                          thickness_m=thickness_m, fringe_constant_N_per_m=fringe_constant_N_per_m, field=field)
 
 
 def build_report(outputs, out_dir, *, measured, predicted, image=None, material=None, field="light",

@@ -17,7 +17,7 @@ from .contacts import (
     floating_disks,
     remove_floating,
 )
-from .model import AWBAR_RATIO, PLATEN_RATIO, DiskMaterial, LatticeState, solve_vertical_load
+from .model import AWBAR_RATIO, PLATEN_RATIO, DiskMaterial, LatticeState, solve_held_disks, solve_vertical_load
 from .packings import (
     SEED_DIAMETER_M,
     Packing,
@@ -58,6 +58,6 @@ __all__ = [
     "step_disk_table", "steps_table",
     "build_lattice", "constraint_ratio", "contact_states", "dense_packing", "deposited_packing",
     "find_contacts", "floating_disks", "lattice_bar_table", "lattice_contact_table",
-    "lattice_disk_table", "loose_packing", "packing_from_table", "remove_floating", "solve_vertical_load",
+    "lattice_disk_table", "loose_packing", "packing_from_table", "remove_floating", "solve_held_disks", "solve_vertical_load",
     "wall_force_sums",
 ]

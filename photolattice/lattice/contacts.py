@@ -225,15 +225,17 @@ def floating_disks(n_disks, contacts):
     return np.flatnonzero(~held)
 
 
-def remove_floating(packing, *, gap_rtol=DEFAULT_GAP_RTOL):
+def remove_floating(packing, *, gap_rtol=DEFAULT_GAP_RTOL, contacts_of=None):
     """The packing without the disks no load path holds, and their ids.
 
     Removing a disk can leave a neighbour with too few contacts, so this repeats
-    :func:`floating_disks` until none is left.
+    :func:`floating_disks` until none is left. ``contacts_of(packing)`` replaces
+    :func:`find_contacts` where the contacts come from elsewhere.
     """
     dropped = []
     while True:
-        floating = floating_disks(len(packing), find_contacts(packing, gap_rtol=gap_rtol))
+        contacts = find_contacts(packing, gap_rtol=gap_rtol) if contacts_of is None else contacts_of(packing)
+        floating = floating_disks(len(packing), contacts)
         if not len(floating):
             return packing, dropped
         dropped.extend(packing.disk_id[floating].tolist())
@@ -242,3 +244,54 @@ def remove_floating(packing, *, gap_rtol=DEFAULT_GAP_RTOL):
         if not keep.any():
             raise InputError("packing: every disk is floating; no load path reaches the walls")
         packing = packing.subset(keep)
+
+
+def contacts_from_pairs(packing, pairs):
+    """Contacts between the given disk pairs and walls, whatever their gap (e.g. from an image).
+
+    ``pairs`` holds ``(disk id, other)`` with ``other`` a disk id or a wall name (``top``,
+    ``bottom``, ``left``, ``right``); the contact point lies on the line of centres
+    dividing the gap in the ratio of the radii (at a wall: the foot of the centre). This
+    is how a packing detected in a frame keeps the contacts its fringes confirmed
+    (Part I 3.5; detected radii leave gaps of a few pixels between touching disks).
+    """
+    rows = {int(i): k for k, i in enumerate(packing.disk_id)}
+    centres = np.column_stack([packing.x_m, packing.y_m])
+    seen = set()
+    disk, other, point, normal, gap = [], [], [], [], []
+    for a, b in pairs:
+        a = int(a)
+        if a not in rows:
+            continue
+        i = rows[a]
+        if str(b) in WALL_CODES:
+            code = WALL_CODES[str(b)]
+            key = (i, code)
+            if key in seen:
+                continue
+            seen.add(key)
+            distance, foot = wall_clearance(packing, centres[i][None], code)
+            disk.append(i)
+            other.append(code)
+            point.append(foot[0])
+            normal.append(WALL_NORMALS[code])
+            gap.append(float(distance[0] - packing.r_m[i]))
+            continue
+        if int(b) not in rows or int(b) == a:
+            continue
+        j = rows[int(b)]
+        i, j = min(i, j), max(i, j)
+        if (i, j) in seen:
+            continue
+        seen.add((i, j))
+        d = centres[j] - centres[i]
+        dist = float(np.hypot(*d))
+        n = d / dist
+        disk.append(i)
+        other.append(j)
+        point.append(centres[i] + n * packing.r_m[i] * dist / (packing.r_m[i] + packing.r_m[j]))
+        normal.append(n)
+        gap.append(dist - packing.r_m[i] - packing.r_m[j])
+    return Contacts(np.asarray(disk, dtype=np.int64), np.asarray(other, dtype=np.int64),
+                    np.asarray(point, dtype=float).reshape(-1, 2), np.asarray(normal, dtype=float).reshape(-1, 2),
+                    np.asarray(gap, dtype=float))

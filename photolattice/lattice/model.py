@@ -687,3 +687,42 @@ class _ShearTransfer:
         w = np.zeros((self.n_slots, 2))
         w[touched] = np.einsum("nij,nj->ni", self.inverse[touched], change[touched])
         return self.to_bars @ w.ravel()
+
+
+def solve_held_disks(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_GAP_RTOL, pairs=None, retries=5,
+                     **options):
+    """:func:`solve_vertical_load` on the disks that a load path holds (Part I Fig. 3.15).
+
+    For packings measured from images, where rattlers and loose groups are common: the
+    floating disks (:func:`.contacts.floating_disks`) are left out first, then any group
+    that still makes the lattice singular (the disks the failed solve names), up to
+    ``retries`` times; the platen rests on the highest disk left. ``pairs`` (disk id,
+    other) fixes the contacts (:func:`.contacts.contacts_from_pairs`, e.g. the ones an
+    analysis confirmed) instead of finding them from the geometry. Returns the state and
+    the ids left out.
+    """
+    from .contacts import contacts_from_pairs, remove_floating
+    from .solver import SingularLatticeError
+
+    def contacts_of(p):
+        return find_contacts(p, gap_rtol=gap_rtol) if pairs is None else contacts_from_pairs(p, pairs)
+
+    dropped = []
+    for _ in range(retries + 1):
+        packing, gone = remove_floating(packing, contacts_of=contacts_of)
+        dropped.extend(gone)
+        if pairs is None:
+            # The platen comes down onto the highest disk left.
+            packing = packing.moved(packing.x_m, packing.y_m, top=float(np.max(packing.y_m + packing.r_m)))
+        try:
+            state = solve_vertical_load(packing, material, vertical_load_N, gap_rtol=gap_rtol,
+                                        contacts=contacts_of(packing), **options)
+            return state, dropped
+        except SingularLatticeError as exc:
+            if not exc.disks:
+                raise
+            keep = np.ones(len(packing), dtype=bool)
+            keep[exc.disks] = False
+            dropped.extend(packing.disk_id[exc.disks].tolist())
+            packing = packing.subset(keep)
+    raise NumericalError(f"the lattice stayed singular after leaving out {len(dropped)} disks ({dropped[:20]})")

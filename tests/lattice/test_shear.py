@@ -164,3 +164,37 @@ def test_a_step_that_fails_names_itself_and_keeps_the_steps_before(monkeypatch):
             done.append(st)
     assert [st.step for st in done] == [0, 1, 2]
     assert info.value.step == 3
+
+
+def test_contacts_from_pairs_rebuilds_the_geometric_contacts():
+    from photolattice.lattice import WALL_CODES as codes
+    from photolattice.lattice.contacts import WALL_NAMES, contacts_from_pairs
+
+    packing = loose_packing(columns=4, rows=3)
+    found = find_contacts(packing)
+    ids = packing.disk_id
+    pairs = [(ids[a], WALL_NAMES[b] if b < 0 else ids[b]) for a, b in zip(found.disk, found.other)]
+    rebuilt = contacts_from_pairs(packing, pairs + pairs[:3])  # duplicates are listed once
+    assert len(rebuilt) == len(found)
+    order_a = np.lexsort((found.other, found.disk))
+    order_b = np.lexsort((rebuilt.other, rebuilt.disk))
+    assert np.array_equal(found.disk[order_a], rebuilt.disk[order_b])
+    assert np.allclose(found.point[order_a], rebuilt.point[order_b])
+    assert np.allclose(found.normal[order_a], rebuilt.normal[order_b])
+    assert np.sum(rebuilt.other == codes["top"]) == 4
+
+
+def test_solve_held_disks_leaves_out_a_disk_that_hangs_by_one_contact():
+    from photolattice.lattice import Packing, solve_held_disks, solve_vertical_load
+
+    base = loose_packing(columns=3, rows=3)
+    # A small disk resting in the gap above the middle of the top row would float: instead
+    # take the 3 x 3 array and cut the top-middle disk loose from its neighbours by shrinking it.
+    r = base.r_m.copy()
+    r[7] *= 0.9
+    packing = Packing(base.x_m, base.y_m - np.where(np.arange(9) == 7, 0.1 * base.r_m[7], 0.0), r, base.box)
+    state, dropped = solve_held_disks(packing, QUARTZ, 30.0)
+    assert dropped == [7]
+    assert len(state.packing) == 8
+    with pytest.raises(InputError):
+        solve_vertical_load(packing, QUARTZ, 30.0)

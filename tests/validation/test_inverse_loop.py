@@ -1,0 +1,30 @@
+"""The inverse loop (seed Part I 5.1, recommendation 4) on a real PeGS frame: it runs end to end.
+
+There is no target for the agreement (the model meets these data for the first time; the
+numbers are in bench/RESULTS.md). What must hold: every detected disk is matched, the
+prediction carries exactly the measured platen load and is in equilibrium with it, and
+the metrics are numbers.
+"""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_inverse_loop_on_pegs_step09_runs_and_balances(real_data):
+    done = subprocess.run([sys.executable, str(REPO / "bench" / "inverse_pegs.py"), "--frames", "1"],
+                          capture_output=True, text=True, timeout=600, cwd=REPO)
+    assert done.returncode == 0, done.stderr[-2000:]
+    row = json.loads(done.stdout.strip().splitlines()[-1])
+    assert row["matched_disks"] == 29 and row["unmatched_disks"] == 0
+    walls = row["wall_loads"]
+    assert walls["top"]["predicted_N"] == pytest.approx(row["measured_top_N"], rel=1e-6)
+    assert walls["bottom"]["predicted_N"] == pytest.approx(walls["top"]["predicted_N"], rel=1e-6)
+    for key in ("rank_correlation", "strong_chain_overlap", "magnitude_err_median", "angle_err_deg_median"):
+        assert np.isfinite(row[key])
