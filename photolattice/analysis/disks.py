@@ -116,6 +116,9 @@ def _fit_edge(grad, radii, median_grad, k_edge, valid_ray, cos, sin, cx, cy, n_r
     return params[0], params[1], params[2], support, rms
 
 
+#: A failed candidate is retried only if it is at least this many radii from every accepted disk
+#: (an interstice between touching disks is 1.15 radii from their centres; a missed disk, 2).
+RETRY_CLEARANCE = 1.5
 #: Seeds (in units of the candidate's radius) for a candidate whose refinement failed.
 SEED_OFFSETS = [(dx, dy) for dy in (0.0, -0.2, 0.2) for dx in (0.0, -0.2, 0.2) if dx or dy]
 
@@ -174,23 +177,25 @@ def detect_disks(image, radius_range, *, min_support=0.4, sensitivity=22, n_rays
     # the ray-median gradient of pure noise stays below this (per px)
     grad_scale = 5.0 * noise / (sigma**1.5 * np.sqrt(n_rays))
     rows = []
+    failed = []
     for cx, cy, r0 in _candidates(image, rmin, rmax, sensitivity):
         refined = _refine_twice(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support)
-        if refined is None or refined[3] < min_support:
-            # A Hough centre far off (a disk full of fringes pulls it) can lock the rays onto
-            # a fringe inside the disk: try again from seeds around the candidate.
-            for dx, dy in SEED_OFFSETS:
-                retry = _refine_twice(smooth, grad_scale, cx + dx * r0, cy + dy * r0, r0, rmin, rmax, n_rays,
-                                      min_support)
-                if retry is not None and (refined is None or retry[3] > refined[3]):
-                    refined = retry
-                if refined is not None and refined[3] >= min_support:
-                    break
-        if refined is None:
+        if refined is not None and refined[3] >= min_support and 0.95 * rmin <= refined[2] <= 1.05 * rmax:
+            rows.append(refined)
+        else:
+            failed.append((cx, cy, r0))
+    # A Hough centre far off (a disk full of fringes, or heavy noise, pulls it) can lock the
+    # rays onto a fringe inside the disk. Candidates that failed where no accepted disk is
+    # (not in the gaps between found disks) are tried again from seeds around them.
+    for cx, cy, r0 in failed:
+        if any(np.hypot(cx - row[0], cy - row[1]) < RETRY_CLEARANCE * max(r0, row[2]) for row in rows):
             continue
-        x, y, r, support, rms = refined
-        if support >= min_support and 0.95 * rmin <= r <= 1.05 * rmax:
-            rows.append((x, y, r, support, rms))
+        for dx, dy in SEED_OFFSETS:
+            retry = _refine_twice(smooth, grad_scale, cx + dx * r0, cy + dy * r0, r0, rmin, rmax, n_rays,
+                                  min_support)
+            if retry is not None and retry[3] >= min_support and 0.95 * rmin <= retry[2] <= 1.05 * rmax:
+                rows.append(retry)
+                break
     rows.sort(key=lambda row: -row[3])
     accepted = []
     for row in rows:

@@ -572,43 +572,42 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
     for code in WALL_CODES.values():
         held_by[code] = np.zeros(len(r), dtype=bool)
         held_by[code][a[stiff & (b == code)]] = True
+    n = len(r)
+    # The projection moves disks by a small fraction of a radius: the pairs that can overlap
+    # are found once.
+    pa, pb = cKDTree(xy).query_pairs(2.1 * r.max(), output_type="ndarray").reshape(-1, 2).T
     for sweep in range(2 * sweeps):
         # A framework that is not quite a mechanism cannot keep every stiff bar at length: after
         # ``sweeps`` sweeps the stiff lengths are let go and only overlaps and walls are fixed.
         restore_lengths = sweep < sweeps
         moved = 0.0
         worst = {}
-        tree = cKDTree(xy)
-        pa, pb = tree.query_pairs(2 * r.max(), output_type="ndarray").reshape(-1, 2).T
         d = xy[pb] - xy[pa]
         dist = np.hypot(d[:, 0], d[:, 1])
         overlap = r[pa] + r[pb] - dist
         deep = overlap > 0
-        corr = np.zeros_like(xy)
-        count = np.zeros(len(xy))
+        # Each violated constraint pushes its two disks half-way each (Jacobi sweeps).
+        ends, pushes = [], []
         if deep.any():
-            e = d[deep] / dist[deep, None]
-            push = 0.5 * overlap[deep, None] * e
-            np.add.at(corr, pa[deep], -push)
-            np.add.at(corr, pb[deep], push)
-            np.add.at(count, pa[deep], 1)
-            np.add.at(count, pb[deep], 1)
+            push = 0.5 * overlap[deep, None] * d[deep] / dist[deep, None]
+            ends += [pa[deep], pb[deep]]
+            pushes += [-push, push]
             moved = max(moved, float(overlap[deep].max()))
             worst["overlap"] = float(overlap[deep].max())
         if len(sa) and restore_lengths:
             d = xy[sb] - xy[sa]
             dist = np.hypot(d[:, 0], d[:, 1])
             stretch = dist - length0
-            e = d / dist[:, None]
-            push = 0.5 * stretch[:, None] * e
-            np.add.at(corr, sa, push)
-            np.add.at(corr, sb, -push)
-            np.add.at(count, sa, 1)
-            np.add.at(count, sb, 1)
+            push = 0.5 * stretch[:, None] * d / dist[:, None]
+            ends += [sa, sb]
+            pushes += [push, -push]
             moved = max(moved, float(np.abs(stretch).max()))
             worst["stiff bar length"] = float(np.abs(stretch).max())
-        # Averaged corrections converge slowly where a disk has many constraints; over-relax.
-        xy += OVER_RELAXATION * corr / np.maximum(count, 1)[:, None]
+        if ends:
+            idx, push = np.concatenate(ends), np.concatenate(pushes)
+            count = np.maximum(np.bincount(idx, minlength=n), 1)
+            xy[:, 0] += OVER_RELAXATION * np.bincount(idx, push[:, 0], minlength=n) / count
+            xy[:, 1] += OVER_RELAXATION * np.bincount(idx, push[:, 1], minlength=n) / count
         # Walls: the turned side walls (perpendicular distance, 3.1.8), the bottom and the
         # platen. A stiff link to a wall keeps its disk at the wall; any disk stays inside.
         for code, origin_x, sign in ((WALL_CODES["left"], left, -1.0), (WALL_CODES["right"], right, 1.0)):
