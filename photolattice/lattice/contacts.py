@@ -173,7 +173,8 @@ def find_contacts(packing, *, gap_rtol=DEFAULT_GAP_RTOL, wall_gap_m=None, keep=N
                 f"packing: disk {ids[k]} crosses the {WALL_NAMES[code]} wall by {-wall_gap[k]:.3g} m; "
                 "fix the box or the disks table"
             )
-        near = np.abs(wall_gap) <= wall_tol
+        # A disk pressed into a wall touches it (a larger overlap was refused above).
+        near = wall_gap <= wall_tol
         if keep:
             near |= np.array([(int(i), code) in keep for i in ids], dtype=bool) & (wall_gap <= 2 * r * keep_rtol)
         for k in np.flatnonzero(near):
