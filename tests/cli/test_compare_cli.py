@@ -105,3 +105,26 @@ def test_the_report_renders_in_headless_chromium_with_no_missing_resource_or_con
     bad.write_text('<html><body><img src="missing.png"><script>console.error("planted")</script></body></html>')
     _, bad_log = _browser_log(bad, tmp_path)
     assert _problems(bad_log)
+
+
+@pytest.mark.parametrize("change, message", [("no_forces", "carry no force"), ("other_packing", "same packing")])
+def test_compare_refuses_bad_measurements_with_exit_2_and_no_report(folders, tmp_path, change, message):
+    measured, predicted = folders
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    disks = plio.read_table(measured / "disks.csv")
+    contacts = plio.read_table(measured / "contacts.csv")
+    if change == "no_forces":
+        contacts["fx_N"] = np.full(len(contacts["fx_N"]), np.nan)
+        contacts["fy_N"] = np.full(len(contacts["fy_N"]), np.nan)
+    else:
+        rng = np.random.default_rng(0)
+        disks["x_px"] = rng.uniform(0, 5000, len(disks["x_px"]))
+        disks["y_px"] = rng.uniform(0, 5000, len(disks["y_px"]))
+    plio.write_table(bad / "disks.csv", disks)
+    plio.write_table(bad / "contacts.csv", contacts)
+    out = tmp_path / "cmp"
+    result = CliRunner().invoke(main, ["compare", str(bad), str(predicted), "--out", str(out)])
+    assert result.exit_code == 2
+    assert message in result.output
+    assert not out.exists()
