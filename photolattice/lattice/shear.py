@@ -72,7 +72,7 @@ OVER_RELAXATION = 1.0
 #: Times the platen may come down onto the held disks, per solve.
 PLATEN_DROPS = 5
 #: Rounds of leaving out the disks a singular lattice names, per solve.
-SINGULAR_RETRIES = 5
+SINGULAR_RETRIES = 12
 #: Largest shear strain accepted: a column of disks turning about its base lies flat at 1.
 MAX_SHEAR_STRAIN = 0.9
 
@@ -552,9 +552,9 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
 
     The linear step changes the lengths of the stiff bars and opens small overlaps to
     second order; a few sweeps of projection put the stiff bars back to length, push
-    overlapping disks apart and keep every disk inside the walls. The platen then rests
-    on the highest disk; the side walls have turned by the increment's triangular
-    displacement.
+    overlapping disks apart and keep every disk inside the walls and under the platen,
+    which stays flat at the height of the disks it holds; the side walls have turned by the
+    increment's triangular displacement.
     """
     u, dv = _framework_increment(packing, framework, platen_dx)
     xy = np.column_stack([packing.x_m, packing.y_m]) + u
@@ -573,6 +573,8 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
         held_by[code] = np.zeros(len(r), dtype=bool)
         held_by[code][a[stiff & (b == code)]] = True
     n = len(r)
+    at_top = held_by[WALL_CODES["top"]]
+    level = top + dv
     # The projection moves disks by a small fraction of a radius: the pairs that can overlap
     # are found once.
     pa, pb = cKDTree(xy).query_pairs(2.1 * r.max(), output_type="ndarray").reshape(-1, 2).T
@@ -621,13 +623,18 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
         moved = max(moved, float(np.abs(xy[low, 1] - bottom - r[low]).max()) if low.any() else 0.0)
         worst["bottom"] = float(np.abs(xy[low, 1] - bottom - r[low]).max()) if low.any() else 0.0
         xy[low, 1] = bottom + r[low]
-        at_top = held_by[WALL_CODES["top"]]
         if at_top.any() and restore_lengths:
             # The rigid platen is flat: the disks it holds share one top height.
             level = float(np.mean(xy[at_top, 1] + r[at_top]))
             moved = max(moved, float(np.abs(xy[at_top, 1] + r[at_top] - level).max()))
             worst["platen"] = float(np.abs(xy[at_top, 1] + r[at_top] - level).max())
             xy[at_top, 1] = level - r[at_top]
+        # The loaded platen presses down any disk that would stick up through it.
+        high = xy[:, 1] + r > level
+        if high.any():
+            moved = max(moved, float((xy[high, 1] + r[high] - level).max()))
+            worst["platen"] = max(worst.get("platen", 0.0), float((xy[high, 1] + r[high] - level).max()))
+            xy[high, 1] = level - r[high]
         if moved < 1e-7 * float(r.mean()):
             break
     if moved > 3e-3 * float(r.mean()):
@@ -639,7 +646,8 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
             "the disks could not be placed consistently after a framework increment (left, in radii: "
             + ", ".join(f"{k} {v / r.mean():.2g}" for k, v in worst.items()) + "); use a smaller "
             "mechanism increment")
-    new_top = float(np.max(xy[:, 1] + r))
+    # The platen stays where the disks it holds put it (no disk is above it).
+    new_top = level if at_top.any() else float(np.max(xy[:, 1] + r))
     return packing.moved(xy[:, 0], xy[:, 1], top=new_top, wall_slope=slope)
 
 
