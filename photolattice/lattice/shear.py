@@ -4,25 +4,27 @@ The test follows the flow chart of Fig. 3.13:
 
 1. the vertical load alone (step 0, :func:`.model.solve_vertical_load`);
 2. elastic increments of the simple-shear boundary distortion (``1e-5`` each, 3.2.1):
-   side-wall nodes move by ``gamma (y - bottom)``, the platen by ``gamma H`` (Fig. 4.1),
-   with tension and friction redistributed at each, until a mechanism is found (3.2.2):
+   side-wall nodes move by ``d_gamma (y - bottom)``, the platen by ``d_gamma H`` (Fig. 4.1);
+   each continues from the previous step's bar forces (carried bar by bar as initial
+   forces) with tension and friction redistributed, until a mechanism is found (3.2.2):
    the shear load grows by less than 0.5 % of its first increment (3.3.2), or every disk
    has at least ``n - 2`` of its ``n`` contacts at mu while CR < 1.2;
 3. then the mechanism framework (3.2.2, Fig. 3.11b): a node at every centroid, a bar
    between the centroids of every two disks in contact, stiff (1e8) for non-sliding
    contacts and weak (1) for sliding and stick-and-slip ones, hinges at the bottom,
    rollers on the side walls, the rigid platen free vertically; increments of ``1e-3``.
-   After each increment the disks are moved, overlaps removed, the contacts re-formed
-   (old ones split beyond a 2 % gap, 3.3.2; new ones made within the contact tolerance,
-   beyond the seed: its recommendation 1 of 5.1) and the lattice re-formed at the new
-   positions, its bar areas carried over, and solved under the vertical load with the
-   boundary distortion at which the mechanism formed. The mechanism criterion is
-   checked again; if it fails, elastic increments follow until it holds.
+   Contacts only push (an active set: bars the motion lengthens drop out, weak bars it
+   shortens hold). After each increment the disks are moved, overlaps removed, the
+   contacts re-formed (old ones split beyond a 2 % gap, 3.3.2; new ones made within the
+   contact tolerance, beyond the seed: its recommendation 1 of 5.1) and the lattice
+   re-formed at the new positions, with the bar areas and bar forces carried over bar by
+   bar (the initial-load analysis of 3.2.2). The mechanism criterion is checked again; if
+   it fails, up to ``elastic_per_step`` elastic increments follow within the step.
 
-Where this differs from the seed: each lattice solve starts its friction
-redistribution from the current geometry (the path of the elastic increments is not
-replayed), and the bar forces are not carried as initial forces across a re-formed
-lattice (3.2.2); the areas are, bar by bar.
+Where this differs from the seed: the turned side walls push horizontally (their
+rollers), the friction redistribution inside a step is the one of the vertical-load
+analysis, and the areas iterate (eq. 3.19) only a few times per step, continuing from the
+previous step's.
 """
 
 import warnings
