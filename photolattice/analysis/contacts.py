@@ -42,6 +42,10 @@ def _patch_mean(energy, x, y, radius):
     return energy[py, px].mean(axis=1)
 
 
+#: Apparent overlaps up to this fraction of the smaller radius are touching pairs.
+OVERLAP_FRACTION = 0.03
+
+
 def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0):
     """Contacts of detected disks, with a flag for photoelastic evidence of load.
 
@@ -89,7 +93,10 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0)
     # An apparent overlap can only be a touching pair (disks do not interpenetrate), so
     # overlaps are given twice the tolerance gaps get; the blur of a strongly loaded contact
     # can wash out the fringes the evidence test looks for, so geometry must carry it.
-    tolerance = np.where(gap < 0, 2 * tolerance, tolerance)
+    # A radius read half a pixel large on both disks of a low-fringe pair (dark rims, blur)
+    # shows as about 1 px of overlap, so an overlap counts up to OVERLAP_FRACTION of the
+    # smaller radius as well.
+    tolerance = np.where(gap < 0, np.maximum(2 * tolerance, OVERLAP_FRACTION * np.minimum(r[a], r[b])), tolerance)
     # Pairs a little farther apart stay candidates: a radius misread by a few pixels must not
     # hide a loaded contact, which its fringes on both sides then confirm (below).
     near = np.abs(gap) <= np.maximum(3 * tolerance, 4.0)

@@ -101,3 +101,15 @@ def test_no_disks_is_a_warning_and_empty_tables():
                                         px_per_m=5000.0)
     assert any("no disks found" in str(w.message) for w in caught)
     assert len(disks["disk"]) == 0 and len(contacts["disk"]) == 0
+
+
+def test_an_apparent_overlap_of_a_misread_radius_still_touches_and_a_real_gap_does_not():
+    # Radii read ~0.5 px large on both disks of a low-fringe pair show ~1.1 px of overlap
+    # (bench_pepe, seed 31): still one contact. Up to 3 % of the radius counts; a 3 px gap not.
+    image = np.full((300, 600), 0.9)
+    disks = {"disk": np.array([0, 1, 2, 3]), "x_px": np.array([100.0, 238.9, 400.0, 543.0]),
+             "y_px": np.full(4, 150.0), "r_px": np.full(4, 70.0)}
+    found = find_contacts(disks, image)
+    pairs = {(int(a), str(b)) for a, b in zip(found["disk"], found["other"])}
+    assert (0, "1") in pairs and (1, "0") in pairs      # 1.1 px overlap
+    assert not any(a in (2, 3) for a, _ in pairs)          # 3 px gap
