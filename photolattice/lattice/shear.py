@@ -68,9 +68,6 @@ WALL_TOLERANCE_M = 1e-7
 OPEN_RTOL_AT_CR1 = 2e-2
 #: "Reached mu" in the mechanism test: within 1 % (the seed's computations lose about 2 %, 3.3.2).
 AT_MU_RTOL = 1e-2
-#: Over-relaxation of the projection sweeps that restore the contact geometry (1.6 was tried:
-#: faster for dense packings, but it bends the loose packing's columns).
-OVER_RELAXATION = 1.0
 #: Times the platen may come down onto the held disks, per solve.
 PLATEN_DROPS = 5
 #: Rounds of leaving out the disks a singular lattice names, per solve.
@@ -375,7 +372,7 @@ def _free_contacts(state):
     return closed, closed & (at_mu | (states == "sliding") | side)
 
 
-def _sliding_rule(state, cr=None):
+def _sliding_rule(state):
     """3.2.2 (2): (n - 2) of the n contacts of every disk at mu, while CR < 1.2.
 
     "At mu" is within AT_MU_RTOL here, in the per-disk count and in CR alike.
@@ -610,9 +607,11 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
         if ends:
             idx, push = np.concatenate(ends), np.concatenate(pushes)
             count = np.maximum(np.bincount(idx, minlength=n), 1)
-            xy[:, 0] += OVER_RELAXATION * np.bincount(idx, push[:, 0], minlength=n) / count
-            xy[:, 1] += OVER_RELAXATION * np.bincount(idx, push[:, 1], minlength=n) / count
-        # Walls: the turned side walls (perpendicular distance, 3.1.8), the bottom and the
+            # Plain averaged (Jacobi) steps: over-relaxing by 1.6 was faster on the dense
+            # packing but bent the loose packing's rigid columns.
+            xy[:, 0] += np.bincount(idx, push[:, 0], minlength=n) / count
+            xy[:, 1] += np.bincount(idx, push[:, 1], minlength=n) / count
+        # Walls: the turned side walls (along their horizontal rollers), the bottom and the
         # platen. A stiff link to a wall keeps its disk at the wall; any disk stays inside.
         for code, origin_x, sign in ((WALL_CODES["left"], left, -1.0), (WALL_CODES["right"], right, 1.0)):
             # Along the horizontal rollers (contacts.wall_clearance).
