@@ -36,7 +36,7 @@ from scipy.sparse import linalg as splinalg
 from scipy.spatial import cKDTree
 
 from .._shared.errors import InputError, NumericalError
-from .contacts import WALL_CODES, find_contacts, floating_disks, wall_clearance, wall_lines
+from .contacts import WALL_CODES, find_contacts, remove_floating, wall_clearance, wall_lines
 from .measures import assembly_measures, core_disks
 from .model import OPEN_RTOL, disk_bar_keys, solve_vertical_load
 from .solver import SingularLatticeError
@@ -203,30 +203,26 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         excluded = np.zeros(len(current), dtype=bool)
         lowered = 0
         last_singular = None
+
+        def contacts_of(p):
+            return find_contacts(p, gap_rtol=gap_rtol, wall_gap_m=WALL_TOLERANCE_M, keep=keep,
+                                 keep_rtol=SPLIT_RTOL)
+
         try:
             for _ in range(SINGULAR_RETRIES + 1):
-                alive = ~excluded
                 while True:
-                    # Removing floating disks can leave others with too few contacts: repeat.
-                    held = current if alive.all() else current.subset(alive)
-                    contacts = find_contacts(held, gap_rtol=gap_rtol, wall_gap_m=WALL_TOLERANCE_M,
-                                             keep=keep, keep_rtol=SPLIT_RTOL)
-                    floating = floating_disks(len(held), contacts)
-                    if not len(floating):
-                        if np.any(contacts.other == WALL_CODES["top"]):
-                            break
-                        # The platen rested on disks no load path holds: it comes down, under
-                        # its load, onto the highest of the held ones.
-                        top = float(np.max(held.y_m + held.r_m))
-                        if top >= current.box[3] or lowered == PLATEN_DROPS:
-                            raise InputError("no disk held by a load path reaches the platen")
-                        current = _lower_platen(current, top)
-                        lowered += 1
-                        alive = ~excluded
-                        continue
-                    alive[np.flatnonzero(alive)[floating]] = False
-                    if not alive.any():
-                        raise InputError("no disk is held by a load path any more")
+                    held, _ = remove_floating(current.subset(~excluded) if excluded.any() else current,
+                                              contacts_of=contacts_of)
+                    contacts = contacts_of(held)
+                    if np.any(contacts.other == WALL_CODES["top"]):
+                        break
+                    # The platen rested on disks no load path holds: it comes down, under its
+                    # load, onto the highest of the held ones.
+                    top = float(np.max(held.y_m + held.r_m))
+                    if top >= current.box[3] or lowered == PLATEN_DROPS:
+                        raise InputError("no disk held by a load path reaches the platen")
+                    current = _lower_platen(current, top)
+                    lowered += 1
                 try:
                     with warnings.catch_warnings():
                         warnings.simplefilter("ignore", RuntimeWarning)
@@ -237,7 +233,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                     break
                 except SingularLatticeError as singular:
                     last_singular = singular
-                    excluded[np.flatnonzero(alive)[singular.disks]] = True
+                    excluded |= np.isin(current.disk_id, held.disk_id[singular.disks])
             else:
                 raise last_singular
         except (NumericalError, InputError) as exc:
