@@ -13,6 +13,8 @@ from scipy.spatial import cKDTree
 from photolattice import io as plio
 from photolattice.analysis import detect_disks
 
+from .conftest import SHARED_REAL
+
 
 def pegs2(real_data, k):
     frame = plio.read_image(real_data / "pegs2" / f"Step09-000{k}.jpg")
@@ -30,23 +32,125 @@ def test_pegs2_every_disk_found_once_within_5_px(real_data, k):
     assert np.median(dist) < 1.5
 
 
-@pytest.mark.xfail(strict=True, reason="short: 26-28 of 29 disks within 2 px of the (integer-radius) reference "
-                                      "on the four frames; the reference itself scatters ~1 px")
-@pytest.mark.parametrize("k", [1, 2, 3, 4])
-def test_pegs2_target_all_within_2_px(real_data, k):
-    _, dist = pegs2(real_data, k)
-    assert np.all(dist < 2)
+def edge_contrast(gray, x, y, r0, half_range=4.0):
+    """Best (over radii within ``half_range`` of r0) mean inside minus outside a 3 px band on
+    each side of the circle at (x, y), and the standard error of that difference from the
+    pixels' scatter: how well a circle sits on an edge of the image, with no reference."""
+    gray = np.asarray(gray, dtype=float)
+    if gray.ndim == 3:
+        gray = gray.mean(axis=2)
+    reach = int(r0 + half_range + 6)
+    y0, x0 = max(int(y) - reach, 0), max(int(x) - reach, 0)
+    window = gray[y0:int(y) + reach, x0:int(x) + reach]
+    yy, xx = np.mgrid[y0:y0 + window.shape[0], x0:x0 + window.shape[1]]
+    d = np.hypot(xx - x, yy - y)
+    best = (-np.inf, 0.0)
+    for r in np.arange(r0 - half_range, r0 + half_range + 1e-9, 0.25):
+        inner, outer = window[(d > r - 4) & (d < r - 1)], window[(d > r + 1) & (d < r + 4)]
+        value = inner.mean() - outer.mean()
+        if value > best[0]:
+            best = (value, np.sqrt(inner.var() / inner.size + outer.var() / outer.size))
+    return best
 
 
-PEPE_SHORT = pytest.mark.xfail(strict=True, reason="short: all 5 pepe circles found, but 1 of 5 (frame 1: "
-                                                   "3.7 px off; frame 3: 2.8 px off) misses the 1 px target")
+def at_least_as_good(gray, ours, ours_r, theirs, theirs_r):
+    """Our circle's edge contrast is not below the reference's by more than twice the
+    standard error of the difference."""
+    mine, mine_se = edge_contrast(gray, *ours, ours_r)
+    other, other_se = edge_contrast(gray, *theirs, theirs_r)
+    return mine >= other - 2 * np.hypot(mine_se, other_se), (round(mine, 1), round(other, 1))
 
 
-@pytest.mark.parametrize("k", [pytest.param(1, marks=PEPE_SHORT), 2, pytest.param(3, marks=PEPE_SHORT)])
-def test_pepe_circles_within_1_px(real_data, k):
+@pytest.mark.parametrize("k", [
+    pytest.param(1, marks=pytest.mark.xfail(strict=True, reason=(
+        "short: one top-wall disk (2.8 px from the reference) has edge contrast 29.0 +- 0.5 "
+        "against the reference circle's 30.3 +- 0.3 in the red channel"))),
+    2, 3, 4])
+def test_pegs2_where_we_differ_from_the_reference_we_fit_the_image_as_well(real_data, k):
+    """The reference is another tool's detection, ~1 px median and up to ~4 px from an edge
+    fit (../shared/data/README.md): no 2 px truth. Where our centre is 2 px or more from it,
+    the red channel decides: our circle's edge contrast must be at least the reference's
+    (within two standard errors). Measured 2026-12-13: 2 / 3 / 1 / 3 such disks on the four
+    frames; ours has the higher contrast on all but one (frame 1, at the top wall)."""
+    found, dist = pegs2(real_data, k)
+    frame = plio.read_image(real_data / "pegs2" / f"Step09-000{k}.jpg")
+    reference = np.loadtxt(real_data / "pegs2" / f"Step09-000{k}_centers.txt", delimiter=",")
+    xy = np.column_stack([found["x_px"], found["y_px"]])
+    _, idx = cKDTree(xy).query(reference[:, :2] - 1.0)
+    differ = np.flatnonzero(dist >= 2)
+    for j in differ:
+        ok, values = at_least_as_good(frame[..., 0], xy[idx[j]], found["r_px"][idx[j]],
+                                      reference[j, :2] - 1.0, reference[j, 2])
+        assert ok, (j, dist[j], values)
+
+
+def pepe_frame(real_data, k):
     image = plio.read_image(real_data / "pepe_circles" / f"test_circles_{k}.bmp")
-    truth = np.load(real_data / "pepe_circles" / f"test_circles_{k}_centers.npy")[:, ::-1]  # [y, x] -> [x, y]
+    reference = np.load(real_data / "pepe_circles" / f"test_circles_{k}_centers.npy")[:, ::-1]  # [y, x] -> [x, y]
     found = detect_disks(image, (40, 60))
+    xy = np.column_stack([found["x_px"], found["y_px"]])
+    dist, idx = cKDTree(xy).query(reference)
+    # Cut by the border: the reference circle (r ~ 50 px) leaves the 500 x 500 frame.
+    r = float(np.median(found["r_px"]))
+    cut = (reference.min(axis=1) < r) | (reference.max(axis=1) > np.array(image.shape[1::-1]).min() - 1 - r)
+    return image, found, xy[idx], dist, cut
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_pepe_all_circles_found_interior_ones_within_1_px(real_data, k):
+    """The shipped centres are that project's own detections: within ~0.3 px of the integer
+    centres the circles were drawn at for interior circles (../shared/data/README.md), so they
+    are a 1 px reference there. Measured: interior circles 0.04-0.34 px off on all frames."""
+    _, found, _, dist, cut = pepe_frame(real_data, k)
     assert len(found["disk"]) == 5
-    dist, _ = cKDTree(np.column_stack([found["x_px"], found["y_px"]])).query(truth)
-    assert np.all(dist < 1)
+    assert (~cut).sum() >= 2
+    assert np.all(dist[~cut] < 1)
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_pepe_border_cut_circles_fit_the_image_as_well_as_the_reference(real_data, k):
+    """For border-cut circles the reference is off by up to ~3 px (README), so it is no truth
+    there: the image is. Our circle's edge contrast (inside minus outside the rim) must not be
+    below the reference centre's by more than twice its standard error. Measured: frame 1,
+    ours 126.3 / 127.2 against the reference's 111.8 / 124.5 (ours 3.7 and 2.0 px away from
+    it); frame 3, 123.6 against 114.2 (2.8 px); the others agree within 0.7 px."""
+    image, _, ours, dist, cut = pepe_frame(real_data, k)
+    reference = np.load(real_data / "pepe_circles" / f"test_circles_{k}_centers.npy")[:, ::-1]
+    assert cut.any()
+    for xy, reference_xy, d in zip(ours[cut], reference[cut], dist[cut]):
+        assert d < 5
+        ok, values = at_least_as_good(image, xy, 50.0, reference_xy, 50.0)
+        assert ok, (xy, values)
+
+
+@pytest.fixture(scope="module")
+def large_frame():
+    # Module scope (the detection takes ~15 s), so the function-scoped real_data cannot be used.
+    if not SHARED_REAL.is_dir():
+        pytest.skip(f"no real frames at {SHARED_REAL} (a fresh clone without ../shared)")
+    frame = plio.read_image(SHARED_REAL / "pegs2" / "large_188disks.jpg")
+    reference = np.loadtxt(SHARED_REAL / "pegs2" / "large_188disks_centers.txt", delimiter=",")
+    found = detect_disks(frame[..., 0], (105, 160))   # r 117-148 px by the reference
+    xy = np.column_stack([found["x_px"], found["y_px"]])
+    dist, _ = cKDTree(xy).query(reference[:, :2] - 1.0)
+    return found, reference, dist
+
+
+def test_large_frame_detection_floor(large_frame):
+    """The 5616 x 3744 PeGS2 frame (188 disks, r ~ 117-148 px). Measured 2026-12-13: 161 disks
+    found, 121 of the 188 reference disks within 5 px of one of ours, median 3.3 px; 3 of ours
+    more than 10 px from any reference disk. This floor guards that level; the target is the
+    strict xfail below."""
+    found, reference, dist = large_frame
+    assert len(found["disk"]) >= 150
+    assert np.sum(dist < 5) >= 110
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "short: 121 of 188 reference disks within 5 px (2026-12-13). Lit from one side, each disk's "
+    "bright rim band is thick on one side and vanishes on the other; where neighbours touch, "
+    "only the band's inner edge shows, and the fit locks onto a circle ~6 px smaller and "
+    "~7 px off centre"))
+def test_large_frame_every_reference_disk_within_5_px(large_frame):
+    _, _, dist = large_frame
+    assert np.all(dist < 5)
