@@ -22,6 +22,13 @@ from ..elastic import disk_stress, equilibrium_matrix, principal_stress_differen
 
 
 
+#: A model image whose cos^2 varies by less than this (orders below ~0.02) has no fringes to
+#: scale: its misfit is reported against the image's scatter.
+FLAT_MODEL = 1e-3
+#: Local fits started from the best sets of a random search (``search``).
+SEARCH_STARTS = 3
+
+
 def _balanced_basis(center, points):
     """Orthonormal basis (2K, 2K-3) of the force sets on ``points`` in force and torque balance."""
     _, singular, vt = np.linalg.svd(equilibrium_matrix(center, points))
@@ -44,7 +51,7 @@ def disk_pixels(shape, center_px, radius_px, contact_px, *, rim=0.05, exclusion=
 
 def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *, field="light",
                     fringe_constant_N_per_m, thickness_m, px_per_m, stride=2, restarts=(1.0, 0.8, 1.25),
-                    uncertain=None):
+                    uncertain=None, scan_sweeps=1, search=0):
     """Contact forces of one disk fitted to its fringe pattern.
 
     Parameters
@@ -64,6 +71,12 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     uncertain : (K,) bool array_like, optional
         Contacts whose starting magnitude is a guess (unreadable by the ROI method, or
         washed out): each is first scanned alone along its normal over a wide range.
+    scan_sweeps : int
+        Passes of that scan over the uncertain contacts (each from the last pass's forces).
+    search : int
+        If > 0, this many random sets of normal forces (log-uniform, 0.1-10 x the largest
+        starting magnitude, a fixed seed) are tried too, and the local fits also start from
+        the best few of them: a global search for disks whose start is in no useful basin.
 
     Returns
     -------
@@ -134,16 +147,17 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         # matches the image best, over two and a half decades.
         inward = -offsets / np.hypot(offsets[:, 0], offsets[:, 1])[:, None]
         level = max(float(np.max(np.hypot(*start.T))), 1e-6)
-        for j in np.flatnonzero(uncertain):
-            best_cost, best_force = np.inf, start[j]
-            for magnitude in np.geomspace(0.02, 8.0, 25) * level:
-                trial = start.copy()
-                trial[j] = magnitude * inward[j]
-                p_trial = basis.T @ project_to_equilibrium(center_m, points_m, trial).reshape(-1)
-                cost = float(np.sum(residual(p_trial) ** 2))
-                if cost < best_cost:
-                    best_cost, best_force = cost, trial[j]
-            start[j] = best_force
+        for _ in range(scan_sweeps):
+            for j in np.flatnonzero(uncertain):
+                best_cost, best_force = np.inf, start[j]
+                for magnitude in np.geomspace(0.02, 8.0, 25) * level:
+                    trial = start.copy()
+                    trial[j] = magnitude * inward[j]
+                    p_trial = basis.T @ project_to_equilibrium(center_m, points_m, trial).reshape(-1)
+                    cost = float(np.sum(residual(p_trial) ** 2))
+                    if cost < best_cost:
+                        best_cost, best_force = cost, trial[j]
+                start[j] = best_force
     start = project_to_equilibrium(center_m, points_m, start)
     p0 = basis.T @ start.reshape(-1)
     # The fringe count is what a local fit cannot change: scan the overall magnitude of the
@@ -151,14 +165,28 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     trials = np.geomspace(0.25, 6.0, 29)
     costs = [float(np.sum(residual(f * p0) ** 2)) for f in trials]
     best_scale = float(trials[int(np.argmin(costs))])
+    starts = [factor * p0 for factor in best_scale * np.asarray(restarts)]
+    if search > 0:
+        inward = -offsets / np.hypot(offsets[:, 0], offsets[:, 1])[:, None]
+        level = max(float(np.max(np.hypot(*start.T))), 1e-6)
+        rng = np.random.default_rng(0)
+        magnitudes = level * np.exp(rng.uniform(np.log(0.1), np.log(10.0), size=(search, k)))
+        candidates = [basis.T @ project_to_equilibrium(center_m, points_m, m[:, None] * inward).reshape(-1)
+                      for m in magnitudes]
+        costs = np.array([float(np.sum(residual(p) ** 2)) for p in candidates])
+        starts += [candidates[j] for j in np.argsort(costs)[:SEARCH_STARTS]]
     best = None
-    for factor in best_scale * np.asarray(restarts):
-        result = least_squares(residual, factor * p0, jac=jacobian, method="trf", x_scale="jac", max_nfev=200)
+    for p_start in starts:
+        result = least_squares(residual, p_start, jac=jacobian, method="trf", x_scale="jac", max_nfev=200)
         if best is None or result.cost < best.cost:
             best = result
     shape = model_shape(best.x)
     design = np.column_stack([np.ones_like(shape), shape])
     (offset, amplitude), *_ = np.linalg.lstsq(design, values, rcond=None)
+    if np.std(shape) < FLAT_MODEL:
+        # No fringes in the model (every force ~0): the scale is undetermined, and the misfit
+        # is measured against the image's own scatter instead (about 1 for a fringed disk).
+        offset, amplitude = float(np.mean(values)), max(float(np.std(values)), 1e-12)
     forces = (basis @ best.x).reshape(-1, 2)
     # The isochromatics do not change when every force reverses (they see |sigma_1 - sigma_2|);
     # contacts push, so take the sign that makes the disk's contacts compressive overall.

@@ -16,6 +16,8 @@ from .roi import roi_force
 
 #: A disk fit whose relative residual exceeds this is tried again from wider restarts.
 RETRY_RESIDUAL = 0.15
+#: Random force sets tried for a disk whose fit stays poor after the restarts (fit.fit_disk_forces).
+SEARCH_SETS = 1000
 
 #: Columns of the contacts table written by the analysis (ARCHITECTURE.md plus these).
 ANALYSIS_CONTACT_COLUMNS = CONTACT_COLUMNS + ("fringe_order", "roi_d_px", "order_counted", "ambiguous",
@@ -164,7 +166,7 @@ def _init_worker(fringes, options):
 def _fit_one(task):
     """One disk's fit (a worker's job): the first attempt, and wider restarts when it is poor."""
     fringes, options = _WORKER["fringes"], _WORKER["options"]
-    centre, radius, points, start, doubtful = task
+    centre, radius, points, start, doubtful, typical = task
     result = fit_disk_forces(fringes, centre, radius, points, start, uncertain=doubtful, **options)
     if result["residual"] > RETRY_RESIDUAL:
         # A poor fit is usually a neighbouring fringe-count minimum: wider restarts.
@@ -172,6 +174,18 @@ def _fit_one(task):
                                 restarts=(0.4, 0.6, 1.5, 2.0, 2.8, 4.0, 5.5), **options)
         if retry["residual"] < result["residual"]:
             result = retry
+    if result["residual"] > RETRY_RESIDUAL:
+        # Still poor: the start's relative magnitudes are wrong, not only its overall scale (a
+        # strong chain whose ROI readings saturated, or contacts read as unloaded). A random
+        # search over the normal forces, from at least the frame's typical force, finds a basin.
+        inward = centre - points
+        inward /= np.hypot(inward[:, 0], inward[:, 1])[:, None]
+        weak = np.hypot(start[:, 0], start[:, 1]) < typical
+        floored = np.where(weak[:, None], typical * inward, start)
+        rescan = fit_disk_forces(fringes, centre, radius, points, floored, search=SEARCH_SETS, restarts=(1.0,),
+                                 **options)
+        if rescan["residual"] < result["residual"]:
+            result = rescan
     return result
 
 
@@ -197,7 +211,7 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
         start[unread] = 0.1 * typical * inward[unread]
         # ROI readings whose fringe count was ambiguous are guesses too.
         doubtful = unread | ((methods[rows] == "roi") & (contacts["ambiguous"][rows].astype(int) == 1))
-        tasks.append((centre, float(disks["r_px"][d]), points, start, doubtful))
+        tasks.append((centre, float(disks["r_px"][d]), points, start, doubtful, typical))
         task_rows.append(rows)
     options = dict(field=field, fringe_constant_N_per_m=fringe_constant, thickness_m=thickness, px_per_m=px_per_m)
     if jobs > 1 and len(tasks) > 1:

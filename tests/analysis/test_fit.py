@@ -78,9 +78,6 @@ def test_frame_fit_reads_nearly_every_contact_with_a_small_median_error(frame):
     assert {"fx_raw_N", "fy_raw_N", "uncertainty_N"} <= set(contacts)
 
 
-@pytest.mark.xfail(strict=True, reason="short: the 90th percentile is 24-65 % on held-out 20-disk frames "
-                   "(seeds 17, 18, 20; 1.6 % on 19): disks on the strongest chains (3-4 x the mean "
-                   "force, orders ~10 at r = 70 px) stay in a wrong fringe-count minimum")
 def test_frame_fit_90th_percentile_error_is_within_5_percent(frame):
     _, _, rel, _ = _frame_errors(frame)
     assert np.percentile(rel, 90) <= 0.05
@@ -97,3 +94,42 @@ def test_parallel_fits_give_the_same_result_as_one_process():
     _, two = analyze_frame(image, image, jobs=2, **kwargs)
     np.testing.assert_array_equal(one["fx_raw_N"].astype(float), two["fx_raw_N"].astype(float))
     np.testing.assert_array_equal(one["fx_N"].astype(float), two["fx_N"].astype(float))
+
+
+def test_a_disk_read_as_unloaded_is_recovered_by_the_rescan(frame):
+    """A strong disk whose contacts all start at zero (the ROI saw flat grey patches) and whose
+    first fits stay poor: every contact is scanned from the frame's typical force, then fitted."""
+    from photolattice.analysis import pipeline
+
+    spec, image = frame
+    image = image.astype(float) / 65535
+    strongest = max(spec["disks"], key=lambda d: max([np.hypot(c["fx_N"], c["fy_N"]) for c in spec["contacts"]
+                                                      if c["disk"] == d["disk"]], default=0.0))
+    mine = [c for c in spec["contacts"] if c["disk"] == strongest["disk"]]
+    points = np.array([[c["x_px"], c["y_px"]] for c in mine])
+    forces = np.array([[c["fx_N"], c["fy_N"]] for c in mine])
+    assert np.hypot(*forces.T).max() > 150      # orders ~10 at r = 70 px
+    pipeline._init_worker(image, dict(field="light", fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
+                                      thickness_m=PSM1.thickness_m, px_per_m=spec["px_per_m"]))
+    centre = np.array([strongest["x_px"], strongest["y_px"]])
+    out = pipeline._fit_one((centre, strongest["r_px"], points, np.zeros_like(forces),
+                             np.zeros(len(points), dtype=bool), 40.0))
+    big = np.hypot(*forces.T) > 0.05 * np.hypot(*forces.T).max()
+    error = np.hypot(*(out["forces_N"][big] - forces[big]).T) / np.hypot(*forces[big].T)
+    assert out["residual"] < 0.1
+    assert error.max() < 0.05
+
+
+def test_a_fit_with_no_fringes_left_reports_the_misfit_against_the_image_scatter(frame):
+    """All-zero forces make a flat model whose scale is undetermined: the residual is then
+    the image's scatter over itself (~1), not a spurious 0."""
+    spec, image = frame
+    image = image.astype(float) / 65535
+    d = max(spec["disks"], key=lambda d: d["r_px"])
+    mine = [c for c in spec["contacts"] if c["disk"] == d["disk"]]
+    points = np.array([[c["x_px"], c["y_px"]] for c in mine])
+    out = fit_disk_forces(image, (d["x_px"], d["y_px"]), d["r_px"], points, np.zeros((len(points), 2)),
+                          fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m, thickness_m=PSM1.thickness_m,
+                          px_per_m=spec["px_per_m"], restarts=(1.0,))
+    assert np.hypot(*out["forces_N"].T).max() < 1e-6
+    assert out["residual"] > 0.5
