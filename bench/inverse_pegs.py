@@ -21,14 +21,11 @@ sys.path.insert(0, str(ROOT))
 
 from photolattice import io as plio  # noqa: E402
 from photolattice import lattice  # noqa: E402
-from photolattice.analysis import analyze_frame  # noqa: E402
 from photolattice.compare import compare_tables  # noqa: E402
 from photolattice.optics import load_material  # noqa: E402
 
-DATA = ROOT.parent / "shared" / "data" / "real" / "pegs2"
-#: The large disks: r = 7.7 mm spans 74 px (data README).
-PX_PER_M = 74 / 0.0077
-
+sys.path.insert(0, str(ROOT / "bench"))
+from real_fit_pegs import DATA, PX_PER_M, fit_frame  # noqa: E402
 
 #: Contact tolerance of the lattice on the detected packing (fraction of the radii sum).
 CONTACT_RTOL = 0.025
@@ -47,15 +44,7 @@ def _median_neighbour_gap(disks):
 def inverse_loop(frame, *, material="psm1"):
     """Measured and predicted tables of one frame, and the comparison."""
     record = load_material(material)
-    red, green = frame[..., 0], frame[..., 1]
-    disks, _ = analyze_frame(red, green, radius_range=(40, 85), pnd_N_per_m=record.pnd_N_per_m, field="dark",
-                             px_per_m=PX_PER_M, gap_px=3.0)
-    x, y, r = (np.asarray(disks[k], float) for k in ("x_px", "y_px", "r_px"))
-    box = (float(np.min(x - r)), float(np.max(x + r)), float(np.min(y - r)), float(np.max(y + r)))
-    disks, contacts = analyze_frame(red, green, radius_range=(40, 85), pnd_N_per_m=record.pnd_N_per_m,
-                                    field="dark", px_per_m=PX_PER_M, gap_px=3.0, box_px=box, method="fit",
-                                    fringe_constant_N_per_m=record.fringe_constant_N_per_m,
-                                    thickness_m=record.thickness_m)
+    disks, contacts = fit_frame(frame, material=material)
     other = np.asarray(contacts["other"]).astype(str)
     top = float(np.nansum(np.abs(np.asarray(contacts["fy_N"], float)[other == "top"])))
     # Detected radii sit on the inner edge of the dark rims: touching disks show gaps of 4-6 px

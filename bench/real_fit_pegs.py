@@ -1,0 +1,109 @@
+"""Full-field fit on the real PeGS Step09 frames (issue "Full-field force inversion", real-frame targets).
+
+Target: the two sides of each disk-disk contact, fitted independently (the per-disk fits,
+before Newton's third law joins them: ``fx_raw_N``, ``fy_raw_N``), agree within a median of
+15 %. Agreement of a pair: ``|F_a + F_b| / (0.5 (|F_a| + |F_b|))`` (0 when the two sides are
+equal and opposite). Also printed: every disk's balance (by construction) and the
+per-disk re-rendered residual. Dark field, fringes in the green channel, disks in the red;
+PSM-1 constants assumed; walls at the disks' bounding box. Needs ../shared/data. Run from
+the repository root:
+
+    python bench/real_fit_pegs.py            # the four Step09 frames
+"""
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from photolattice import io as plio  # noqa: E402
+from photolattice.analysis import analyze_frame  # noqa: E402
+from photolattice.optics import load_material  # noqa: E402
+
+DATA = ROOT.parent / "shared" / "data" / "real" / "pegs2"
+#: The large disks: r = 7.7 mm spans 74 px (data README).
+PX_PER_M = 74 / 0.0077
+
+
+def fit_frame(frame, *, material="psm1", gap_px=3.0):
+    """Disks and contacts of one frame by the full-field fit (walls at the disks' bounding box)."""
+    record = load_material(material)
+    red, green = frame[..., 0], frame[..., 1]
+    common = dict(radius_range=(40, 85), pnd_N_per_m=record.pnd_N_per_m, field="dark", px_per_m=PX_PER_M,
+                  gap_px=gap_px)
+    disks, _ = analyze_frame(red, green, **common)
+    x, y, r = (np.asarray(disks[k], float) for k in ("x_px", "y_px", "r_px"))
+    box = (float(np.min(x - r)), float(np.max(x + r)), float(np.min(y - r)), float(np.max(y + r)))
+    return analyze_frame(red, green, box_px=box, method="fit", fringe_constant_N_per_m=record.fringe_constant_N_per_m,
+                         thickness_m=record.thickness_m, **common)
+
+
+def two_sided_agreement(contacts, *, min_force_N=0.0):
+    """Per disk-disk pair fitted on both sides: |F_a + F_b| / mean(|F_a|, |F_b|)."""
+    disk = np.asarray(contacts["disk"]).astype(str)
+    other = np.asarray(contacts["other"]).astype(str)
+    raw = np.column_stack([np.asarray(contacts["fx_raw_N"], float), np.asarray(contacts["fy_raw_N"], float)])
+    method = np.asarray(contacts["method"]).astype(str)
+    row = {(d, o): k for k, (d, o) in enumerate(zip(disk, other))}
+    values = []
+    for k, (d, o) in enumerate(zip(disk, other)):
+        mate = row.get((o, d))
+        if mate is None or mate < k or method[k] != "fit" or method[mate] != "fit":
+            continue
+        a, b = raw[k], raw[mate]
+        mean = 0.5 * (np.hypot(*a) + np.hypot(*b))
+        if mean > min_force_N and np.all(np.isfinite(a)) and np.all(np.isfinite(b)):
+            values.append(float(np.hypot(*(a + b)) / mean))
+    return np.array(values)
+
+
+def balance(disks, contacts):
+    """Largest per-disk |sum F_raw| / sum |F_raw| over the fitted disks."""
+    disk = np.asarray(contacts["disk"])
+    raw = np.column_stack([np.asarray(contacts["fx_raw_N"], float), np.asarray(contacts["fy_raw_N"], float)])
+    worst = 0.0
+    for d in np.unique(disk):
+        f = raw[disk == d]
+        if np.all(np.isfinite(f)) and np.hypot(*f.T).sum() > 0:
+            worst = max(worst, float(np.hypot(*f.sum(axis=0)) / np.hypot(*f.T).sum()))
+    return worst
+
+
+def main():
+    import argparse
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--gap-px", type=float, default=3.0, help="contact gap tolerance, px")
+    args = parser.parse_args()
+    rows = []
+    for k in (1, 2, 3, 4):
+        path = DATA / f"Step09-000{k}.jpg"
+        if not path.exists():
+            sys.exit(f"no frame at {path}: this benchmark needs ../shared/data")
+        frame = plio.read_image(path)
+        start = time.perf_counter()
+        disks, contacts = fit_frame(frame, gap_px=args.gap_px)
+        elapsed = time.perf_counter() - start
+        agreement = two_sided_agreement(contacts)
+        residual = np.asarray(contacts["residual"], float)
+        per_disk = {int(d): float(residual[np.asarray(contacts["disk"]) == d][0]) for d in np.unique(contacts["disk"])}
+        finite = np.array([v for v in per_disk.values() if np.isfinite(v)])
+        row = {"frame": path.name, "gap_px": args.gap_px, "seconds": round(elapsed, 1),
+               "disks": int(len(disks["disk"])), "contact_rows": int(len(contacts["disk"])),
+               "pairs_fitted_both_sides": int(len(agreement)),
+               "median_two_sided": round(float(np.median(agreement)), 3) if len(agreement) else None,
+               "p75_two_sided": round(float(np.percentile(agreement, 75)), 3) if len(agreement) else None,
+               "worst_disk_balance": balance(disks, contacts),
+               "median_disk_residual": round(float(np.median(finite)), 3) if len(finite) else None,
+               "max_disk_residual": round(float(np.max(finite)), 3) if len(finite) else None}
+        rows.append(row)
+        print(json.dumps(row), flush=True)
+
+
+if __name__ == "__main__":
+    main()
