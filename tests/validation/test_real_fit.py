@@ -1,0 +1,49 @@
+"""The full-field fit on a real PeGS frame (issue "Full-field force inversion", real-frame targets).
+
+What must hold on Step09 (dark field, fringes in the green channel): every fitted disk's
+forces balance by construction, and every fitted disk reports its re-rendered residual.
+The target on the two sides of each disk-disk contact (median disagreement <= 15 %) is
+not met: the strict xfail carries the measured figure (bench/real_fit_pegs.py).
+"""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from photolattice import io as plio
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "bench"))
+
+from real_fit_pegs import balance, fit_frame, two_sided_agreement  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def step09():
+    from .conftest import SHARED_REAL
+
+    path = SHARED_REAL / "pegs2" / "Step09-0001.jpg"
+    if not path.exists():
+        pytest.skip(f"no real frames at {SHARED_REAL} (a fresh clone without ../shared)")
+    return fit_frame(plio.read_image(path))
+
+
+def test_every_fitted_disk_balances_and_reports_its_residual(step09):
+    disks, contacts = step09
+    fitted = np.asarray(contacts["method"]).astype(str) == "fit"
+    assert fitted.sum() >= 25      # measured 32 contact rows fitted (2026-12-13)
+    assert balance(disks, contacts) < 1e-9
+    assert np.all(np.isfinite(np.asarray(contacts["residual"], float)[fitted]))
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "short: the two sides of a disk-disk contact, fitted independently, disagree by a median "
+    "of 0.80 / 0.50 / 0.39 / 0.40 on Step09-0001..4 (gap 3 px; 0.34-0.45 at 6 px), target 0.15: "
+    "orders mostly below 1 and a per-disk residual of 0.12-0.23"))
+def test_two_sides_of_each_contact_agree_within_15_percent(step09):
+    _, contacts = step09
+    agreement = two_sided_agreement(contacts)
+    assert len(agreement) >= 5
+    assert np.median(agreement) <= 0.15
