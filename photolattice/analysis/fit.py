@@ -116,24 +116,33 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         sxx, syy, sxy = np.tensordot(p, fields, axes=1)
         return sxx, syy, sxy, principal_stress_difference(sxx, syy, sxy) * to_order
 
-    def model_shape(p):
-        order = orders(p)[3]
+    def shape_of(order):
         return np.cos(np.pi * order) ** 2 if field == "light" else np.sin(np.pi * order) ** 2
 
+    def model_shape(p):
+        return shape_of(orders(p)[3])
+
+    values_mean = float(np.mean(values))
+    values_centred = values - values_mean
+
     def solve_linear(shape):
-        design = np.column_stack([np.ones_like(shape), shape])
-        coef, *_ = np.linalg.lstsq(design, values, rcond=None)
-        return design, coef
+        """Offset a and scale b of ``a + b shape`` nearest the image (closed-form least squares)."""
+        mean = float(np.mean(shape))
+        centred = shape - mean
+        spread = float(centred @ centred)
+        amplitude = float(centred @ values_centred) / spread if spread > 1e-300 else 0.0
+        return values_mean - amplitude * mean, amplitude
 
     def residual(p):
-        design, coef = solve_linear(model_shape(p))
-        return design @ coef - values
+        shape = model_shape(p)
+        offset, amplitude = solve_linear(shape)
+        return offset + amplitude * shape - values
 
     def jacobian(p):
         # d/dp of b * shape(N(p)), with a and b held (Kaufman's simplification of variable
         # projection): dN/dp_j = (t/f) (D dD_j + 4 sxy dsxy_j) / S, D = sxx - syy.
         sxx, syy, sxy, order = orders(p)
-        _, (_, amplitude) = solve_linear(model_shape(p))
+        _, amplitude = solve_linear(shape_of(order))
         difference = sxx - syy
         magnitude = np.maximum(np.sqrt(difference**2 + 4 * sxy**2), 1e-300)
         d_diff = fields[:, 0] - fields[:, 1]
@@ -181,8 +190,7 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         if best is None or result.cost < best.cost:
             best = result
     shape = model_shape(best.x)
-    design = np.column_stack([np.ones_like(shape), shape])
-    (offset, amplitude), *_ = np.linalg.lstsq(design, values, rcond=None)
+    offset, amplitude = solve_linear(shape)
     if np.std(shape) < FLAT_MODEL:
         # No fringes in the model (every force ~0): the scale is undetermined, and the misfit
         # is measured against the image's own scatter instead (about 1 for a fringed disk).

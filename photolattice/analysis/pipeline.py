@@ -14,7 +14,7 @@ from .fit import fit_disk_forces
 from .preprocess import to_float_image
 from .roi import roi_force
 
-#: A disk fit whose relative residual exceeds this is tried again from wider restarts.
+#: A disk fit whose relative residual exceeds this is tried again by a global search.
 RETRY_RESIDUAL = 0.15
 #: Random force sets tried for a disk whose fit stays poor after the restarts (fit.fit_disk_forces).
 SEARCH_SETS = 1000
@@ -164,20 +164,15 @@ def _init_worker(fringes, options):
 
 
 def _fit_one(task):
-    """One disk's fit (a worker's job): the first attempt, and wider restarts when it is poor."""
+    """One disk's fit (a worker's job): from the ROI start, then by a global search when poor."""
     fringes, options = _WORKER["fringes"], _WORKER["options"]
     centre, radius, points, start, doubtful, typical = task
     result = fit_disk_forces(fringes, centre, radius, points, start, uncertain=doubtful, **options)
     if result["residual"] > RETRY_RESIDUAL:
-        # A poor fit is usually a neighbouring fringe-count minimum: wider restarts.
-        retry = fit_disk_forces(fringes, centre, radius, points, start, uncertain=doubtful,
-                                restarts=(0.4, 0.6, 1.5, 2.0, 2.8, 4.0, 5.5), **options)
-        if retry["residual"] < result["residual"]:
-            result = retry
-    if result["residual"] > RETRY_RESIDUAL:
-        # Still poor: the start's relative magnitudes are wrong, not only its overall scale (a
-        # strong chain whose ROI readings saturated, or contacts read as unloaded). A random
-        # search over the normal forces, from at least the frame's typical force, finds a basin.
+        # A poor fit: the start's relative magnitudes are wrong, not only its overall scale (a
+        # strong chain whose ROI readings saturated, or contacts read as unloaded), so wider
+        # scaled restarts do not help (they were tried: held-out p90 24-65 %). A random search
+        # over the normal forces, from at least the frame's typical force, finds the basin.
         inward = centre - points
         inward /= np.hypot(inward[:, 0], inward[:, 1])[:, None]
         weak = np.hypot(start[:, 0], start[:, 1]) < typical
