@@ -1,13 +1,18 @@
 """Full-field fit: per disk against the renderer (shared physics, separate code), and a frame."""
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
-from scipy.spatial import cKDTree
 
 from photolattice.analysis import analyze_frame
 from photolattice.analysis.fit import fit_disk_forces
 from photolattice.optics import load_material
 from photolattice.render import render_scene, scene_from_dict, synthetic_scene
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+from bench_fit import frame_errors  # noqa: E402  (the benchmark's scoring, so both count alike)
 
 PSM1 = load_material("psm1")
 WALLS = ("top", "bottom", "left", "right")
@@ -53,21 +58,8 @@ def _frame_errors(frame):
     _, contacts = analyze_frame(image, image, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
                                 px_per_m=spec["px_per_m"], box_px=box, method="fit",
                                 fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m, thickness_m=PSM1.thickness_m)
-    xy = np.array([[c["x_px"], c["y_px"]] for c in spec["contacts"]])
-    force = np.array([[c["fx_N"], c["fy_N"]] for c in spec["contacts"]])
-    magnitude = np.hypot(*force.T)
-    loaded = magnitude >= 0.05 * magnitude.mean()
-    found = np.column_stack([contacts["x_px"], contacts["y_px"]]).astype(float)
-    dist, index = cKDTree(found).query(xy)
-    fitted = loaded & (dist < 3.0) & (contacts["method"][index].astype(str) == "fit")
-    est = np.column_stack([contacts["fx_N"][index], contacts["fy_N"][index]]).astype(float)[fitted]
-    true = force[fitted]
-    rel = np.abs(np.hypot(*est.T) / np.hypot(*true.T) - 1)
-    # Lines of action (the two sides of a contact share its point, so the sign is the row's side).
-    with np.errstate(invalid="ignore", divide="ignore"):
-        cosang = np.abs(np.sum(est * true, axis=1)) / (np.hypot(*est.T) * np.hypot(*true.T))
-    angle = np.degrees(np.arccos(np.clip(cosang, -1, 1)))
-    return contacts, fitted[loaded].mean(), rel, angle
+    share, rel, angle = frame_errors(spec, contacts)
+    return contacts, share, rel, angle
 
 
 def test_frame_fit_reads_nearly_every_contact_with_a_small_median_error(frame):

@@ -1,0 +1,89 @@
+"""Benchmark: the full-field fit on held-out synthetic frames (issue "Full-field force inversion").
+
+Targets (small-disk radius 70 px): a force for >= 90 % of loaded contacts; median relative
+magnitude error <= 2 %, 90th percentile <= 5 %; median direction error <= 2 deg (contacts
+carrying >= 5 % of the frame's mean force); <= 50 ms per disk per core. Frames as in the
+analysis issue: 20 bidisperse jammed disks (r = 70 / 98 px), mean force 60 N, PSM-1, light
+field, 16-bit, dark rims 3 px, blur 0.8 px, noise 2 %, vignetting 0.3; walls given as the
+scene's box. Timed: the whole ``analyze_frame(..., method="fit")`` (detection, contacts,
+ROI start, fits, reconciliation), one process. Run from the repository root:
+
+    python bench/bench_fit.py                  # seeds 17-26
+    python bench/bench_fit.py --seeds 17 18
+"""
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from photolattice.analysis import analyze_frame  # noqa: E402
+from photolattice.optics import load_material  # noqa: E402
+from photolattice.render import render_scene, scene_from_dict, synthetic_scene  # noqa: E402
+
+PSM1 = load_material("psm1")
+
+
+def frame_errors(spec, contacts):
+    """Against a synthetic scene's truth: the share of loaded contacts (>= 5 % of the mean force)
+    with a fitted force, and their relative magnitude and direction errors (deg)."""
+    xy = np.array([[c["x_px"], c["y_px"]] for c in spec["contacts"]])
+    force = np.array([[c["fx_N"], c["fy_N"]] for c in spec["contacts"]])
+    magnitude = np.hypot(*force.T)
+    loaded = magnitude >= 0.05 * magnitude.mean()
+    found = np.column_stack([contacts["x_px"], contacts["y_px"]]).astype(float)
+    dist, index = cKDTree(found).query(xy)
+    fitted = loaded & (dist < 3.0) & (contacts["method"][index].astype(str) == "fit")
+    est = np.column_stack([contacts["fx_N"][index], contacts["fy_N"][index]]).astype(float)[fitted]
+    true = force[fitted]
+    rel = np.abs(np.hypot(*est.T) / np.hypot(*true.T) - 1)
+    # Lines of action (the two sides of a contact share its point, so the sign is the row's side).
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cosang = np.abs(np.sum(est * true, axis=1)) / (np.hypot(*est.T) * np.hypot(*true.T))
+    angle = np.degrees(np.arccos(np.clip(cosang, -1, 1)))
+    return fitted[loaded].mean(), rel, angle
+
+
+def run(seed, n_disks=20):
+    spec = synthetic_scene(n_disks, 70.0, mean_force_N=60.0, rng=seed)
+    image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02,
+                         vignetting=0.3, rng=seed)
+    height, width = spec["shape"]
+    start = time.perf_counter()
+    disks, contacts = analyze_frame(image, image, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
+                                    px_per_m=spec["px_per_m"], box_px=(12.0, width - 12.0, 12.0, height - 12.0),
+                                    method="fit", fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
+                                    thickness_m=PSM1.thickness_m)
+    elapsed = time.perf_counter() - start
+    share, rel, angle = frame_errors(spec, contacts)
+    return dict(seed=seed, disks=len(disks["disk"]), share=share, median=np.median(rel),
+                p90=np.percentile(rel, 90), angle=np.nanmedian(angle), seconds=elapsed,
+                per_disk=elapsed / max(len(disks["disk"]), 1))
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=list(range(17, 27)))
+    args = parser.parse_args()
+    rows = []
+    for seed in args.seeds:
+        row = run(seed)
+        rows.append(row)
+        print(f"seed {seed}: {row['disks']} disks, forces for {row['share']:.2f} of loaded contacts, median "
+              f"{100 * row['median']:.2f} %, p90 {100 * row['p90']:.2f} %, direction {row['angle']:.2f} deg; "
+              f"{row['seconds']:.2f} s ({1000 * row['per_disk']:.0f} ms per disk)", flush=True)
+    keys = ("share", "median", "p90", "angle", "per_disk")
+    lo = {k: min(r[k] for r in rows) for k in keys}
+    hi = {k: max(r[k] for r in rows) for k in keys}
+    print(f"all: share {lo['share']:.2f}-{hi['share']:.2f}, median {100 * lo['median']:.2f}-{100 * hi['median']:.2f} %, "
+          f"p90 {100 * lo['p90']:.2f}-{100 * hi['p90']:.2f} %, direction {lo['angle']:.2f}-{hi['angle']:.2f} deg, "
+          f"{1000 * lo['per_disk']:.0f}-{1000 * hi['per_disk']:.0f} ms per disk")
+
+
+if __name__ == "__main__":
+    main()
