@@ -166,17 +166,21 @@ def main():
     parser.add_argument("--mean-force", type=float, default=25.0,
                         help="N; 25 N puts the contacts of these PSM-1 disks at orders of about 0.3-3 "
                              "(pepe's force bounds are set to 0-8 x this)")
+    parser.add_argument("--skip-pepe", action="store_true", help="run photolattice's side only")
     args = parser.parse_args()
     record = load_material("psm1")
     for seed, spec, scene, image in frames(args.seeds, args.radius_px, args.disks, args.mean_force):
         truth = truth_table(scene)
         disks_xy = {k: (d["x_px"], d["y_px"]) for k, d in enumerate(spec["disks"])}
         ours, t_ours = run_photolattice(spec, scene, image, record)
-        with tempfile.TemporaryDirectory() as tmp:
-            theirs, t_pepe, per_particle, guess_s, failures = run_pepe(args.pepe_python, spec, image, record,
-                                                                       Path(tmp), 8 * args.mean_force)
+        runs = [("photolattice fit", ours, t_ours)]
+        if not args.skip_pepe:
+            with tempfile.TemporaryDirectory() as tmp:
+                theirs, t_pepe, per_particle, guess_s, failures = run_pepe(args.pepe_python, spec, image, record,
+                                                                           Path(tmp), 8 * args.mean_force)
+            runs.append(("pepe", theirs, t_pepe))
         n = len(spec["disks"])
-        for name, found, seconds in (("photolattice fit", ours, t_ours), ("pepe", theirs, t_pepe)):
+        for name, found, seconds in runs:
             s = score(truth, disks_xy, found)
             extra = (f", optimise median {np.median(per_particle):.2f} s/particle, guess {guess_s:.2f} s, "
                      f"{failures} failed" if name == "pepe" else "")

@@ -9,9 +9,11 @@ polariscope, ``I = a + b cos^2(pi N)`` (light field; ``sin^2`` dark), with the d
 intensity offset a and scale b solved linearly for each trial (variable projection).
 The residual runs over the pixels inside the rim, leaving out a small neighbourhood of
 each contact (where the point-force solution is singular and real contacts are
-Hertzian). The initial guess comes from the ROI method; a few scaled restarts guard
-against the neighbouring fringe-count minima. The image cannot tell a force set from
-its reverse; the compressive one is returned.
+Hertzian). The initial guess comes from the ROI method; a scan of its overall magnitude
+guards against the neighbouring fringe-count minima, and a random search over the normal
+forces (``search``, used by the pipeline for disks whose first fit stays poor) against
+starts in no useful basin. The image cannot tell a force set from its reverse; the
+compressive one is returned.
 """
 
 import numpy as np
@@ -50,7 +52,7 @@ def disk_pixels(shape, center_px, radius_px, contact_px, *, rim=0.05, exclusion=
 
 
 def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *, field="light",
-                    fringe_constant_N_per_m, thickness_m, px_per_m, stride=2, restarts=(1.0, 0.8, 1.25),
+                    fringe_constant_N_per_m, thickness_m, px_per_m, stride=2, restarts=(1.0,),
                     uncertain=None, scan_sweeps=1, search=0):
     """Contact forces of one disk fitted to its fringe pattern.
 
@@ -67,7 +69,9 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     stride : int
         Use every ``stride``-th pixel in each direction.
     restarts : sequence of float
-        Local fits start from these multiples of the best overall scale of the start.
+        Local fits start from these multiples of the best overall scale of the start (one
+        by default: further multiples changed no result on the held-out frames once the
+        search existed, and cost a local fit each).
     uncertain : (K,) bool array_like, optional
         Contacts whose starting magnitude is a guess (unreadable by the ROI method, or
         washed out): each is first scanned alone along its normal over a wide range.
