@@ -15,7 +15,7 @@ import logging
 
 import cv2
 import numpy as np
-from scipy import ndimage, optimize
+from scipy import ndimage
 
 from .._shared.errors import InputError
 from .._shared.tables import empty_table
@@ -36,12 +36,34 @@ def _candidates(image, rmin, rmax, sensitivity):
     return np.zeros((0, 3)) if found is None else found[0].astype(np.float64)
 
 
-def _fit_circle(points, x0):
-    def residual(p):
-        return np.hypot(points[:, 0] - p[0], points[:, 1] - p[1]) - p[2]
+#: Scale (px) of the soft-L1 loss of the circle fit: edge points farther off count less.
+CIRCLE_LOSS_SCALE = 0.5
 
-    result = optimize.least_squares(residual, x0, loss="soft_l1", f_scale=0.5)
-    return result.x, residual(result.x)
+
+def _fit_circle(points, x0, *, iterations=50, tol=1e-7):
+    """Geometric circle fit with a soft-L1 loss, by iteratively reweighted Gauss-Newton.
+
+    Minimises sum rho((d_i - r)^2 / s^2) with rho(z) = 2 (sqrt(1 + z) - 1), whose IRLS
+    weights are 1 / sqrt(1 + z): the loss ``least_squares(loss="soft_l1")`` uses, in a
+    few vectorised 3 x 3 solves instead of a general optimiser (detection called it
+    hundreds of times a frame).
+    """
+    p = np.asarray(x0, dtype=np.float64).copy()
+    for _ in range(iterations):
+        dx, dy = points[:, 0] - p[0], points[:, 1] - p[1]
+        dist = np.maximum(np.hypot(dx, dy), 1e-12)
+        res = dist - p[2]
+        weight = 1.0 / np.sqrt(1.0 + (res / CIRCLE_LOSS_SCALE) ** 2)
+        jac = np.column_stack([-dx / dist, -dy / dist, -np.ones_like(dist)])
+        normal = (jac * weight[:, None]).T @ jac
+        try:
+            step = np.linalg.solve(normal, -(jac * weight[:, None]).T @ res)
+        except np.linalg.LinAlgError:
+            break
+        p += step
+        if np.max(np.abs(step)) < tol:
+            break
+    return p, np.hypot(points[:, 0] - p[0], points[:, 1] - p[1]) - p[2]
 
 
 def _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support):
