@@ -40,10 +40,12 @@ EXCLUDED_ARC = np.deg2rad(55.0)
 
 
 def _circle_samples(image, px, py, ux, uy, diameters):
-    """Intensity on circles through (px, py) centred along u: (n_diameters, n_around)."""
+    """Intensity on circles through (px, py) centred along u: (n_diameters, n_around), or
+    (n_directions, n_diameters, n_around) for arrays of directions ``ux, uy``."""
     # Angle around each circle measured from its centre, 0 = far side, the contact at +-pi.
     phi = np.linspace(-np.pi + EXCLUDED_ARC, np.pi - EXCLUDED_ARC, N_AROUND)
-    half = 0.5 * diameters[:, None]
+    half = 0.5 * np.asarray(diameters, dtype=np.float64)[:, None]
+    ux, uy = np.asarray(ux, dtype=np.float64)[..., None, None], np.asarray(uy, dtype=np.float64)[..., None, None]
     # Point = contact + (d/2) u + (d/2) (cos(phi) u + sin(phi) u_perp)
     along = half * (1 + np.cos(phi))[None, :]
     across = half * np.sin(phi)[None, :]
@@ -118,7 +120,14 @@ def fit_contact_fringes(image, contact_px, inward, diameters, *, field="light", 
         return mirror + 0.25 * within, samples, (ux, uy)
 
     angles = np.deg2rad(np.arange(-max_angle_deg, max_angle_deg + 1e-9, 2.0))
-    scores = np.array([spread(a)[0] for a in angles])
+    # The same score as spread(), for every trial direction in one sampling pass.
+    c, s = np.cos(angles), np.sin(angles)
+    ux_all, uy_all = c * inward[0] - s * inward[1], s * inward[0] + c * inward[1]
+    stack = _circle_samples(image, px, py, ux_all, uy_all, diameters)
+    total = stack.reshape(len(angles), -1).var(axis=1) + 1e-18
+    mirror = ((stack - stack[:, :, ::-1]) ** 2).mean(axis=(1, 2)) / (2 * total)
+    within = stack.var(axis=2).mean(axis=1) / total
+    scores = mirror + 0.25 * within
     k = int(np.argmin(scores))
     best = angles[k]
     if 0 < k < len(angles) - 1:
