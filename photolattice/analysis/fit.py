@@ -29,6 +29,9 @@ from ..elastic import disk_stress, equilibrium_matrix, principal_stress_differen
 FLAT_MODEL = 1e-3
 #: Local fits started from the best sets of a random search (``search``).
 SEARCH_STARTS = 3
+#: The search scores its trials on every this-many-th pixel of the fit, in chunks of trials.
+SEARCH_PIXEL_STEP = 3
+SEARCH_CHUNK = 250
 
 
 def _balanced_basis(center, points):
@@ -184,9 +187,22 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         level = max(float(np.max(np.hypot(*start.T))), 1e-6)
         rng = np.random.default_rng(0)
         magnitudes = level * np.exp(rng.uniform(np.log(0.1), np.log(10.0), size=(search, k)))
-        candidates = [basis.T @ project_to_equilibrium(center_m, points_m, m[:, None] * inward).reshape(-1)
-                      for m in magnitudes]
-        costs = np.array([float(np.sum(residual(p) ** 2)) for p in candidates])
+        # The basis is orthonormal and spans the balanced sets, so B^T f is the coordinates of
+        # f's balanced projection. The trials are scored together, on every SEARCH_PIXEL_STEP-th
+        # pixel (the local fits that follow use them all).
+        candidates = (magnitudes[:, :, None] * inward[None]).reshape(search, -1) @ basis
+        sub = slice(None, None, SEARCH_PIXEL_STEP)
+        costs = np.empty(search)
+        for chunk in range(0, search, SEARCH_CHUNK):
+            trial = candidates[chunk:chunk + SEARCH_CHUNK]
+            sxx, syy, sxy = np.moveaxis(np.tensordot(trial, fields[:, :, sub], axes=(1, 0)), 1, 0)
+            shape = shape_of(principal_stress_difference(sxx, syy, sxy) * to_order)
+            centred = shape - shape.mean(axis=1, keepdims=True)
+            target = values_centred[sub] - values_centred[sub].mean()
+            spread = np.maximum(np.einsum("ij,ij->i", centred, centred), 1e-300)
+            amplitude = centred @ target / spread
+            costs[chunk:chunk + SEARCH_CHUNK] = np.einsum("ij,ij->i", target - amplitude[:, None] * centred,
+                                                          target - amplitude[:, None] * centred)
         starts += [candidates[j] for j in np.argsort(costs)[:SEARCH_STARTS]]
     best = None
     for p_start in starts:
