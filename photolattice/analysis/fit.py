@@ -56,7 +56,7 @@ def disk_pixels(shape, center_px, radius_px, contact_px, *, rim=0.05, exclusion=
 
 def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *, field="light",
                     fringe_constant_N_per_m, thickness_m, px_per_m, stride=2, restarts=(1.0,),
-                    uncertain=None, scan_sweeps=1, search=0):
+                    uncertain=None, scan_sweeps=1, search=0, accept_residual=None):
     """Contact forces of one disk fitted to its fringe pattern.
 
     Parameters
@@ -83,7 +83,10 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     search : int
         If > 0, this many random sets of normal forces (log-uniform, 0.1-10 x the largest
         starting magnitude, a fixed seed) are tried too, and the local fits also start from
-        the best few of them: a global search for disks whose start is in no useful basin.
+        the best few of them (those first): a global search for disks whose start is in no
+        useful basin.
+    accept_residual : float, optional
+        Stop trying further starts once a local fit's relative residual is at most this.
 
     Returns
     -------
@@ -203,12 +206,16 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
             amplitude = centred @ target / spread
             costs[chunk:chunk + SEARCH_CHUNK] = np.einsum("ij,ij->i", target - amplitude[:, None] * centred,
                                                           target - amplitude[:, None] * centred)
-        starts += [candidates[j] for j in np.argsort(costs)[:SEARCH_STARTS]]
+        starts = [candidates[j] for j in np.argsort(costs)[:SEARCH_STARTS]] + starts
     best = None
     for p_start in starts:
         result = least_squares(residual, p_start, jac=jacobian, method="trf", x_scale="jac", max_nfev=200)
         if best is None or result.cost < best.cost:
             best = result
+        if accept_residual is not None:
+            amplitude = abs(solve_linear(model_shape(best.x))[1])
+            if np.sqrt(2 * best.cost / len(values)) <= accept_residual * amplitude:
+                break
     shape = model_shape(best.x)
     offset, amplitude = solve_linear(shape)
     if np.std(shape) < FLAT_MODEL:

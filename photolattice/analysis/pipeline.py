@@ -178,7 +178,7 @@ def _fit_one(task):
         weak = np.hypot(start[:, 0], start[:, 1]) < typical
         floored = np.where(weak[:, None], typical * inward, start)
         rescan = fit_disk_forces(fringes, centre, radius, points, floored, search=SEARCH_SETS, restarts=(1.0,),
-                                 **options)
+                                 accept_residual=RETRY_RESIDUAL, **options)
         if rescan["residual"] < result["residual"]:
             result = rescan
     return result
