@@ -56,7 +56,7 @@ def disk_pixels(shape, center_px, radius_px, contact_px, *, rim=0.05, exclusion=
 
 def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *, field="light",
                     fringe_constant_N_per_m, thickness_m, px_per_m, stride=2, restarts=(1.0,),
-                    uncertain=None, scan_sweeps=1, search=0, accept_residual=None):
+                    uncertain=None, search=0, accept_residual=None):
     """Contact forces of one disk fitted to its fringe pattern.
 
     Parameters
@@ -78,8 +78,6 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     uncertain : (K,) bool array_like, optional
         Contacts whose starting magnitude is a guess (unreadable by the ROI method, or
         washed out): each is first scanned alone along its normal over a wide range.
-    scan_sweeps : int
-        Passes of that scan over the uncertain contacts (each from the last pass's forces).
     search : int
         If > 0, this many random sets of normal forces (log-uniform, 0.1-10 x the largest
         starting magnitude, a fixed seed) are tried too, and the local fits also start from
@@ -161,22 +159,21 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         return (amplitude * d_shape * d_order).T
 
     start = np.asarray(initial_forces_N, dtype=np.float64).reshape(-1, 2).copy()
+    inward = -offsets / np.hypot(offsets[:, 0], offsets[:, 1])[:, None]
     if uncertain is not None and np.any(uncertain):
         # One contact at a time, the others held: the magnitude along the inward normal that
         # matches the image best, over two and a half decades.
-        inward = -offsets / np.hypot(offsets[:, 0], offsets[:, 1])[:, None]
         level = max(float(np.max(np.hypot(*start.T))), 1e-6)
-        for _ in range(scan_sweeps):
-            for j in np.flatnonzero(uncertain):
-                best_cost, best_force = np.inf, start[j]
-                for magnitude in np.geomspace(0.02, 8.0, 25) * level:
-                    trial = start.copy()
-                    trial[j] = magnitude * inward[j]
-                    p_trial = basis.T @ project_to_equilibrium(center_m, points_m, trial).reshape(-1)
-                    cost = float(np.sum(residual(p_trial) ** 2))
-                    if cost < best_cost:
-                        best_cost, best_force = cost, trial[j]
-                start[j] = best_force
+        for j in np.flatnonzero(uncertain):
+            best_cost, best_force = np.inf, start[j]
+            for magnitude in np.geomspace(0.02, 8.0, 25) * level:
+                trial = start.copy()
+                trial[j] = magnitude * inward[j]
+                p_trial = basis.T @ project_to_equilibrium(center_m, points_m, trial).reshape(-1)
+                cost = float(np.sum(residual(p_trial) ** 2))
+                if cost < best_cost:
+                    best_cost, best_force = cost, trial[j]
+            start[j] = best_force
     start = project_to_equilibrium(center_m, points_m, start)
     p0 = basis.T @ start.reshape(-1)
     # The fringe count is what a local fit cannot change: scan the overall magnitude of the
@@ -186,7 +183,6 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     best_scale = float(trials[int(np.argmin(costs))])
     starts = [factor * p0 for factor in best_scale * np.asarray(restarts)]
     if search > 0:
-        inward = -offsets / np.hypot(offsets[:, 0], offsets[:, 1])[:, None]
         level = max(float(np.max(np.hypot(*start.T))), 1e-6)
         rng = np.random.default_rng(0)
         magnitudes = level * np.exp(rng.uniform(np.log(0.1), np.log(10.0), size=(search, k)))
@@ -195,17 +191,16 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         # pixel (the local fits that follow use them all).
         candidates = (magnitudes[:, :, None] * inward[None]).reshape(search, -1) @ basis
         sub = slice(None, None, SEARCH_PIXEL_STEP)
+        target = values_centred[sub] - values_centred[sub].mean()
         costs = np.empty(search)
         for chunk in range(0, search, SEARCH_CHUNK):
             trial = candidates[chunk:chunk + SEARCH_CHUNK]
             sxx, syy, sxy = np.moveaxis(np.tensordot(trial, fields[:, :, sub], axes=(1, 0)), 1, 0)
             shape = shape_of(principal_stress_difference(sxx, syy, sxy) * to_order)
             centred = shape - shape.mean(axis=1, keepdims=True)
-            target = values_centred[sub] - values_centred[sub].mean()
             spread = np.maximum(np.einsum("ij,ij->i", centred, centred), 1e-300)
-            amplitude = centred @ target / spread
-            costs[chunk:chunk + SEARCH_CHUNK] = np.einsum("ij,ij->i", target - amplitude[:, None] * centred,
-                                                          target - amplitude[:, None] * centred)
+            misfit = target - (centred @ target / spread)[:, None] * centred
+            costs[chunk:chunk + SEARCH_CHUNK] = np.einsum("ij,ij->i", misfit, misfit)
         starts = [candidates[j] for j in np.argsort(costs)[:SEARCH_STARTS]] + starts
     best = None
     for p_start in starts:

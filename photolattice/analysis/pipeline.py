@@ -16,7 +16,7 @@ from .roi import roi_force
 
 #: A disk fit whose relative residual exceeds this is tried again by a global search.
 RETRY_RESIDUAL = 0.15
-#: Random force sets tried for a disk whose fit stays poor after the restarts (fit.fit_disk_forces).
+#: Random force sets tried for a disk whose first fit stays poor (fit.fit_disk_forces ``search``).
 SEARCH_SETS = 1000
 
 #: Columns of the contacts table written by the analysis (ARCHITECTURE.md plus these).
