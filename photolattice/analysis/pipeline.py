@@ -184,6 +184,33 @@ def _fit_one(task):
     return result
 
 
+def _touching_radius(disks, index, d, others):
+    """Disk d's radius as its touching neighbours imply it: touching disks touch, so each
+    neighbour at centre distance D says ``R_d = D R_d / (R_d + R_o)``; their median, or the
+    detected radius when d touches no disk.
+
+    Detected radii carry a common bias of a fraction of a pixel (dark rims, blur); the
+    fitted pixels nearest a contact, where the point-force field is steepest, feel it most.
+    """
+    r = float(disks["r_px"][d])
+    implied = []
+    for other in others:
+        o = index.get(_disk_id(other, disks))
+        if o is None:
+            continue
+        distance = float(np.hypot(disks["x_px"][o] - disks["x_px"][d], disks["y_px"][o] - disks["y_px"][d]))
+        implied.append(distance * r / (r + float(disks["r_px"][o])))
+    return float(np.median(implied)) if implied else r
+
+
+def _disk_id(other, disks):
+    """The disk id a contacts-table ``other`` names (walls are names, disks are ids)."""
+    try:
+        return type(disks["disk"][0])(other)
+    except (TypeError, ValueError):
+        return None
+
+
 def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_per_m, jobs=1):
     """Replace the ROI forces by full-field fits, disk by disk (``jobs`` processes), then reconcile."""
     methods = contacts["method"].astype(str)
@@ -206,7 +233,8 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
         start[unread] = 0.1 * typical * inward[unread]
         # ROI readings whose fringe count was ambiguous are guesses too.
         doubtful = unread | ((methods[rows] == "roi") & (contacts["ambiguous"][rows].astype(int) == 1))
-        tasks.append((centre, float(disks["r_px"][d]), points, start, doubtful, typical))
+        tasks.append((centre, _touching_radius(disks, index, d, contacts["other"][rows]), points, start, doubtful,
+                      typical))
         task_rows.append(rows)
     options = dict(field=field, fringe_constant_N_per_m=fringe_constant, thickness_m=thickness, px_per_m=px_per_m)
     if jobs > 1 and len(tasks) > 1:

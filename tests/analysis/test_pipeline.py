@@ -113,3 +113,20 @@ def test_an_apparent_overlap_of_a_misread_radius_still_touches_and_a_real_gap_do
     pairs = {(int(a), str(b)) for a, b in zip(found["disk"], found["other"])}
     assert (0, "1") in pairs and (1, "0") in pairs      # 1.1 px overlap
     assert not any(a in (2, 3) for a, _ in pairs)          # 3 px gap
+
+
+def test_touching_radius_is_what_the_touching_neighbours_imply():
+    """Touching disks touch: a neighbour at centre distance D implies R_d = D R_d / (R_d + R_o);
+    the median over neighbours; a disk that touches only walls keeps its detected radius."""
+    from photolattice.analysis.pipeline import _touching_radius
+
+    disks = {"disk": np.array([0, 1, 2]), "x_px": np.array([0.0, 101.0, 0.0]),
+             "y_px": np.array([0.0, 0.0, 151.0]), "r_px": np.array([50.0, 50.0, 100.0])}
+    index = {0: 0, 1: 1, 2: 2}
+    # Both radii read 0.5 px large against a centre distance of 101 px: 50.5 each would touch.
+    assert _touching_radius(disks, index, 0, np.array([1], dtype=object)) == pytest.approx(50.5)
+    # Unequal radii share the distance in proportion: 151 * 50 / 150.
+    assert _touching_radius(disks, index, 0, np.array([2], dtype=object)) == pytest.approx(151 * 50 / 150)
+    assert _touching_radius(disks, index, 0, np.array([1, 2, "left"], dtype=object)) == pytest.approx(
+        np.median([50.5, 151 * 50 / 150]))
+    assert _touching_radius(disks, index, 0, np.array(["left", "bottom"], dtype=object)) == 50.0
