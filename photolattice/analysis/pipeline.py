@@ -184,31 +184,23 @@ def _fit_one(task):
     return result
 
 
-def _touching_radius(disks, index, d, others):
+def _touching_radius(disks, row_of, d, others):
     """Disk d's radius as its touching neighbours imply it: touching disks touch, so each
     neighbour at centre distance D says ``R_d = D R_d / (R_d + R_o)``; their median, or the
     detected radius when d touches no disk.
 
     Detected radii carry a common bias of a fraction of a pixel (dark rims, blur); the
     fitted pixels nearest a contact, where the point-force field is steepest, feel it most.
+    ``row_of`` maps a disk id, as a string (the contacts' ``other``), to its row.
     """
     r = float(disks["r_px"][d])
     implied = []
-    for other in others:
-        o = index.get(_disk_id(other, disks))
-        if o is None:
+    for o in (row_of.get(str(other)) for other in others):
+        if o is None:           # a wall
             continue
         distance = float(np.hypot(disks["x_px"][o] - disks["x_px"][d], disks["y_px"][o] - disks["y_px"][d]))
         implied.append(distance * r / (r + float(disks["r_px"][o])))
     return float(np.median(implied)) if implied else r
-
-
-def _disk_id(other, disks):
-    """The disk id a contacts-table ``other`` names (walls are names, disks are ids)."""
-    try:
-        return type(disks["disk"][0])(other)
-    except (TypeError, ValueError):
-        return None
 
 
 def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_per_m, jobs=1):
@@ -218,6 +210,7 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
     magnitudes = np.hypot(contacts["fx_N"][read].astype(float), contacts["fy_N"][read].astype(float))
     typical = float(np.median(magnitudes)) if len(magnitudes) else 1.0
     index = {d: k for k, d in enumerate(disks["disk"])}
+    row_of = {str(d): k for d, k in index.items()}
     tasks, task_rows = [], []
     for disk in np.unique(contacts["disk"]):
         rows = np.flatnonzero(contacts["disk"] == disk)
@@ -233,7 +226,7 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
         start[unread] = 0.1 * typical * inward[unread]
         # ROI readings whose fringe count was ambiguous are guesses too.
         doubtful = unread | ((methods[rows] == "roi") & (contacts["ambiguous"][rows].astype(int) == 1))
-        tasks.append((centre, _touching_radius(disks, index, d, contacts["other"][rows]), points, start, doubtful,
+        tasks.append((centre, _touching_radius(disks, row_of, d, contacts["other"][rows]), points, start, doubtful,
                       typical))
         task_rows.append(rows)
     options = dict(field=field, fringe_constant_N_per_m=fringe_constant, thickness_m=thickness, px_per_m=px_per_m)

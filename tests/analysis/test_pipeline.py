@@ -122,7 +122,7 @@ def test_touching_radius_is_what_the_touching_neighbours_imply():
 
     disks = {"disk": np.array([0, 1, 2]), "x_px": np.array([0.0, 101.0, 0.0]),
              "y_px": np.array([0.0, 0.0, 151.0]), "r_px": np.array([50.0, 50.0, 100.0])}
-    index = {0: 0, 1: 1, 2: 2}
+    index = {"0": 0, "1": 1, "2": 2}
     # Both radii read 0.5 px large against a centre distance of 101 px: 50.5 each would touch.
     assert _touching_radius(disks, index, 0, np.array([1], dtype=object)) == pytest.approx(50.5)
     # Unequal radii share the distance in proportion: 151 * 50 / 150.
