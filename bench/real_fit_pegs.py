@@ -43,7 +43,7 @@ def fit_frame(frame, *, material="psm1", gap_px=3.0):
                          thickness_m=record.thickness_m, **common)
 
 
-def two_sided_agreement(contacts, *, min_force_N=0.0):
+def two_sided_agreement(contacts):
     """Per disk-disk pair fitted on both sides: |F_a + F_b| / mean(|F_a|, |F_b|)."""
     disk = np.asarray(contacts["disk"]).astype(str)
     other = np.asarray(contacts["other"]).astype(str)
@@ -57,7 +57,7 @@ def two_sided_agreement(contacts, *, min_force_N=0.0):
             continue
         a, b = raw[k], raw[mate]
         mean = 0.5 * (np.hypot(*a) + np.hypot(*b))
-        if mean > min_force_N and np.all(np.isfinite(a)) and np.all(np.isfinite(b)):
+        if mean > 0 and np.all(np.isfinite(a)) and np.all(np.isfinite(b)):
             values.append(float(np.hypot(*(a + b)) / mean))
     return np.array(values)
 

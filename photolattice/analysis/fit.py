@@ -34,6 +34,17 @@ SEARCH_PIXEL_STEP = 3
 SEARCH_CHUNK = 250
 
 
+def _offset_and_scale(shape, values_centred, values_mean):
+    """Offset a and scale b of ``a + b shape`` nearest the values (closed-form least squares),
+    along the last axis: one model image (n,) or a stack of them (m, n). The values come
+    centred, with their mean (the fit calls this for every trial)."""
+    mean = shape.mean(axis=-1)
+    centred = shape - mean[..., None]
+    spread = centred @ centred if centred.ndim == 1 else np.einsum("ij,ij->i", centred, centred)
+    amplitude = np.where(spread > 1e-300, (centred @ values_centred) / np.maximum(spread, 1e-300), 0.0)
+    return values_mean - amplitude * mean, amplitude
+
+
 def _balanced_basis(center, points):
     """Orthonormal basis (2K, 2K-3) of the force sets on ``points`` in force and torque balance."""
     _, singular, vt = np.linalg.svd(equilibrium_matrix(center, points))
@@ -134,12 +145,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     values_centred = values - values_mean
 
     def solve_linear(shape):
-        """Offset a and scale b of ``a + b shape`` nearest the image (closed-form least squares)."""
-        mean = float(np.mean(shape))
-        centred = shape - mean
-        spread = float(centred @ centred)
-        amplitude = float(centred @ values_centred) / spread if spread > 1e-300 else 0.0
-        return values_mean - amplitude * mean, amplitude
+        offset, amplitude = _offset_and_scale(shape, values_centred, values_mean)
+        return float(offset), float(amplitude)
 
     def residual(p):
         shape = model_shape(p)
@@ -191,15 +198,15 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         # pixel (the local fits that follow use them all).
         candidates = (magnitudes[:, :, None] * inward[None]).reshape(search, -1) @ basis
         sub = slice(None, None, SEARCH_PIXEL_STEP)
-        target = values_centred[sub] - values_centred[sub].mean()
+        sub_mean = float(np.mean(values[sub]))
+        sub_centred = values[sub] - sub_mean
         costs = np.empty(search)
         for chunk in range(0, search, SEARCH_CHUNK):
             trial = candidates[chunk:chunk + SEARCH_CHUNK]
             sxx, syy, sxy = np.moveaxis(np.tensordot(trial, fields[:, :, sub], axes=(1, 0)), 1, 0)
             shape = shape_of(principal_stress_difference(sxx, syy, sxy) * to_order)
-            centred = shape - shape.mean(axis=1, keepdims=True)
-            spread = np.maximum(np.einsum("ij,ij->i", centred, centred), 1e-300)
-            misfit = target - (centred @ target / spread)[:, None] * centred
+            offset, amplitude = _offset_and_scale(shape, sub_centred, sub_mean)
+            misfit = offset[:, None] + amplitude[:, None] * shape - values[sub]
             costs[chunk:chunk + SEARCH_CHUNK] = np.einsum("ij,ij->i", misfit, misfit)
         starts = [candidates[j] for j in np.argsort(costs)[:SEARCH_STARTS]] + starts
     best = None

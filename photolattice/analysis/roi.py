@@ -109,25 +109,20 @@ def fit_contact_fringes(image, contact_px, inward, diameters, *, field="light", 
     diameters = np.asarray(diameters, dtype=np.float64)
 
     def spread(angle):
+        """Symmetry score, circle samples and direction for trial angle(s) from ``inward``;
+        an array of angles is sampled and scored in one pass."""
         c, s = np.cos(angle), np.sin(angle)
         ux, uy = c * inward[0] - s * inward[1], s * inward[0] + c * inward[1]
         samples = _circle_samples(image, px, py, ux, uy, diameters)
-        total = float(np.var(samples)) + 1e-18
+        total = samples.reshape(samples.shape[:-2] + (-1,)).var(axis=-1) + 1e-18
         # A point force's isochromatics are symmetric about its line of action: compare each
         # circle's two halves (phi and -phi), and ask each circle to be near-constant.
-        mirror = float(np.mean((samples - samples[:, ::-1]) ** 2)) / (2 * total)
-        within = float(np.mean(np.var(samples, axis=1))) / total
+        mirror = ((samples - samples[..., ::-1]) ** 2).mean(axis=(-2, -1)) / (2 * total)
+        within = samples.var(axis=-1).mean(axis=-1) / total
         return mirror + 0.25 * within, samples, (ux, uy)
 
     angles = np.deg2rad(np.arange(-max_angle_deg, max_angle_deg + 1e-9, 2.0))
-    # The same score as spread(), for every trial direction in one sampling pass.
-    c, s = np.cos(angles), np.sin(angles)
-    ux_all, uy_all = c * inward[0] - s * inward[1], s * inward[0] + c * inward[1]
-    stack = _circle_samples(image, px, py, ux_all, uy_all, diameters)
-    total = stack.reshape(len(angles), -1).var(axis=1) + 1e-18
-    mirror = ((stack - stack[:, :, ::-1]) ** 2).mean(axis=(1, 2)) / (2 * total)
-    within = stack.var(axis=2).mean(axis=1) / total
-    scores = mirror + 0.25 * within
+    scores = spread(angles)[0]
     k = int(np.argmin(scores))
     best = angles[k]
     if 0 < k < len(angles) - 1:
@@ -137,6 +132,7 @@ def fit_contact_fringes(image, contact_px, inward, diameters, *, field="light", 
         if curvature > 0:
             best = angles[k] + 0.5 * (s0 - s2) / curvature * (angles[1] - angles[0])
     residual, samples, (ux, uy) = spread(best)
+    residual = float(residual)
     means = samples.mean(axis=1)
     # N = A / d on the circle of diameter d (Flamant).
     amount, fit = fit_fringe_amount(means, 1.0 / diameters, field, max_order * diameters.min())
