@@ -26,12 +26,15 @@ log = logging.getLogger(__name__)
 DISK_TABLE_COLUMNS = ("disk", "x_px", "y_px", "r_px", "edge_support", "edge_residual_px")
 
 
+HOUGH_EDGE_THRESHOLD = 40
+
+
 def _candidates(image, rmin, rmax, sensitivity):
     lo, hi = np.percentile(image, [0.5, 99.5])
     scaled = np.clip((image - lo) / max(hi - lo, 1e-12), 0, 1)
     img8 = np.rint(scaled * 255).astype(np.uint8)
     img8 = cv2.GaussianBlur(img8, (0, 0), max(1.0, rmin / 35.0))
-    found = cv2.HoughCircles(img8, cv2.HOUGH_GRADIENT, dp=1, minDist=0.7 * rmin, param1=60,
+    found = cv2.HoughCircles(img8, cv2.HOUGH_GRADIENT, dp=1, minDist=0.7 * rmin, param1=HOUGH_EDGE_THRESHOLD,
                              param2=sensitivity, minRadius=int(np.floor(rmin)), maxRadius=int(np.ceil(rmax)))
     return np.zeros((0, 3)) if found is None else found[0].astype(np.float64)
 
@@ -40,30 +43,44 @@ def _candidates(image, rmin, rmax, sensitivity):
 CIRCLE_LOSS_SCALE = 0.5
 
 
-def _fit_circle(points, x0, *, iterations=50, tol=1e-7):
+def _solve_symmetric_3x3(a, b, c, d, e, f, rhs):
+    """Solution of [[a, b, c], [b, d, e], [c, e, f]] x = rhs by cofactors (None if singular):
+    a general solver's call overhead was a sixth of the detection's time."""
+    cof = np.array([[d * f - e * e, c * e - b * f, b * e - c * d],
+                    [c * e - b * f, a * f - c * c, b * c - a * e],
+                    [b * e - c * d, b * c - a * e, a * d - b * b]])
+    det = a * cof[0, 0] + b * cof[0, 1] + c * cof[0, 2]
+    if not abs(det) > 1e-12 * max(abs(a * d * f), 1e-300):
+        return None
+    return cof @ rhs / det
+
+
+def _fit_circle(points, x0, *, iterations=50, tol=1e-4):
     """Geometric circle fit with a soft-L1 loss, by iteratively reweighted Gauss-Newton.
 
     Minimises sum rho((d_i - r)^2 / s^2) with rho(z) = 2 (sqrt(1 + z) - 1), whose IRLS
     weights are 1 / sqrt(1 + z): the loss ``least_squares(loss="soft_l1")`` uses, in a
-    few vectorised 3 x 3 solves instead of a general optimiser (detection called it
-    hundreds of times a frame).
+    few vectorised 3 x 3 solves instead of a general optimiser (detection calls it
+    hundreds of times a frame). Stops when no parameter moves by more than ``tol`` px.
     """
     p = np.asarray(x0, dtype=np.float64).copy()
+    px, py = points[:, 0], points[:, 1]
     for _ in range(iterations):
-        dx, dy = points[:, 0] - p[0], points[:, 1] - p[1]
+        dx, dy = px - p[0], py - p[1]
         dist = np.maximum(np.hypot(dx, dy), 1e-12)
         res = dist - p[2]
         weight = 1.0 / np.sqrt(1.0 + (res / CIRCLE_LOSS_SCALE) ** 2)
-        jac = np.column_stack([-dx / dist, -dy / dist, -np.ones_like(dist)])
-        normal = (jac * weight[:, None]).T @ jac
-        try:
-            step = np.linalg.solve(normal, -(jac * weight[:, None]).T @ res)
-        except np.linalg.LinAlgError:
+        # Jacobian rows (-cos, -sin, -1); the weighted normal equations by hand
+        cos, sin = dx / dist, dy / dist
+        wc, ws = weight * cos, weight * sin
+        step = _solve_symmetric_3x3(wc @ cos, wc @ sin, wc.sum(), ws @ sin, ws.sum(), weight.sum(),
+                                    np.array([wc @ res, ws @ res, weight @ res]))
+        if step is None:
             break
         p += step
         if np.max(np.abs(step)) < tol:
             break
-    return p, np.hypot(points[:, 0] - p[0], points[:, 1] - p[1]) - p[2]
+    return p, np.hypot(px - p[0], py - p[1]) - p[2]
 
 
 def _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support):
@@ -105,10 +122,24 @@ def _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support):
     return good[0] if good else max(fits, key=lambda f: f[3])
 
 
+#: Each ray takes its strongest edge (of the polarity found) within this distance of the
+#: edge radius of the ray median, max(px, fraction x radius). A real disk's outline is not a
+#: circle concentric with the guess: an oblique view shows the disk's side wall as a bright
+#: band, thick on one side and gone on the other, so the outer edge wanders by ~10 px about
+#: the median at r ~ 125 px (PeGS2 large frame). Rays that catch something else are
+#: rejected by the trimmed robust fit.
+EDGE_WINDOW_PX = 3.0
+EDGE_WINDOW_FRACTION = 0.12
+#: An edge point supports a circle within max(px, fraction x radius): sub-pixel for the
+#: small disks of the synthetic frames, ~2 px for r ~ 125 px disks seen through a lens.
+INLIER_PX = 1.0
+INLIER_FRACTION = 0.015
+
+
 def _fit_edge(grad, radii, median_grad, k_edge, valid_ray, cos, sin, cx, cy, n_rays, step):
     polarity = np.sign(median_grad[k_edge])
     r_edge = radii[k_edge]
-    window = np.abs(radii - r_edge) <= 3.0
+    window = np.abs(radii - r_edge) <= max(EDGE_WINDOW_PX, EDGE_WINDOW_FRACTION * r_edge)
     idx = np.flatnonzero(window)
     signed = polarity * grad[:, idx]
     best = np.argmax(signed, axis=1)
@@ -132,7 +163,7 @@ def _fit_edge(grad, radii, median_grad, k_edge, valid_ray, cos, sin, cx, cy, n_r
             return None
         params, _ = _fit_circle(points[keep], params)
         res = np.hypot(points[:, 0] - params[0], points[:, 1] - params[1]) - params[2]
-    inliers = np.abs(res) < 1.0
+    inliers = np.abs(res) < max(INLIER_PX, INLIER_FRACTION * params[2])
     support = inliers.sum() / valid_ray.sum()
     rms = float(np.sqrt(np.mean(res[inliers] ** 2))) if inliers.any() else np.inf
     return params[0], params[1], params[2], support, rms
@@ -158,7 +189,7 @@ def _refine_twice(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_suppor
     return refined if again is None else again
 
 
-def detect_disks(image, radius_range, *, min_support=0.4, sensitivity=22, n_rays=180):
+def detect_disks(image, radius_range, *, min_support=0.35, sensitivity=22, n_rays=180):
     """Find disks in a one-channel frame.
 
     Parameters
@@ -168,8 +199,10 @@ def detect_disks(image, radius_range, *, min_support=0.4, sensitivity=22, n_rays
     radius_range : (float, float)
         Smallest and largest disk radius to look for, px.
     min_support : float
-        Fraction of rays whose edge point lies within 1 px of the fitted circle
-        for a disk to be accepted.
+        Fraction of rays whose edge point lies on the fitted circle (within
+        ``max(INLIER_PX, INLIER_FRACTION * r)``) for a disk to be accepted. In a
+        dense packing the rays towards ~6 touching neighbours find no edge, so a
+        well-found real disk can have as little as 0.4.
     sensitivity : int
         Accumulator threshold of the Hough candidate stage (lower finds more candidates).
     n_rays : int

@@ -63,3 +63,14 @@ def test_bad_radius_range_and_colour_image():
         detect_disks(np.zeros((50, 50)), (40, 60))
     with pytest.raises(InputError, match="channel"):
         detect_disks(np.zeros((50, 50, 3)), (5, 10))
+
+
+def test_symmetric_3x3_solve_matches_numpy_and_reports_singular():
+    from photolattice.analysis.disks import _solve_symmetric_3x3
+    rng = np.random.default_rng(0)
+    m = rng.normal(size=(3, 3))
+    sym = m @ m.T + np.eye(3)
+    rhs = rng.normal(size=3)
+    x = _solve_symmetric_3x3(sym[0, 0], sym[0, 1], sym[0, 2], sym[1, 1], sym[1, 2], sym[2, 2], rhs)
+    np.testing.assert_allclose(sym @ x, rhs, rtol=1e-12, atol=1e-12)
+    assert _solve_symmetric_3x3(1.0, 1.0, 1.0, 1.0, 1.0, 1.0, rhs) is None

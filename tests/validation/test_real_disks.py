@@ -61,17 +61,14 @@ def at_least_as_good(gray, ours, ours_r, theirs, theirs_r):
     return mine >= other - 2 * np.hypot(mine_se, other_se), (round(mine, 1), round(other, 1))
 
 
-@pytest.mark.parametrize("k", [
-    pytest.param(1, marks=pytest.mark.xfail(strict=True, reason=(
-        "short: one top-wall disk (2.8 px from the reference) has edge contrast 29.0 +- 0.5 "
-        "against the reference circle's 30.3 +- 0.3 in the red channel"))),
-    2, 3, 4])
+@pytest.mark.parametrize("k", [1, 2, 3, 4])
 def test_pegs2_where_we_differ_from_the_reference_we_fit_the_image_as_well(real_data, k):
     """The reference is another tool's detection, ~1 px median and up to ~4 px from an edge
     fit (../shared/data/README.md): no 2 px truth. Where our centre is 2 px or more from it,
     the red channel decides: our circle's edge contrast must be at least the reference's
-    (within two standard errors). Measured 2026-12-13: 2 / 3 / 1 / 3 such disks on the four
-    frames; ours has the higher contrast on all but one (frame 1, at the top wall)."""
+    (within two standard errors). Measured 2026-12-13 (session 5): 1 / 3 / 1 / 2 such disks on
+    the four frames, 2.1-3.7 px off; ours has the higher contrast on every one (30.9 against
+    29.2 at the frame-1 top-wall disk the reference used to win)."""
     found, dist = pegs2(real_data, k)
     frame = plio.read_image(real_data / "pegs2" / f"Step09-000{k}.jpg")
     reference = np.loadtxt(real_data / "pegs2" / f"Step09-000{k}_centers.txt", delimiter=",")
@@ -123,34 +120,64 @@ def test_pepe_border_cut_circles_fit_the_image_as_well_as_the_reference(real_dat
         assert ok, (xy, values)
 
 
+#: Two of the 188 reference circles overlap their neighbours by up to 169 and 191 px (r 117 and
+#: 148 px, near the obstacle): detections of nothing. Judged by overlap, not by hand.
+REFERENCE_OVERLAP_LIMIT = 0.5
+
+
+def genuine_circles(reference):
+    """Mask of the reference circles left when those overlapping others by more than
+    REFERENCE_OVERLAP_LIMIT of their radius are dropped, worst (largest total overlap) first,
+    so that a real disk overlapped by a spurious circle is kept."""
+    gap = np.hypot(*(reference[:, None, :2] - reference[None, :, :2]).transpose(2, 0, 1))
+    excess = reference[:, None, 2] + reference[None, :, 2] - gap - REFERENCE_OVERLAP_LIMIT * reference[:, None, 2]
+    np.fill_diagonal(excess, 0.0)
+    excess = np.maximum(excess, 0.0)
+    keep = np.ones(len(reference), dtype=bool)
+    while True:
+        total = (excess * keep[None, :]).sum(axis=1) * keep
+        if total.max() <= 0:
+            return keep
+        keep[np.argmax(total)] = False
+
+
 @pytest.fixture(scope="module")
 def large_frame():
-    # Module scope (the detection takes ~15 s), so the function-scoped real_data cannot be used.
+    # Module scope (the detection takes ~11 s), so the function-scoped real_data cannot be used.
     if not SHARED_REAL.is_dir():
         pytest.skip(f"no real frames at {SHARED_REAL} (a fresh clone without ../shared)")
     frame = plio.read_image(SHARED_REAL / "pegs2" / "large_188disks.jpg")
     reference = np.loadtxt(SHARED_REAL / "pegs2" / "large_188disks_centers.txt", delimiter=",")
+    reference[:, :2] -= 1.0
+    genuine = genuine_circles(reference)
     found = detect_disks(frame[..., 0], (105, 160))   # r 117-148 px by the reference
     xy = np.column_stack([found["x_px"], found["y_px"]])
-    dist, _ = cKDTree(xy).query(reference[:, :2] - 1.0)
-    return found, reference, dist
+    dist, idx = cKDTree(xy).query(reference[:, :2])
+    return frame[..., 0], found, reference[genuine], dist[genuine], idx[genuine]
 
 
 def test_large_frame_detection_floor(large_frame):
-    """The 5616 x 3744 PeGS2 frame (188 disks, r ~ 117-148 px). Measured 2026-12-13: 161 disks
-    found, 121 of the 188 reference disks within 5 px of one of ours, median 3.3 px; 3 of ours
-    more than 10 px from any reference disk. This floor guards that level; the target is the
-    strict xfail below."""
-    found, reference, dist = large_frame
-    assert len(found["disk"]) >= 150
-    assert np.sum(dist < 5) >= 110
+    """The 5616 x 3744 PeGS2 frame: 186 genuine reference disks, r ~ 117-148 px, seen obliquely,
+    so each disk's side wall shows as a bright band on one side. Measured 2026-12-13 (session 5):
+    185 disks found, 158 of the 186 within 5 px of one of ours (median 2.2 px), 185 within 30 px.
+    This floor guards that level; the target is the strict xfail below."""
+    _, found, _, dist, _ = large_frame
+    assert len(found["disk"]) >= 183
+    assert np.sum(dist < 5) >= 150
+    assert np.sum(dist < 30) >= 183
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "short: 121 of 188 reference disks within 5 px (2026-12-13). Lit from one side, each disk's "
-    "bright rim band is thick on one side and vanishes on the other; where neighbours touch, "
-    "only the band's inner edge shows, and the fit locks onto a circle ~6 px smaller and "
-    "~7 px off centre"))
-def test_large_frame_every_reference_disk_within_5_px(large_frame):
-    _, _, dist = large_frame
-    assert np.all(dist < 5)
+    "short (2026-12-13, session 5): of the 186 genuine reference disks, 1 is not found (our best "
+    "refinement has edge support 0.34 against the 0.35 needed) and 4 are 5-16 px off where the "
+    "reference circle has the clearly higher edge contrast (ours -2.1, 2.8, -0.5, 2.2 against "
+    "21.8, 17.8, 15.5, 8.7): the fit took the face circle inside the side-wall band"))
+def test_large_frame_every_reference_disk_found_and_as_good_as_the_reference(large_frame):
+    """Where ours is 5 px or more from the reference, the image decides as on the PeGS2 frames:
+    our circle's edge contrast must be at least the reference's (within two standard errors)."""
+    red, found, reference, dist, idx = large_frame
+    assert np.all(dist < 30)
+    xy = np.column_stack([found["x_px"], found["y_px"]])
+    for j in np.flatnonzero(dist >= 5):
+        ok, values = at_least_as_good(red, xy[idx[j]], found["r_px"][idx[j]], reference[j, :2], reference[j, 2])
+        assert ok, (reference[j], dist[j], values)
