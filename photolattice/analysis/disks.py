@@ -26,15 +26,17 @@ log = logging.getLogger(__name__)
 DISK_TABLE_COLUMNS = ("disk", "x_px", "y_px", "r_px", "edge_support", "edge_residual_px")
 
 
+#: Canny threshold of the Hough stage (8-bit, after a percentile stretch): 60 gave no
+#: candidate for three unloaded, dim disks of the large PeGS2 frame.
 HOUGH_EDGE_THRESHOLD = 40
 
 
-def _candidates(image, rmin, rmax, sensitivity):
+def _candidates(image, rmin, rmax, sensitivity, edge_threshold):
     lo, hi = np.percentile(image, [0.5, 99.5])
     scaled = np.clip((image - lo) / max(hi - lo, 1e-12), 0, 1)
     img8 = np.rint(scaled * 255).astype(np.uint8)
     img8 = cv2.GaussianBlur(img8, (0, 0), max(1.0, rmin / 35.0))
-    found = cv2.HoughCircles(img8, cv2.HOUGH_GRADIENT, dp=1, minDist=0.7 * rmin, param1=HOUGH_EDGE_THRESHOLD,
+    found = cv2.HoughCircles(img8, cv2.HOUGH_GRADIENT, dp=1, minDist=0.7 * rmin, param1=edge_threshold,
                              param2=sensitivity, minRadius=int(np.floor(rmin)), maxRadius=int(np.ceil(rmax)))
     return np.zeros((0, 3)) if found is None else found[0].astype(np.float64)
 
@@ -83,6 +85,11 @@ def _fit_circle(points, x0, *, iterations=50, tol=1e-4):
     return p, np.hypot(px - p[0], py - p[1]) - p[2]
 
 
+#: An outer edge is preferred to a better-supported inner one unless the inner one's support
+#: exceeds it by more than this.
+SUPPORT_MARGIN = 0.25
+
+
 def _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support):
     """Refined (cx, cy, r, support, rms) of one candidate, or None."""
     height, width = smooth.shape
@@ -113,33 +120,51 @@ def _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support):
     # in a light-field frame with dark rims (its inner edge and the fringes lie
     # further in), the bright-to-dark step of a disk channel. A neighbour's edge
     # inside the search window is told apart by its poor support on this circle.
-    fits = [f for f in (_fit_edge(grad, radii, median_grad, k, valid_ray, cos, sin, cx, cy, n_rays, step)
-                        for k in peaks[::-1][:4]) if f is not None]
+    fits = []
+    for k in peaks[::-1][:4]:
+        fit = _fit_edge(grad, radii, median_grad, k, valid_ray, cos, sin, cx, cy, n_rays, step, EDGE_WINDOW_PX)
+        if fit is None or fit[3] < WIDE_WINDOW_BELOW_SUPPORT:
+            wide = _fit_edge(grad, radii, median_grad, k, valid_ray, cos, sin, cx, cy, n_rays, step,
+                             EDGE_WINDOW_FRACTION * radii[k])
+            if wide is not None and (fit is None or wide[3] >= min(fit[3], min_support)):
+                fit = wide
+        if fit is None:
+            continue
+        if not fits and fit[3] >= max(min_support, 1.0 - SUPPORT_MARGIN):
+            # The outermost fit, and no inner one could beat it by SUPPORT_MARGIN (support <= 1):
+            # the choice below would take it, so the inner fits need not be made.
+            return fit
+        fits.append(fit)
     if not fits:
         return None
     best_support = max(f[3] for f in fits)
-    good = [f for f in fits if f[3] >= max(min_support, best_support - 0.25)]
+    good = [f for f in fits if f[3] >= max(min_support, best_support - SUPPORT_MARGIN)]
     return good[0] if good else max(fits, key=lambda f: f[3])
 
 
-#: Each ray takes its strongest edge (of the polarity found) within this distance of the
-#: edge radius of the ray median, max(px, fraction x radius). A real disk's outline is not a
-#: circle concentric with the guess: an oblique view shows the disk's side wall as a bright
-#: band, thick on one side and gone on the other, so the outer edge wanders by ~10 px about
-#: the median at r ~ 125 px (PeGS2 large frame). Rays that catch something else are
-#: rejected by the trimmed robust fit.
+#: Each ray takes its strongest edge (of the polarity found) within EDGE_WINDOW_PX of the
+#: edge radius of the ray median. Where that leaves the circle supported by fewer than
+#: WIDE_WINDOW_BELOW_SUPPORT of the rays, the window widens to EDGE_WINDOW_FRACTION x radius,
+#: and the wide circle is kept if it is acceptable (min_support) or no worse supported: a real
+#: disk seen obliquely shows its side wall as a bright band, thick on one side and gone on the
+#: other, so its outer edge wanders by ~10 px about the median at r ~ 125 px (PeGS2 large
+#: frame). Not always wide: on small sharp disks the wide window lets rays reach a touching
+#: neighbour's rim, which biased the radius outwards (0.150 -> 0.167 px on the synthetic
+#: frames, enough to close a 0.8 px gap). Rays that catch something else are rejected by
+#: the trimmed robust fit.
 EDGE_WINDOW_PX = 3.0
 EDGE_WINDOW_FRACTION = 0.12
+WIDE_WINDOW_BELOW_SUPPORT = 0.75
 #: An edge point supports a circle within max(px, fraction x radius): sub-pixel for the
 #: small disks of the synthetic frames, ~2 px for r ~ 125 px disks seen through a lens.
 INLIER_PX = 1.0
 INLIER_FRACTION = 0.015
 
 
-def _fit_edge(grad, radii, median_grad, k_edge, valid_ray, cos, sin, cx, cy, n_rays, step):
+def _fit_edge(grad, radii, median_grad, k_edge, valid_ray, cos, sin, cx, cy, n_rays, step, half_window):
     polarity = np.sign(median_grad[k_edge])
     r_edge = radii[k_edge]
-    window = np.abs(radii - r_edge) <= max(EDGE_WINDOW_PX, EDGE_WINDOW_FRACTION * r_edge)
+    window = np.abs(radii - r_edge) <= max(EDGE_WINDOW_PX, half_window)
     idx = np.flatnonzero(window)
     signed = polarity * grad[:, idx]
     best = np.argmax(signed, axis=1)
@@ -157,10 +182,14 @@ def _fit_edge(grad, radii, median_grad, k_edge, valid_ray, cos, sin, cx, cy, n_r
         return None
     points = np.column_stack([cx + r_ray[ok] * cos[ok, 0], cy + r_ray[ok] * sin[ok, 0]])
     params, res = _fit_circle(points, np.array([cx, cy, r_edge]))
+    kept = None
     for _ in range(3):
         keep = np.abs(res) < max(1.0, 2.5 * np.median(np.abs(res)))
         if keep.sum() < 0.25 * n_rays:
             return None
+        if kept is not None and np.array_equal(keep, kept):
+            break       # the same points again: the same circle
+        kept = keep
         params, _ = _fit_circle(points[keep], params)
         res = np.hypot(points[:, 0] - params[0], points[:, 1] - params[1]) - params[2]
     inliers = np.abs(res) < max(INLIER_PX, INLIER_FRACTION * params[2])
@@ -169,8 +198,9 @@ def _fit_edge(grad, radii, median_grad, k_edge, valid_ray, cos, sin, cx, cy, n_r
     return params[0], params[1], params[2], support, rms
 
 
-#: A failed candidate is retried only if it is at least this many radii from every accepted disk
-#: (an interstice between touching disks is 1.15 radii from their centres; a missed disk, 2).
+#: A candidate is refined, and a failed one retried, only if it is at least this many radii
+#: from every accepted disk (an interstice between touching disks is 1.15 radii from their
+#: centres; a missed disk, 2).
 RETRY_CLEARANCE = 1.5
 #: Seeds (in units of the candidate's radius) for a candidate whose refinement failed.
 SEED_OFFSETS = [(dx, dy) for dy in (0.0, -0.2, 0.2) for dx in (0.0, -0.2, 0.2) if dx or dy]
@@ -232,10 +262,22 @@ def detect_disks(image, radius_range, *, min_support=0.35, sensitivity=22, n_ray
     # the ray-median gradient of pure noise stays below this (per px)
     grad_scale = 5.0 * noise / (sigma**1.5 * np.sqrt(n_rays))
     rows = []
+
+    def clear_of_rows(cx, cy, r0):
+        return all(np.hypot(cx - row[0], cy - row[1]) >= RETRY_CLEARANCE * max(r0, row[2]) for row in rows)
+
+    def accept(refined):
+        return refined is not None and refined[3] >= min_support and 0.95 * rmin <= refined[2] <= 1.05 * rmax
+
     failed = []
-    for cx, cy, r0 in _candidates(image, rmin, rmax, sensitivity):
+    # Hough candidates come strongest first. One that lies on a disk already accepted is
+    # that disk again (or a fringe inside it) and is not refined: a low edge threshold finds
+    # dim disks and also many such candidates (105 for the 29 disks of PeGS2 Step09).
+    for cx, cy, r0 in _candidates(image, rmin, rmax, sensitivity, HOUGH_EDGE_THRESHOLD):
+        if not clear_of_rows(cx, cy, r0):
+            continue
         refined = _refine_twice(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support)
-        if refined is not None and refined[3] >= min_support and 0.95 * rmin <= refined[2] <= 1.05 * rmax:
+        if accept(refined):
             rows.append(refined)
         else:
             failed.append((cx, cy, r0))
@@ -243,12 +285,12 @@ def detect_disks(image, radius_range, *, min_support=0.35, sensitivity=22, n_ray
     # rays onto a fringe inside the disk. Candidates that failed where no accepted disk is
     # (not in the gaps between found disks) are tried again from seeds around them.
     for cx, cy, r0 in failed:
-        if any(np.hypot(cx - row[0], cy - row[1]) < RETRY_CLEARANCE * max(r0, row[2]) for row in rows):
+        if not clear_of_rows(cx, cy, r0):
             continue
         for dx, dy in SEED_OFFSETS:
             retry = _refine_twice(smooth, grad_scale, cx + dx * r0, cy + dy * r0, r0, rmin, rmax, n_rays,
                                   min_support)
-            if retry is not None and retry[3] >= min_support and 0.95 * rmin <= retry[2] <= 1.05 * rmax:
+            if accept(retry):
                 rows.append(retry)
                 break
     rows.sort(key=lambda row: -row[3])

@@ -20,7 +20,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from .._shared.validation import choice, positive_number
-from ..elastic import disk_stress, equilibrium_matrix, principal_stress_difference, project_to_equilibrium
+from ..elastic import disk_stress, equilibrium_matrix, project_to_equilibrium
 
 
 
@@ -32,6 +32,10 @@ SEARCH_STARTS = 3
 #: The search scores its trials on every this-many-th pixel of the fit, in chunks of trials.
 SEARCH_PIXEL_STEP = 3
 SEARCH_CHUNK = 250
+#: Tolerances of the local fits (least_squares ftol, xtol, gtol): a relative change of 1e-5
+#: in the forces is far below their errors (~0.3 %); 1e-8 took ~20 % longer for the same forces.
+LOCAL_TOL = 1e-5
+
 
 
 def _offset_and_scale(shape, values_centred, values_mean):
@@ -130,16 +134,20 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
                                    contact_points=points_m, forces=basis[:, j].reshape(-1, 2), rtol=1e-6)
                        for j in range(basis.shape[1])])          # (m, 3, n)
     to_order = t / fsig
+    # The isochromatic order sees sxx - syy and 2 sxy only (principal_stress_difference), so
+    # each trial needs two weighted sums of the basis fields, not three.
+    diff_fields = fields[:, 0] - fields[:, 1]                    # (m, n)
+    shear_fields = 2.0 * fields[:, 2]
 
     def orders(p):
-        sxx, syy, sxy = np.tensordot(p, fields, axes=1)
-        return sxx, syy, sxy, principal_stress_difference(sxx, syy, sxy) * to_order
+        difference, shear2 = p @ diff_fields, p @ shear_fields
+        return difference, shear2, to_order * np.sqrt(difference * difference + shear2 * shear2)
 
     def shape_of(order):
         return np.cos(np.pi * order) ** 2 if field == "light" else np.sin(np.pi * order) ** 2
 
     def model_shape(p):
-        return shape_of(orders(p)[3])
+        return shape_of(orders(p)[2])
 
     values_mean = float(np.mean(values))
     values_centred = values - values_mean
@@ -148,20 +156,20 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         offset, amplitude = _offset_and_scale(shape, values_centred, values_mean)
         return float(offset), float(amplitude)
 
-    def residual(p):
-        shape = model_shape(p)
+    def misfit(shape):
         offset, amplitude = solve_linear(shape)
         return offset + amplitude * shape - values
 
+    def residual(p):
+        return misfit(model_shape(p))
+
     def jacobian(p):
         # d/dp of b * shape(N(p)), with a and b held (Kaufman's simplification of variable
-        # projection): dN/dp_j = (t/f) (D dD_j + 4 sxy dsxy_j) / S, D = sxx - syy.
-        sxx, syy, sxy, order = orders(p)
+        # projection): dN/dp_j = (t/f) (D dD_j + T dT_j) / S, D = sxx - syy, T = 2 sxy.
+        difference, shear2, order = orders(p)
         _, amplitude = solve_linear(shape_of(order))
-        difference = sxx - syy
-        magnitude = np.maximum(np.sqrt(difference**2 + 4 * sxy**2), 1e-300)
-        d_diff = fields[:, 0] - fields[:, 1]
-        d_order = to_order * (difference * d_diff + 4 * sxy * fields[:, 2]) / magnitude   # (m, n)
+        magnitude = np.maximum(order / to_order, 1e-300)
+        d_order = to_order * (difference * diff_fields + shear2 * shear_fields) / magnitude   # (m, n)
         d_shape = -np.pi * np.sin(2 * np.pi * order) if field == "light" else np.pi * np.sin(2 * np.pi * order)
         return (amplitude * d_shape * d_order).T
 
@@ -185,8 +193,10 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     p0 = basis.T @ start.reshape(-1)
     # The fringe count is what a local fit cannot change: scan the overall magnitude of the
     # starting pattern first (cheap, one image per trial) and refine from the best scales.
+    # The order is linear in an overall scale of the forces: one order image serves every trial.
     trials = np.geomspace(0.25, 6.0, 29)
-    costs = [float(np.sum(residual(f * p0) ** 2)) for f in trials]
+    order0 = orders(p0)[2]
+    costs = [float(np.sum(misfit(shape_of(factor * order0)) ** 2)) for factor in trials]
     best_scale = float(trials[int(np.argmin(costs))])
     starts = [factor * p0 for factor in best_scale * np.asarray(restarts)]
     if search > 0:
@@ -203,15 +213,16 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         costs = np.empty(search)
         for chunk in range(0, search, SEARCH_CHUNK):
             trial = candidates[chunk:chunk + SEARCH_CHUNK]
-            sxx, syy, sxy = np.moveaxis(np.tensordot(trial, fields[:, :, sub], axes=(1, 0)), 1, 0)
-            shape = shape_of(principal_stress_difference(sxx, syy, sxy) * to_order)
+            difference, shear2 = trial @ diff_fields[:, sub], trial @ shear_fields[:, sub]
+            shape = shape_of(to_order * np.sqrt(difference * difference + shear2 * shear2))
             offset, amplitude = _offset_and_scale(shape, sub_centred, sub_mean)
-            misfit = offset[:, None] + amplitude[:, None] * shape - values[sub]
-            costs[chunk:chunk + SEARCH_CHUNK] = np.einsum("ij,ij->i", misfit, misfit)
+            trial_misfit = offset[:, None] + amplitude[:, None] * shape - values[sub]
+            costs[chunk:chunk + SEARCH_CHUNK] = np.einsum("ij,ij->i", trial_misfit, trial_misfit)
         starts = [candidates[j] for j in np.argsort(costs)[:SEARCH_STARTS]] + starts
     best = None
     for p_start in starts:
-        result = least_squares(residual, p_start, jac=jacobian, method="trf", x_scale="jac", max_nfev=200)
+        result = least_squares(residual, p_start, jac=jacobian, method="trf", x_scale="jac", max_nfev=200,
+                               ftol=LOCAL_TOL, xtol=LOCAL_TOL, gtol=LOCAL_TOL)
         if best is None or result.cost < best.cost:
             best = result
         if accept_residual is not None:

@@ -35,6 +35,9 @@ from .fringes import count_fringe_order
 WINDOW = (0.07, 0.14)
 N_DIAMETERS = 28
 N_AROUND = 40
+#: The direction scan scores every this-many-th circle size (the chosen direction then uses
+#: all): the same directions and forces to 0.01 deg on the ROI benchmark, half the samples.
+SCAN_DIAMETER_STEP = 2
 #: Arc next to the contact point left out of each circle (radians either side).
 EXCLUDED_ARC = np.deg2rad(55.0)
 
@@ -108,12 +111,12 @@ def fit_contact_fringes(image, contact_px, inward, diameters, *, field="light", 
     inward = inward / np.hypot(*inward)
     diameters = np.asarray(diameters, dtype=np.float64)
 
-    def spread(angle):
+    def spread(angle, sizes=diameters):
         """Symmetry score, circle samples and direction for trial angle(s) from ``inward``;
         an array of angles is sampled and scored in one pass."""
         c, s = np.cos(angle), np.sin(angle)
         ux, uy = c * inward[0] - s * inward[1], s * inward[0] + c * inward[1]
-        samples = _circle_samples(image, px, py, ux, uy, diameters)
+        samples = _circle_samples(image, px, py, ux, uy, sizes)
         total = samples.reshape(samples.shape[:-2] + (-1,)).var(axis=-1) + 1e-18
         # A point force's isochromatics are symmetric about its line of action: compare each
         # circle's two halves (phi and -phi), and ask each circle to be near-constant.
@@ -122,7 +125,7 @@ def fit_contact_fringes(image, contact_px, inward, diameters, *, field="light", 
         return mirror + 0.25 * within, samples, (ux, uy)
 
     angles = np.deg2rad(np.arange(-max_angle_deg, max_angle_deg + 1e-9, 2.0))
-    scores = spread(angles)[0]
+    scores = spread(angles, diameters[::SCAN_DIAMETER_STEP])[0]
     k = int(np.argmin(scores))
     best = angles[k]
     if 0 < k < len(angles) - 1:

@@ -6,6 +6,9 @@ measured mean offset of our fit from the raw reference is (-1.2..-1.5,
 -0.7..-1.0) px on all four frames, i.e. the 1-px origin shift plus noise).
 """
 
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.spatial import cKDTree
@@ -14,6 +17,9 @@ from photolattice import io as plio
 from photolattice.analysis import detect_disks
 
 from .conftest import SHARED_REAL
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+from real_detect import at_least_as_good, genuine_circles  # noqa: E402  (the benchmark's judge, so both count alike)
 
 
 def pegs2(real_data, k):
@@ -30,35 +36,6 @@ def test_pegs2_every_disk_found_once_within_5_px(real_data, k):
     assert len(found["disk"]) == 29
     assert np.all(dist < 5)
     assert np.median(dist) < 1.5
-
-
-def edge_contrast(gray, x, y, r0, half_range=4.0):
-    """Best (over radii within ``half_range`` of r0) mean inside minus outside a 3 px band on
-    each side of the circle at (x, y), and the standard error of that difference from the
-    pixels' scatter: how well a circle sits on an edge of the image, with no reference."""
-    gray = np.asarray(gray, dtype=float)
-    if gray.ndim == 3:
-        gray = gray.mean(axis=2)
-    reach = int(r0 + half_range + 6)
-    y0, x0 = max(int(y) - reach, 0), max(int(x) - reach, 0)
-    window = gray[y0:int(y) + reach, x0:int(x) + reach]
-    yy, xx = np.mgrid[y0:y0 + window.shape[0], x0:x0 + window.shape[1]]
-    d = np.hypot(xx - x, yy - y)
-    best = (-np.inf, 0.0)
-    for r in np.arange(r0 - half_range, r0 + half_range + 1e-9, 0.25):
-        inner, outer = window[(d > r - 4) & (d < r - 1)], window[(d > r + 1) & (d < r + 4)]
-        value = inner.mean() - outer.mean()
-        if value > best[0]:
-            best = (value, np.sqrt(inner.var() / inner.size + outer.var() / outer.size))
-    return best
-
-
-def at_least_as_good(gray, ours, ours_r, theirs, theirs_r):
-    """Our circle's edge contrast is not below the reference's by more than twice the
-    standard error of the difference."""
-    mine, mine_se = edge_contrast(gray, *ours, ours_r)
-    other, other_se = edge_contrast(gray, *theirs, theirs_r)
-    return mine >= other - 2 * np.hypot(mine_se, other_se), (round(mine, 1), round(other, 1))
 
 
 @pytest.mark.parametrize("k", [1, 2, 3, 4])
@@ -120,30 +97,9 @@ def test_pepe_border_cut_circles_fit_the_image_as_well_as_the_reference(real_dat
         assert ok, (xy, values)
 
 
-#: Two of the 188 reference circles overlap their neighbours by up to 169 and 191 px (r 117 and
-#: 148 px, near the obstacle): detections of nothing. Judged by overlap, not by hand.
-REFERENCE_OVERLAP_LIMIT = 0.5
-
-
-def genuine_circles(reference):
-    """Mask of the reference circles left when those overlapping others by more than
-    REFERENCE_OVERLAP_LIMIT of their radius are dropped, worst (largest total overlap) first,
-    so that a real disk overlapped by a spurious circle is kept."""
-    gap = np.hypot(*(reference[:, None, :2] - reference[None, :, :2]).transpose(2, 0, 1))
-    excess = reference[:, None, 2] + reference[None, :, 2] - gap - REFERENCE_OVERLAP_LIMIT * reference[:, None, 2]
-    np.fill_diagonal(excess, 0.0)
-    excess = np.maximum(excess, 0.0)
-    keep = np.ones(len(reference), dtype=bool)
-    while True:
-        total = (excess * keep[None, :]).sum(axis=1) * keep
-        if total.max() <= 0:
-            return keep
-        keep[np.argmax(total)] = False
-
-
 @pytest.fixture(scope="module")
 def large_frame():
-    # Module scope (the detection takes ~11 s), so the function-scoped real_data cannot be used.
+    # Module scope (the detection takes ~9 s), so the function-scoped real_data cannot be used.
     if not SHARED_REAL.is_dir():
         pytest.skip(f"no real frames at {SHARED_REAL} (a fresh clone without ../shared)")
     frame = plio.read_image(SHARED_REAL / "pegs2" / "large_188disks.jpg")
@@ -159,19 +115,18 @@ def large_frame():
 def test_large_frame_detection_floor(large_frame):
     """The 5616 x 3744 PeGS2 frame: 186 genuine reference disks, r ~ 117-148 px, seen obliquely,
     so each disk's side wall shows as a bright band on one side. Measured 2026-12-13 (session 5):
-    185 disks found, 158 of the 186 within 5 px of one of ours (median 2.2 px), 185 within 30 px.
+    186 disks found, 159 of the 186 within 5 px of one of ours (median 2.1 px), all within 30 px.
     This floor guards that level; the target is the strict xfail below."""
     _, found, _, dist, _ = large_frame
-    assert len(found["disk"]) >= 183
-    assert np.sum(dist < 5) >= 150
-    assert np.sum(dist < 30) >= 183
+    assert len(found["disk"]) >= 184
+    assert np.sum(dist < 5) >= 155
+    assert np.sum(dist < 30) >= 184
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "short (2026-12-13, session 5): of the 186 genuine reference disks, 1 is not found (our best "
-    "refinement has edge support 0.34 against the 0.35 needed) and 4 are 5-16 px off where the "
-    "reference circle has the clearly higher edge contrast (ours -2.1, 2.8, -0.5, 2.2 against "
-    "21.8, 17.8, 15.5, 8.7): the fit took the face circle inside the side-wall band"))
+    "short (2026-12-13, session 5): all 186 genuine reference disks are found, but 6 are "
+    "5.8-14.9 px off where the reference circle has the clearly higher edge contrast (ours "
+    "-7.9..16.7 against 13.8..22.4): the fit took the face circle inside the side-wall band"))
 def test_large_frame_every_reference_disk_found_and_as_good_as_the_reference(large_frame):
     """Where ours is 5 px or more from the reference, the image decides as on the PeGS2 frames:
     our circle's edge contrast must be at least the reference's (within two standard errors)."""
