@@ -29,7 +29,10 @@ from ..elastic import disk_stress, equilibrium_matrix, project_to_equilibrium
 FLAT_MODEL = 1e-3
 #: Local fits started from the best sets of a random search (``search``).
 SEARCH_STARTS = 3
-#: The search scores its trials on every this-many-th pixel of the fit, in chunks of trials.
+#: The search scores its trials on every SEARCH_COARSE_STEP-th pixel of the fit, then the best
+#: SEARCH_KEEP again on every SEARCH_PIXEL_STEP-th, in chunks of trials.
+SEARCH_COARSE_STEP = 12
+SEARCH_KEEP = 50
 SEARCH_PIXEL_STEP = 3
 SEARCH_CHUNK = 250
 #: Tolerances of the local fits (least_squares ftol, xtol, gtol): a relative change of 1e-5
@@ -193,6 +196,21 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     p0 = basis.T @ start.reshape(-1)
     # The fringe count is what a local fit cannot change: scan the overall magnitude of the
     # starting pattern first (cheap, one image per trial) and refine from the best scales.
+    def search_costs(candidates, step):
+        """Sum of squared misfits of many trial coordinate sets at once, on every step-th pixel."""
+        sub = slice(None, None, step)
+        sub_mean = float(np.mean(values[sub]))
+        sub_centred = values[sub] - sub_mean
+        costs = np.empty(len(candidates))
+        for chunk in range(0, len(candidates), SEARCH_CHUNK):
+            trial = candidates[chunk:chunk + SEARCH_CHUNK]
+            difference, shear2 = trial @ diff_fields[:, sub], trial @ shear_fields[:, sub]
+            shape = shape_of(to_order * np.sqrt(difference * difference + shear2 * shear2))
+            offset, amplitude = _offset_and_scale(shape, sub_centred, sub_mean)
+            trial_misfit = offset[:, None] + amplitude[:, None] * shape - values[sub]
+            costs[chunk:chunk + SEARCH_CHUNK] = np.einsum("ij,ij->i", trial_misfit, trial_misfit)
+        return costs
+
     # The order is linear in an overall scale of the forces: one order image serves every trial.
     trials = np.geomspace(0.25, 6.0, 29)
     order0 = orders(p0)[2]
@@ -204,20 +222,14 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         rng = np.random.default_rng(0)
         magnitudes = level * np.exp(rng.uniform(np.log(0.1), np.log(10.0), size=(search, k)))
         # The basis is orthonormal and spans the balanced sets, so B^T f is the coordinates of
-        # f's balanced projection. The trials are scored together, on every SEARCH_PIXEL_STEP-th
-        # pixel (the local fits that follow use them all).
+        # f's balanced projection. The trials are scored together on a sparse subset of the
+        # pixels, the best SEARCH_KEEP of them again on a denser one (the local fits that
+        # follow use every pixel).
         candidates = (magnitudes[:, :, None] * inward[None]).reshape(search, -1) @ basis
-        sub = slice(None, None, SEARCH_PIXEL_STEP)
-        sub_mean = float(np.mean(values[sub]))
-        sub_centred = values[sub] - sub_mean
-        costs = np.empty(search)
-        for chunk in range(0, search, SEARCH_CHUNK):
-            trial = candidates[chunk:chunk + SEARCH_CHUNK]
-            difference, shear2 = trial @ diff_fields[:, sub], trial @ shear_fields[:, sub]
-            shape = shape_of(to_order * np.sqrt(difference * difference + shear2 * shear2))
-            offset, amplitude = _offset_and_scale(shape, sub_centred, sub_mean)
-            trial_misfit = offset[:, None] + amplitude[:, None] * shape - values[sub]
-            costs[chunk:chunk + SEARCH_CHUNK] = np.einsum("ij,ij->i", trial_misfit, trial_misfit)
+        costs = search_costs(candidates, SEARCH_COARSE_STEP)
+        if SEARCH_KEEP < search:
+            kept = np.argsort(costs)[:SEARCH_KEEP]
+            candidates, costs = candidates[kept], search_costs(candidates[kept], SEARCH_PIXEL_STEP)
         starts = [candidates[j] for j in np.argsort(costs)[:SEARCH_STARTS]] + starts
     best = None
     for p_start in starts:
