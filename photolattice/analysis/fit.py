@@ -176,28 +176,9 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         d_shape = -np.pi * np.sin(2 * np.pi * order) if field == "light" else np.pi * np.sin(2 * np.pi * order)
         return (amplitude * d_shape * d_order).T
 
-    start = np.asarray(initial_forces_N, dtype=np.float64).reshape(-1, 2).copy()
-    inward = -offsets / np.hypot(offsets[:, 0], offsets[:, 1])[:, None]
-    if uncertain is not None and np.any(uncertain):
-        # One contact at a time, the others held: the magnitude along the inward normal that
-        # matches the image best, over two and a half decades.
-        level = max(float(np.max(np.hypot(*start.T))), 1e-6)
-        for j in np.flatnonzero(uncertain):
-            best_cost, best_force = np.inf, start[j]
-            for magnitude in np.geomspace(0.02, 8.0, 25) * level:
-                trial = start.copy()
-                trial[j] = magnitude * inward[j]
-                p_trial = basis.T @ project_to_equilibrium(center_m, points_m, trial).reshape(-1)
-                cost = float(np.sum(residual(p_trial) ** 2))
-                if cost < best_cost:
-                    best_cost, best_force = cost, trial[j]
-            start[j] = best_force
-    start = project_to_equilibrium(center_m, points_m, start)
-    p0 = basis.T @ start.reshape(-1)
-    # The fringe count is what a local fit cannot change: scan the overall magnitude of the
-    # starting pattern first (cheap, one image per trial) and refine from the best scales.
     def search_costs(candidates, step):
-        """Sum of squared misfits of many trial coordinate sets at once, on every step-th pixel."""
+        """Sum of squared misfits of many trial coordinate sets at once, on every step-th pixel
+        (the same sums as ``residual`` gives one set at a time)."""
         sub = slice(None, None, step)
         sub_mean = float(np.mean(values[sub]))
         sub_centred = values[sub] - sub_mean
@@ -211,6 +192,24 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
             costs[chunk:chunk + SEARCH_CHUNK] = np.einsum("ij,ij->i", trial_misfit, trial_misfit)
         return costs
 
+    start = np.asarray(initial_forces_N, dtype=np.float64).reshape(-1, 2).copy()
+    inward = -offsets / np.hypot(offsets[:, 0], offsets[:, 1])[:, None]
+    if uncertain is not None and np.any(uncertain):
+        # One contact at a time, the others held: the magnitude along the inward normal that
+        # matches the image best, over two and a half decades.
+        # B^T f is the coordinates of f's balanced projection (B orthonormal), and linear in f:
+        # the 25 trials of a contact are the others' part plus a multiple of its own.
+        level = max(float(np.max(np.hypot(*start.T))), 1e-6)
+        magnitudes = np.geomspace(0.02, 8.0, 25) * level
+        for j in np.flatnonzero(uncertain):
+            others, own = start.copy(), np.zeros_like(start)
+            others[j], own[j] = 0.0, inward[j]
+            trials = (basis.T @ others.reshape(-1))[None, :] + magnitudes[:, None] * (basis.T @ own.reshape(-1))
+            start[j] = magnitudes[int(np.argmin(search_costs(trials, 1)))] * inward[j]
+    start = project_to_equilibrium(center_m, points_m, start)
+    p0 = basis.T @ start.reshape(-1)
+    # The fringe count is what a local fit cannot change: scan the overall magnitude of the
+    # starting pattern first (cheap, one image per trial) and refine from the best scales.
     # The order is linear in an overall scale of the forces: one order image serves every trial.
     trials = np.geomspace(0.25, 6.0, 29)
     order0 = orders(p0)[2]
