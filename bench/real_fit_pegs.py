@@ -30,7 +30,7 @@ DATA = ROOT.parent / "shared" / "data" / "real" / "pegs2"
 PX_PER_M = 74 / 0.0077
 
 
-def fit_frame(frame, *, material="psm1", gap_px=3.0):
+def fit_frame(frame, *, material="psm1", gap_px=None):
     """Disks and contacts of one frame by the full-field fit (walls at the disks' bounding box)."""
     record = load_material(material)
     red, green = frame[..., 0], frame[..., 1]
@@ -78,7 +78,8 @@ def main():
     import argparse
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--gap-px", type=float, default=3.0, help="contact gap tolerance, px")
+    parser.add_argument("--gap-px", type=float, default=None,
+                        help="contact gap tolerance, px (default: the analysis's own, from the rim offset)")
     args = parser.parse_args()
     rows = []
     for k in (1, 2, 3, 4):

@@ -87,8 +87,9 @@ def _concat(tables):
 @click.option("--box", "box_px", type=float, nargs=4, default=None, metavar="LEFT RIGHT TOP BOTTOM",
               help="Wall positions, px: contacts with the walls are measured too.")
 @click.option("--contact-gap", type=float, default=None,
-              help="Rim gap (px) still counted as touching; default max(0.5, 0.002 (r1 + r2)). Raise it "
-                   "for real frames, where radii scatter by about a pixel.")
+              help="Rim gap (px) still counted as touching; default max(0.5, 0.002 (r1 + r2)), or, where "
+                   "the touching disks' detected rims are systematically apart (real frames), that offset "
+                   "plus three times its scatter, read off the packing.")
 @click.option("--applied-load", type=float, default=None,
               help="Known load on the top wall, N: reported beside the sum of the top-wall forces.")
 @click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True,

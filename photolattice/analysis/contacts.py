@@ -12,9 +12,13 @@ of the same measure at rim points away from every contact. Touching but unloaded
 neighbours are kept (with zero force); disks that do not touch never make a contact.
 """
 
+import logging
+
 import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
+
+log = logging.getLogger(__name__)
 
 
 #: Patch radius and depth below the rim, as fractions of the disk radius.
@@ -44,6 +48,30 @@ def _patch_mean(energy, x, y, radius):
 
 #: Apparent overlaps up to this fraction of the smaller radius are touching pairs.
 OVERLAP_FRACTION = 0.03
+#: The automatic gap tolerance follows a systematic rim offset (see rim_offset) only while
+#: the offset and its scatter stay below these fractions of the median radius; beyond, the
+#: disks do not touch as a packing (a dilute frame) and the default tolerance stands.
+RIM_OFFSET_LIMIT = 0.1
+RIM_SCATTER_LIMIT = 0.02
+
+
+def rim_offset(x, y, r):
+    """The packing's systematic rim-to-rim gap and its scatter, px: the median over disks of
+    each disk's smallest gap to a neighbour, and 1.4826 x the median absolute deviation.
+
+    Every disk of a jammed packing touches a neighbour, so its smallest gap would be 0 if the
+    detected rims were the physical ones. On real frames they are not: on PeGS2 Step09 the
+    detected edge lies inside the physical rim and touching disks show gaps of 3.3-7 px
+    (median offset ~4.8 px), on clean synthetic frames ~-0.3 px.
+    """
+    if len(x) < 3:
+        return 0.0, 0.0
+    centres = np.column_stack([x, y])
+    dist, idx = cKDTree(centres).query(centres, k=min(len(x), 7))
+    gaps = dist[:, 1:] - r[:, None] - r[idx[:, 1:]]
+    smallest = gaps.min(axis=1)
+    offset = float(np.median(smallest))
+    return offset, float(1.4826 * np.median(np.abs(smallest - offset)))
 
 
 def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0):
@@ -57,8 +85,10 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0)
         The fringe channel, [0, 1].
     gap_px : float, optional
         Largest rim-to-rim gap (or overlap) counted as touching; default
-        ``max(0.5, 0.002 * (r_i + r_j))`` px, twice that for an overlap (detection scatters radii by ~0.2 px on clean
-        frames, ~1 px on real ones: raise it there). Pairs up to three times farther
+        ``max(0.5, 0.002 * (r_i + r_j))`` px, twice that for an overlap (detection scatters
+        radii by ~0.2 px on clean frames), or, where the packing shows a systematic rim
+        offset (:func:`rim_offset`: detected rims inside the physical ones, as on real
+        frames), that offset plus three times its scatter (at least the default). Pairs up to three times farther
         apart count only when both sides show strong fringes.
     box_px : (left, right, top, bottom), optional
         Wall positions in image coordinates; disks within ``gap_px`` of a wall touch it.
@@ -88,7 +118,18 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0)
     a, b = pairs[:, 0], pairs[:, 1]
     delta = centres[b] - centres[a]
     dist = np.hypot(delta[:, 0], delta[:, 1])
-    tolerance = np.maximum(0.5, 0.002 * (r[a] + r[b])) if gap_px is None else np.full(len(a), float(gap_px))
+    systematic_tolerance = 0.0
+    if gap_px is None:
+        default = np.maximum(0.5, 0.002 * (r[a] + r[b]))
+        offset, scatter = rim_offset(x, y, r)
+        median_r = float(np.median(r))
+        if 0 < offset <= RIM_OFFSET_LIMIT * median_r and scatter <= RIM_SCATTER_LIMIT * median_r:
+            systematic_tolerance = offset + max(3 * scatter, 0.5, 0.004 * median_r)
+            log.info("contacts: rims %.2f +- %.2f px apart where disks touch; gap tolerance %.2f px",
+                     offset, scatter, systematic_tolerance)
+        tolerance = np.maximum(default, systematic_tolerance)
+    else:
+        tolerance = np.full(len(a), float(gap_px))
     gap = dist - r[a] - r[b]
     # An apparent overlap can only be a touching pair (disks do not interpenetrate), so
     # overlaps are given twice the tolerance gaps get; the blur of a strongly loaded contact
@@ -111,7 +152,8 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0)
         geometric.extend([abs(g) <= tol] * 2)
     if box_px is not None:
         left, right, top, bottom = (float(v) for v in box_px)
-        tol = 2.0 if gap_px is None else float(gap_px)
+        # A disk and a wall: one rim, so half a pair's systematic offset.
+        tol = max(2.0, 0.5 * systematic_tolerance) if gap_px is None else float(gap_px)
         for k in range(n):
             for name, gap, nrm in (("left", x[k] - r[k] - left, (-1.0, 0.0)), ("right", right - x[k] - r[k], (1.0, 0.0)),
                                    ("top", y[k] - r[k] - top, (0.0, -1.0)), ("bottom", bottom - y[k] - r[k], (0.0, 1.0))):

@@ -130,3 +130,37 @@ def test_touching_radius_is_what_the_touching_neighbours_imply():
     assert _touching_radius(disks, index, 0, np.array([1, 2, "left"], dtype=object)) == pytest.approx(
         np.median([50.5, 151 * 50 / 150]))
     assert _touching_radius(disks, index, 0, np.array(["left", "bottom"], dtype=object)) == 50.0
+
+
+def _hexagonal(rows, cols, r, shrink):
+    """A touching hexagonal patch of radius-r disks, each reported shrink px too small."""
+    x, y = [], []
+    for i in range(rows):
+        for j in range(cols):
+            x.append(100 + 2 * r * j + (r if i % 2 else 0.0))
+            y.append(100 + np.sqrt(3) * r * i)
+    n = len(x)
+    return {"disk": np.arange(n), "x_px": np.array(x), "y_px": np.array(y), "r_px": np.full(n, r - shrink)}
+
+
+def test_rim_offset_of_a_touching_packing_read_small_is_twice_the_shortfall():
+    from photolattice.analysis.contacts import rim_offset
+
+    disks = _hexagonal(5, 6, 50.0, 2.0)
+    offset, scatter = rim_offset(disks["x_px"], disks["y_px"], disks["r_px"])
+    assert offset == pytest.approx(4.0, abs=1e-9)
+    assert scatter == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_systematic_rim_offset_widens_the_gap_tolerance_and_a_dilute_frame_does_not():
+    # Radii read 2 px short (real frames: the detected edge inside the physical rim): the
+    # touching neighbours are 4 px apart and still all touch; the default 0.5 px would find none.
+    image = np.full((700, 800), 0.9)
+    disks = _hexagonal(5, 6, 50.0, 2.0)
+    found = find_contacts(disks, image)
+    pairs = {(int(a), str(b)) for a, b in zip(found["disk"], found["other"])}
+    assert len(pairs) == 2 * (5 * 5 + 4 * 11)     # every touching pair (5 rows of 6, hexagonal)
+    assert len(find_contacts(disks, image, gap_px=0.5)["disk"]) == 0
+    # Spread out by 30 px between rims: no packing, no contacts (the offset is past 10 % of r).
+    sparse = dict(disks, x_px=disks["x_px"] * 1.3, y_px=disks["y_px"] * 1.3)
+    assert len(find_contacts(sparse, image)["disk"]) == 0
