@@ -74,7 +74,7 @@ def disk_pixels(shape, center_px, radius_px, contact_px, *, rim=0.05, exclusion=
 
 def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *, field="light",
                     fringe_constant_N_per_m, thickness_m, px_per_m, stride=2, restarts=(1.0,),
-                    uncertain=None, search=0, accept_residual=None):
+                    uncertain=None, search=0, accept_residual=None, fixed_scale=None):
     """Contact forces of one disk fitted to its fringe pattern.
 
     Parameters
@@ -103,6 +103,9 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         useful basin.
     accept_residual : float, optional
         Stop trying further starts once a local fit's relative residual is at most this.
+    fixed_scale : float, optional
+        The intensity scale b, given instead of fitted (the offset is still solved for): for a
+        disk whose own fit cannot fix it (the pipeline's scale check, ``_check_scales``).
 
     Returns
     -------
@@ -110,7 +113,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         ``forces_N`` (K, 2), ``uncertainty_N`` (K,) (one standard deviation of the force
         vector, from the Jacobian at the optimum), ``residual`` (RMS intensity misfit over
         the disk's intensity scale), ``scale`` and ``offset`` (b and a), ``success``,
-        ``message``, ``pixels``.
+        ``message``, ``pixels``, ``max_order`` (the largest fitted fringe order over the
+        fitted pixels).
     """
     field = choice(field, "field", ("light", "dark"))
     fsig = positive_number(fringe_constant_N_per_m, "fringe_constant_N_per_m")
@@ -120,7 +124,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     k = len(points_px)
     if k < 2:
         return dict(forces_N=np.full((k, 2), np.nan), uncertainty_N=np.full(k, np.nan), residual=np.nan,
-                    scale=np.nan, offset=np.nan, success=False, message="fewer than two contacts", pixels=0)
+                    scale=np.nan, offset=np.nan, success=False, message="fewer than two contacts", pixels=0,
+                    max_order=np.nan)
     center_m = np.asarray(center_px, dtype=np.float64) / scale
     radius_m = float(radius_px) / scale
     points_m = points_px / scale
@@ -156,6 +161,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     values_centred = values - values_mean
 
     def solve_linear(shape):
+        if fixed_scale is not None:
+            return values_mean - float(fixed_scale) * float(np.mean(shape)), float(fixed_scale)
         offset, amplitude = _offset_and_scale(shape, values_centred, values_mean)
         return float(offset), float(amplitude)
 
@@ -187,7 +194,11 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
             trial = candidates[chunk:chunk + SEARCH_CHUNK]
             difference, shear2 = trial @ diff_fields[:, sub], trial @ shear_fields[:, sub]
             shape = shape_of(to_order * np.sqrt(difference * difference + shear2 * shear2))
-            offset, amplitude = _offset_and_scale(shape, sub_centred, sub_mean)
+            if fixed_scale is not None:
+                amplitude = np.full(len(trial), float(fixed_scale))
+                offset = sub_mean - amplitude * shape.mean(axis=1)
+            else:
+                offset, amplitude = _offset_and_scale(shape, sub_centred, sub_mean)
             trial_misfit = offset[:, None] + amplitude[:, None] * shape - values[sub]
             costs[chunk:chunk + SEARCH_CHUNK] = np.einsum("ij,ij->i", trial_misfit, trial_misfit)
         return costs
@@ -242,6 +253,7 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
                 break
     shape = model_shape(best.x)
     offset, amplitude = solve_linear(shape)
+    max_order = float(np.max(orders(best.x)[2]))
     if np.std(shape) < FLAT_MODEL:
         # No fringes in the model (every force ~0): the scale is undetermined, and the misfit
         # is measured against the image's own scatter instead (about 1 for a fringed disk).
@@ -263,4 +275,4 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     rms = float(np.sqrt(2 * best.cost / len(values)))
     return dict(forces_N=forces, uncertainty_N=uncertainty, residual=rms / max(abs(float(amplitude)), 1e-12),
                 scale=float(amplitude), offset=float(offset), success=bool(best.success),
-                message=str(best.message), pixels=int(len(values)))
+                message=str(best.message), pixels=int(len(values)), max_order=max_order)

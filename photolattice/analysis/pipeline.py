@@ -16,6 +16,14 @@ from .roi import roi_force
 
 #: A disk fit whose relative residual exceeds this is tried again by a global search.
 RETRY_RESIDUAL = 0.15
+#: The scale check (_check_scales): disks that reach this fringe order (an extremum of
+#: cos^2 / sin^2 at 0.5) with a good residual measure the frame's intensity scale, if at
+#: least SCALE_MIN_DISKS do; a disk whose scale is off theirs by more than SCALE_FACTOR is
+#: refitted with it, kept unless its RMS misfit grows by more than SCALE_SLACK x the scale.
+SCALE_ORDER = 0.5
+SCALE_MIN_DISKS = 3
+SCALE_FACTOR = 1.5
+SCALE_SLACK = 0.05
 #: Random force sets tried for a disk whose first fit stays poor (fit.fit_disk_forces ``search``).
 SEARCH_SETS = 1000
 
@@ -184,6 +192,43 @@ def _fit_one(task):
     return result
 
 
+def _check_scales(tasks, results):
+    """Refit, with the frame's intensity scale, the disks whose own fit let the scale collapse.
+
+    Each disk's fit solves its intensity scale b with its forces. Where the fringes do not fix
+    b (an unloaded disk, or one below half a fringe, where ``b sin^2(pi N) ~ b pi^2 N^2`` is
+    fixed, not b and N apart), b can run off to a small value with large forces behind it, or
+    the other way: on PeGS Step09 b ran from 0.06 to 1.33 where the fringed, well-fitted disks
+    agree on 0.2-0.35, and unloaded-looking disks were given strong patterns. The frame's b is
+    the median over the disks that reached SCALE_ORDER with a good residual; a disk whose b is
+    off it by more than SCALE_FACTOR either way (vignetting changes b by ~15 %) is refitted
+    with it, and the refit kept unless its RMS misfit grows by more than SCALE_SLACK x b.
+    Runs in this process after the pool, disk by disk in a fixed order: the same for any jobs.
+    """
+    scale = np.array([r["scale"] for r in results], dtype=float)
+    order = np.array([r.get("max_order", np.nan) for r in results], dtype=float)
+    residual = np.array([r["residual"] for r in results], dtype=float)
+    fitted = np.array([bool(r["success"]) and np.all(np.isfinite(r["forces_N"])) for r in results])
+    trusted = fitted & (order >= SCALE_ORDER) & (residual <= RETRY_RESIDUAL) & (scale > 0)
+    if trusted.sum() < SCALE_MIN_DISKS:
+        return results
+    frame_scale = float(np.median(scale[trusted]))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        off = fitted & ~(np.abs(np.log(scale / frame_scale)) <= np.log(SCALE_FACTOR))
+    fringes, options = _WORKER["fringes"], _WORKER["options"]
+    results = list(results)
+    for j in np.flatnonzero(off):
+        centre, radius, points = tasks[j][:3]
+        refit = fit_disk_forces(fringes, centre, radius, points, results[j]["forces_N"], fixed_scale=frame_scale,
+                                **options)
+        # Compared as RMS intensity misfits (relative residuals divide by different scales).
+        rms_own = residual[j] * abs(scale[j])
+        rms_frame = refit["residual"] * abs(refit["scale"])
+        if refit["success"] and rms_frame <= rms_own + SCALE_SLACK * frame_scale:
+            results[j] = refit
+    return results
+
+
 def _touching_radius(disks, row_of, d, others):
     """Disk d's radius as its touching neighbours imply it: touching disks touch, so each
     neighbour at centre distance D says ``R_d = D R_d / (R_d + R_o)``; their median, or the
@@ -239,6 +284,8 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
     else:
         _init_worker(fringes, options)
         results = [_fit_one(task) for task in tasks]
+    _init_worker(fringes, options)
+    results = _check_scales(tasks, results)
     for rows, result in zip(task_rows, results):
         forces = result["forces_N"]
         ok = result["success"] and np.all(np.isfinite(forces))

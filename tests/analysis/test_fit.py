@@ -125,3 +125,44 @@ def test_a_fit_with_no_fringes_left_reports_the_misfit_against_the_image_scatter
                           px_per_m=spec["px_per_m"], restarts=(1.0,))
     assert np.hypot(*out["forces_N"].T).max() < 1e-6
     assert out["residual"] > 0.5
+
+
+def test_a_disk_whose_scale_collapsed_is_refitted_with_the_frames_scale(frame):
+    """A disk fit that let its intensity scale collapse (b at 1/5 of the frame's, forces too
+    large behind it: what unidentified low-fringe disks do on real frames) is refitted with
+    the frame's scale and recovers its forces; disks with a consistent scale are left alone."""
+    from photolattice.analysis import pipeline
+
+    spec, image = frame
+    image = image.astype(float) / 65535
+    options = dict(field="light", fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
+                   thickness_m=PSM1.thickness_m, px_per_m=spec["px_per_m"])
+    pipeline._init_worker(image, options)
+    tasks, results, truth = [], [], []
+    for d in spec["disks"]:
+        mine = [c for c in spec["contacts"] if c["disk"] == d["disk"]]
+        if len(mine) < 3:
+            continue
+        points = np.array([[c["x_px"], c["y_px"]] for c in mine])
+        forces = np.array([[c["fx_N"], c["fy_N"]] for c in mine])
+        tasks.append((np.array([d["x_px"], d["y_px"]]), d["r_px"], points))
+        results.append(fit_disk_forces(image, tasks[-1][0], d["r_px"], points, forces, **options))
+        truth.append(forces)
+        if len(tasks) == 8:
+            break
+    good = [r["residual"] < 0.15 and r["max_order"] >= 0.5 for r in results]
+    assert sum(good) >= 5
+    # The faintest well-fitted disk: near order 0.5, b F^2 is nearly all the image fixes, so a
+    # fifth of the scale with sqrt(5) x the forces still fits (at orders ~10 it would not).
+    j = min((k for k in range(len(tasks)) if good[k]), key=lambda k: results[k]["max_order"])
+    collapsed = fit_disk_forces(image, tasks[j][0], tasks[j][1], tasks[j][2], np.sqrt(5) * truth[j],
+                                fixed_scale=0.2 * results[j]["scale"], **options)
+    before = list(results)
+    before[j] = collapsed
+    big_j = np.hypot(*truth[j].T) > 0.05 * np.hypot(*truth[j].T).max()
+    assert np.median(np.hypot(*(collapsed["forces_N"][big_j] - truth[j][big_j]).T) / np.hypot(*truth[j][big_j].T)) > 0.2
+    after = pipeline._check_scales(tasks, before)
+    assert all(after[k] is before[k] for k in range(len(tasks)) if k != j)
+    big = np.hypot(*truth[j].T) > 0.05 * np.hypot(*truth[j].T).max()
+    error = np.hypot(*(after[j]["forces_N"][big] - truth[j][big]).T) / np.hypot(*truth[j][big].T)
+    assert after[j] is not collapsed and np.median(error) < 0.05
