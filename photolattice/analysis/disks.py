@@ -5,10 +5,13 @@ radius range. (2) Each candidate is refined from radial intensity profiles:
 the disk edge is the *outermost* strong edge near the candidate radius, which
 is the rim's outer edge in a light-field frame with dark rims, and the
 bright-to-dark step of a disk channel (PeGS red); fringes inside a disk lie
-further in. Edge points are located to sub-pixel precision on each ray and a
-circle is fitted to them with a robust loss; rays that meet a touching
-neighbour or a fringe are rejected as outliers. Refined candidates are kept in
-order of edge support while they do not overlap an accepted disk.
+further in. Edge points are located to sub-pixel precision on each ray (within
+3 px of the median edge, or 0.12 r where that leaves the circle poorly
+supported: a disk seen obliquely) and a circle is fitted to them with a robust
+loss; rays that meet a touching neighbour or a fringe are rejected as outliers.
+Candidates come strongest first, and one lying on a disk already accepted is
+not refined. Refined candidates are kept in order of edge support while they do
+not overlap an accepted disk.
 """
 
 import logging
