@@ -62,7 +62,7 @@ def rim_offset(x, y, r):
     Every disk of a jammed packing touches a neighbour, so its smallest gap would be 0 if the
     detected rims were the physical ones. On real frames they are not: on PeGS2 Step09 the
     detected edge lies inside the physical rim and touching disks show gaps of 3.3-7 px
-    (median offset ~4.8 px), on clean synthetic frames ~-0.3 px.
+    (offset 4.1-4.6 px, scatter ~0.6 px), on clean synthetic frames ~-0.35 px.
     """
     if len(x) < 3:
         return 0.0, 0.0
@@ -88,8 +88,8 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0)
         ``max(0.5, 0.002 * (r_i + r_j))`` px, twice that for an overlap (detection scatters
         radii by ~0.2 px on clean frames), or, where the packing shows a systematic rim
         offset (:func:`rim_offset`: detected rims inside the physical ones, as on real
-        frames), that offset plus three times its scatter (at least the default). Pairs up to three times farther
-        apart count only when both sides show strong fringes.
+        frames), that offset plus three times its scatter (at least the default). Pairs up
+        to three times farther apart count only when both sides show strong fringes.
     box_px : (left, right, top, bottom), optional
         Wall positions in image coordinates; disks within ``gap_px`` of a wall touch it.
     evidence_ratio : float

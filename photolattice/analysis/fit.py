@@ -40,12 +40,15 @@ SEARCH_CHUNK = 250
 LOCAL_TOL = 1e-5
 
 
-
-def _offset_and_scale(shape, values_centred, values_mean):
+def _offset_and_scale(shape, values_centred, values_mean, fixed_scale=None):
     """Offset a and scale b of ``a + b shape`` nearest the values (closed-form least squares),
     along the last axis: one model image (n,) or a stack of them (m, n). The values come
-    centred, with their mean (the fit calls this for every trial)."""
+    centred, with their mean (the fit calls this for every trial). With ``fixed_scale`` b is
+    given and only a is solved for."""
     mean = shape.mean(axis=-1)
+    if fixed_scale is not None:
+        amplitude = np.full(np.shape(mean), float(fixed_scale))
+        return values_mean - amplitude * mean, amplitude
     centred = shape - mean[..., None]
     spread = centred @ centred if centred.ndim == 1 else np.einsum("ij,ij->i", centred, centred)
     amplitude = np.where(spread > 1e-300, (centred @ values_centred) / np.maximum(spread, 1e-300), 0.0)
@@ -147,9 +150,12 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     diff_fields = fields[:, 0] - fields[:, 1]                    # (m, n)
     shear_fields = 2.0 * fields[:, 2]
 
+    def order_of(difference, shear2):
+        return to_order * np.sqrt(difference * difference + shear2 * shear2)
+
     def orders(p):
         difference, shear2 = p @ diff_fields, p @ shear_fields
-        return difference, shear2, to_order * np.sqrt(difference * difference + shear2 * shear2)
+        return difference, shear2, order_of(difference, shear2)
 
     def shape_of(order):
         return np.cos(np.pi * order) ** 2 if field == "light" else np.sin(np.pi * order) ** 2
@@ -161,9 +167,7 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     values_centred = values - values_mean
 
     def solve_linear(shape):
-        if fixed_scale is not None:
-            return values_mean - float(fixed_scale) * float(np.mean(shape)), float(fixed_scale)
-        offset, amplitude = _offset_and_scale(shape, values_centred, values_mean)
+        offset, amplitude = _offset_and_scale(shape, values_centred, values_mean, fixed_scale)
         return float(offset), float(amplitude)
 
     def misfit(shape):
@@ -192,13 +196,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         costs = np.empty(len(candidates))
         for chunk in range(0, len(candidates), SEARCH_CHUNK):
             trial = candidates[chunk:chunk + SEARCH_CHUNK]
-            difference, shear2 = trial @ diff_fields[:, sub], trial @ shear_fields[:, sub]
-            shape = shape_of(to_order * np.sqrt(difference * difference + shear2 * shear2))
-            if fixed_scale is not None:
-                amplitude = np.full(len(trial), float(fixed_scale))
-                offset = sub_mean - amplitude * shape.mean(axis=1)
-            else:
-                offset, amplitude = _offset_and_scale(shape, sub_centred, sub_mean)
+            shape = shape_of(order_of(trial @ diff_fields[:, sub], trial @ shear_fields[:, sub]))
+            offset, amplitude = _offset_and_scale(shape, sub_centred, sub_mean, fixed_scale)
             trial_misfit = offset[:, None] + amplitude[:, None] * shape - values[sub]
             costs[chunk:chunk + SEARCH_CHUNK] = np.einsum("ij,ij->i", trial_misfit, trial_misfit)
         return costs

@@ -192,7 +192,7 @@ def _fit_one(task):
     return result
 
 
-def _check_scales(tasks, results):
+def _check_scales(tasks, results, fringes, options):
     """Refit, with the frame's intensity scale, the disks whose own fit let the scale collapse.
 
     Each disk's fit solves its intensity scale b with its forces. Where the fringes do not fix
@@ -204,6 +204,7 @@ def _check_scales(tasks, results):
     off it by more than SCALE_FACTOR either way (vignetting changes b by ~15 %) is refitted
     with it, and the refit kept unless its RMS misfit grows by more than SCALE_SLACK x b.
     Runs in this process after the pool, disk by disk in a fixed order: the same for any jobs.
+    ``options`` are fit_disk_forces's (field, material, scale).
     """
     scale = np.array([r["scale"] for r in results], dtype=float)
     order = np.array([r.get("max_order", np.nan) for r in results], dtype=float)
@@ -215,7 +216,6 @@ def _check_scales(tasks, results):
     frame_scale = float(np.median(scale[trusted]))
     with np.errstate(invalid="ignore", divide="ignore"):
         off = fitted & ~(np.abs(np.log(scale / frame_scale)) <= np.log(SCALE_FACTOR))
-    fringes, options = _WORKER["fringes"], _WORKER["options"]
     results = list(results)
     for j in np.flatnonzero(off):
         centre, radius, points = tasks[j][:3]
@@ -284,8 +284,7 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
     else:
         _init_worker(fringes, options)
         results = [_fit_one(task) for task in tasks]
-    _init_worker(fringes, options)
-    results = _check_scales(tasks, results)
+    results = _check_scales(tasks, results, fringes, options)
     for rows, result in zip(task_rows, results):
         forces = result["forces_N"]
         ok = result["success"] and np.all(np.isfinite(forces))

@@ -137,7 +137,6 @@ def test_a_disk_whose_scale_collapsed_is_refitted_with_the_frames_scale(frame):
     image = image.astype(float) / 65535
     options = dict(field="light", fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
                    thickness_m=PSM1.thickness_m, px_per_m=spec["px_per_m"])
-    pipeline._init_worker(image, options)
     tasks, results, truth = [], [], []
     for d in spec["disks"]:
         mine = [c for c in spec["contacts"] if c["disk"] == d["disk"]]
@@ -161,7 +160,7 @@ def test_a_disk_whose_scale_collapsed_is_refitted_with_the_frames_scale(frame):
     before[j] = collapsed
     big_j = np.hypot(*truth[j].T) > 0.05 * np.hypot(*truth[j].T).max()
     assert np.median(np.hypot(*(collapsed["forces_N"][big_j] - truth[j][big_j]).T) / np.hypot(*truth[j][big_j].T)) > 0.2
-    after = pipeline._check_scales(tasks, before)
+    after = pipeline._check_scales(tasks, before, image, options)
     assert all(after[k] is before[k] for k in range(len(tasks)) if k != j)
     big = np.hypot(*truth[j].T) > 0.05 * np.hypot(*truth[j].T).max()
     error = np.hypot(*(after[j]["forces_N"][big] - truth[j][big]).T) / np.hypot(*truth[j][big].T)
