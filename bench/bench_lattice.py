@@ -40,7 +40,19 @@ try:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         state = L.solve_vertical_load(packing, material, load)
+    # Seed 4.8.2: "(n - 2) contacts sliding in most disks" (dense). Contacts at mu per disk.
+    closed = state.held & np.isfinite(state.shear_ratio)
+    at_mu = closed & (np.abs(state.shear_ratio) >= material.friction_coefficient * (1 - 1e-3))
+    row_of = {{int(d): k for k, d in enumerate(packing.disk_id)}}
+    n_contacts, n_at_mu = np.zeros(len(row_of), int), np.zeros(len(row_of), int)
+    for k in np.flatnonzero(closed):
+        for d in (state.lattice.contacts.disk[k], state.lattice.contacts.other[k]):
+            if int(d) in row_of:
+                n_contacts[row_of[int(d)]] += 1
+                n_at_mu[row_of[int(d)]] += int(at_mu[k])
     row.update(seconds=time.perf_counter() - start, ok=True,
+               contacts_at_mu=int(at_mu.sum()), contacts_closed=int(closed.sum()),
+               disks_with_n_minus_2_at_mu=float(np.mean(n_at_mu >= np.maximum(n_contacts - 2, 1))),
                max_contact_N=float(np.hypot(state.normal_N[:, 0], state.shear_N[:, 0]).max()),
                **{{k: state.report[k] for k in ("area_iterations", "friction_passes", "factorisations",
                                                  "unknowns", "areas_converged", "timings_s")}})
