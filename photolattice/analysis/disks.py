@@ -34,12 +34,12 @@ DISK_TABLE_COLUMNS = ("disk", "x_px", "y_px", "r_px", "edge_support", "edge_resi
 HOUGH_EDGE_THRESHOLD = 40
 
 
-def _candidates(image, rmin, rmax, sensitivity, edge_threshold):
+def _candidates(image, rmin, rmax, sensitivity):
     lo, hi = np.percentile(image, [0.5, 99.5])
     scaled = np.clip((image - lo) / max(hi - lo, 1e-12), 0, 1)
     img8 = np.rint(scaled * 255).astype(np.uint8)
     img8 = cv2.GaussianBlur(img8, (0, 0), max(1.0, rmin / 35.0))
-    found = cv2.HoughCircles(img8, cv2.HOUGH_GRADIENT, dp=1, minDist=0.7 * rmin, param1=edge_threshold,
+    found = cv2.HoughCircles(img8, cv2.HOUGH_GRADIENT, dp=1, minDist=0.7 * rmin, param1=HOUGH_EDGE_THRESHOLD,
                              param2=sensitivity, minRadius=int(np.floor(rmin)), maxRadius=int(np.ceil(rmax)))
     return np.zeros((0, 3)) if found is None else found[0].astype(np.float64)
 
@@ -276,7 +276,7 @@ def detect_disks(image, radius_range, *, min_support=0.35, sensitivity=22, n_ray
     # Hough candidates come strongest first. One that lies on a disk already accepted is
     # that disk again (or a fringe inside it) and is not refined: a low edge threshold finds
     # dim disks and also many such candidates (105 for the 29 disks of PeGS2 Step09).
-    for cx, cy, r0 in _candidates(image, rmin, rmax, sensitivity, HOUGH_EDGE_THRESHOLD):
+    for cx, cy, r0 in _candidates(image, rmin, rmax, sensitivity):
         if not clear_of_rows(cx, cy, r0):
             continue
         refined = _refine_twice(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support)

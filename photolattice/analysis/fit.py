@@ -206,9 +206,9 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     inward = -offsets / np.hypot(offsets[:, 0], offsets[:, 1])[:, None]
     if uncertain is not None and np.any(uncertain):
         # One contact at a time, the others held: the magnitude along the inward normal that
-        # matches the image best, over two and a half decades.
-        # B^T f is the coordinates of f's balanced projection (B orthonormal), and linear in f:
-        # the 25 trials of a contact are the others' part plus a multiple of its own.
+        # matches the image best, over two and a half decades. B^T f (the coordinates of f's
+        # balanced projection, see the search below) is linear in f: the 25 trials of a contact
+        # are the others' part plus a multiple of its own.
         level = max(float(np.max(np.hypot(*start.T))), 1e-6)
         magnitudes = np.geomspace(0.02, 8.0, 25) * level
         for j in np.flatnonzero(uncertain):
@@ -260,8 +260,7 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     forces = (basis @ best.x).reshape(-1, 2)
     # The isochromatics do not change when every force reverses (they see |sigma_1 - sigma_2|);
     # contacts push, so take the sign that makes the disk's contacts compressive overall.
-    outward = offsets / np.hypot(offsets[:, 0], offsets[:, 1])[:, None]
-    if np.sum(-(forces * outward).sum(axis=1)) < 0:
+    if np.sum((forces * inward).sum(axis=1)) < 0:
         forces = -forces
     dof = max(len(values) - len(best.x) - 2, 1)
     sigma2 = 2 * best.cost / dof
