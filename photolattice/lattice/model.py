@@ -31,7 +31,7 @@ from .._shared.errors import InputError, NumericalError
 from .._shared.validation import positive_number
 from ..elastic import diametral_shortening, hertz_core_radius, hertz_half_width, rim_displacements
 from .contacts import DEFAULT_GAP_RTOL, WALL_CODES, FloatingDisksError, find_contacts, floating_disks
-from .solver import TrussSolver, bond_map
+from .solver import TrussGeometry, TrussSolver, bond_map, matvec
 from .truss import build_lattice
 
 #: Contacts below this fraction of the largest normal force are split (debonded): the seed's
@@ -354,11 +354,11 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
 
     unknowns = [0]
 
-    bonds = bond_map(lattice)
+    geometry = TrussGeometry(lattice, bond_map(lattice))
 
     def factorise():
         t0 = time.perf_counter()
-        solver = TrussSolver(lattice, areas_now(), e, bonds=bonds)
+        solver = TrussSolver(lattice, areas_now(), e, geometry=geometry)
         unknowns[0] = solver.n_unknowns
         timings["factorise_s"] += time.perf_counter() - t0
         counts["factorisations"] += 1
@@ -686,7 +686,7 @@ class _ShearTransfer:
         touched = np.unique(np.concatenate([self.slot_of[rows, 0], self.slot_of[rows[two], 1]]))
         w = np.zeros((self.n_slots, 2))
         w[touched] = np.einsum("nij,nj->ni", self.inverse[touched], change[touched])
-        return self.to_bars @ w.ravel()
+        return matvec(self.to_bars, w.ravel())
 
 
 def solve_held_disks(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_GAP_RTOL, pairs=None, retries=5,

@@ -25,6 +25,11 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse import linalg as splinalg
 
+try:  # the kernels behind ``@`` (see matvec)
+    from scipy.sparse import _sparsetools
+except ImportError:  # pragma: no cover - a SciPy that moved them: fall back to ``@``
+    _sparsetools = None
+
 from .._shared.errors import NumericalError
 from .contacts import WALL_CODES
 
@@ -108,6 +113,50 @@ def bond_map(lattice):
                              shape=(2 * n_nodes, nq))
 
 
+def matvec(matrix, x):
+    """``matrix @ x`` for a CSR or CSC matrix and a float64 vector.
+
+    The same SciPy kernel (``csr_matvec`` / ``csc_matvec``) that ``@`` calls, without the
+    per-call dispatch and checks, which cost more than the product itself on these small
+    lattices (about 20 us a call; the shear test makes millions). The result is bit for bit
+    that of ``@`` (``tests/lattice/test_solver.py``).
+    """
+    if _sparsetools is None or matrix.format not in ("csr", "csc"):
+        return matrix @ x
+    rows, cols = matrix.shape
+    out = np.zeros(rows)
+    getattr(_sparsetools, matrix.format + "_matvec")(rows, cols, matrix.indptr, matrix.indices,
+                                                      matrix.data, np.ascontiguousarray(x, dtype=np.float64), out)
+    return out
+
+
+class TrussGeometry:
+    """What the stiffness of a lattice needs besides the bar areas (one per lattice).
+
+    G (elongation = G u, one row ``g = (-c, -s, c, s)`` per bar, eq. 3.7), the bond map T
+    (:func:`bond_map`) and the reduced elongation map ``G T``, with their transposes. The
+    tension, friction and area iterations of one analysis change only the areas, so one
+    geometry serves every factorisation of the lattice.
+    """
+
+    def __init__(self, lattice, bonds=None):
+        self.lattice = lattice
+        self.length, self.direction = lattice.bar_geometry()
+        n_dof = 2 * lattice.n_nodes
+        i, j = lattice.bar_nodes[:, 0], lattice.bar_nodes[:, 1]
+        c, s = self.direction[:, 0], self.direction[:, 1]
+        self.G = sparse.csr_matrix(
+            (np.column_stack([-c, -s, c, s]).ravel(),
+             (np.repeat(np.arange(lattice.n_bars), 4),
+              np.column_stack([2 * i, 2 * i + 1, 2 * j, 2 * j + 1]).ravel())),
+            shape=(lattice.n_bars, n_dof))
+        self.T = bond_map(lattice) if bonds is None else bonds
+        self.T_t = self.T.T.tocsr()
+        # Reduced elongation map G T: K_red = (G T)^T diag(k) (G T) = T^T K T (eq. 3.2).
+        self.G_red = (self.G @ self.T).tocsr()
+        self.G_red_t = self.G_red.T.tocsr()
+
+
 class TrussSolver:
     """Factorised stiffness of a lattice for given bar areas and contact bonds.
 
@@ -120,26 +169,18 @@ class TrussSolver:
         Bar moduli, Pa.
     bonds : scipy.sparse matrix, optional
         :func:`bond_map` of the lattice (pass it to avoid rebuilding it).
+    geometry : TrussGeometry, optional
+        The lattice's geometry (pass it when factorising the same lattice many times).
     """
 
-    def __init__(self, lattice, areas, youngs_modulus, *, bonds=None):
+    def __init__(self, lattice, areas, youngs_modulus, *, bonds=None, geometry=None):
         self.lattice = lattice
-        self.length, self.direction = lattice.bar_geometry()
+        geometry = TrussGeometry(lattice, bonds) if geometry is None else geometry
+        self.geometry = geometry
+        self.length, self.direction = geometry.length, geometry.direction
         self.stiffness = np.asarray(areas, dtype=np.float64) * youngs_modulus / self.length
-        n_dof = 2 * lattice.n_nodes
-        i, j = lattice.bar_nodes[:, 0], lattice.bar_nodes[:, 1]
-        c, s = self.direction[:, 0], self.direction[:, 1]
-        # G: elongation = G u, one row g = (-c, -s, c, s) per bar (eq. 3.7 is k g g^T).
-        self.G = sparse.csr_matrix(
-            (np.column_stack([-c, -s, c, s]).ravel(),
-             (np.repeat(np.arange(lattice.n_bars), 4),
-              np.column_stack([2 * i, 2 * i + 1, 2 * j, 2 * j + 1]).ravel())),
-            shape=(lattice.n_bars, n_dof))
-        self.T = bond_map(lattice) if bonds is None else bonds
-        self.T_t = self.T.T.tocsr()
-        # Reduced elongation map G T: K_red = (G T)^T diag(k) (G T) = T^T K T (eq. 3.2).
-        self.G_red = (self.G @ self.T).tocsr()
-        self.G_red_t = self.G_red.T.tocsr()
+        self.G, self.T, self.T_t = geometry.G, geometry.T, geometry.T_t
+        self.G_red, self.G_red_t = geometry.G_red, geometry.G_red_t
         self.K_red = (self.G_red_t @ sparse.diags(self.stiffness) @ self.G_red).tocsc()
         try:
             # K_red is symmetric positive definite: symmetric ordering, no pivoting search.
@@ -152,6 +193,10 @@ class TrussSolver:
                 [],
             ) from None
         self.last_residual = 0.0
+        # The friction passes solve many times with the same loads and offsets: their parts
+        # of the right-hand side are kept (the same arithmetic as recomputing them).
+        self._loads_part = None
+        self._offset_part = None
 
     @property
     def n_unknowns(self):
@@ -189,14 +234,15 @@ class TrussSolver:
         bar_load = f0.copy()
         if offsets is not None:
             u0 = np.asarray(offsets, dtype=np.float64)
-            bar_load -= self.stiffness * (self.G @ u0)
-        rhs = self.T_t @ np.asarray(nodal_loads, dtype=np.float64) + self.G_red_t @ bar_load
+            bar_load -= self._cached("_offset_part", u0, lambda: self.stiffness * matvec(self.G, u0))
+        loads = np.asarray(nodal_loads, dtype=np.float64)
+        rhs = self._cached("_loads_part", loads, lambda: matvec(self.T_t, loads)) + matvec(self.G_red_t, bar_load)
         q = self.lu.solve(rhs)
-        residual = self.K_red @ q - rhs
+        residual = matvec(self.K_red, q) - rhs
         # One step of iterative refinement: the areas span 14 decades, and it costs one
         # back-substitution to win back the digits the pivoting lost.
         q -= self.lu.solve(residual)
-        residual = self.K_red @ q - rhs
+        residual = matvec(self.K_red, q) - rhs
         norm = np.linalg.norm(rhs)
         rel = float(np.linalg.norm(residual) / norm) if norm > 0 else 0.0
         if not np.all(np.isfinite(q)) or rel > RESIDUAL_RTOL:
@@ -210,7 +256,16 @@ class TrussSolver:
                 disks,
             )
         self.last_residual = rel
-        u = self.T @ q
+        u = matvec(self.T, q)
         if offsets is not None:
             u = u + u0
-        return u, -self.stiffness * (self.G @ u) + f0
+        return u, -self.stiffness * matvec(self.G, u) + f0
+
+    def _cached(self, name, key, compute):
+        """``compute()``, reused while ``key`` (an input vector) is unchanged."""
+        kept = getattr(self, name)
+        if kept is not None and kept[0].shape == key.shape and np.array_equal(kept[0], key):
+            return kept[1]
+        value = compute()
+        setattr(self, name, (key.copy(), value))
+        return value

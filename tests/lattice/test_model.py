@@ -23,6 +23,7 @@ from photolattice.lattice import (
     solve_vertical_load,
     wall_force_sums,
 )
+from photolattice.lattice.solver import TrussGeometry, matvec
 
 E, NU, T, D = 50e9, 0.2, 2.54e-3, 2.54e-3
 QUARTZ = DiskMaterial(E, NU, 0.5, T, "quartz")
@@ -243,3 +244,28 @@ def test_prescribed_support_displacement_moves_a_free_column_rigidly():
     top = lattice.contact_nodes[lattice.contacts.other == -3, 0][0]
     assert u[2 * top + 1] == pytest.approx(1e-6, rel=1e-6)
     assert np.max(np.abs(forces)) < 1e-6 * np.max(np.abs(state.bar_forces))
+
+
+def test_lean_matvec_is_bit_for_bit_the_sparse_product(loose):
+    # The solver's matvec skips SciPy's dispatch; the product must be the very same numbers,
+    # or the path-sensitive iterations would drift with it.
+    solver = TrussSolver(loose.lattice, loose.areas, E)
+    rng = np.random.default_rng(3)
+    for matrix in (solver.G, solver.T, solver.T_t, solver.G_red_t, solver.K_red):
+        x = rng.normal(size=matrix.shape[1])
+        assert np.array_equal(matvec(matrix, x), matrix @ x)
+
+
+def test_a_shared_geometry_gives_the_same_solve_as_a_fresh_one(loose):
+    geometry = TrussGeometry(loose.lattice)
+    loads = np.zeros(2 * loose.lattice.n_nodes)
+    loads[2 * loose.lattice.top_chord + 1] = -1.0
+    fresh = TrussSolver(loose.lattice, loose.areas, E).solve(loads)
+    shared = TrussSolver(loose.lattice, loose.areas, E, geometry=geometry)
+    # Twice: the second solve reuses the kept load part of the right-hand side.
+    for _ in range(2):
+        again = shared.solve(loads)
+        assert all(np.array_equal(a, b) for a, b in zip(fresh, again))
+    # A changed load is not served from the kept part.
+    changed = shared.solve(2 * loads)
+    np.testing.assert_allclose(changed[1], 2 * fresh[1], rtol=1e-9, atol=1e-9 * np.abs(fresh[1]).max())
