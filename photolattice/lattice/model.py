@@ -373,10 +373,17 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         normal, shear = _normal_shear(slot_forces, slot_normal, contact_slots)
         return u, bar_forces, slot_forces, normal, shear
 
+    held_for = [None, None]
+
     def held_contacts(weak_now):
+        # The friction passes ask at every pass; the weak set changes far less often.
+        if held_for[0] is not None and np.array_equal(held_for[0], weak_now):
+            return held_for[1]
         count = _strong_bar_count(lattice, weak_now)
         held = count[slot_of[:, 0]] > 0
-        return held & np.where(slot_of[:, 1] >= 0, count[np.maximum(slot_of[:, 1], 0)] > 0, True)
+        held &= np.where(slot_of[:, 1] >= 0, count[np.maximum(slot_of[:, 1], 0)] > 0, True)
+        held_for[:] = [weak_now.copy(), held]
+        return held
 
     def equilibrate():
         """Tension (3.1.6) and friction (3.1.7) at the current areas.
@@ -533,7 +540,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     )
     return LatticeState(packing, lattice, material, vertical_load_N, used_areas, used_weak,
                         bar_forces, prestress, slot_forces, normal_both, shear_both, u, report,
-                        held_contacts(used_weak))
+                        held_contacts(used_weak).copy())
 
 
 def _shear_offsets(lattice, packing, boundary_shear):

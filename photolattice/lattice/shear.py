@@ -72,6 +72,11 @@ AT_MU_RTOL = 1e-2
 PLATEN_DROPS = 5
 #: Rounds of leaving out the disks a singular lattice names, per solve.
 SINGULAR_RETRIES = 12
+#: The projection after a framework increment stops when no disk moves by more than this
+#: fraction of a radius (or after its 2 x 300 sweeps).
+PLACE_RTOL = 1e-7
+#: Times a framework increment that cannot place the disks is halved before the test stops.
+INCREMENT_HALVINGS = 4
 #: Largest shear strain accepted: a column of disks turning about its base lies flat at 1.
 MAX_SHEAR_STRAIN = 0.9
 
@@ -204,9 +209,14 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         lowered = 0
         last_singular = None
 
+        found = [None, None]
+
         def contacts_of(p):
-            return find_contacts(p, gap_rtol=gap_rtol, wall_gap_m=WALL_TOLERANCE_M, keep=keep,
-                                 keep_rtol=SPLIT_RTOL)
+            # remove_floating ends by finding the contacts of the packing it returns: kept.
+            if found[0] is not p:
+                found[:] = [p, find_contacts(p, gap_rtol=gap_rtol, wall_gap_m=WALL_TOLERANCE_M, keep=keep,
+                                             keep_rtol=SPLIT_RTOL)]
+            return found[1]
 
         try:
             for _ in range(SINGULAR_RETRIES + 1):
@@ -309,11 +319,18 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         # positions and bring the carried bar forces to equilibrium there.
         d_gamma = min(mechanism_increment, shear_strain - gamma)
         framework = mechanism_framework(current, state)
-        try:
-            current = _advance(current, framework, d_gamma * height0)
-        except NumericalError as exc:
-            raise ShearStepError(f"simple shear, step {step} (shear strain {gamma + d_gamma:.6g}): {exc}",
-                                 step, gamma + d_gamma) from exc
+        for halving in range(INCREMENT_HALVINGS + 1):
+            try:
+                current = _advance(current, framework, d_gamma * height0)
+                break
+            except NumericalError as exc:
+                # The framework's step is linear: where its bars turn fast, a whole increment
+                # pushes disks into each other. Half the increment, from the same positions.
+                if halving == INCREMENT_HALVINGS:
+                    raise ShearStepError(
+                        f"simple shear, step {step} (shear strain {gamma + d_gamma:.6g}, the increment halved "
+                        f"{INCREMENT_HALVINGS} times): {exc}", step, gamma + d_gamma) from exc
+                d_gamma /= 2
         gamma += d_gamma
         state, dropped, current = solve(current, 0.0, keep, open_rtol_for(cr), step, gamma)
         remember(state)
@@ -573,15 +590,22 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
     # The projection moves disks by a small fraction of a radius: the pairs that can overlap
     # are found once.
     pa, pb = cKDTree(xy).query_pairs(2.1 * r.max(), output_type="ndarray").reshape(-1, 2).T
+    r_pair = r[pa] + r[pb]
+    r_mean = float(r.mean())
+    sides = [(origin_x, sign, held_by[code]) for code, origin_x, sign in
+             ((WALL_CODES["left"], left, -1.0), (WALL_CODES["right"], right, 1.0))]
+    held_bottom = held_by[WALL_CODES["bottom"]]
+    r_top = r[at_top]
+    worst = {}
     for sweep in range(2 * sweeps):
         # A framework that is not quite a mechanism cannot keep every stiff bar at length: after
         # ``sweeps`` sweeps the stiff lengths are let go and only overlaps and walls are fixed.
         restore_lengths = sweep < sweeps
-        moved = 0.0
+        # The largest correction of this sweep, by kind (the error message names them).
         worst = {}
         d = xy[pb] - xy[pa]
         dist = np.hypot(d[:, 0], d[:, 1])
-        overlap = r[pa] + r[pb] - dist
+        overlap = r_pair - dist
         deep = overlap > 0
         # Each violated constraint pushes its two disks half-way each (Jacobi sweeps).
         ends, pushes = [], []
@@ -589,7 +613,6 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
             push = 0.5 * overlap[deep, None] * d[deep] / dist[deep, None]
             ends += [pa[deep], pb[deep]]
             pushes += [-push, push]
-            moved = max(moved, float(overlap[deep].max()))
             worst["overlap"] = float(overlap[deep].max())
         if len(sa) and restore_lengths:
             d = xy[sb] - xy[sa]
@@ -598,7 +621,6 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
             push = 0.5 * stretch[:, None] * d / dist[:, None]
             ends += [sa, sb]
             pushes += [push, -push]
-            moved = max(moved, float(np.abs(stretch).max()))
             worst["stiff bar length"] = float(np.abs(stretch).max())
         if ends:
             idx, push = np.concatenate(ends), np.concatenate(pushes)
@@ -609,39 +631,43 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
             xy[:, 1] += np.bincount(idx, push[:, 1], minlength=n) / count
         # Walls: the turned side walls (along their horizontal rollers), the bottom and the
         # platen. A stiff link to a wall keeps its disk at the wall; any disk stays inside.
-        for code, origin_x, sign in ((WALL_CODES["left"], left, -1.0), (WALL_CODES["right"], right, 1.0)):
+        side_worst = 0.0
+        for origin_x, sign, held in sides:
             # Along the horizontal rollers (contacts.wall_clearance).
             inside = sign * (origin_x + slope * (xy[:, 1] - bottom) - xy[:, 0]) - r
-            fix = (inside < 0) | held_by[code]
-            xy[fix, 0] += sign * inside[fix]
-            moved = max(moved, float(np.abs(inside[fix]).max()) if fix.any() else 0.0)
-            worst["side wall"] = max(worst.get("side wall", 0.0), float(np.abs(inside[fix]).max()) if fix.any() else 0.0)
-        low = (xy[:, 1] < bottom + r) | held_by[WALL_CODES["bottom"]]
-        moved = max(moved, float(np.abs(xy[low, 1] - bottom - r[low]).max()) if low.any() else 0.0)
+            fix = (inside < 0) | held
+            if fix.any():
+                xy[fix, 0] += sign * inside[fix]
+                side_worst = max(side_worst, float(np.abs(inside[fix]).max()))
+        worst["side wall"] = side_worst
+        low = (xy[:, 1] < bottom + r) | held_bottom
         worst["bottom"] = float(np.abs(xy[low, 1] - bottom - r[low]).max()) if low.any() else 0.0
         xy[low, 1] = bottom + r[low]
-        if at_top.any() and restore_lengths:
+        platen_worst = None
+        if r_top.size and restore_lengths:
             # The rigid platen is flat: the disks it holds share one top height.
-            level = float(np.mean(xy[at_top, 1] + r[at_top]))
-            moved = max(moved, float(np.abs(xy[at_top, 1] + r[at_top] - level).max()))
-            worst["platen"] = float(np.abs(xy[at_top, 1] + r[at_top] - level).max())
-            xy[at_top, 1] = level - r[at_top]
+            level = float(np.mean(xy[at_top, 1] + r_top))
+            platen_worst = float(np.abs(xy[at_top, 1] + r_top - level).max())
+            xy[at_top, 1] = level - r_top
         # The loaded platen presses down any disk that would stick up through it.
         high = xy[:, 1] + r > level
         if high.any():
-            moved = max(moved, float((xy[high, 1] + r[high] - level).max()))
-            worst["platen"] = max(worst.get("platen", 0.0), float((xy[high, 1] + r[high] - level).max()))
+            above = float((xy[high, 1] + r[high] - level).max())
+            platen_worst = above if platen_worst is None else max(platen_worst, above)
             xy[high, 1] = level - r[high]
-        if moved < 1e-7 * float(r.mean()):
+        if platen_worst is not None:
+            worst["platen"] = platen_worst
+        moved = max(worst.values())
+        if moved < PLACE_RTOL * r_mean:
             break
-    if moved > 3e-3 * float(r.mean()):
+    if moved > 3e-3 * r_mean:
         # Below 3e-3 of a radius, what is left is inside the contact tolerance (0.2 % of the
         # sum of the radii, 4e-3 of a radius): the re-formed contacts take it, and the next
         # step starts afresh from the positions.
         worst.pop("stiff bar length", None)
         raise NumericalError(
             "the disks could not be placed consistently after a framework increment (left, in radii: "
-            + ", ".join(f"{k} {v / r.mean():.2g}" for k, v in worst.items()) + "); use a smaller "
+            + ", ".join(f"{k} {v / r_mean:.2g}" for k, v in worst.items()) + "); use a smaller "
             "mechanism increment")
     # The platen stays where the disks it holds put it (no disk is above it).
     new_top = level if at_top.any() else float(np.max(xy[:, 1] + r))

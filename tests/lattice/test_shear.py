@@ -166,6 +166,54 @@ def test_a_step_that_fails_names_itself_and_keeps_the_steps_before(monkeypatch):
     assert info.value.step == 3
 
 
+def _advance_limited_to(monkeypatch, largest_dx_m):
+    """Make framework increments larger than ``largest_dx_m`` fail as overlaps do; count the tries."""
+    from photolattice._shared.errors import NumericalError
+
+    real = shear_module._advance
+    tried = []
+
+    def limited(packing, framework, platen_dx, **kwargs):
+        tried.append(platen_dx)
+        if platen_dx > largest_dx_m:
+            raise NumericalError("the disks could not be placed consistently (planted)")
+        return real(packing, framework, platen_dx, **kwargs)
+
+    monkeypatch.setattr(shear_module, "_advance", limited)
+    return tried
+
+
+def test_a_framework_increment_that_cannot_place_the_disks_is_halved(loose_steps, monkeypatch):
+    # The same test as loose_steps (to 0.4 %), but only a quarter of the platen's 1e-3
+    # increment can be placed: each framework step halves twice and goes on.
+    height = loose_packing().height_m
+    tried = _advance_limited_to(monkeypatch, 0.3e-3 * height)
+    steps = list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.004))
+    framework = [st for st in steps if st.phase == "mechanism"]
+    assert framework
+    first = next(i for i, st in enumerate(steps) if st.phase == "mechanism")
+    strains = np.array([st.shear_strain for st in steps])
+    # (Away from the end, where the last increment is what remains of the 0.4 %.)
+    gained = np.diff(strains)[first - 1:][strains[first:] < 0.004 - 2e-3]
+    assert len(gained) >= 5
+    # Each framework step gains a quarter increment plus its elastic increments (1e-5 each).
+    extra = np.round((gained - 0.25e-3) / 1e-5)
+    assert np.allclose(gained, 0.25e-3 + extra * 1e-5, atol=1e-12) and np.all(extra >= 0)
+    assert np.allclose(np.array(tried[:3]) / height, [1e-3, 0.5e-3, 0.25e-3])
+    # The steps before the first framework increment are those of the unhalved test.
+    assert [st.shear_strain for st in steps[:first]] == [st.shear_strain for st in loose_steps[:first]]
+
+
+def test_a_framework_increment_that_stays_unplaceable_stops_the_test_naming_the_step(monkeypatch):
+    _advance_limited_to(monkeypatch, 0.0)
+    done = []
+    with pytest.raises(ShearStepError, match=r"halved 4 times\): the disks could not be placed") as info:
+        for st in simple_shear(loose_packing(), QUARTZ, LOAD, 0.004):
+            done.append(st)
+    assert info.value.step == len(done)
+    assert done[-1].mechanism
+
+
 def test_contacts_from_pairs_rebuilds_the_geometric_contacts():
     from photolattice.lattice import WALL_CODES as codes
     from photolattice.lattice.contacts import WALL_NAMES, contacts_from_pairs
