@@ -70,6 +70,8 @@ OPEN_RTOL_AT_CR1 = 2e-2
 AT_MU_RTOL = 1e-2
 #: Times the platen may come down onto the held disks, per solve.
 PLATEN_DROPS = 5
+#: Largest drop of the platen onto the held disks, in mean radii (see ``solve``).
+PLATEN_DROP_LIMIT = 0.05
 #: Rounds of leaving out the disks a singular lattice names, per solve.
 SINGULAR_RETRIES = 12
 #: The projection after a framework increment stops when no disk moves by more than this
@@ -227,10 +229,20 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                     if np.any(contacts.other == WALL_CODES["top"]):
                         break
                     # The platen rested on disks no load path holds: it comes down, under its
-                    # load, onto the highest of the held ones.
+                    # load, onto the highest of the held ones, pressing those others down
+                    # into the room around them. It cannot pass through them: a drop of more
+                    # than PLATEN_DROP_LIMIT radii would (the dense test at 49 %, where the
+                    # whole top row was left out, would have come down 1.77 radii).
                     top = float(np.max(held.y_m + held.r_m))
                     if top >= current.box[3] or lowered == PLATEN_DROPS:
                         raise InputError("no disk held by a load path reaches the platen")
+                    drop = (current.box[3] - top) / float(np.mean(current.r_m))
+                    if drop > PLATEN_DROP_LIMIT:
+                        under = _disks_under_platen(current, held)
+                        raise InputError(
+                            f"no disk held by a load path reaches the platen: the highest held disk is "
+                            f"{drop:.2g} radii below it, under disks {under} that no load path holds (left "
+                            "out as floating or singular); the platen cannot come down through them")
                     current = _lower_platen(current, top)
                     lowered += 1
                 try:
@@ -548,6 +560,13 @@ def _framework_increment(packing, framework, platen_dx):
                                    np.zeros(int(loose.sum()))])
     framework["undetermined"] = int(loose.sum())
     return disp, float(u[2 * n])
+
+
+def _disks_under_platen(packing, held):
+    """Ids of the disks not in ``held`` whose tops are above the highest held disk's top."""
+    top = float(np.max(held.y_m + held.r_m))
+    out = ~np.isin(packing.disk_id, held.disk_id) & (packing.y_m + packing.r_m > top)
+    return packing.disk_id[out].tolist()
 
 
 def _lower_platen(packing, top):

@@ -214,6 +214,33 @@ def test_a_framework_increment_that_stays_unplaceable_stops_the_test_naming_the_
     assert done[-1].mechanism
 
 
+def _leave_out(monkeypatch, ids):
+    """Make remove_floating also leave out the disks ``ids`` (as a singular lattice would)."""
+    real = shear_module.remove_floating
+
+    def leaving(packing, **kwargs):
+        held, gone = real(packing, **kwargs)
+        out = np.isin(held.disk_id, ids)
+        return held.subset(~out), gone + held.disk_id[out].tolist()
+
+    monkeypatch.setattr(shear_module, "remove_floating", leaving)
+
+
+def test_platen_does_not_come_down_through_disks_left_out(monkeypatch):
+    # The whole top row left out: the held disks are a diameter below the platen, and the
+    # test stops naming the step and the disks instead of pushing the row into the one below.
+    packing = loose_packing(columns=4, rows=3)
+    top_row = packing.disk_id[packing.y_m > packing.y_m.max() - 1e-9].tolist()
+    _leave_out(monkeypatch, top_row)
+    done = []
+    with pytest.raises(ShearStepError, match=r"step 1 .*2 radii below it, under disks \[(\d+, ){3}\d+\]") as info:
+        for st in simple_shear(packing, QUARTZ, LOAD / 3, 1e-4):
+            done.append(st)
+    assert [st.step for st in done] == [0]
+    assert info.value.step == 1
+    assert sorted(map(int, info.value.args[0].split("[")[1].split("]")[0].split(", "))) == sorted(top_row)
+
+
 def test_contacts_from_pairs_rebuilds_the_geometric_contacts():
     from photolattice.lattice import WALL_CODES as codes
     from photolattice.lattice.contacts import WALL_NAMES, contacts_from_pairs
