@@ -7,6 +7,7 @@ strains, initial shear modulus). Run from the repository root:
 
     python bench/bench_shear.py                   # both packings to 50 %
     python bench/bench_shear.py --packings dense --strain 0.1
+    python bench/bench_shear.py --elastic-per-step 1   # one incremental load per framework step
 """
 
 import argparse
@@ -27,12 +28,12 @@ SEED_MAX_FORCE = {"loose": {2e-5: 24.639, 0.1: 30.904, 0.3: 36.690},
                   "dense": {1e-4: 28.069, 4e-4: 50.248, 0.1: 53.608}}
 
 
-def run(kind, strain):
+def run(kind, strain, elastic_per_step=10):
     packing = L.loose_packing() if kind == "loose" else L.dense_packing()
     steps, failure = [], None
     start = time.perf_counter()
     try:
-        for step in L.simple_shear(packing, QUARTZ, 268.0, strain):
+        for step in L.simple_shear(packing, QUARTZ, 268.0, strain, elastic_per_step=elastic_per_step):
             steps.append(step)
     except L.ShearStepError as exc:
         failure = str(exc)
@@ -40,7 +41,8 @@ def run(kind, strain):
     table = L.steps_table(steps)
     g = table["shear_strain"]
     first = next((s for s in steps if s.mechanism), None)
-    row = {"packing": kind, "seconds": round(elapsed, 1), "steps": len(steps),
+    row = {"packing": kind, "elastic_per_step": elastic_per_step, "seconds": round(elapsed, 1),
+           "steps": len(steps),
            "reached_shear_strain": float(g[-1]), "failure": failure,
            "first_mechanism": None if first is None else first.shear_strain,
            "void_ratio_start": float(table["void_ratio"][0]), "void_ratio_end": float(table["void_ratio"][-1]),
@@ -79,9 +81,11 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--packings", nargs="+", default=["dense", "loose"], choices=["dense", "loose"])
     parser.add_argument("--strain", type=float, default=0.5)
+    parser.add_argument("--elastic-per-step", type=int, default=10,
+                        help="simple_shear's cap on elastic increments after a framework increment")
     args = parser.parse_args()
     for kind in args.packings:
-        print(json.dumps(run(kind, args.strain)), flush=True)
+        print(json.dumps(run(kind, args.strain, args.elastic_per_step)), flush=True)
 
 
 if __name__ == "__main__":

@@ -39,7 +39,7 @@ def _label(gamma):
 
 
 def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic_increment, mechanism_increment,
-              picture_strains, contact_tolerance, no_plots, out_dir, quiet, source, dropped, parameters, started):
+              elastic_per_step, picture_strains, contact_tolerance, no_plots, out_dir, quiet, source, dropped, parameters, started):
     """Run the test, write its tables and pictures (also when a step fails), and report."""
     wanted = _parse_strains(picture_strains)
     steps = []
@@ -49,7 +49,8 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
                    f"{shear_strain:g}", err=True)
     generator = lattice.simple_shear(packing, material, vertical_load, shear_strain,
                                      elastic_increment=elastic_increment,
-                                     mechanism_increment=mechanism_increment, gap_rtol=contact_tolerance)
+                                     mechanism_increment=mechanism_increment, elastic_per_step=elastic_per_step,
+                                     gap_rtol=contact_tolerance)
     length = 1000
 
     def label(step):

@@ -182,6 +182,9 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         already yielded stand.
     """
     _check_inputs(shear_strain, elastic_increment, mechanism_increment)
+    whole = isinstance(elastic_per_step, (int, np.integer)) and not isinstance(elastic_per_step, bool)
+    if not whole or elastic_per_step < 0:
+        raise InputError(f"elastic_per_step: must be a whole number >= 0, got {elastic_per_step!r}")
     height0 = packing.height_m
     area0 = packing.width_m * packing.height_m
     thickness = material.thickness_m

@@ -119,6 +119,22 @@ def test_simulate_shear_writes_every_step_and_the_steps_table(runner, tmp_path):
     assert summary["first_mechanism_shear_strain"] is not None
 
 
+def test_simulate_shear_passes_the_cap_on_elastic_increments(runner, tmp_path):
+    out = tmp_path / "capped"
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.004", "--no-plots",
+                                  "--elastic-per-step", "0", "--out", str(out), "-q"])
+    assert result.exit_code == 0, result.output
+    steps = plio.read_table(out / "steps.csv")
+    framework = np.asarray(steps["phase"]).astype(str) == "mechanism"
+    gained = np.diff(steps["shear_strain"])[framework[1:]]
+    # No elastic increment after any framework increment: each gains the 1e-3 (the last what remains).
+    assert np.allclose(gained[:-1], 1e-3, atol=1e-12)
+    assert json.loads((out / "summary.json").read_text())["parameters"]["elastic_per_step"] == 0
+    bad = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.004",
+                               "--elastic-per-step", "-1", "--out", str(tmp_path / "bad")])
+    assert bad.exit_code == 2 and not (tmp_path / "bad").exists()
+
+
 @pytest.mark.parametrize("strain, message", [("-0.1", "must be >= 0"), ("5", "more than this model can take")])
 def test_simulate_shear_refuses_bad_strain_and_writes_nothing(runner, tmp_path, strain, message):
     out = tmp_path / "bad"

@@ -140,11 +140,26 @@ def test_principal_stresses_are_the_eigenvalues_and_psi_solves_eq_4_10(sxx, syy,
     ({"shear_strain": 0.1, "elastic_increment": 1e-2, "mechanism_increment": 1e-3}, "0 < elastic < mechanism"),
     ({"shear_strain": 0.1, "mechanism_increment": 0.2}, "too coarse"),
     ({"shear_strain": 1e-6}, "smaller than one elastic increment"),
+    ({"shear_strain": 0.1, "elastic_per_step": -1}, "whole number >= 0"),
+    ({"shear_strain": 0.1, "elastic_per_step": 1.5}, "whole number >= 0"),
+    ({"shear_strain": 0.1, "elastic_per_step": True}, "whole number >= 0"),
 ])
 def test_bad_shear_input_is_refused_before_any_work(kwargs, message):
     strain = kwargs.pop("shear_strain")
     with pytest.raises(InputError, match=message):
         next(simple_shear(loose_packing(), QUARTZ, LOAD, strain, **kwargs))
+
+
+@pytest.mark.parametrize("per_step", [0, 1])
+def test_elastic_increments_after_a_framework_increment_are_capped(per_step):
+    steps = list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.006, elastic_per_step=per_step))
+    strains = np.array([st.shear_strain for st in steps])
+    first = next(i for i, st in enumerate(steps) if st.phase == "mechanism")
+    gained = np.diff(strains)[first - 1:][strains[first:] < 0.006 - 2e-3]
+    assert len(gained) >= 2
+    extra = np.round((gained - 1e-3) / 1e-5)
+    assert np.allclose(gained, 1e-3 + extra * 1e-5, atol=1e-12)
+    assert extra.min() >= 0 and extra.max() <= per_step
 
 
 def test_a_step_that_fails_names_itself_and_keeps_the_steps_before(monkeypatch):
