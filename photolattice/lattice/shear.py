@@ -19,7 +19,9 @@ The test follows the flow chart of Fig. 3.13:
    contact tolerance, beyond the seed: its recommendation 1 of 5.1) and the lattice
    re-formed at the new positions, with the bar areas and bar forces carried over bar by
    bar (the initial-load analysis of 3.2.2). The mechanism criterion is checked again; if
-   it fails, up to ``elastic_per_step`` elastic increments follow within the step.
+   it fails, up to ``elastic_per_step`` elastic increments follow within the step. An
+   increment that cannot place the disks, or after which the lattice opens more than
+   COLLAPSE_FRACTION of its contacts at once, is halved (beyond the seed, which keeps 1e-3).
 
 Where this differs from the seed: the turned side walls push horizontally (their
 rollers), the friction redistribution inside a step is the one of the vertical-load
@@ -77,8 +79,12 @@ SINGULAR_RETRIES = 12
 #: The projection after a framework increment stops when no disk moves by more than this
 #: fraction of a radius (or after its 2 x 300 sweeps).
 PLACE_RTOL = 1e-7
-#: Times a framework increment that cannot place the disks is halved before the test stops.
+#: Times a framework increment that cannot place the disks is halved before the test stops
+#: (or, one that opens too many contacts, before it is taken as it is).
 INCREMENT_HALVINGS = 4
+#: A framework increment whose re-formed lattice has this fraction fewer closed contacts than
+#: before it is halved (steps that keep their contacts change the count by up to 5 %).
+COLLAPSE_FRACTION = 0.1
 #: Largest shear strain accepted: a column of disks turning about its base lies flat at 1.
 MAX_SHEAR_STRAIN = 0.9
 
@@ -334,20 +340,31 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         # positions and bring the carried bar forces to equilibrium there.
         d_gamma = min(mechanism_increment, shear_strain - gamma)
         framework = mechanism_framework(current, state)
+        closed_before = _closed_count(state)
         for halving in range(INCREMENT_HALVINGS + 1):
+            last_try = halving == INCREMENT_HALVINGS
             try:
-                current = _advance(current, framework, d_gamma * height0)
-                break
+                moved = _advance(current, framework, d_gamma * height0)
             except NumericalError as exc:
                 # The framework's step is linear: where its bars turn fast, a whole increment
                 # pushes disks into each other. Half the increment, from the same positions.
-                if halving == INCREMENT_HALVINGS:
+                if last_try:
                     raise ShearStepError(
                         f"simple shear, step {step} (shear strain {gamma + d_gamma:.6g}, the increment halved "
                         f"{INCREMENT_HALVINGS} times): {exc}", step, gamma + d_gamma) from exc
                 d_gamma /= 2
+                continue
+            trial, dropped, placed = solve(moved, 0.0, keep, open_rtol_for(cr), step, gamma + d_gamma)
+            # The carried bar forces fit the geometry they came from. Where an increment moves
+            # the disks too far for them (1.6e-2 of a radius against an elastic contact
+            # shortening of 4e-4, in the dense test at 20 %), the re-formed lattice pulls
+            # apart in a tension cascade: a fifth of its contacts open at once. A quarter of
+            # that increment kept them; so such an increment is halved, from the same positions.
+            if last_try or not _contacts_collapsed(closed_before, trial):
+                break
+            d_gamma /= 2
         gamma += d_gamma
-        state, dropped, current = solve(current, 0.0, keep, open_rtol_for(cr), step, gamma)
+        state, current = trial, placed
         remember(state)
         cr = constraint_ratio(state)
         mechanism = _sliding_rule(state)
@@ -364,6 +381,16 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             cr = constraint_ratio(state)
             mechanism = _is_mechanism(state, shear_load(state) - load_before, first_increment)
         yield record(step, gamma, "mechanism", mechanism, current, state, dropped, framework)
+
+
+def _closed_count(state):
+    """Contacts of ``state`` that are not debonded."""
+    return int(np.sum(contact_states(state) != "debonded"))
+
+
+def _contacts_collapsed(closed_before, state):
+    """Whether ``state`` has more than COLLAPSE_FRACTION fewer closed contacts than ``closed_before``."""
+    return _closed_count(state) < (1 - COLLAPSE_FRACTION) * closed_before
 
 
 def shear_load(state):

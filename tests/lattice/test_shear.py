@@ -219,6 +219,37 @@ def test_a_framework_increment_that_cannot_place_the_disks_is_halved(loose_steps
     assert [st.shear_strain for st in steps[:first]] == [st.shear_strain for st in loose_steps[:first]]
 
 
+def test_a_framework_increment_that_opens_too_many_contacts_is_halved(monkeypatch):
+    # Planted: increments above a quarter of the platen's 1e-3 "open" the lattice. Each
+    # framework step is retried at half, then a quarter, and goes on from there.
+    height = loose_packing().height_m
+    tried = []
+    real_advance = shear_module._advance
+
+    def advance(packing, framework, platen_dx, **kwargs):
+        tried.append(platen_dx)
+        return real_advance(packing, framework, platen_dx, **kwargs)
+
+    monkeypatch.setattr(shear_module, "_advance", advance)
+    monkeypatch.setattr(shear_module, "_contacts_collapsed", lambda before, state: tried[-1] > 0.3e-3 * height)
+    steps = list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.004))
+    strains = np.array([st.shear_strain for st in steps])
+    first = next(i for i, st in enumerate(steps) if st.phase == "mechanism")
+    gained = np.diff(strains)[first - 1:][strains[first:] < 0.004 - 2e-3]
+    assert len(gained) >= 5
+    extra = np.round((gained - 0.25e-3) / 1e-5)
+    assert np.allclose(gained, 0.25e-3 + extra * 1e-5, atol=1e-12) and np.all(extra >= 0)
+    assert np.allclose(np.array(tried[:3]) / height, [1e-3, 0.5e-3, 0.25e-3])
+
+
+def test_the_collapse_test_counts_closed_contacts(loose_steps):
+    state = loose_steps[-1].state
+    closed = int(np.sum(shear_module.contact_states(state) != "debonded"))
+    assert not shear_module._contacts_collapsed(closed, state)
+    assert not shear_module._contacts_collapsed(int(closed / (1 - shear_module.COLLAPSE_FRACTION)) - 1, state)
+    assert shear_module._contacts_collapsed(int(closed / (1 - shear_module.COLLAPSE_FRACTION)) + 2, state)
+
+
 def test_a_framework_increment_that_stays_unplaceable_stops_the_test_naming_the_step(monkeypatch):
     _advance_limited_to(monkeypatch, 0.0)
     done = []
