@@ -57,6 +57,15 @@ def run(kind, strain, elastic_per_step=10):
         if gamma <= g[-1] * (1 + 1e-9):
             k = int(np.argmin(np.abs(g - gamma)))
             row[f"void_ratio_at_{gamma:g}"] = round(float(table["void_ratio"][k]), 4)
+    # Per 5 % of strain: the median largest contact force and constraint ratio (a run whose
+    # contacts fall apart shows it here: CR well below 1, forces of a few hundred N).
+    row["per_5pct"] = {}
+    for lo in np.arange(0.0, float(g[-1]), 0.05):
+        rows = (g >= lo) & (g < lo + 0.05)
+        if rows.any():
+            force = float(np.median(table["max_contact_N"][rows]))
+            ratio = float(np.median(table["constraint_ratio"][rows]))
+            row["per_5pct"][f"{lo:.2f}"] = {"max_contact_N": round(force, 1), "constraint_ratio": round(ratio, 2)}
     if first is not None:
         m = first.measures
         row.update(psi_deg_at_mechanism=round(m["psi_deg"], 2),
