@@ -91,7 +91,8 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
 
         return run_shear(packing, disk_material, record, vertical_load, shear_strain,
                          elastic_increment=elastic_increment, mechanism_increment=mechanism_increment,
-                         elastic_per_step=elastic_per_step, picture_strains=picture_strains, contact_tolerance=contact_tolerance,
+                         elastic_per_step=elastic_per_step, picture_strains=picture_strains,
+                         contact_tolerance=contact_tolerance,
                          no_plots=no_plots, out_dir=out_dir, quiet=quiet, source=source, dropped=dropped,
                          parameters={"packing": packing_spec, "material": record.name,
                                      "vertical_load_N": vertical_load, "shear_strain": shear_strain,

@@ -357,9 +357,10 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             trial, dropped, placed = solve(moved, 0.0, keep, open_rtol_for(cr), step, gamma + d_gamma)
             # The carried bar forces fit the geometry they came from. Where an increment moves
             # the disks too far for them (1.6e-2 of a radius against an elastic contact
-            # shortening of 4e-4, in the dense test at 20 %), the re-formed lattice pulls
-            # apart in a tension cascade: a fifth of its contacts open at once. A quarter of
-            # that increment kept them; so such an increment is halved, from the same positions.
+            # shortening of 4e-4, in a state saved from the dense test at 19.7 %), the
+            # re-formed lattice pulls apart in a tension cascade: a fifth of its contacts open
+            # at once. A quarter of that increment kept them; so such an increment is halved,
+            # from the same positions.
             if last_try or not _contacts_collapsed(closed_before, trial):
                 break
             d_gamma /= 2
@@ -645,7 +646,6 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
              ((WALL_CODES["left"], left, -1.0), (WALL_CODES["right"], right, 1.0))]
     held_bottom = held_by[WALL_CODES["bottom"]]
     r_top = r[at_top]
-    worst = {}
     for sweep in range(2 * sweeps):
         # A framework that is not quite a mechanism cannot keep every stiff bar at length: after
         # ``sweeps`` sweeps the stiff lengths are let go and only overlaps and walls are fixed.
