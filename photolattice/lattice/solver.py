@@ -119,7 +119,7 @@ def matvec(matrix, x):
     The same SciPy kernel (``csr_matvec`` / ``csc_matvec``) that ``@`` calls, without the
     per-call dispatch and checks, which cost more than the product itself on these small
     lattices (about 20 us a call; the shear test makes millions). The result is bit for bit
-    that of ``@`` (``tests/lattice/test_solver.py``).
+    that of ``@`` (``tests/lattice/test_model.py``).
     """
     if _sparsetools is None or matrix.format not in ("csr", "csc"):
         return matrix @ x

@@ -150,14 +150,20 @@ def test_bad_shear_input_is_refused_before_any_work(kwargs, message):
         next(simple_shear(loose_packing(), QUARTZ, LOAD, strain, **kwargs))
 
 
+def _framework_gains(steps, increment):
+    """Strain each framework step gained, and how many elastic increments (1e-5) of it were
+    not ``increment``; away from the end, where the last increment is what remains."""
+    strains = np.array([st.shear_strain for st in steps])
+    first = next(i for i, st in enumerate(steps) if st.phase == "mechanism")
+    gained = np.diff(strains)[first - 1:][strains[first:] < strains[-1] - 2e-3]
+    return gained, np.round((gained - increment) / 1e-5)
+
+
 @pytest.mark.parametrize("per_step", [0, 1])
 def test_elastic_increments_after_a_framework_increment_are_capped(per_step):
     steps = list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.006, elastic_per_step=per_step))
-    strains = np.array([st.shear_strain for st in steps])
-    first = next(i for i, st in enumerate(steps) if st.phase == "mechanism")
-    gained = np.diff(strains)[first - 1:][strains[first:] < 0.006 - 2e-3]
+    gained, extra = _framework_gains(steps, 1e-3)
     assert len(gained) >= 2
-    extra = np.round((gained - 1e-3) / 1e-5)
     assert np.allclose(gained, 1e-3 + extra * 1e-5, atol=1e-12)
     assert extra.min() >= 0 and extra.max() <= per_step
 
@@ -181,7 +187,7 @@ def test_a_step_that_fails_names_itself_and_keeps_the_steps_before(monkeypatch):
     assert info.value.step == 3
 
 
-def _advance_limited_to(monkeypatch, largest_dx_m):
+def _advance_limited_to(monkeypatch, largest_dx_m=np.inf):
     """Make framework increments larger than ``largest_dx_m`` fail as overlaps do; count the tries."""
     from photolattice._shared.errors import NumericalError
 
@@ -207,12 +213,9 @@ def test_a_framework_increment_that_cannot_place_the_disks_is_halved(loose_steps
     framework = [st for st in steps if st.phase == "mechanism"]
     assert framework
     first = next(i for i, st in enumerate(steps) if st.phase == "mechanism")
-    strains = np.array([st.shear_strain for st in steps])
-    # (Away from the end, where the last increment is what remains of the 0.4 %.)
-    gained = np.diff(strains)[first - 1:][strains[first:] < 0.004 - 2e-3]
+    gained, extra = _framework_gains(steps, 0.25e-3)
     assert len(gained) >= 5
     # Each framework step gains a quarter increment plus its elastic increments (1e-5 each).
-    extra = np.round((gained - 0.25e-3) / 1e-5)
     assert np.allclose(gained, 0.25e-3 + extra * 1e-5, atol=1e-12) and np.all(extra >= 0)
     assert np.allclose(np.array(tried[:3]) / height, [1e-3, 0.5e-3, 0.25e-3])
     # The steps before the first framework increment are those of the unhalved test.
@@ -223,21 +226,11 @@ def test_a_framework_increment_that_opens_too_many_contacts_is_halved(monkeypatc
     # Planted: increments above a quarter of the platen's 1e-3 "open" the lattice. Each
     # framework step is retried at half, then a quarter, and goes on from there.
     height = loose_packing().height_m
-    tried = []
-    real_advance = shear_module._advance
-
-    def advance(packing, framework, platen_dx, **kwargs):
-        tried.append(platen_dx)
-        return real_advance(packing, framework, platen_dx, **kwargs)
-
-    monkeypatch.setattr(shear_module, "_advance", advance)
+    tried = _advance_limited_to(monkeypatch)
     monkeypatch.setattr(shear_module, "_contacts_collapsed", lambda before, state: tried[-1] > 0.3e-3 * height)
     steps = list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.004))
-    strains = np.array([st.shear_strain for st in steps])
-    first = next(i for i, st in enumerate(steps) if st.phase == "mechanism")
-    gained = np.diff(strains)[first - 1:][strains[first:] < 0.004 - 2e-3]
+    gained, extra = _framework_gains(steps, 0.25e-3)
     assert len(gained) >= 5
-    extra = np.round((gained - 0.25e-3) / 1e-5)
     assert np.allclose(gained, 0.25e-3 + extra * 1e-5, atol=1e-12) and np.all(extra >= 0)
     assert np.allclose(np.array(tried[:3]) / height, [1e-3, 0.5e-3, 0.25e-3])
 
