@@ -8,6 +8,7 @@ peak memory (max RSS) is its own. Run from the repository root:
     python bench/bench_lattice.py                 # seed packings + curve up to 1e4 disks
     python bench/bench_lattice.py --max-disks 100000
     python bench/bench_lattice.py --kinds deposited   # only the random packings
+    python bench/bench_lattice.py --direct-only       # without the low-rank updates
 """
 
 import argparse
@@ -23,7 +24,10 @@ import json, resource, sys, time, warnings
 import numpy as np
 sys.path.insert(0, {root!r})
 import photolattice.lattice as L
+from photolattice.lattice import solver
 kind, size = {kind!r}, {size!r}
+if {direct_only!r}:
+    solver.UPDATE_MIN_UNKNOWNS = 1 << 62   # every tension pass factorises anew
 material = L.DiskMaterial(50e9, 0.2, 0.5, 2.54e-3, "quartz")
 if kind == "loose":
     packing, load = L.loose_packing(), 268.0
@@ -55,7 +59,8 @@ try:
                disks_with_n_minus_2_at_mu=float(np.mean(n_at_mu >= np.maximum(n_contacts - 2, 1))),
                max_contact_N=float(np.hypot(state.normal_N[:, 0], state.shear_N[:, 0]).max()),
                **{{k: state.report[k] for k in ("area_iterations", "friction_passes", "factorisations",
-                                                 "unknowns", "areas_converged", "timings_s")}})
+                                                 "low_rank_updates", "unknowns", "areas_converged",
+                                                 "timings_s")}})
 except Exception as exc:
     row.update(seconds=time.perf_counter() - start, ok=False, error=f"{{type(exc).__name__}}: {{exc}}"[:300])
 row["max_rss_MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
@@ -63,8 +68,8 @@ print(json.dumps(row))
 """
 
 
-def run(kind, size=None, timeout=900):
-    code = CASE.format(root=str(ROOT), kind=kind, size=size)
+def run(kind, size=None, timeout=900, direct_only=False):
+    code = CASE.format(root=str(ROOT), kind=kind, size=size, direct_only=direct_only)
     try:
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
@@ -80,11 +85,13 @@ def main():
     parser.add_argument("--timeout", type=float, default=900)
     parser.add_argument("--kinds", default="loose,dense,hexagonal,deposited",
                         help="comma-separated cases to run")
+    parser.add_argument("--direct-only", action="store_true",
+                        help="no low-rank updates: a new factorisation after every tension pass")
     args = parser.parse_args()
     kinds = set(args.kinds.split(","))
     rows = []
     for kind in [k for k in ("loose", "dense") if k in kinds]:
-        runs = [run(kind) for _ in range(args.repeat)]
+        runs = [run(kind, direct_only=args.direct_only) for _ in range(args.repeat)]
         best = min(runs, key=lambda r: r["seconds"])
         rows.append(best)
         print(json.dumps(best), flush=True)
@@ -92,7 +99,7 @@ def main():
         if size > args.max_disks:
             break
         for kind in [k for k in ("hexagonal", "deposited") if k in kinds]:
-            row = run(kind, size, args.timeout)
+            row = run(kind, size, args.timeout, args.direct_only)
             rows.append(row)
             print(json.dumps(row), flush=True)
     print(f"\n{'case':<12}{'disks':>8}{'time s':>10}{'RSS MB':>9}{'areas':>7}{'friction':>10}  result")

@@ -345,7 +345,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         return areas
 
     counts = {"area_iterations": 0, "tension_passes": 0, "friction_passes": 0, "friction_debonds": 0,
-              "factorisations": 0}
+              "factorisations": 0, "low_rank_updates": 0}
     residuals = []
     timings = {"factorise_s": 0.0, "solve_s": 0.0, "areas_s": 0.0}
     contact_slots = slot_of[:, 0]
@@ -356,12 +356,17 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
 
     geometry = TrussGeometry(lattice, bond_map(lattice))
 
-    def factorise():
+    def factorise(previous=None):
+        # After a tension pass or a debond only a few bars change: ``previous`` may then serve
+        # through a low-rank update (TrussSolver.with_areas) instead of a new factorisation.
         t0 = time.perf_counter()
-        solver = TrussSolver(lattice, areas_now(), e, geometry=geometry)
+        if previous is None:
+            solver = TrussSolver(lattice, areas_now(), e, geometry=geometry)
+        else:
+            solver = previous.with_areas(areas_now(), e)
         unknowns[0] = solver.n_unknowns
         timings["factorise_s"] += time.perf_counter() - t0
-        counts["factorisations"] += 1
+        counts["low_rank_updates" if solver.low_rank else "factorisations"] += 1
         return solver
 
     def state_of(solver, prestress):
@@ -410,7 +415,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
                 weak |= tension
                 prestress[tension] = 0.0
                 counts["tension_passes"] += 1
-                solver = factorise()
+                solver = factorise(solver)
                 continue
             excess = np.where(normal > 0, np.abs(shear) - mu * normal, -np.inf)
             # Contacts below OPEN_RTOL of the largest force are debonded (3.3.2): no friction test.
@@ -430,7 +435,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
                     weak |= stuck
                     prestress[stuck] = 0.0
                     counts["friction_debonds"] += 1
-                    solver = factorise()
+                    solver = factorise(solver)
                     continue
             rows = np.flatnonzero(over)
             if transfer is None or transfer_for is not solver:

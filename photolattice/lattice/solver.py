@@ -15,14 +15,16 @@ side-wall nodes are frictionless rollers, platen nodes are restrained in x and
 free in y (Part I 4.4), and a top contact's disk node follows its platen node.
 
 One factorisation serves every right-hand side with the same areas, so the
-friction iterations, which change only initial forces, reuse it (PHYSICS.md section 6). After every solve the
+friction iterations, which change only initial forces, reuse it (PHYSICS.md section 6). On a
+large lattice it also serves, through a low-rank (Woodbury) update, the tension passes
+(3.1.6) that turn a few bars weak at a time (:meth:`TrussSolver.with_areas`). After every solve the
 relative residual is checked: the areas span 1e-8 to 1e6 of the typical
 (condition numbers near 1e14), and a singular lattice must be reported, never
 returned as NaN.
 """
 
 import numpy as np
-from scipy import sparse
+from scipy import linalg, sparse
 from scipy.sparse import linalg as splinalg
 
 try:  # the kernels behind ``@`` (see matvec)
@@ -37,6 +39,13 @@ from .contacts import WALL_CODES
 #: contact forces; a singular matrix gives residuals of order one.
 RESIDUAL_RTOL = 1e-6
 PIVOT = 0.0
+#: Low-rank updates of a factorisation (TrussSolver.with_areas) from this many unknowns on.
+#: The seed packings (400-600 unknowns) factorise in a few ms and gained nothing from them;
+#: 1,000 disks (4,500 unknowns) did (bench/RESULTS.md).
+UPDATE_MIN_UNKNOWNS = 2000
+#: At most this many bars may differ from the factorised ones: each costs one
+#: back-substitution, about 1/50 of a factorisation at 10,000 disks (bench/RESULTS.md).
+UPDATE_MAX_RANK = 40
 
 
 class SingularLatticeError(NumericalError):
@@ -174,13 +183,11 @@ class TrussSolver:
     """
 
     def __init__(self, lattice, areas, youngs_modulus, *, bonds=None, geometry=None):
-        self.lattice = lattice
         geometry = TrussGeometry(lattice, bonds) if geometry is None else geometry
-        self.geometry = geometry
-        self.length, self.direction = geometry.length, geometry.direction
-        self.stiffness = np.asarray(areas, dtype=np.float64) * youngs_modulus / self.length
-        self.G, self.T, self.T_t = geometry.G, geometry.T, geometry.T_t
-        self.G_red, self.G_red_t = geometry.G_red, geometry.G_red_t
+        self._share_geometry(lattice, geometry, np.asarray(areas, dtype=np.float64) * youngs_modulus / geometry.length)
+        self._factorise()
+
+    def _factorise(self):
         self.K_red = (self.G_red_t @ sparse.diags(self.stiffness) @ self.G_red).tocsc()
         try:
             # K_red is symmetric positive definite: symmetric ordering, no pivoting search.
@@ -192,11 +199,55 @@ class TrussSolver:
                 "any load path: remove floating disks or rattlers from the packing",
                 [],
             ) from None
+        # Whether the solves use another solver's factorisation through a low-rank update.
+        self._base = None
+        self.low_rank = False
+        self._update_columns = {}
+
+    def _share_geometry(self, lattice, geometry, stiffness):
+        self.lattice = lattice
+        self.geometry = geometry
+        self.length, self.direction = geometry.length, geometry.direction
+        self.stiffness = stiffness
+        self.G, self.T, self.T_t = geometry.G, geometry.T, geometry.T_t
+        self.G_red, self.G_red_t = geometry.G_red, geometry.G_red_t
         self.last_residual = 0.0
         # The friction passes solve many times with the same loads and offsets: their parts
         # of the right-hand side are kept (the same arithmetic as recomputing them).
         self._loads_part = None
         self._offset_part = None
+
+    @property
+    def factorised(self):
+        """The solver whose factorisation the solves use (this one unless low-rank)."""
+        # Held as None rather than self: a reference cycle would leave each factorisation
+        # to the cyclic garbage collector, which runs too seldom for their size.
+        return self if self._base is None else self._base
+
+    def with_areas(self, areas, youngs_modulus):
+        """A solver for other areas of the same lattice.
+
+        The tension passes (3.1.6) turn a few bars weak at a time. On a large lattice a
+        new factorisation then costs far more than a low-rank update of the one in hand
+        (Woodbury: one back-substitution per changed bar); below UPDATE_MIN_UNKNOWNS, or
+        once more than UPDATE_MAX_RANK bars differ from the factorised ones, the lattice is
+        factorised anew. Either way the solves meet the same residual check.
+        """
+        stiffness = np.asarray(areas, dtype=np.float64) * youngs_modulus / self.length
+        base = self.factorised
+        changed = np.flatnonzero(stiffness != base.stiffness)
+        if base.n_unknowns >= UPDATE_MIN_UNKNOWNS and changed.size <= UPDATE_MAX_RANK:
+            return base if changed.size == 0 else _LowRankUpdate(base, stiffness, changed)
+        return TrussSolver(self.lattice, areas, youngs_modulus, geometry=self.geometry)
+
+    def _columns_for(self, bars):
+        """``K^-1 U`` for the reduced elongation rows ``U^T = G_red[bars]``, kept per bar."""
+        new = [b for b in bars.tolist() if b not in self._update_columns]
+        if new:
+            block = self.lu.solve(np.asfortranarray(self.G_red[new].T.toarray()))
+            for k, b in enumerate(new):
+                self._update_columns[b] = block[:, k]
+        return np.column_stack([self._update_columns[b] for b in bars.tolist()])
 
     @property
     def n_unknowns(self):
@@ -237,12 +288,7 @@ class TrussSolver:
             bar_load -= self._cached("_offset_part", u0, lambda: self.stiffness * matvec(self.G, u0))
         loads = np.asarray(nodal_loads, dtype=np.float64)
         rhs = self._cached("_loads_part", loads, lambda: matvec(self.T_t, loads)) + matvec(self.G_red_t, bar_load)
-        q = self.lu.solve(rhs)
-        residual = matvec(self.K_red, q) - rhs
-        # One step of iterative refinement: the areas span 14 decades, and it costs one
-        # back-substitution to win back the digits the pivoting lost.
-        q -= self.lu.solve(residual)
-        residual = matvec(self.K_red, q) - rhs
+        q, residual = self._solve_reduced(rhs)
         norm = np.linalg.norm(rhs)
         rel = float(np.linalg.norm(residual) / norm) if norm > 0 else 0.0
         if not np.all(np.isfinite(q)) or rel > RESIDUAL_RTOL:
@@ -261,6 +307,15 @@ class TrussSolver:
             u = u + u0
         return u, -self.stiffness * matvec(self.G, u) + f0
 
+    def _solve_reduced(self, rhs):
+        """``q`` with ``K_red q = rhs``, and its residual ``K_red q - rhs``."""
+        q = self.lu.solve(rhs)
+        residual = matvec(self.K_red, q) - rhs
+        # One step of iterative refinement: the areas span 14 decades, and it costs one
+        # back-substitution to win back the digits the pivoting lost.
+        q -= self.lu.solve(residual)
+        return q, matvec(self.K_red, q) - rhs
+
     def _cached(self, name, key, compute):
         """``compute()``, reused while ``key`` (an input vector) is unchanged."""
         kept = getattr(self, name)
@@ -269,3 +324,54 @@ class TrussSolver:
         value = compute()
         setattr(self, name, (key.copy(), value))
         return value
+
+
+class _LowRankUpdate(TrussSolver):
+    """A factorised stiffness K0 with the stiffness of a few bars changed (Woodbury).
+
+    ``K = K0 + U D U^T`` with ``U^T = G_red[changed]`` and D the stiffness changes, so
+    ``K^-1 r = y - Z (D^-1 + U^T Z)^-1 U^T y`` with ``y = K0^-1 r`` and ``Z = K0^-1 U``.
+    The solve is refined once against K itself, as the direct one is; where its residual
+    is over RESIDUAL_RTOL (a change that leaves the lattice nearly singular, say), the
+    lattice is factorised anew and solved directly.
+    """
+
+    def __init__(self, base, stiffness, changed):
+        self._share_geometry(base.lattice, base.geometry, stiffness)
+        self._base = base
+        self.low_rank = True
+        self._rows = base.G_red[changed]
+        self._Z = base._columns_for(changed)
+        delta = stiffness[changed] - base.stiffness[changed]
+        capacitance = np.diag(1.0 / delta) + self._rows @ self._Z
+        self._capacitance = linalg.lu_factor(capacitance, check_finite=False)
+
+    @property
+    def n_unknowns(self):
+        return self.factorised.n_unknowns
+
+    @property
+    def K_red(self):
+        return (self.G_red_t @ sparse.diags(self.stiffness) @ self.G_red).tocsc()
+
+    def _inverse(self, r):
+        y = self.factorised.lu.solve(r)
+        return y - self._Z @ linalg.lu_solve(self._capacitance, self._rows @ y, check_finite=False)
+
+    def _product(self, q):
+        return matvec(self.G_red_t, self.stiffness * matvec(self.G_red, q))
+
+    def _solve_reduced(self, rhs):
+        if not self.low_rank:   # factorised anew below
+            return TrussSolver._solve_reduced(self.factorised, rhs)
+        # As the direct solve: one step of iterative refinement, against K itself.
+        q = self._inverse(rhs)
+        q -= self._inverse(self._product(q) - rhs)
+        residual = self._product(q) - rhs
+        if np.all(np.isfinite(residual)) and np.linalg.norm(residual) <= RESIDUAL_RTOL * np.linalg.norm(rhs):
+            return q, residual
+        fresh = TrussSolver.__new__(TrussSolver)
+        fresh._share_geometry(self.lattice, self.geometry, self.stiffness)
+        fresh._factorise()
+        self._base, self.low_rank = fresh, False
+        return TrussSolver._solve_reduced(fresh, rhs)

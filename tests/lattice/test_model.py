@@ -23,6 +23,7 @@ from photolattice.lattice import (
     solve_vertical_load,
     wall_force_sums,
 )
+from photolattice.lattice import solver as solver_module
 from photolattice.lattice.solver import TrussGeometry, matvec
 
 E, NU, T, D = 50e9, 0.2, 2.54e-3, 2.54e-3
@@ -269,3 +270,80 @@ def test_a_shared_geometry_gives_the_same_solve_as_a_fresh_one(loose):
     # A changed load is not served from the kept part.
     changed = shared.solve(2 * loads)
     np.testing.assert_allclose(changed[1], 2 * fresh[1], rtol=1e-9, atol=1e-9 * np.abs(fresh[1]).max())
+
+
+def _weakened(areas, bars):
+    out = np.array(areas, dtype=np.float64)
+    out[bars] *= 1e-8
+    return out
+
+
+def test_a_low_rank_update_solves_as_a_new_factorisation_does(loose, monkeypatch):
+    # Woodbury on the factorisation in hand (TrussSolver.with_areas) against factorising anew,
+    # for bars turned weak as a tension pass does, in two steps that share the kept columns.
+    monkeypatch.setattr(solver_module, "UPDATE_MIN_UNKNOWNS", 0)
+    lattice, areas = loose.lattice, loose.areas
+    loads = np.zeros(2 * lattice.n_nodes)
+    loads[2 * lattice.top_chord + 1] = -LOAD / len(lattice.top_chord)
+    factorised = TrussSolver(lattice, areas, E)
+    solver = factorised
+    disk_bars = np.flatnonzero(lattice.bar_slots[:, 0] >= 0)
+    first, second = disk_bars[[3, 50, 200]], disk_bars[[3, 50, 200, 420, 561]]
+    for bars in (first, second):
+        weak = _weakened(areas, bars)
+        updated = solver.with_areas(weak, E)
+        assert updated.low_rank and updated.factorised is factorised
+        u, forces = updated.solve(loads)
+        u_new, forces_new = TrussSolver(lattice, weak, E).solve(loads)
+        # 1e-8 of the largest: the direct solve itself moves by 4e-9 of it under further
+        # refinement (the areas span 14 decades).
+        scale = np.abs(forces_new).max()
+        np.testing.assert_allclose(forces, forces_new, rtol=0, atol=1e-8 * scale)
+        np.testing.assert_allclose(u, u_new, rtol=0, atol=1e-8 * np.abs(u_new).max())
+        assert updated.last_residual <= solver_module.RESIDUAL_RTOL
+        solver = updated   # the next update starts from the same factorisation
+    assert len(factorised._update_columns) == len(second)
+
+
+def test_too_many_changed_bars_or_a_small_lattice_factorise_anew(loose, monkeypatch):
+    lattice, areas = loose.lattice, loose.areas
+    base = TrussSolver(lattice, areas, E)
+    few = _weakened(areas, [3, 50])
+    # Below UPDATE_MIN_UNKNOWNS (the seed packings) the lattice is always factorised anew.
+    assert not base.with_areas(few, E).low_rank
+    monkeypatch.setattr(solver_module, "UPDATE_MIN_UNKNOWNS", 0)
+    assert base.with_areas(few, E).low_rank
+    many = _weakened(areas, np.arange(solver_module.UPDATE_MAX_RANK + 1))
+    fresh = base.with_areas(many, E)
+    assert not fresh.low_rank and fresh.factorised is fresh
+
+
+def test_an_update_whose_solve_misses_the_residual_is_factorised_anew(loose, monkeypatch):
+    monkeypatch.setattr(solver_module, "UPDATE_MIN_UNKNOWNS", 0)
+    lattice, areas = loose.lattice, loose.areas
+    loads = np.zeros(2 * lattice.n_nodes)
+    loads[2 * lattice.top_chord + 1] = -1.0
+    weak = _weakened(areas, [3, 50])
+    updated = TrussSolver(lattice, areas, E).with_areas(weak, E)
+    # Plant a wrong capacitance: the Woodbury solve is then far off and must not be returned.
+    updated._capacitance = (updated._capacitance[0] * 3.0, updated._capacitance[1])
+    u, forces = updated.solve(loads)
+    assert not updated.low_rank
+    _, forces_new = TrussSolver(lattice, weak, E).solve(loads)
+    np.testing.assert_allclose(forces, forces_new, rtol=0, atol=1e-8 * np.abs(forces_new).max())
+
+
+def test_the_vertical_load_analysis_with_low_rank_updates_meets_the_same_checks(loose, monkeypatch):
+    # The seed packings are below UPDATE_MIN_UNKNOWNS; forced on, the updates serve the tension
+    # passes of the loose packing and the state is still an equilibrium within the targets.
+    monkeypatch.setattr(solver_module, "UPDATE_MIN_UNKNOWNS", 0)
+    state = solve_vertical_load(loose_packing(), QUARTZ, LOAD)
+    assert state.report["low_rank_updates"] > 0
+    assert state.report["max_relative_residual"] <= 1e-6
+    assert wall_force_sums(state)["bottom"] == pytest.approx(LOAD, rel=1e-3)
+    force = np.hypot(state.normal_N[:, 0], state.shear_N[:, 0])
+    direct = np.hypot(loose.normal_N[:, 0], loose.shear_N[:, 0])
+    assert np.nanmax(force) == pytest.approx(22.386, rel=0.05)
+    # The iterations follow the last digits of the solves; here the two paths end within
+    # 5e-7 of the largest force of each other (measured), far inside the 5 % target.
+    assert np.nanmax(np.abs(force - direct)) <= 1e-4 * np.nanmax(direct)
