@@ -21,6 +21,7 @@ Contacts whose normal force is below 0.1 % of the largest are debonded (the seed
 critical value, 3.3.2) and exempt from the friction test.
 """
 
+import copy
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -439,8 +440,11 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
                     continue
             rows = np.flatnonzero(over)
             if transfer is None or transfer_for is not solver:
-                transfer, transfer_for = _ShearTransfer(lattice, solver.stiffness * ~weak, direction,
-                                                        slot_normal, slot_of), solver
+                if transfer is None:
+                    transfer = _ShearTransfer(lattice, solver.stiffness * ~weak, direction, slot_normal, slot_of)
+                else:   # after a tension pass or a debond: the same lattice, a few bars changed
+                    transfer = transfer.with_stiffness(solver.stiffness * ~weak)
+                transfer_for = solver
                 mixing, mixing_rows = _Anderson(FRICTION_ANDERSON), None
             step = prestress + transfer.initial_forces(rows, np.sign(shear[rows]) * excess[rows])
             if mixing_rows is not None and np.array_equal(rows, mixing_rows):
@@ -665,27 +669,71 @@ class _ShearTransfer:
         from scipy import sparse
 
         n_slots = lattice.disk_nodes.size
+        self.lattice, self.direction = lattice, direction
         self.slot_of = slot_of
         self.slot_normal = slot_normal
         disk_bar = np.flatnonzero(~lattice.is_platen_bar)
+        self.disk_bar = disk_bar
         s0, s1 = lattice.bar_slots[disk_bar, 0], lattice.bar_slots[disk_bar, 1]
+        self.stiffness = stiffness
         k = stiffness[disk_bar]
         e = direction[disk_bar]
-        local = _node_stiffness(lattice, stiffness, direction, disk_bar)
-        # Pseudo-inverse with a cut-off: a node with one stiff bar (the others thin) takes only
-        # the part of the change along it, not a huge push into the thin bars.
-        values, vectors = np.linalg.eigh(local)
-        keep = values > 1e-3 * values[:, 1:2]
-        inv_values = np.where(keep, 1.0 / np.where(keep, values, 1.0), 0.0)
-        self.inverse = np.einsum("nij,nj,nkj->nik", vectors, inv_values, vectors)
+        self.inverse = self._inverses(_node_stiffness(lattice, stiffness, direction, disk_bar))
         # A bar pushes its disk with F e at the back node and -F e at the fore node
         # (_slot_forces), so F_b = k_b e_b . w(back) - k_b e_b . w(fore) changes the sum over a
         # node's bars by exactly (sum k e e^T) w.
         rows = np.concatenate([disk_bar, disk_bar, disk_bar, disk_bar])
         cols = np.concatenate([2 * s0, 2 * s0 + 1, 2 * s1, 2 * s1 + 1])
-        vals = np.concatenate([k * e[:, 0], k * e[:, 1], -k * e[:, 0], -k * e[:, 1]])
-        self.to_bars = sparse.csr_matrix((vals, (rows, cols)), shape=(lattice.n_bars, 2 * n_slots))
+        # Built with each entry's position as its value (no two entries share a place), so
+        # that new stiffnesses fill the same structure (with_stiffness).
+        where = sparse.csr_matrix((np.arange(1.0, len(rows) + 1), (rows, cols)), shape=(lattice.n_bars, 2 * n_slots))
+        self._entry = where.data.astype(np.int64) - 1
+        self._indices, self._indptr, self._shape = where.indices, where.indptr, where.shape
+        self.to_bars = self._bar_map(k, e)
         self.n_slots = n_slots
+
+    @staticmethod
+    def _inverses(local):
+        # Pseudo-inverse with a cut-off: a node with one stiff bar (the others thin) takes only
+        # the part of the change along it, not a huge push into the thin bars.
+        values, vectors = np.linalg.eigh(local)
+        keep = values > 1e-3 * values[:, 1:2]
+        inv_values = np.where(keep, 1.0 / np.where(keep, values, 1.0), 0.0)
+        return np.einsum("nij,nj,nkj->nik", vectors, inv_values, vectors)
+
+    def _bar_map(self, k, e):
+        from scipy import sparse
+
+        vals = np.concatenate([k * e[:, 0], k * e[:, 1], -k * e[:, 0], -k * e[:, 1]])
+        return sparse.csr_matrix((vals[self._entry], self._indices, self._indptr), shape=self._shape)
+
+    def with_stiffness(self, stiffness):
+        """The transfer for new stiffnesses: only the nodes at changed bars are recomputed.
+
+        A tension pass changes a few bars; the 2 x 2 inverses elsewhere are the same numbers
+        (each node's sum runs over the same bars in the same order), so they are kept.
+        """
+        new = copy.copy(self)
+        new.stiffness = stiffness
+        disk_bar = self.disk_bar
+        k = stiffness[disk_bar]
+        changed = np.flatnonzero(k != self.stiffness[disk_bar])
+        if changed.size == 0:
+            return new
+        slots = self.lattice.bar_slots[disk_bar]
+        touched = np.unique(slots[changed].ravel())
+        # Every disk bar at a touched node, in bar order (the sums of _node_stiffness).
+        at_touched = np.isin(slots[:, 0], touched) | np.isin(slots[:, 1], touched)
+        bars = disk_bar[at_touched]
+        local = np.zeros((self.n_slots, 2, 2))
+        e = self.direction[bars]
+        kee = stiffness[bars, None, None] * e[:, :, None] * e[:, None, :]
+        np.add.at(local, self.lattice.bar_slots[bars, 0], kee)
+        np.add.at(local, self.lattice.bar_slots[bars, 1], kee)
+        new.inverse = self.inverse.copy()
+        new.inverse[touched] = self._inverses(local[touched])
+        new.to_bars = self._bar_map(k, self.direction[disk_bar])
+        return new
 
     def initial_forces(self, rows, signed_amount):
         """Initial bar forces moving ``signed_amount`` (N, along +t) off contacts ``rows``."""

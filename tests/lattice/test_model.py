@@ -347,3 +347,26 @@ def test_the_vertical_load_analysis_with_low_rank_updates_meets_the_same_checks(
     # The iterations follow the last digits of the solves; here the two paths end within
     # 5e-7 of the largest force of each other (measured), far inside the 5 % target.
     assert np.nanmax(np.abs(force - direct)) <= 1e-4 * np.nanmax(direct)
+
+
+def test_the_friction_transfer_updated_for_changed_bars_equals_a_rebuilt_one(deposited):
+    # A tension pass changes a few bars; the transfer keeps the other nodes' inverses. They
+    # must be the very numbers a rebuild gives (the friction path follows the last bits).
+    from photolattice.lattice.model import _ShearTransfer, _slot_tables
+
+    lattice = deposited.lattice
+    length, direction = lattice.bar_geometry()
+    slot_of, _, slot_normal, _ = _slot_tables(lattice, deposited.packing)
+    stiffness = deposited.areas * E / length
+    transfer = _ShearTransfer(lattice, stiffness, direction, slot_normal, slot_of)
+    changed = stiffness.copy()
+    disk_bars = np.flatnonzero(~lattice.is_platen_bar)
+    changed[disk_bars[[2, 40, 41, 300]]] *= 1e-8
+    updated = transfer.with_stiffness(changed)
+    rebuilt = _ShearTransfer(lattice, changed, direction, slot_normal, slot_of)
+    assert np.array_equal(updated.inverse, rebuilt.inverse)
+    assert not np.array_equal(updated.inverse, transfer.inverse)
+    assert (updated.to_bars != rebuilt.to_bars).nnz == 0
+    rows = np.flatnonzero(slot_of[:, 0] >= 0)[:25]
+    amount = np.linspace(-1.0, 1.0, len(rows))
+    assert np.array_equal(updated.initial_forces(rows, amount), rebuilt.initial_forces(rows, amount))
