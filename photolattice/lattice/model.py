@@ -330,6 +330,8 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         carried_forces[disk_bar] = np.where(np.isfinite(given), given, 0.0)
     weak = np.zeros(lattice.n_bars, dtype=bool)
 
+    floppy_slots = _FloppySlots(lattice, direction)
+
     def areas_now():
         strong_max = float(np.max(disk_area[~weak[disk_bar]])) if np.any(~weak[disk_bar]) else base_area
         areas = np.empty(lattice.n_bars)
@@ -338,7 +340,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         # A node left without two strong bars in different directions hangs by weak bars
         # alone (1e-8): the matrix is then singular to working precision. Its weak bars get
         # FLOPPY_RATIO instead, which keeps it in place and still carries next to nothing.
-        floppy = _floppy_slots(lattice, areas, direction)
+        floppy = floppy_slots(areas)
         if floppy.any():
             slots = lattice.bar_slots
             at_floppy = disk_bar & weak & (floppy[np.maximum(slots[:, 0], 0)] | floppy[np.maximum(slots[:, 1], 0)])
@@ -611,13 +613,38 @@ def _strong_bar_count(lattice, weak):
             + np.bincount(lattice.bar_slots[strong, 1], minlength=n_slots))
 
 
-def _floppy_slots(lattice, areas, direction):
-    """Disk-node slots whose bars (weak ones aside) span less than two directions."""
-    disk_bar = lattice.bar_disk >= 0
-    strong = np.flatnonzero(disk_bar & (areas > 100 * AWBAR_RATIO * float(np.max(areas[disk_bar]))))
-    values = np.linalg.eigvalsh(_node_stiffness(lattice, areas, direction, strong))
-    used = lattice.disk_nodes.ravel() >= 0
-    return used & (values[:, 0] <= 1e-6 * np.maximum(values[:, 1], 1e-300))
+class _FloppySlots:
+    """Disk-node slots whose bars (weak ones aside) span less than two directions.
+
+    Called for every factorisation; between two calls a tension pass changes a few bars,
+    so only the nodes at bars that changed (in area or in being strong) are recomputed.
+    Each node's sum runs over the same bars in the same order, so the kept eigenvalues are
+    the numbers a full recomputation gives.
+    """
+
+    def __init__(self, lattice, direction):
+        self.lattice, self.direction = lattice, direction
+        self.disk_bar = lattice.bar_disk >= 0
+        self.used = lattice.disk_nodes.ravel() >= 0
+        self._areas = self._strong = self._values = None
+
+    def __call__(self, areas):
+        lattice, disk_bar = self.lattice, self.disk_bar
+        strong = disk_bar & (areas > 100 * AWBAR_RATIO * float(np.max(areas[disk_bar])))
+        changed = None
+        if self._values is not None:
+            changed = np.flatnonzero((strong != self._strong) | (strong & (areas != self._areas)))
+        if changed is None or changed.size > lattice.n_bars // 4:
+            values = np.linalg.eigvalsh(_node_stiffness(lattice, areas, self.direction, np.flatnonzero(strong)))
+        else:
+            slots = lattice.bar_slots
+            touched = np.unique(slots[changed].ravel())
+            at_touched = strong & (np.isin(slots[:, 0], touched) | np.isin(slots[:, 1], touched))
+            local = _node_stiffness(lattice, areas, self.direction, np.flatnonzero(at_touched))
+            values = self._values.copy()
+            values[touched] = np.linalg.eigvalsh(local[touched])
+        self._areas, self._strong, self._values = areas.copy(), strong, values
+        return self.used & (values[:, 0] <= 1e-6 * np.maximum(values[:, 1], 1e-300))
 
 
 def _single_bar_sides(lattice, weak, slot_of, rows):

@@ -370,3 +370,24 @@ def test_the_friction_transfer_updated_for_changed_bars_equals_a_rebuilt_one(dep
     rows = np.flatnonzero(slot_of[:, 0] >= 0)[:25]
     amount = np.linspace(-1.0, 1.0, len(rows))
     assert np.array_equal(updated.initial_forces(rows, amount), rebuilt.initial_forces(rows, amount))
+
+
+def test_the_floppy_node_test_recomputed_at_changed_bars_equals_a_full_one(deposited):
+    from photolattice.lattice.model import _FloppySlots, _node_stiffness
+
+    lattice = deposited.lattice
+    _, direction = lattice.bar_geometry()
+    kept = _FloppySlots(lattice, direction)
+    areas = deposited.areas.copy()
+    kept(areas)
+    disk_bars = np.flatnonzero(lattice.bar_disk >= 0)
+    # Weaken every bar at one node but one: that node is left floppy.
+    slot = lattice.bar_slots[disk_bars[0], 0]
+    at_slot = disk_bars[(lattice.bar_slots[disk_bars] == slot).any(axis=1)]
+    areas[at_slot[1:]] *= 1e-8
+    again = kept(areas)
+    fresh = _FloppySlots(lattice, direction)(areas)
+    assert kept._values is not None and np.array_equal(again, fresh)
+    full = _node_stiffness(lattice, areas, direction, np.flatnonzero(kept._strong))
+    assert np.array_equal(kept._values, np.linalg.eigvalsh(full))
+    assert again[slot]
