@@ -147,18 +147,24 @@ def _slot_tables(lattice, packing):
     return slot_of, offset, normal, valid
 
 
-def _slot_forces(lattice, bar_forces, direction, n_slots):
+class _SlotForces:
     """Force on each disk at each node: sum of its bars' forces along the bar (eqs. 3.12-3.13).
 
     A compressed bar pushes its disk with ``F e`` at its back node and ``-F e`` at its fore node.
+    The index arrays are the lattice's and are built once (this runs after every solve).
     """
-    disk_bar = ~lattice.is_platen_bar
-    s0, s1 = lattice.bar_slots[disk_bar, 0], lattice.bar_slots[disk_bar, 1]
-    push = bar_forces[disk_bar, None] * direction[disk_bar]
-    slots = np.concatenate([s0, s1])
-    fx = np.bincount(slots, np.concatenate([push[:, 0], -push[:, 0]]), minlength=n_slots)
-    fy = np.bincount(slots, np.concatenate([push[:, 1], -push[:, 1]]), minlength=n_slots)
-    return np.column_stack([fx, fy])
+
+    def __init__(self, lattice, direction, n_slots):
+        self.disk_bar = np.flatnonzero(~lattice.is_platen_bar)
+        self.direction = direction[self.disk_bar]
+        self.slots = np.concatenate([lattice.bar_slots[self.disk_bar, 0], lattice.bar_slots[self.disk_bar, 1]])
+        self.n_slots = n_slots
+
+    def __call__(self, bar_forces):
+        push = bar_forces[self.disk_bar, None] * self.direction
+        fx = np.bincount(self.slots, np.concatenate([push[:, 0], -push[:, 0]]), minlength=self.n_slots)
+        fy = np.bincount(self.slots, np.concatenate([push[:, 1], -push[:, 1]]), minlength=self.n_slots)
+        return np.column_stack([fx, fy])
 
 
 def _normal_shear(slot_forces, slot_normal, slots):
@@ -331,6 +337,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     weak = np.zeros(lattice.n_bars, dtype=bool)
 
     floppy_slots = _FloppySlots(lattice, direction)
+    slot_forces_of = _SlotForces(lattice, direction, n_slots)
 
     def areas_now():
         strong_max = float(np.max(disk_area[~weak[disk_bar]])) if np.any(~weak[disk_bar]) else base_area
@@ -377,7 +384,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         u, bar_forces = solver.solve(loads, initial_forces=prestress, offsets=offsets)
         timings["solve_s"] += time.perf_counter() - t0
         residuals.append(solver.last_residual)
-        slot_forces = _slot_forces(lattice, bar_forces, direction, n_slots)
+        slot_forces = slot_forces_of(bar_forces)
         normal, shear = _normal_shear(slot_forces, slot_normal, contact_slots)
         return u, bar_forces, slot_forces, normal, shear
 
