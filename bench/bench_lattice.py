@@ -46,17 +46,20 @@ try:
         state = L.solve_vertical_load(packing, material, load)
     # Seed 4.8.2: "(n - 2) contacts sliding in most disks" (dense). Contacts at mu per disk.
     closed = state.held & np.isfinite(state.shear_ratio)
-    at_mu = closed & (np.abs(state.shear_ratio) >= material.friction_coefficient * (1 - 1e-3))
     row_of = {{int(d): k for k, d in enumerate(packing.disk_id)}}
-    n_contacts, n_at_mu = np.zeros(len(row_of), int), np.zeros(len(row_of), int)
-    for k in np.flatnonzero(closed):
-        for d in (state.lattice.contacts.disk[k], state.lattice.contacts.other[k]):
-            if int(d) in row_of:
-                n_contacts[row_of[int(d)]] += 1
-                n_at_mu[row_of[int(d)]] += int(at_mu[k])
-    row.update(seconds=time.perf_counter() - start, ok=True,
-               contacts_at_mu=int(at_mu.sum()), contacts_closed=int(closed.sum()),
-               disks_with_n_minus_2_at_mu=float(np.mean(n_at_mu >= np.maximum(n_contacts - 2, 1))),
+    counts = {{}}
+    # At mu within 0.1 %, and within 2 % (the seed's own computations lose up to 2 %, Part I 3.3.2).
+    for name, rtol in (("at_mu", 1e-3), ("within_2pct_of_mu", 2e-2)):
+        at_mu = closed & (np.abs(state.shear_ratio) >= material.friction_coefficient * (1 - rtol))
+        n_contacts, n_at_mu = np.zeros(len(row_of), int), np.zeros(len(row_of), int)
+        for k in np.flatnonzero(closed):
+            for d in (state.lattice.contacts.disk[k], state.lattice.contacts.other[k]):
+                if int(d) in row_of:
+                    n_contacts[row_of[int(d)]] += 1
+                    n_at_mu[row_of[int(d)]] += int(at_mu[k])
+        counts["contacts_" + name] = int(at_mu.sum())
+        counts["disks_with_n_minus_2_" + name] = float(np.mean(n_at_mu >= np.maximum(n_contacts - 2, 1)))
+    row.update(seconds=time.perf_counter() - start, ok=True, contacts_closed=int(closed.sum()), **counts,
                max_contact_N=float(np.hypot(state.normal_N[:, 0], state.shear_N[:, 0]).max()),
                **{{k: state.report[k] for k in ("area_iterations", "friction_passes", "factorisations",
                                                  "low_rank_updates", "unknowns", "areas_converged",
