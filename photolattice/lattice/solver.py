@@ -39,6 +39,8 @@ from .contacts import WALL_CODES
 #: contact forces; a singular matrix gives residuals of order one.
 RESIDUAL_RTOL = 1e-6
 PIVOT = 0.0
+#: A failed solve's residual below this is rounding (a free part of the lattice gives ~1).
+ROUNDING_RESIDUAL = 1e-4
 #: Low-rank updates of a factorisation (TrussSolver.with_areas) from this many unknowns on.
 #: The seed packings (400-600 unknowns) factorise in a few ms and gained nothing from them;
 #: 1,000 disks (4,500 unknowns) did (bench/RESULTS.md).
@@ -295,10 +297,16 @@ class TrussSolver:
             u_bad = np.abs(self.T @ np.where(np.isfinite(q), q, 1e300))
             nodes = np.unique(np.argsort(u_bad)[::-1][:8] // 2)
             disks = sorted(set(np.flatnonzero(np.isin(self.lattice.disk_nodes, nodes).any(axis=1)).tolist()))
+            if np.all(np.isfinite(q)) and rel < ROUNDING_RESIDUAL:
+                # Just over the limit: not a free part (that gives residuals of order one) but
+                # the last digits, lost to stiffnesses spanning 14 decades in a large system.
+                why = (f"the solve lost its last digits on this large lattice ({self.n_unknowns} unknowns; "
+                       "bar stiffnesses span about 14 decades): solve a smaller packing, or part of it")
+            else:
+                why = (f"the stiffness matrix is singular or nearly so; disks {disks} move most freely "
+                       "(Part I Fig. 3.15): remove floating disks or rattlers")
             raise SingularLatticeError(
-                f"the lattice solve failed (relative residual {rel:.2g}, limit {RESIDUAL_RTOL:g}): the "
-                f"stiffness matrix is singular or nearly so; disks {disks} move most freely "
-                "(Part I Fig. 3.15): remove floating disks or rattlers",
+                f"the lattice solve failed (relative residual {rel:.2g}, limit {RESIDUAL_RTOL:g}): {why}",
                 disks,
             )
         self.last_residual = rel

@@ -391,3 +391,17 @@ def test_the_floppy_node_test_recomputed_at_changed_bars_equals_a_full_one(depos
     full = _node_stiffness(lattice, areas, direction, np.flatnonzero(kept._strong))
     assert np.array_equal(kept._values, np.linalg.eigvalsh(full))
     assert again[slot]
+
+
+def test_a_solve_that_misses_the_residual_by_rounding_says_so(loose, monkeypatch):
+    # A residual just over the limit is the last digits of a large system, not a floating
+    # part: the message must not send the user hunting for rattlers.
+    from photolattice.lattice import SingularLatticeError
+
+    solver = TrussSolver(loose.lattice, loose.areas, E)
+    loads = np.zeros(2 * loose.lattice.n_nodes)
+    loads[2 * loose.lattice.top_chord + 1] = -1.0
+    monkeypatch.setattr(solver_module, "RESIDUAL_RTOL", 1e-30)
+    with pytest.raises(SingularLatticeError, match="lost its last digits") as caught:
+        solver.solve(loads)
+    assert "rattlers" not in str(caught.value)
