@@ -758,12 +758,7 @@ class _ShearTransfer:
         touched = np.unique(slots[changed].ravel())
         # Every disk bar at a touched node, in bar order (the sums of _node_stiffness).
         at_touched = np.isin(slots[:, 0], touched) | np.isin(slots[:, 1], touched)
-        bars = disk_bar[at_touched]
-        local = np.zeros((self.n_slots, 2, 2))
-        e = self.direction[bars]
-        kee = stiffness[bars, None, None] * e[:, :, None] * e[:, None, :]
-        np.add.at(local, self.lattice.bar_slots[bars, 0], kee)
-        np.add.at(local, self.lattice.bar_slots[bars, 1], kee)
+        local = _node_stiffness(self.lattice, stiffness, self.direction, disk_bar[at_touched])
         new.inverse = self.inverse.copy()
         new.inverse[touched] = self._inverses(local[touched])
         new.to_bars = self._bar_map(k, self.direction[disk_bar])

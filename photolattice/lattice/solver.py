@@ -189,6 +189,13 @@ class TrussSolver:
         self._share_geometry(lattice, geometry, np.asarray(areas, dtype=np.float64) * youngs_modulus / geometry.length)
         self._factorise()
 
+    @classmethod
+    def _from_stiffness(cls, lattice, geometry, stiffness):
+        solver = cls.__new__(cls)
+        solver._share_geometry(lattice, geometry, stiffness)
+        solver._factorise()
+        return solver
+
     def _factorise(self):
         self.K_red = (self.G_red_t @ sparse.diags(self.stiffness) @ self.G_red).tocsc()
         try:
@@ -240,7 +247,7 @@ class TrussSolver:
         changed = np.flatnonzero(stiffness != base.stiffness)
         if base.n_unknowns >= UPDATE_MIN_UNKNOWNS and changed.size <= UPDATE_MAX_RANK:
             return base if changed.size == 0 else _LowRankUpdate(base, stiffness, changed)
-        return TrussSolver(self.lattice, areas, youngs_modulus, geometry=self.geometry)
+        return TrussSolver._from_stiffness(self.lattice, self.geometry, stiffness)
 
     def _columns_for(self, bars):
         """``K^-1 U`` for the reduced elongation rows ``U^T = G_red[bars]``, kept per bar."""
@@ -378,8 +385,6 @@ class _LowRankUpdate(TrussSolver):
         residual = self._product(q) - rhs
         if np.all(np.isfinite(residual)) and np.linalg.norm(residual) <= RESIDUAL_RTOL * np.linalg.norm(rhs):
             return q, residual
-        fresh = TrussSolver.__new__(TrussSolver)
-        fresh._share_geometry(self.lattice, self.geometry, self.stiffness)
-        fresh._factorise()
+        fresh = TrussSolver._from_stiffness(self.lattice, self.geometry, self.stiffness)
         self._base, self.low_rank = fresh, False
         return TrussSolver._solve_reduced(fresh, rhs)
