@@ -48,6 +48,14 @@ def deposited():
 
 
 @pytest.fixture(scope="module")
+def deposited_large():
+    # 1,000 disks (4,476 unknowns): large enough that the tension passes take low-rank updates.
+    state = solve_vertical_load(deposited_packing(1000, rng=0), QUARTZ, LOAD * np.sqrt(1000) / 12)
+    assert state.report["low_rank_updates"] > 0
+    return state
+
+
+@pytest.fixture(scope="module")
 def vacancies():
     # The dense packing with three disks taken out: no symmetry left to hide behind.
     packing = dense_packing()
@@ -93,13 +101,13 @@ def test_laterally_restrained_disk_finds_the_elastic_lateral_reaction():
     assert state.report["areas_converged"]
 
 
-@pytest.mark.parametrize("case", ["loose", "dense", "vacancies", "deposited"])
+@pytest.mark.parametrize("case", ["loose", "dense", "vacancies", "deposited", "deposited_large"])
 def test_bottom_wall_carries_the_applied_load(case, request):
     state = request.getfixturevalue(case)
     assert wall_force_sums(state)["bottom"] == pytest.approx(state.vertical_load_N, rel=1e-6)
 
 
-@pytest.mark.parametrize("case", ["loose", "dense", "vacancies", "deposited"])
+@pytest.mark.parametrize("case", ["loose", "dense", "vacancies", "deposited", "deposited_large"])
 def test_every_disk_is_in_force_and_torque_balance(case, request):
     state = request.getfixturevalue(case)
     table = lattice_contact_table(state)
@@ -116,7 +124,7 @@ def test_every_disk_is_in_force_and_torque_balance(case, request):
     assert np.max(np.abs(torque)) < 1e-6 * load * p.r_m.max()
 
 
-@pytest.mark.parametrize("case", ["loose", "dense", "vacancies", "deposited"])
+@pytest.mark.parametrize("case", ["loose", "dense", "vacancies", "deposited", "deposited_large"])
 def test_newtons_third_law_at_every_disk_pair(case, request):
     state = request.getfixturevalue(case)
     pair = state.lattice.contacts.other >= 0
@@ -126,7 +134,7 @@ def test_newtons_third_law_at_every_disk_pair(case, request):
     np.testing.assert_allclose(state.shear_N[pair, 1], state.shear_N[pair, 0], atol=1e-6 * load)
 
 
-@pytest.mark.parametrize("case", ["loose", "dense", "vacancies", "deposited"])
+@pytest.mark.parametrize("case", ["loose", "dense", "vacancies", "deposited", "deposited_large"])
 def test_no_loaded_contact_exceeds_the_friction_limit_and_no_bar_pulls(case, request):
     state = request.getfixturevalue(case)
     normal, shear = state.normal_N[:, 0], state.shear_N[:, 0]
