@@ -47,16 +47,16 @@ try:
     # Seed 4.8.2: "(n - 2) contacts sliding in most disks" (dense). Contacts at mu per disk.
     closed = state.held & np.isfinite(state.shear_ratio)
     row_of = {{int(d): k for k, d in enumerate(packing.disk_id)}}
+    # Each closed contact once per disk it touches (walls are not disks).
+    ends = [(row_of[int(d)], k) for k in np.flatnonzero(closed)
+            for d in (state.lattice.contacts.disk[k], state.lattice.contacts.other[k]) if int(d) in row_of]
+    disk_rows, contact_rows = np.array(ends, dtype=int).reshape(-1, 2).T
+    n_contacts = np.bincount(disk_rows, minlength=len(row_of))
     counts = {{}}
     # At mu within 0.1 %, and within 2 % (the seed's own computations lose up to 2 %, Part I 3.3.2).
     for name, rtol in (("at_mu", 1e-3), ("within_2pct_of_mu", 2e-2)):
         at_mu = closed & (np.abs(state.shear_ratio) >= material.friction_coefficient * (1 - rtol))
-        n_contacts, n_at_mu = np.zeros(len(row_of), int), np.zeros(len(row_of), int)
-        for k in np.flatnonzero(closed):
-            for d in (state.lattice.contacts.disk[k], state.lattice.contacts.other[k]):
-                if int(d) in row_of:
-                    n_contacts[row_of[int(d)]] += 1
-                    n_at_mu[row_of[int(d)]] += int(at_mu[k])
+        n_at_mu = np.bincount(disk_rows, at_mu[contact_rows].astype(int), minlength=len(row_of))
         counts["contacts_" + name] = int(at_mu.sum())
         counts["disks_with_n_minus_2_" + name] = float(np.mean(n_at_mu >= np.maximum(n_contacts - 2, 1)))
     row.update(seconds=time.perf_counter() - start, ok=True, contacts_closed=int(closed.sum()), **counts,

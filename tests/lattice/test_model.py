@@ -267,8 +267,7 @@ def test_lean_matvec_is_bit_for_bit_the_sparse_product(loose):
 
 def test_a_shared_geometry_gives_the_same_solve_as_a_fresh_one(loose):
     geometry = TrussGeometry(loose.lattice)
-    loads = np.zeros(2 * loose.lattice.n_nodes)
-    loads[2 * loose.lattice.top_chord + 1] = -1.0
+    loads = _platen_loads(loose.lattice, 1.0)
     fresh = TrussSolver(loose.lattice, loose.areas, E).solve(loads)
     shared = TrussSolver(loose.lattice, loose.areas, E, geometry=geometry)
     # Twice: the second solve reuses the kept load part of the right-hand side.
@@ -278,6 +277,13 @@ def test_a_shared_geometry_gives_the_same_solve_as_a_fresh_one(loose):
     # A changed load is not served from the kept part.
     changed = shared.solve(2 * loads)
     np.testing.assert_allclose(changed[1], 2 * fresh[1], rtol=1e-9, atol=1e-9 * np.abs(fresh[1]).max())
+
+
+def _platen_loads(lattice, per_node):
+    """Nodal loads pressing each platen chord node down by ``per_node`` N."""
+    loads = np.zeros(2 * lattice.n_nodes)
+    loads[2 * lattice.top_chord + 1] = -per_node
+    return loads
 
 
 def _weakened(areas, bars):
@@ -291,8 +297,7 @@ def test_a_low_rank_update_solves_as_a_new_factorisation_does(loose, monkeypatch
     # for bars turned weak as a tension pass does, in two steps that share the kept columns.
     monkeypatch.setattr(solver_module, "UPDATE_MIN_UNKNOWNS", 0)
     lattice, areas = loose.lattice, loose.areas
-    loads = np.zeros(2 * lattice.n_nodes)
-    loads[2 * lattice.top_chord + 1] = -LOAD / len(lattice.top_chord)
+    loads = _platen_loads(lattice, LOAD / len(lattice.top_chord))
     factorised = TrussSolver(lattice, areas, E)
     solver = factorised
     disk_bars = np.flatnonzero(lattice.bar_slots[:, 0] >= 0)
@@ -329,8 +334,7 @@ def test_too_many_changed_bars_or_a_small_lattice_factorise_anew(loose, monkeypa
 def test_an_update_whose_solve_misses_the_residual_is_factorised_anew(loose, monkeypatch):
     monkeypatch.setattr(solver_module, "UPDATE_MIN_UNKNOWNS", 0)
     lattice, areas = loose.lattice, loose.areas
-    loads = np.zeros(2 * lattice.n_nodes)
-    loads[2 * lattice.top_chord + 1] = -1.0
+    loads = _platen_loads(lattice, 1.0)
     weak = _weakened(areas, [3, 50])
     updated = TrussSolver(lattice, areas, E).with_areas(weak, E)
     # Plant a wrong capacitance: the Woodbury solve is then far off and must not be returned.
@@ -407,8 +411,7 @@ def test_a_solve_that_misses_the_residual_by_rounding_says_so(loose, monkeypatch
     from photolattice.lattice import SingularLatticeError
 
     solver = TrussSolver(loose.lattice, loose.areas, E)
-    loads = np.zeros(2 * loose.lattice.n_nodes)
-    loads[2 * loose.lattice.top_chord + 1] = -1.0
+    loads = _platen_loads(loose.lattice, 1.0)
     monkeypatch.setattr(solver_module, "RESIDUAL_RTOL", 1e-30)
     with pytest.raises(SingularLatticeError, match="lost its last digits") as caught:
         solver.solve(loads)
