@@ -45,6 +45,10 @@ ROUNDING_RESIDUAL = 1e-4
 #: The seed packings (400-600 unknowns) factorise in a few ms and gained nothing from them;
 #: 1,000 disks (4,500 unknowns) did (bench/RESULTS.md).
 UPDATE_MIN_UNKNOWNS = 2000
+#: Further refinement steps for a solve whose residual one step leaves over RESIDUAL_RTOL.
+#: Past 10,000 disks rounding alone can do that (1.1e-6 at 1e5 disks, bench/RESULTS.md);
+#: a free part of the lattice does not refine away, and is still reported.
+EXTRA_REFINEMENTS = 3
 #: At most this many bars may differ from the factorised ones: each costs one
 #: back-substitution, about 1/50 of a factorisation at 10,000 disks (bench/RESULTS.md).
 UPDATE_MAX_RANK = 40
@@ -329,7 +333,8 @@ class TrussSolver:
         # One step of iterative refinement: the areas span 14 decades, and it costs one
         # back-substitution to win back the digits the pivoting lost.
         q -= self.lu.solve(residual)
-        return q, matvec(self.K_red, q) - rhs
+        residual = matvec(self.K_red, q) - rhs
+        return _refined_further(q, residual, rhs, self.lu.solve, lambda x: matvec(self.K_red, x))
 
     def _cached(self, name, key, compute):
         """``compute()``, reused while ``key`` (an input vector) is unchanged."""
@@ -339,6 +344,26 @@ class TrussSolver:
         value = compute()
         setattr(self, name, (key.copy(), value))
         return value
+
+
+def _refined_further(q, residual, rhs, inverse, product):
+    """More steps of iterative refinement while the residual is over the limit and falling.
+
+    The seed-sized lattices never take one (their residuals are near 1e-11 after the first
+    step), so their solves are unchanged bit for bit.
+    """
+    limit = RESIDUAL_RTOL * np.linalg.norm(rhs)
+    norm = np.linalg.norm(residual)
+    for _ in range(EXTRA_REFINEMENTS):
+        if not (np.isfinite(norm) and norm > limit):
+            break
+        trial = q - inverse(residual)
+        trial_residual = product(trial) - rhs
+        trial_norm = np.linalg.norm(trial_residual)
+        if not trial_norm < 0.5 * norm:   # not converging: a free part, not rounding
+            break
+        q, residual, norm = trial, trial_residual, trial_norm
+    return q, residual
 
 
 class _LowRankUpdate(TrussSolver):
@@ -382,7 +407,7 @@ class _LowRankUpdate(TrussSolver):
         # As the direct solve: one step of iterative refinement, against K itself.
         q = self._inverse(rhs)
         q -= self._inverse(self._product(q) - rhs)
-        residual = self._product(q) - rhs
+        q, residual = _refined_further(q, self._product(q) - rhs, rhs, self._inverse, self._product)
         if np.all(np.isfinite(residual)) and np.linalg.norm(residual) <= RESIDUAL_RTOL * np.linalg.norm(rhs):
             return q, residual
         fresh = TrussSolver._from_stiffness(self.lattice, self.geometry, self.stiffness)

@@ -416,3 +416,52 @@ def test_a_solve_that_misses_the_residual_by_rounding_says_so(loose, monkeypatch
     with pytest.raises(SingularLatticeError, match="lost its last digits") as caught:
         solver.solve(loads)
     assert "rattlers" not in str(caught.value)
+
+
+class _PlantedFactors:
+    """Factors whose solves are off: by relative noise, or by a fixed free mode."""
+
+    def __init__(self, lu, noise=0.0, mode=None):
+        self.lu, self.noise, self.mode, self.calls = lu, noise, mode, 0
+        self.rng = np.random.default_rng(1)
+
+    def solve(self, rhs):
+        self.calls += 1
+        x = self.lu.solve(rhs) * (1 + self.noise * self.rng.uniform(-1, 1, rhs.shape))
+        return x if self.mode is None else x + self.mode
+
+
+def test_a_solve_one_refinement_leaves_over_the_limit_is_refined_further(loose, monkeypatch):
+    # Past 10,000 disks one refinement step can leave rounding just over the limit (1.1e-6 at
+    # 1e5 disks). Planted here: solves off by 1e-6 relative, so one step leaves 5.6e-6.
+    from photolattice.lattice import SingularLatticeError
+
+    loads = _platen_loads(loose.lattice, 1.0)
+    _, exact = TrussSolver(loose.lattice, loose.areas, E).solve(loads)
+
+    def with_noisy_factors():
+        solver = TrussSolver(loose.lattice, loose.areas, E)
+        solver.lu = _PlantedFactors(solver.lu, noise=1e-6)
+        return solver
+
+    monkeypatch.setattr(solver_module, "EXTRA_REFINEMENTS", 0)
+    with pytest.raises(SingularLatticeError, match="lost its last digits"):
+        with_noisy_factors().solve(loads)
+    monkeypatch.setattr(solver_module, "EXTRA_REFINEMENTS", 3)
+    solver = with_noisy_factors()
+    _, forces = solver.solve(loads)
+    assert solver.last_residual <= solver_module.RESIDUAL_RTOL
+    np.testing.assert_allclose(forces, exact, rtol=0, atol=1e-8 * np.abs(exact).max())
+
+
+def test_a_solve_that_does_not_refine_is_still_reported_singular(loose):
+    # A free part does not refine away: a step that does not halve the residual ends the
+    # refinement (one trial step, not EXTRA_REFINEMENTS of them) and the error names rattlers.
+    from photolattice.lattice import SingularLatticeError
+
+    solver = TrussSolver(loose.lattice, loose.areas, E)
+    mode = np.random.default_rng(2).standard_normal(solver.n_unknowns) * 1e-3
+    solver.lu = _PlantedFactors(solver.lu, mode=mode)
+    with pytest.raises(SingularLatticeError, match="rattlers"):
+        solver.solve(_platen_loads(loose.lattice, 1.0))
+    assert solver.lu.calls == 3   # the solve, its refinement, one further trial
