@@ -4,7 +4,8 @@ Target: the two sides of each disk-disk contact, fitted independently (the per-d
 before Newton's third law joins them: ``fx_raw_N``, ``fy_raw_N``), agree within a median of
 15 %. Agreement of a pair: ``|F_a + F_b| / (0.5 (|F_a| + |F_b|))`` (0 when the two sides are
 equal and opposite). Also printed: every disk's balance (by construction) and the
-per-disk re-rendered residual. Dark field, fringes in the green channel, disks in the red;
+per-disk re-rendered residual, and the agreement over the pairs whose mean force is at least
+5 %, 50 % and 100 % of the frame's mean pair force. Dark field, fringes in the green channel, disks in the red;
 PSM-1 constants assumed; walls at the disks' bounding box. Needs ../shared/data. Run from
 the repository root:
 
@@ -43,14 +44,17 @@ def fit_frame(frame, *, material="psm1", gap_px=None):
                          thickness_m=record.thickness_m, **common)
 
 
-def two_sided_agreement(contacts):
-    """Per disk-disk pair fitted on both sides: |F_a + F_b| / mean(|F_a|, |F_b|)."""
+def two_sided_agreement(contacts, *, with_magnitude=False):
+    """Per disk-disk pair fitted on both sides: |F_a + F_b| / mean(|F_a|, |F_b|).
+
+    With ``with_magnitude`` also each pair's mean(|F_a|, |F_b|), N.
+    """
     disk = np.asarray(contacts["disk"]).astype(str)
     other = np.asarray(contacts["other"]).astype(str)
     raw = np.column_stack([np.asarray(contacts["fx_raw_N"], float), np.asarray(contacts["fy_raw_N"], float)])
     method = np.asarray(contacts["method"]).astype(str)
     row = {(d, o): k for k, (d, o) in enumerate(zip(disk, other))}
-    values = []
+    values, magnitudes = [], []
     for k, (d, o) in enumerate(zip(disk, other)):
         mate = row.get((o, d))
         if mate is None or mate < k or method[k] != "fit" or method[mate] != "fit":
@@ -59,7 +63,8 @@ def two_sided_agreement(contacts):
         mean = 0.5 * (np.hypot(*a) + np.hypot(*b))
         if mean > 0 and np.all(np.isfinite(a)) and np.all(np.isfinite(b)):
             values.append(float(np.hypot(*(a + b)) / mean))
-    return np.array(values)
+            magnitudes.append(float(mean))
+    return (np.array(values), np.array(magnitudes)) if with_magnitude else np.array(values)
 
 
 def balance(disks, contacts):
@@ -90,7 +95,15 @@ def main():
         start = time.perf_counter()
         disks, contacts = fit_frame(frame, gap_px=args.gap_px)
         elapsed = time.perf_counter() - start
-        agreement = two_sided_agreement(contacts)
+        agreement, magnitude = two_sided_agreement(contacts, with_magnitude=True)
+        # The same agreement over the stronger pairs: the synthetic targets count contacts
+        # carrying >= 5 % of the frame's mean force; the real-frame target counts every pair.
+        by_strength = {}
+        if len(agreement):
+            for fraction in (0.05, 0.5, 1.0):
+                strong = magnitude >= fraction * float(np.mean(magnitude))
+                by_strength[f"pairs_above_{fraction:g}_mean"] = int(strong.sum())
+                by_strength[f"median_above_{fraction:g}_mean"] = round(float(np.median(agreement[strong])), 3)
         residual = np.asarray(contacts["residual"], float)
         per_disk = {int(d): float(residual[np.asarray(contacts["disk"]) == d][0]) for d in np.unique(contacts["disk"])}
         finite = np.array([v for v in per_disk.values() if np.isfinite(v)])
@@ -99,6 +112,7 @@ def main():
                "pairs_fitted_both_sides": int(len(agreement)),
                "median_two_sided": round(float(np.median(agreement)), 3) if len(agreement) else None,
                "p75_two_sided": round(float(np.percentile(agreement, 75)), 3) if len(agreement) else None,
+               **by_strength,
                "worst_disk_balance": balance(disks, contacts),
                "median_disk_residual": round(float(np.median(finite)), 3) if len(finite) else None,
                "max_disk_residual": round(float(np.max(finite)), 3) if len(finite) else None}
