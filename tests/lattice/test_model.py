@@ -433,7 +433,7 @@ class _PlantedFactors:
 
 def test_a_solve_one_refinement_leaves_over_the_limit_is_refined_further(loose, monkeypatch):
     # Past 10,000 disks one refinement step can leave rounding just over the limit (1.1e-6 at
-    # 1e5 disks). Planted here: solves off by 1e-6 relative, so one step leaves 5.6e-6.
+    # 1e5 disks). Planted here: solves off by 1e-5 relative, so one step leaves 8.5e-5.
     from photolattice.lattice import SingularLatticeError
 
     loads = _platen_loads(loose.lattice, 1.0)
@@ -441,7 +441,7 @@ def test_a_solve_one_refinement_leaves_over_the_limit_is_refined_further(loose, 
 
     def with_noisy_factors():
         solver = TrussSolver(loose.lattice, loose.areas, E)
-        solver.lu = _PlantedFactors(solver.lu, noise=1e-6)
+        solver.lu = _PlantedFactors(solver.lu, noise=1e-5)
         return solver
 
     monkeypatch.setattr(solver_module, "EXTRA_REFINEMENTS", 0)
@@ -451,7 +451,11 @@ def test_a_solve_one_refinement_leaves_over_the_limit_is_refined_further(loose, 
     solver = with_noisy_factors()
     _, forces = solver.solve(loads)
     assert solver.last_residual <= solver_module.RESIDUAL_RTOL
-    np.testing.assert_allclose(forces, exact, rtol=0, atol=1e-8 * np.abs(exact).max())
+    # The disk bars as exact as the other update tests ask; the platen's bars, 1e6 times
+    # stiffer (3.3.2), turn the residual left (1e-9 of the load) into 1.2e-8 of the largest.
+    disk = ~loose.lattice.is_platen_bar
+    np.testing.assert_allclose(forces[disk], exact[disk], rtol=0, atol=1e-8 * np.abs(exact).max())
+    np.testing.assert_allclose(forces, exact, rtol=0, atol=1e-7 * np.abs(exact).max())
 
 
 def test_a_solve_that_does_not_refine_is_still_reported_singular(loose):
