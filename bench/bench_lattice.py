@@ -59,7 +59,20 @@ try:
         n_at_mu = np.bincount(disk_rows, at_mu[contact_rows].astype(int), minlength=len(row_of))
         counts["contacts_" + name] = int(at_mu.sum())
         counts["disks_with_n_minus_2_" + name] = float(np.mean(n_at_mu >= np.maximum(n_contacts - 2, 1)))
-    row.update(seconds=time.perf_counter() - start, ok=True, contacts_closed=int(closed.sum()), **counts,
+    # The equilibrium targets at every size: the bottom wall carries the load (0.1 %), and each
+    # disk's contact forces balance within 1e-6 of it (force; torque over the largest radius).
+    seconds = time.perf_counter() - start
+    table = L.lattice_contact_table(state)
+    rows = np.array([row_of[int(d)] for d in table["disk"]])
+    fx = np.bincount(rows, table["fx_N"], minlength=len(packing))
+    fy = np.bincount(rows, table["fy_N"], minlength=len(packing))
+    torque = np.bincount(rows, (table["x_m"] - packing.x_m[rows]) * table["fy_N"]
+                         - (table["y_m"] - packing.y_m[rows]) * table["fx_N"], minlength=len(packing))
+    counts.update(bottom_over_load=float(L.wall_force_sums(state)["bottom"] / load),
+                  worst_disk_force_over_load=float(np.max(np.hypot(fx, fy)) / load),
+                  worst_disk_torque_over_load_r=float(np.max(np.abs(torque)) / (load * packing.r_m.max())),
+                  max_relative_residual=state.report["max_relative_residual"])
+    row.update(seconds=seconds, ok=True, contacts_closed=int(closed.sum()), **counts,
                max_contact_N=float(np.hypot(state.normal_N[:, 0], state.shear_N[:, 0]).max()),
                **{{k: state.report[k] for k in ("area_iterations", "friction_passes", "factorisations",
                                                  "low_rank_updates", "unknowns", "areas_converged",
