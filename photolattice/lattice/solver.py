@@ -60,9 +60,8 @@ def relative_residual(residual, rhs):
 
     This is the quantity of the equilibrium target (each disk balanced within 1e-6 of the
     load): a disk of m nodes is balanced within m times it. A 2-norm ratio |r| / |R| was
-    used before; on large lattices it measures the rounding floor of the stiff platen rows
-    (eps x 1e6 x the disk stiffness, 3.3.2) against a load vector whose 2-norm shrinks as the
-    platen's nodes share the load: the 1e5-disk run stopped at 1.1e-6 of it, beyond what
+    used before: it adds up the rounding of every row, so at the same accuracy per node it
+    grows with the size of the lattice. The 1e5-disk run stopped at 1.1e-6 of it, beyond what
     refinement could win back (bench/RESULTS.md).
     """
     total = float(np.sum(np.abs(rhs)))
