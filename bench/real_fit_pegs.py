@@ -5,9 +5,9 @@ before Newton's third law joins them: ``fx_raw_N``, ``fy_raw_N``), agree within 
 15 %. Agreement of a pair: ``|F_a + F_b| / (0.5 (|F_a| + |F_b|))`` (0 when the two sides are
 equal and opposite). Also printed: every disk's balance (by construction) and the
 per-disk re-rendered residual, and the agreement over the pairs whose mean force is at least
-5 %, 50 % and 100 % of the frame's mean pair force. Dark field, fringes in the green channel, disks in the red;
-PSM-1 constants assumed; walls at the disks' bounding box. Needs ../shared/data. Run from
-the repository root:
+5 %, 50 % and 100 % of the frame's mean pair force. Dark field, fringes in the green channel,
+disks in the red; PSM-1 constants assumed; walls at the disks' bounding box. Needs
+../shared/data. Run from the repository root:
 
     python bench/real_fit_pegs.py            # the four Step09 frames
 """

@@ -46,9 +46,10 @@ ROUNDING_RESIDUAL = 1e-4
 #: The seed packings (400-600 unknowns) factorise in a few ms and gained nothing from them;
 #: 1,000 disks (4,500 unknowns) did (bench/RESULTS.md).
 UPDATE_MIN_UNKNOWNS = 2000
-#: Further refinement steps for a solve whose residual one step leaves over RESIDUAL_RTOL.
-#: Past 10,000 disks rounding alone can do that (1.1e-6 at 1e5 disks, bench/RESULTS.md);
-#: a free part of the lattice does not refine away, and is still reported.
+#: Further refinement steps for a solve whose residual one step leaves over RESIDUAL_RTOL:
+#: factors that lost more digits than one step wins back (planted in the tests). A rounding
+#: floor does not move (the 1e5-disk 2-norm residual of 1.1e-6 did not, bench/RESULTS.md),
+#: nor does a free part of the lattice, which is still reported.
 EXTRA_REFINEMENTS = 3
 #: At most this many bars may differ from the factorised ones: each costs one
 #: back-substitution, about 1/50 of a factorisation at 10,000 disks (bench/RESULTS.md).

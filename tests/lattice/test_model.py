@@ -432,8 +432,8 @@ class _PlantedFactors:
 
 
 def test_a_solve_one_refinement_leaves_over_the_limit_is_refined_further(loose, monkeypatch):
-    # Past 10,000 disks one refinement step can leave rounding just over the limit (1.1e-6 at
-    # 1e5 disks). Planted here: solves off by 1e-5 relative, so one step leaves 8.5e-5.
+    # Factors that lost more digits than one refinement step wins back. Planted here: solves
+    # off by 1e-5 relative, so one step leaves 8.5e-5 of the load unbalanced.
     from photolattice.lattice import SingularLatticeError
 
     loads = _platen_loads(loose.lattice, 1.0)
