@@ -469,3 +469,13 @@ def test_a_solve_that_does_not_refine_is_still_reported_singular(loose):
     with pytest.raises(SingularLatticeError, match="rattlers"):
         solver.solve(_platen_loads(loose.lattice, 1.0))
     assert solver.lu.calls == 3   # the solve, its refinement, one further trial
+
+
+def test_the_relative_residual_is_the_largest_imbalance_over_the_total_load():
+    # max|r| / sum|R|: the equilibrium target's quantity (a disk of m nodes is balanced within
+    # m times it); a non-finite residual never passes.
+    rhs = np.array([0.0, -3.0, 1.0, 0.0])
+    residual = np.array([1e-7, -2e-7, 0.0, 5e-8])
+    assert solver_module.relative_residual(residual, rhs) == pytest.approx(2e-7 / 4.0)
+    assert solver_module.relative_residual(np.array([np.nan, 0, 0, 0]), rhs) == np.inf
+    assert solver_module.relative_residual(residual, np.zeros(4)) == 0.0   # no load: nothing to balance
