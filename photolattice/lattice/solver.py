@@ -18,7 +18,7 @@ One factorisation serves every right-hand side with the same areas, so the
 friction iterations, which change only initial forces, reuse it (PHYSICS.md section 6). On a
 large lattice it also serves, through a low-rank (Woodbury) update, the tension passes
 (3.1.6) that turn a few bars weak at a time (:meth:`TrussSolver.with_areas`). After every solve the
-relative residual (:func:`relative_residual`) is checked: the areas span 1e-8 to 1e6 of the typical
+relative residual is checked: the areas span 1e-8 to 1e6 of the typical
 (condition numbers near 1e14), and a singular lattice must be reported, never
 returned as NaN.
 """
@@ -35,9 +35,11 @@ except ImportError:  # pragma: no cover - a SciPy that moved them: fall back to 
 from .._shared.errors import NumericalError
 from .contacts import WALL_CODES
 
-#: Largest acceptable relative residual of a solve (:func:`relative_residual`): 1e-6 of the
-#: load is the equilibrium target of the contact forces; a singular matrix gives residuals of
-#: order one.
+#: Largest acceptable relative residual |K q - R| / |R| (2-norms) of a solve: 1e-6 is the
+#: equilibrium target of the contact forces; a singular matrix gives residuals of order one.
+#: The largest nodal imbalance over the total load (max|r| / sum|R|) was tried for the 1e5-disk
+#: case: with it the dense shear test took another path and stopped at 42.9 % on an exactly
+#: singular factorisation; with this check it reaches 50 % (bench/RESULTS.md).
 RESIDUAL_RTOL = 1e-6
 PIVOT = 0.0
 #: A failed solve's residual below this is rounding (a free part of the lattice gives ~1).
@@ -48,27 +50,12 @@ ROUNDING_RESIDUAL = 1e-4
 UPDATE_MIN_UNKNOWNS = 2000
 #: Further refinement steps for a solve whose residual one step leaves over RESIDUAL_RTOL:
 #: factors that lost more digits than one step wins back (planted in the tests). A rounding
-#: floor does not move (the 1e5-disk 2-norm residual of 1.1e-6 did not, bench/RESULTS.md),
-#: nor does a free part of the lattice, which is still reported.
+#: floor does not move (the 1e5-disk residual of 1.1e-6 did not, bench/RESULTS.md), nor does
+#: a free part of the lattice, which is still reported.
 EXTRA_REFINEMENTS = 3
 #: At most this many bars may differ from the factorised ones: each costs one
 #: back-substitution, about 1/50 of a factorisation at 10,000 disks (bench/RESULTS.md).
 UPDATE_MAX_RANK = 40
-
-
-def relative_residual(residual, rhs):
-    """The largest nodal force a solve leaves unbalanced, over the total load: max|r| / sum|R|.
-
-    This is the quantity of the equilibrium target (each disk balanced within 1e-6 of the
-    load): a disk of m nodes is balanced within m times it. A 2-norm ratio |r| / |R| was
-    used before: it adds up the rounding of every row, so at the same accuracy per node it
-    grows with the size of the lattice. The 1e5-disk run stopped at 1.1e-6 of it, beyond what
-    refinement could win back (bench/RESULTS.md).
-    """
-    total = float(np.sum(np.abs(rhs)))
-    if not np.all(np.isfinite(residual)):
-        return np.inf
-    return float(np.max(np.abs(residual)) / total) if total > 0 else 0.0
 
 
 class SingularLatticeError(NumericalError):
@@ -319,7 +306,8 @@ class TrussSolver:
         loads = np.asarray(nodal_loads, dtype=np.float64)
         rhs = self._cached("_loads_part", loads, lambda: matvec(self.T_t, loads)) + matvec(self.G_red_t, bar_load)
         q, residual = self._solve_reduced(rhs)
-        rel = relative_residual(residual, rhs)
+        norm = np.linalg.norm(rhs)
+        rel = float(np.linalg.norm(residual) / norm) if norm > 0 else 0.0
         if not np.all(np.isfinite(q)) or rel > RESIDUAL_RTOL:
             u_bad = np.abs(self.T @ np.where(np.isfinite(q), q, 1e300))
             nodes = np.unique(np.argsort(u_bad)[::-1][:8] // 2)
@@ -368,16 +356,17 @@ def _refined_further(q, residual, rhs, inverse, product):
     The seed-sized lattices never take one (their residuals are near 1e-11 after the first
     step), so their solves are unchanged bit for bit.
     """
-    rel = relative_residual(residual, rhs)
+    limit = RESIDUAL_RTOL * np.linalg.norm(rhs)
+    norm = np.linalg.norm(residual)
     for _ in range(EXTRA_REFINEMENTS):
-        if not (np.isfinite(rel) and rel > RESIDUAL_RTOL):
+        if not (np.isfinite(norm) and norm > limit):
             break
         trial = q - inverse(residual)
         trial_residual = product(trial) - rhs
-        trial_rel = relative_residual(trial_residual, rhs)
-        if not trial_rel < 0.5 * rel:   # not converging: a free part, not rounding
+        trial_norm = np.linalg.norm(trial_residual)
+        if not trial_norm < 0.5 * norm:   # not converging: a free part, not rounding
             break
-        q, residual, rel = trial, trial_residual, trial_rel
+        q, residual, norm = trial, trial_residual, trial_norm
     return q, residual
 
 
@@ -423,7 +412,7 @@ class _LowRankUpdate(TrussSolver):
         q = self._inverse(rhs)
         q -= self._inverse(self._product(q) - rhs)
         q, residual = _refined_further(q, self._product(q) - rhs, rhs, self._inverse, self._product)
-        if relative_residual(residual, rhs) <= RESIDUAL_RTOL:
+        if np.all(np.isfinite(residual)) and np.linalg.norm(residual) <= RESIDUAL_RTOL * np.linalg.norm(rhs):
             return q, residual
         fresh = TrussSolver._from_stiffness(self.lattice, self.geometry, self.stiffness)
         self._base, self.low_rank = fresh, False

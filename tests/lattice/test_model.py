@@ -433,7 +433,7 @@ class _PlantedFactors:
 
 def test_a_solve_one_refinement_leaves_over_the_limit_is_refined_further(loose, monkeypatch):
     # Factors that lost more digits than one refinement step wins back. Planted here: solves
-    # off by 1e-5 relative, so one step leaves 8.5e-5 of the load unbalanced.
+    # off by 1e-6 relative, so one step leaves a relative residual of 5.6e-6.
     from photolattice.lattice import SingularLatticeError
 
     loads = _platen_loads(loose.lattice, 1.0)
@@ -441,7 +441,7 @@ def test_a_solve_one_refinement_leaves_over_the_limit_is_refined_further(loose, 
 
     def with_noisy_factors():
         solver = TrussSolver(loose.lattice, loose.areas, E)
-        solver.lu = _PlantedFactors(solver.lu, noise=1e-5)
+        solver.lu = _PlantedFactors(solver.lu, noise=1e-6)
         return solver
 
     monkeypatch.setattr(solver_module, "EXTRA_REFINEMENTS", 0)
@@ -451,11 +451,7 @@ def test_a_solve_one_refinement_leaves_over_the_limit_is_refined_further(loose, 
     solver = with_noisy_factors()
     _, forces = solver.solve(loads)
     assert solver.last_residual <= solver_module.RESIDUAL_RTOL
-    # The disk bars as exact as the other update tests ask; the platen's bars, 1e6 times
-    # stiffer (3.3.2), turn the residual left (1e-9 of the load) into 1.2e-8 of the largest.
-    disk = ~loose.lattice.is_platen_bar
-    np.testing.assert_allclose(forces[disk], exact[disk], rtol=0, atol=1e-8 * np.abs(exact).max())
-    np.testing.assert_allclose(forces, exact, rtol=0, atol=1e-7 * np.abs(exact).max())
+    np.testing.assert_allclose(forces, exact, rtol=0, atol=1e-8 * np.abs(exact).max())
 
 
 def test_a_solve_that_does_not_refine_is_still_reported_singular(loose):
@@ -469,13 +465,3 @@ def test_a_solve_that_does_not_refine_is_still_reported_singular(loose):
     with pytest.raises(SingularLatticeError, match="rattlers"):
         solver.solve(_platen_loads(loose.lattice, 1.0))
     assert solver.lu.calls == 3   # the solve, its refinement, one further trial
-
-
-def test_the_relative_residual_is_the_largest_imbalance_over_the_total_load():
-    # max|r| / sum|R|: the equilibrium target's quantity (a disk of m nodes is balanced within
-    # m times it); a non-finite residual never passes.
-    rhs = np.array([0.0, -3.0, 1.0, 0.0])
-    residual = np.array([1e-7, -2e-7, 0.0, 5e-8])
-    assert solver_module.relative_residual(residual, rhs) == pytest.approx(2e-7 / 4.0)
-    assert solver_module.relative_residual(np.array([np.nan, 0, 0, 0]), rhs) == np.inf
-    assert solver_module.relative_residual(residual, np.zeros(4)) == 0.0   # no load: nothing to balance
