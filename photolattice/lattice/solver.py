@@ -350,16 +350,20 @@ class TrussSolver:
         return value
 
 
+def _within_limit(residual, rhs):
+    """Whether a solve's residual meets RESIDUAL_RTOL (finite, 2-norms)."""
+    return bool(np.all(np.isfinite(residual)) and np.linalg.norm(residual) <= RESIDUAL_RTOL * np.linalg.norm(rhs))
+
+
 def _refined_further(q, residual, rhs, inverse, product):
     """More steps of iterative refinement while the residual is over the limit and falling.
 
     The seed-sized lattices never take one (their residuals are near 1e-11 after the first
     step), so their solves are unchanged bit for bit.
     """
-    limit = RESIDUAL_RTOL * np.linalg.norm(rhs)
     norm = np.linalg.norm(residual)
     for _ in range(EXTRA_REFINEMENTS):
-        if not (np.isfinite(norm) and norm > limit):
+        if not np.isfinite(norm) or _within_limit(residual, rhs):
             break
         trial = q - inverse(residual)
         trial_residual = product(trial) - rhs
@@ -412,7 +416,7 @@ class _LowRankUpdate(TrussSolver):
         q = self._inverse(rhs)
         q -= self._inverse(self._product(q) - rhs)
         q, residual = _refined_further(q, self._product(q) - rhs, rhs, self._inverse, self._product)
-        if np.all(np.isfinite(residual)) and np.linalg.norm(residual) <= RESIDUAL_RTOL * np.linalg.norm(rhs):
+        if _within_limit(residual, rhs):
             return q, residual
         fresh = TrussSolver._from_stiffness(self.lattice, self.geometry, self.stiffness)
         self._base, self.low_rank = fresh, False
