@@ -355,7 +355,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         return areas
 
     counts = {"area_iterations": 0, "tension_passes": 0, "friction_passes": 0, "friction_debonds": 0,
-              "factorisations": 0, "low_rank_updates": 0}
+              "factorisations": 0, "low_rank_updates": 0, "rounding_floor_solves": 0}
     residuals = []
     timings = {"factorise_s": 0.0, "solve_s": 0.0, "areas_s": 0.0}
     contact_slots = slot_of[:, 0]
@@ -384,6 +384,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         u, bar_forces = solver.solve(loads, initial_forces=prestress, offsets=offsets)
         timings["solve_s"] += time.perf_counter() - t0
         residuals.append(solver.last_residual)
+        counts["rounding_floor_solves"] += int(solver.at_rounding_floor)
         slot_forces = slot_forces_of(bar_forces)
         normal, shear = _normal_shear(slot_forces, slot_normal, contact_slots)
         return u, bar_forces, slot_forces, normal, shear

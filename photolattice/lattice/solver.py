@@ -229,6 +229,8 @@ class TrussSolver:
         self.G, self.T, self.T_t = geometry.G, geometry.T, geometry.T_t
         self.G_red, self.G_red_t = geometry.G_red, geometry.G_red_t
         self.last_residual = 0.0
+        #: Whether the last solve was accepted at the rounding floor (see ``solve``).
+        self.at_rounding_floor = False
         # The friction passes solve many times with the same loads and offsets: their parts
         # of the right-hand side are kept (the same arithmetic as recomputing them).
         self._loads_part = None
@@ -308,15 +310,25 @@ class TrussSolver:
         q, residual = self._solve_reduced(rhs)
         norm = np.linalg.norm(rhs)
         rel = float(np.linalg.norm(residual) / norm) if norm > 0 else 0.0
-        if not np.all(np.isfinite(q)) or rel > RESIDUAL_RTOL:
+        self.at_rounding_floor = False
+        if np.all(np.isfinite(q)) and RESIDUAL_RTOL < rel < ROUNDING_RESIDUAL and _balanced_within_load(residual, loads):
+            # Refinement could not take the 2-norm under the limit (it stops at the rounding
+            # floor, which grows with the lattice: 1.1e-6 at 1e5 disks), yet every unknown's
+            # imbalance is within RESIDUAL_RTOL of the applied load, the equilibrium target.
+            # Accepted and flagged; ``last_residual`` keeps the 2-norm figure. (Only solves that
+            # would fail otherwise reach this: every other path is unchanged.)
+            self.at_rounding_floor = True
+        elif not np.all(np.isfinite(q)) or rel > RESIDUAL_RTOL:
             u_bad = np.abs(self.T @ np.where(np.isfinite(q), q, 1e300))
             nodes = np.unique(np.argsort(u_bad)[::-1][:8] // 2)
             disks = sorted(set(np.flatnonzero(np.isin(self.lattice.disk_nodes, nodes).any(axis=1)).tolist()))
             if np.all(np.isfinite(q)) and rel < ROUNDING_RESIDUAL:
                 # Just over the limit: not a free part (that gives residuals of order one) but
                 # the last digits, lost to stiffnesses spanning 14 decades in a large system.
+                worst = float(np.max(np.abs(residual)) / max(float(np.sum(np.abs(loads))), 1e-300))
                 why = (f"the solve lost its last digits on this large lattice ({self.n_unknowns} unknowns; "
-                       "bar stiffnesses span about 14 decades): solve a smaller packing, or part of it")
+                       f"bar stiffnesses span about 14 decades; largest imbalance {worst:.2g} of the load): "
+                       "solve a smaller packing, or part of it")
             else:
                 why = (f"the stiffness matrix is singular or nearly so; disks {disks} move most freely "
                        "(Part I Fig. 3.15): remove floating disks or rattlers")
@@ -348,6 +360,17 @@ class TrussSolver:
         value = compute()
         setattr(self, name, (key.copy(), value))
         return value
+
+
+def _balanced_within_load(residual, nodal_loads):
+    """Whether every unknown's imbalance is within RESIDUAL_RTOL of the total applied load.
+
+    The equilibrium target's own measure (each disk balanced within 1e-6 of the load); False
+    without nodal loads (a purely prescribed-displacement solve has no load to compare with).
+    """
+    total = float(np.sum(np.abs(nodal_loads)))
+    return bool(total > 0 and np.all(np.isfinite(residual))
+                and float(np.max(np.abs(residual))) <= RESIDUAL_RTOL * total)
 
 
 def _within_limit(residual, rhs):

@@ -431,27 +431,47 @@ class _PlantedFactors:
         return x if self.mode is None else x + self.mode
 
 
+def _noisy_solver(lattice, areas, noise):
+    solver = TrussSolver(lattice, areas, E)
+    solver.lu = _PlantedFactors(solver.lu, noise=noise)
+    return solver
+
+
 def test_a_solve_one_refinement_leaves_over_the_limit_is_refined_further(loose, monkeypatch):
     # Factors that lost more digits than one refinement step wins back. Planted here: solves
-    # off by 1e-6 relative, so one step leaves a relative residual of 5.6e-6.
+    # off by 2e-6 relative, so one step leaves a relative residual of 2.2e-5, and some node
+    # unbalanced by more than 1e-6 of the load.
     from photolattice.lattice import SingularLatticeError
 
     loads = _platen_loads(loose.lattice, 1.0)
     _, exact = TrussSolver(loose.lattice, loose.areas, E).solve(loads)
-
-    def with_noisy_factors():
-        solver = TrussSolver(loose.lattice, loose.areas, E)
-        solver.lu = _PlantedFactors(solver.lu, noise=1e-6)
-        return solver
-
     monkeypatch.setattr(solver_module, "EXTRA_REFINEMENTS", 0)
     with pytest.raises(SingularLatticeError, match="lost its last digits"):
-        with_noisy_factors().solve(loads)
+        _noisy_solver(loose.lattice, loose.areas, 2e-6).solve(loads)
     monkeypatch.setattr(solver_module, "EXTRA_REFINEMENTS", 3)
-    solver = with_noisy_factors()
+    solver = _noisy_solver(loose.lattice, loose.areas, 2e-6)
     _, forces = solver.solve(loads)
-    assert solver.last_residual <= solver_module.RESIDUAL_RTOL
+    assert solver.last_residual <= solver_module.RESIDUAL_RTOL and not solver.at_rounding_floor
     np.testing.assert_allclose(forces, exact, rtol=0, atol=1e-8 * np.abs(exact).max())
+
+
+def test_a_solve_at_the_rounding_floor_is_accepted_when_every_node_balances(loose, monkeypatch):
+    # The 2-norm over the limit after refinement (planted: solves off by 1e-6, no further
+    # steps: 5.6e-6), but every unknown balanced within 1e-6 of the applied load, the
+    # equilibrium target: accepted, flagged, and the 2-norm figure kept.
+    loads = _platen_loads(loose.lattice, 1.0)
+    exact_solver = TrussSolver(loose.lattice, loose.areas, E)
+    _, exact = exact_solver.solve(loads)
+    assert not exact_solver.at_rounding_floor
+    monkeypatch.setattr(solver_module, "EXTRA_REFINEMENTS", 0)
+    solver = _noisy_solver(loose.lattice, loose.areas, 1e-6)
+    u, forces = solver.solve(loads)
+    assert solver.at_rounding_floor and solver.last_residual > solver_module.RESIDUAL_RTOL
+    # The nodal imbalance of the accepted solve, from the full stiffness (not the solver's own
+    # residual): every node within 1e-6 of the total load.
+    imbalance = solver.T_t @ (solver.K @ u - loads)
+    assert np.max(np.abs(imbalance)) <= 1e-6 * np.sum(np.abs(loads))
+    np.testing.assert_allclose(forces, exact, rtol=0, atol=1e-4 * np.abs(exact).max())
 
 
 def test_a_solve_that_does_not_refine_is_still_reported_singular(loose):
