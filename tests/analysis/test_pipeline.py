@@ -44,12 +44,23 @@ def test_every_disk_is_found(measured):
 
 
 def test_loaded_contacts_are_found_and_none_invented(measured):
-    spec, _, contacts = measured
+    spec, disks, contacts = measured
     xy, _, loaded, found = _truth(spec, contacts)
     dist, _ = cKDTree(found).query(xy)
     assert np.mean(dist[loaded] < 3.0) >= 0.95
     back, _ = cKDTree(xy).query(found)
-    assert np.all(back < 3.0), "a contact between disks that do not touch"
+    # A found contact the scene does not list must be a pair the image cannot tell from
+    # touching: true rims within find_contacts' default tolerance, max(0.5, 0.002 (r_i + r_j))
+    # px (the scene lists pairs within 0.5 px; seed 12 has one 0.6 px apart at r = 150 / 210),
+    # and read as unloaded, with no force.
+    true_disks = np.array([[d["x_px"], d["y_px"], d["r_px"]] for d in spec["disks"]])
+    row_of = dict(zip(np.asarray(disks["disk"]).tolist(), range(len(disks["disk"]))))
+    _, truth_of = cKDTree(true_disks[:, :2]).query(np.column_stack([disks["x_px"], disks["y_px"]]))
+    for k in np.flatnonzero(back >= 3.0):
+        i, j = (true_disks[truth_of[row_of[contacts[key][k]]]] for key in ("disk", "other"))
+        true_gap = np.hypot(*(i[:2] - j[:2])) - i[2] - j[2]
+        assert true_gap <= max(0.5, 0.002 * (i[2] + j[2])), "a contact between disks that do not touch"
+        assert contacts["method"][k] == "unloaded" and contacts["fx_N"][k] == contacts["fy_N"][k] == 0.0
 
 
 def test_roi_forces_meet_the_targets_at_r_150(measured):
