@@ -17,6 +17,7 @@ compressive one is returned.
 """
 
 import numpy as np
+from scipy.fft import irfft2, next_fast_len, rfft2
 from scipy.optimize import least_squares
 
 from .._shared.validation import choice, positive_number
@@ -60,6 +61,44 @@ def _balanced_basis(center, points):
     _, singular, vt = np.linalg.svd(equilibrium_matrix(center, points))
     rank = int(np.sum(singular > 1e-10 * singular.max()))
     return vt[rank:].T
+
+
+def residual_correlation_area(xs, ys, residual, stride):
+    """Sum of a disk's misfit autocorrelation over the lags, in fitted pixels (>= 1).
+
+    The residual is put on its pixel grid (spacing ``stride``); its autocorrelation (by FFT,
+    normalised by the mask's own, so the disk's outline does not count) is averaged over
+    rings of lag and summed out to the first ring where it is no longer positive: beyond
+    that the estimate is noise. White noise gives about 1; a misfit smooth over an area of
+    A fitted pixels gives about A.
+    """
+    ix = np.rint((xs - xs.min()) / stride).astype(int)
+    iy = np.rint((ys - ys.min()) / stride).astype(int)
+    # Zero-padded to twice the extent (no wrap-around), rounded up to a size the FFT does fast.
+    shape = (next_fast_len(2 * (int(iy.max()) + 1), real=True), next_fast_len(2 * (int(ix.max()) + 1), real=True))
+    grid = np.zeros(shape)
+    mask = np.zeros(shape)
+    grid[iy, ix] = residual - np.mean(residual)
+    mask[iy, ix] = 1.0
+    spectrum, mask_spectrum = rfft2(grid), rfft2(mask)
+    products = irfft2(spectrum * np.conj(spectrum), s=shape)
+    overlaps = irfft2(mask_spectrum * np.conj(mask_spectrum), s=shape)
+    if products[0, 0] <= 0:
+        return 1.0
+    # Lags with enough pixel pairs to estimate from (a quarter of the pixels at least).
+    usable = overlaps > 0.25 * overlaps[0, 0]
+    rho = np.where(usable, products / np.maximum(overlaps, 1.0), 0.0) / (products[0, 0] / overlaps[0, 0])
+    lag_y = np.fft.fftfreq(shape[0]) * shape[0]
+    lag_x = np.fft.fftfreq(shape[1]) * shape[1]
+    ring = np.rint(np.hypot(lag_y[:, None], lag_x[None, :])).astype(int)
+    counts = np.bincount(ring[usable], minlength=ring.max() + 1)
+    sums = np.bincount(ring[usable], rho[usable], minlength=ring.max() + 1)
+    with np.errstate(invalid="ignore"):
+        profile = sums / counts
+    # Rings 1, 2, ... up to the first with no positive correlation left.
+    ends = np.flatnonzero(~(profile[1:] > 0))
+    last = int(ends[0]) if len(ends) else len(profile) - 1
+    return float(max(1.0, 1.0 + np.sum(sums[1:last + 1])))
 
 
 def disk_pixels(shape, center_px, radius_px, contact_px, *, rim=0.05, exclusion=0.08, stride=1):
@@ -263,7 +302,11 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     if np.sum((forces * inward).sum(axis=1)) < 0:
         forces = -forces
     dof = max(len(values) - len(best.x) - 2, 1)
-    sigma2 = 2 * best.cost / dof
+    # The misfit is not white noise: blur and the model's own errors (radii, the contacts'
+    # neighbourhoods) make it smooth over many pixels. For residuals correlated over an area
+    # of kappa fitted pixels the least-squares covariance is kappa times the white-noise one
+    # (the sum of the residual's autocorrelation over the lags; 1 for white noise).
+    sigma2 = 2 * best.cost / dof * residual_correlation_area(xs, ys, best.fun, stride)
     try:
         cov_p = np.linalg.inv(best.jac.T @ best.jac) * sigma2
         cov_f = basis @ cov_p @ basis.T

@@ -165,3 +165,49 @@ def test_a_disk_whose_scale_collapsed_is_refitted_with_the_frames_scale(frame):
     big = np.hypot(*truth[j].T) > 0.05 * np.hypot(*truth[j].T).max()
     error = np.hypot(*(after[j]["forces_N"][big] - truth[j][big]).T) / np.hypot(*truth[j][big].T)
     assert after[j] is not collapsed and np.median(error) < 0.05
+
+
+def _disk_grid(radius, stride):
+    yy, xx = np.mgrid[-radius:radius + 1:stride, -radius:radius + 1:stride].astype(float)
+    inside = xx**2 + yy**2 <= radius**2
+    return xx[inside], yy[inside], inside
+
+
+@pytest.mark.parametrize("blur", [0.0, 2.0, 3.0])
+def test_the_residual_correlation_area_is_the_integral_of_the_autocorrelation(blur):
+    # White noise: 1 pixel. Noise blurred by a Gaussian of sigma s (grid pixels): its
+    # autocorrelation is a Gaussian of sigma s sqrt(2), whose integral is 4 pi s^2.
+    from scipy.ndimage import gaussian_filter
+
+    from photolattice.analysis.fit import residual_correlation_area
+
+    stride = 2
+    xs, ys, inside = _disk_grid(140, stride)
+    areas = []
+    for seed in range(5):
+        field = np.random.default_rng(seed).standard_normal(inside.shape)
+        if blur:
+            field = gaussian_filter(field, blur)
+        areas.append(residual_correlation_area(xs, ys, field[inside], stride))
+    expected = 1.0 if blur == 0 else 4 * np.pi * blur**2
+    assert np.median(areas) == pytest.approx(expected, rel=0.3)
+
+
+def test_the_stated_uncertainty_follows_the_misfit_not_the_pixel_count():
+    # Disks fitted on every pixel and on every second one: the misfit is smooth (blur, the
+    # model near the rim), so the stated uncertainty must not shrink as 1 / sqrt(pixels),
+    # which would give 1/2 here (four times the pixels). Correlated over many pixels: ~1.
+    spec = synthetic_scene(20, 70.0, mean_force_N=60.0, rng=21)
+    image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02,
+                         vignetting=0.3, rng=21).astype(float) / 65535
+    common = dict(field=spec["field"], fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
+                  thickness_m=PSM1.thickness_m, px_per_m=spec["px_per_m"])
+    ratios = []
+    for disk in spec["disks"][:4]:
+        mine = [c for c in spec["contacts"] if c["disk"] == disk["disk"]]   # forces on this disk
+        points = [(c["x_px"], c["y_px"]) for c in mine]
+        truth = [(c["fx_N"], c["fy_N"]) for c in mine]
+        fine, coarse = (fit_disk_forces(image, (disk["x_px"], disk["y_px"]), disk["r_px"], points, truth,
+                                        stride=stride, **common) for stride in (1, 2))
+        ratios.append(np.median(fine["uncertainty_N"] / coarse["uncertainty_N"]))
+    assert 0.75 < np.median(ratios) < 1.5

@@ -1,0 +1,94 @@
+"""How far the full-field fit's ``uncertainty_N`` can be trusted (issue "Full-field force inversion", item 3).
+
+``uncertainty_N`` is one standard deviation of a contact's force vector from the Jacobian at the
+optimum, with the misfit's variance scaled by its correlation area
+(:func:`photolattice.analysis.fit.residual_correlation_area`). Were it exact, |error| / u for
+a 2-D Gaussian error would have a median of 0.83 and a 90th percentile of 2.15. Printed:
+- held-out synthetic frames (seeds 21-23, as ``bench_fit.py``): |F_raw - F_true| / u over the
+  contacts carrying >= 5 % of the frame's mean force;
+- the real PeGS Step09 frames (needs ../shared/data; skipped without it): for each disk-disk
+  pair fitted on both sides, |F_a + F_b| / sqrt(u_a^2 + u_b^2), which needs no truth.
+Run from the repository root:
+
+    python bench/fit_uncertainty.py
+"""
+
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import real_fit_pegs  # noqa: E402
+from photolattice import io as plio  # noqa: E402
+from photolattice.analysis import analyze_frame  # noqa: E402
+from photolattice.optics import load_material  # noqa: E402
+from photolattice.render import render_scene, scene_from_dict, synthetic_scene  # noqa: E402
+
+PSM1 = load_material("psm1")
+
+
+def synthetic_ratios(seed):
+    spec = synthetic_scene(20, 70.0, mean_force_N=60.0, rng=seed)
+    image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02,
+                         vignetting=0.3, rng=seed)
+    height, width = spec["shape"]
+    _, contacts = analyze_frame(image, image, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
+                                px_per_m=spec["px_per_m"], box_px=(12.0, width - 12.0, 12.0, height - 12.0),
+                                method="fit", fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
+                                thickness_m=PSM1.thickness_m)
+    truth_xy = np.array([[c["x_px"], c["y_px"]] for c in spec["contacts"]])
+    truth = np.array([[c["fx_N"], c["fy_N"]] for c in spec["contacts"]])
+    found = np.column_stack([contacts["x_px"], contacts["y_px"]]).astype(float)
+    dist, index = cKDTree(truth_xy).query(found)
+    raw = np.column_stack([contacts["fx_raw_N"], contacts["fy_raw_N"]]).astype(float)
+    true = truth[index]
+    # The nearest truth row may be the other side of the contact (the opposite force).
+    error = np.minimum(np.hypot(*(raw - true).T), np.hypot(*(raw + true).T))
+    u = np.asarray(contacts["uncertainty_N"], float)
+    keep = ((dist < 3.0) & (np.asarray(contacts["method"]).astype(str) == "fit") & np.isfinite(u) & (u > 0)
+            & (np.hypot(*true.T) >= 0.05 * np.hypot(*truth.T).mean()))
+    return error[keep] / u[keep]
+
+
+def real_ratios(path):
+    _, contacts = real_fit_pegs.fit_frame(plio.read_image(path))
+    disk = np.asarray(contacts["disk"]).astype(str)
+    other = np.asarray(contacts["other"]).astype(str)
+    raw = np.column_stack([contacts["fx_raw_N"], contacts["fy_raw_N"]]).astype(float)
+    u = np.asarray(contacts["uncertainty_N"], float)
+    row = {(d, o): k for k, (d, o) in enumerate(zip(disk, other))}
+    out = []
+    for k, (d, o) in enumerate(zip(disk, other)):
+        mate = row.get((o, d))
+        if mate is None or mate < k:
+            continue
+        combined = np.hypot(u[k], u[mate])
+        if np.isfinite(combined) and combined > 0 and np.all(np.isfinite(raw[[k, mate]])):
+            out.append(float(np.hypot(*(raw[k] + raw[mate])) / combined))
+    return np.array(out)
+
+
+def summary(name, ratios):
+    print(f"{name}: {len(ratios)} contacts, median {np.median(ratios):.2f}, 90th percentile "
+          f"{np.percentile(ratios, 90):.2f} (exact: 0.83, 2.15)", flush=True)
+
+
+def main():
+    warnings.simplefilter("ignore", RuntimeWarning)
+    summary("synthetic seeds 21-23, |F_raw - F_true| / u",
+            np.concatenate([synthetic_ratios(seed) for seed in (21, 22, 23)]))
+    frames = [real_fit_pegs.DATA / f"Step09-000{k}.jpg" for k in (1, 2, 3, 4)]
+    if all(path.exists() for path in frames):
+        summary("PeGS Step09-0001..4, |F_a + F_b| / sqrt(u_a^2 + u_b^2)",
+                np.concatenate([real_ratios(path) for path in frames]))
+    else:
+        print("PeGS frames not found (../shared/data): real-frame figures skipped")
+
+
+if __name__ == "__main__":
+    main()
