@@ -170,3 +170,8 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
     click.echo(f"wrote {out_dir}: {len(packing)} disks, {len(state.lattice.contacts)} contacts, max contact force "
                f"{results['max_contact_force_N']:.3f} N, CR {results['constraint_ratio']:.2f}, "
                f"bottom/applied {results['bottom_over_applied']:.6f}, in {elapsed:.2f} s")
+    if state.report.get("rounding_floor_solves"):
+        click.echo(f"note: {state.report['rounding_floor_solves']} solve(s) ended at the rounding floor of this large "
+                   f"lattice (relative residual up to {state.report['max_relative_residual']:.2g}, limit 1e-6) and were "
+                   "accepted: every node balances within 1e-6 of the load (summary.json: rounding_floor_solves)",
+                   err=True)

@@ -165,3 +165,18 @@ def test_simulate_shear_failure_keeps_the_steps_so_far_and_exits_nonzero(runner,
     steps = plio.read_table(out / "steps.csv")
     assert list(steps["step"]) == [0, 1, 2, 3]
     assert json.loads((out / "summary.json").read_text())["results"]["completed"] is False
+
+
+def test_simulate_says_when_solves_were_accepted_at_the_rounding_floor(runner, tmp_path, monkeypatch):
+    # Planted: a 2-norm limit no solve meets, and every node taken as balanced, so each solve
+    # is accepted at the floor (solver.TrussSolver.solve); the user is told, and summary.json counts them.
+    from photolattice.lattice import solver
+
+    monkeypatch.setattr(solver, "RESIDUAL_RTOL", 1e-300)
+    monkeypatch.setattr(solver, "_balanced_within_load", lambda residual, loads: True)
+    out = tmp_path / "floor"
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--no-plots", "--out", str(out), "-q"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    count = summary["results"]["rounding_floor_solves"]
+    assert count > 0 and f"note: {count} solve(s) ended at the rounding floor" in result.output
