@@ -153,7 +153,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     -------
     dict
         ``forces_N`` (K, 2), ``uncertainty_N`` (K,) (one standard deviation of the force
-        vector, from the Jacobian at the optimum), ``residual`` (RMS intensity misfit over
+        vector, from the Jacobian at the optimum, the misfit's variance scaled by its
+        correlation area: :func:`residual_correlation_area`), ``residual`` (RMS intensity misfit over
         the disk's intensity scale), ``scale`` and ``offset`` (b and a), ``success``,
         ``message``, ``pixels``, ``max_order`` (the largest fitted fringe order over the
         fitted pixels).
