@@ -53,6 +53,12 @@ UPDATE_MIN_UNKNOWNS = 2000
 #: floor does not move (the 1e5-disk residual of 1.1e-6 did not, bench/RESULTS.md), nor does
 #: a free part of the lattice, which is still reported.
 EXTRA_REFINEMENTS = 3
+#: Solves at the rounding floor (see TrussSolver.solve) are accepted from this many unknowns on.
+#: A large lattice's 2-norm residual reaches the limit by the sheer number of rows it sums
+#: (1.1e-6 at 1e5 disks); a seed-sized one (400-600 unknowns) sits near 1e-11, and a residual
+#: over the limit there marks a nearly free part, which the shear test leaves out by the disks
+#: the error names (its path depends on that: accepting them too moved the dense test).
+FLOOR_MIN_UNKNOWNS = 2000
 #: At most this many bars may differ from the factorised ones: each costs one
 #: back-substitution, about 1/50 of a factorisation at 10,000 disks (bench/RESULTS.md).
 UPDATE_MAX_RANK = 40
@@ -311,12 +317,13 @@ class TrussSolver:
         norm = np.linalg.norm(rhs)
         rel = float(np.linalg.norm(residual) / norm) if norm > 0 else 0.0
         self.at_rounding_floor = False
-        if np.all(np.isfinite(q)) and RESIDUAL_RTOL < rel < ROUNDING_RESIDUAL and _balanced_within_load(residual, loads):
+        if (self.n_unknowns >= FLOOR_MIN_UNKNOWNS and np.all(np.isfinite(q)) and RESIDUAL_RTOL < rel < ROUNDING_RESIDUAL
+                and _balanced_within_load(residual, loads)):
             # Refinement could not take the 2-norm under the limit (it stops at the rounding
             # floor, which grows with the lattice: 1.1e-6 at 1e5 disks), yet every unknown's
             # imbalance is within RESIDUAL_RTOL of the applied load, the equilibrium target.
-            # Accepted and flagged; ``last_residual`` keeps the 2-norm figure. (Only solves that
-            # would fail otherwise reach this: every other path is unchanged.)
+            # Accepted and flagged on a large lattice (FLOOR_MIN_UNKNOWNS); ``last_residual``
+            # keeps the 2-norm figure. (Only solves that would fail otherwise reach this.)
             self.at_rounding_floor = True
         elif not np.all(np.isfinite(q)) or rel > RESIDUAL_RTOL:
             u_bad = np.abs(self.T @ np.where(np.isfinite(q), q, 1e300))

@@ -173,6 +173,7 @@ def test_simulate_says_when_solves_were_accepted_at_the_rounding_floor(runner, t
     from photolattice.lattice import solver
 
     monkeypatch.setattr(solver, "RESIDUAL_RTOL", 1e-300)
+    monkeypatch.setattr(solver, "FLOOR_MIN_UNKNOWNS", 0)
     monkeypatch.setattr(solver, "_balanced_within_load", lambda residual, loads: True)
     out = tmp_path / "floor"
     result = runner.invoke(main, ["simulate", "--packing", "loose", "--no-plots", "--out", str(out), "-q"])

@@ -459,11 +459,18 @@ def test_a_solve_at_the_rounding_floor_is_accepted_when_every_node_balances(loos
     # The 2-norm over the limit after refinement (planted: solves off by 1e-6, no further
     # steps: 5.6e-6), but every unknown balanced within 1e-6 of the applied load, the
     # equilibrium target: accepted, flagged, and the 2-norm figure kept.
+    from photolattice.lattice import SingularLatticeError
+
     loads = _platen_loads(loose.lattice, 1.0)
     exact_solver = TrussSolver(loose.lattice, loose.areas, E)
     _, exact = exact_solver.solve(loads)
     assert not exact_solver.at_rounding_floor
     monkeypatch.setattr(solver_module, "EXTRA_REFINEMENTS", 0)
+    # On a lattice this small (384 unknowns) the floor is not accepted: over the limit here
+    # is a nearly free part (FLOOR_MIN_UNKNOWNS).
+    with pytest.raises(SingularLatticeError, match="lost its last digits"):
+        _noisy_solver(loose.lattice, loose.areas, 1e-6).solve(loads)
+    monkeypatch.setattr(solver_module, "FLOOR_MIN_UNKNOWNS", 0)
     solver = _noisy_solver(loose.lattice, loose.areas, 1e-6)
     u, forces = solver.solve(loads)
     assert solver.at_rounding_floor and solver.last_residual > solver_module.RESIDUAL_RTOL
