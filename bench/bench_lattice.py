@@ -18,6 +18,9 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bench.machine import describe  # noqa: E402
 
 CASE = r"""
 import json, resource, sys, time, warnings
@@ -104,6 +107,7 @@ def main():
     parser.add_argument("--direct-only", action="store_true",
                         help="no low-rank updates: a new factorisation after every tension pass")
     args = parser.parse_args()
+    print(json.dumps({"machine": describe()}), flush=True)
     kinds = set(args.kinds.split(","))
     rows = []
     for kind in [k for k in ("loose", "dense") if k in kinds]:

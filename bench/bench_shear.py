@@ -21,6 +21,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import photolattice.lattice as L  # noqa: E402
+from bench.machine import describe  # noqa: E402
 
 QUARTZ = L.DiskMaterial(50e9, 0.2, 0.5, 2.54e-3, "quartz")
 #: The seed's maximum contact forces (Figs. 4.9 and 4.14), N, at shear strains.
@@ -93,6 +94,7 @@ def main():
     parser.add_argument("--elastic-per-step", type=int, default=10,
                         help="simple_shear's cap on elastic increments after a framework increment")
     args = parser.parse_args()
+    print(json.dumps({"machine": describe()}), flush=True)
     for kind in args.packings:
         print(json.dumps(run(kind, args.strain, args.elastic_per_step)), flush=True)
 
