@@ -49,21 +49,31 @@ def frame_errors(spec, contacts):
     return fitted[loaded].mean(), rel, angle
 
 
-def run(seed, n_disks=20, repeat=1):
-    """Errors and time of one frame; the time is the best of ``repeat`` identical analyses
-    (the machine's timing scatters by +-30 % from run to run; the result does not change)."""
+def synthetic_frame(seed, n_disks=20):
+    """The held-out synthetic scene of ``seed`` and its rendered frame."""
     spec = synthetic_scene(n_disks, 70.0, mean_force_N=60.0, rng=seed)
     image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02,
                          vignetting=0.3, rng=seed)
+    return spec, image
+
+
+def fit_frame(spec, image):
+    """``analyze_frame(..., method="fit")`` on a synthetic frame, walls at the scene's box."""
     height, width = spec["shape"]
+    return analyze_frame(image, image, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
+                         px_per_m=spec["px_per_m"], box_px=(12.0, width - 12.0, 12.0, height - 12.0),
+                         method="fit", fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
+                         thickness_m=PSM1.thickness_m)
+
+
+def run(seed, n_disks=20, repeat=1):
+    """Errors and time of one frame; the time is the best of ``repeat`` identical analyses
+    (the machine's timing scatters by +-30 % from run to run; the result does not change)."""
+    spec, image = synthetic_frame(seed, n_disks)
     elapsed = np.inf
     for _ in range(max(int(repeat), 1)):
         start = time.perf_counter()
-        disks, contacts = analyze_frame(image, image, radius_range=(60, 105),
-                                        pnd_N_per_m=PSM1.theoretical_pnd_N_per_m, px_per_m=spec["px_per_m"],
-                                        box_px=(12.0, width - 12.0, 12.0, height - 12.0), method="fit",
-                                        fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
-                                        thickness_m=PSM1.thickness_m)
+        disks, contacts = fit_frame(spec, image)
         elapsed = min(elapsed, time.perf_counter() - start)
     share, rel, angle = frame_errors(spec, contacts)
     return dict(seed=seed, disks=len(disks["disk"]), share=share, median=np.median(rel),

@@ -23,24 +23,14 @@ from scipy.spatial import cKDTree
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+import bench_fit  # noqa: E402
 import real_fit_pegs  # noqa: E402
 from photolattice import io as plio  # noqa: E402
-from photolattice.analysis import analyze_frame  # noqa: E402
-from photolattice.optics import load_material  # noqa: E402
-from photolattice.render import render_scene, scene_from_dict, synthetic_scene  # noqa: E402
-
-PSM1 = load_material("psm1")
 
 
 def synthetic_ratios(seed):
-    spec = synthetic_scene(20, 70.0, mean_force_N=60.0, rng=seed)
-    image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02,
-                         vignetting=0.3, rng=seed)
-    height, width = spec["shape"]
-    _, contacts = analyze_frame(image, image, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
-                                px_per_m=spec["px_per_m"], box_px=(12.0, width - 12.0, 12.0, height - 12.0),
-                                method="fit", fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
-                                thickness_m=PSM1.thickness_m)
+    spec, image = bench_fit.synthetic_frame(seed)
+    _, contacts = bench_fit.fit_frame(spec, image)
     truth_xy = np.array([[c["x_px"], c["y_px"]] for c in spec["contacts"]])
     truth = np.array([[c["fx_N"], c["fy_N"]] for c in spec["contacts"]])
     found = np.column_stack([contacts["x_px"], contacts["y_px"]]).astype(float)
