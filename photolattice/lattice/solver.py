@@ -316,25 +316,26 @@ class TrussSolver:
         q, residual = self._solve_reduced(rhs)
         norm = np.linalg.norm(rhs)
         rel = float(np.linalg.norm(residual) / norm) if norm > 0 else 0.0
+        finite = bool(np.all(np.isfinite(q)))
+        imbalance = _imbalance_over_load(residual, loads)
         self.at_rounding_floor = False
-        if (self.n_unknowns >= FLOOR_MIN_UNKNOWNS and np.all(np.isfinite(q)) and RESIDUAL_RTOL < rel < ROUNDING_RESIDUAL
-                and _balanced_within_load(residual, loads)):
+        if (self.n_unknowns >= FLOOR_MIN_UNKNOWNS and finite and RESIDUAL_RTOL < rel < ROUNDING_RESIDUAL
+                and imbalance <= RESIDUAL_RTOL):
             # Refinement could not take the 2-norm under the limit (it stops at the rounding
             # floor, which grows with the lattice: 1.1e-6 at 1e5 disks), yet every unknown's
             # imbalance is within RESIDUAL_RTOL of the applied load, the equilibrium target.
             # Accepted and flagged on a large lattice (FLOOR_MIN_UNKNOWNS); ``last_residual``
             # keeps the 2-norm figure. (Only solves that would fail otherwise reach this.)
             self.at_rounding_floor = True
-        elif not np.all(np.isfinite(q)) or rel > RESIDUAL_RTOL:
+        elif not finite or rel > RESIDUAL_RTOL:
             u_bad = np.abs(self.T @ np.where(np.isfinite(q), q, 1e300))
             nodes = np.unique(np.argsort(u_bad)[::-1][:8] // 2)
             disks = sorted(set(np.flatnonzero(np.isin(self.lattice.disk_nodes, nodes).any(axis=1)).tolist()))
-            if np.all(np.isfinite(q)) and rel < ROUNDING_RESIDUAL:
+            if finite and rel < ROUNDING_RESIDUAL:
                 # Just over the limit: not a free part (that gives residuals of order one) but
                 # the last digits, lost to stiffnesses spanning 14 decades in a large system.
-                worst = float(np.max(np.abs(residual)) / max(float(np.sum(np.abs(loads))), 1e-300))
                 why = (f"the solve lost its last digits on this large lattice ({self.n_unknowns} unknowns; "
-                       f"bar stiffnesses span about 14 decades; largest imbalance {worst:.2g} of the load): "
+                       f"bar stiffnesses span about 14 decades; largest imbalance {imbalance:.2g} of the load): "
                        "solve a smaller packing, or part of it")
             else:
                 why = (f"the stiffness matrix is singular or nearly so; disks {disks} move most freely "
@@ -369,15 +370,17 @@ class TrussSolver:
         return value
 
 
-def _balanced_within_load(residual, nodal_loads):
-    """Whether every unknown's imbalance is within RESIDUAL_RTOL of the total applied load.
+def _imbalance_over_load(residual, nodal_loads):
+    """The largest unknown's imbalance over the total applied load, max|r| / sum|R|.
 
-    The equilibrium target's own measure (each disk balanced within 1e-6 of the load); False
-    without nodal loads (a purely prescribed-displacement solve has no load to compare with).
+    The equilibrium target's own measure (each disk balanced within 1e-6 of the load); inf
+    without nodal loads (a purely prescribed-displacement solve has no load to compare with)
+    or with a non-finite residual.
     """
     total = float(np.sum(np.abs(nodal_loads)))
-    return bool(total > 0 and np.all(np.isfinite(residual))
-                and float(np.max(np.abs(residual))) <= RESIDUAL_RTOL * total)
+    if not total > 0 or not np.all(np.isfinite(residual)):
+        return np.inf
+    return float(np.max(np.abs(residual))) / total
 
 
 def _within_limit(residual, rhs):

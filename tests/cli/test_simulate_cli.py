@@ -174,7 +174,7 @@ def test_simulate_says_when_solves_were_accepted_at_the_rounding_floor(runner, t
 
     monkeypatch.setattr(solver, "RESIDUAL_RTOL", 1e-300)
     monkeypatch.setattr(solver, "FLOOR_MIN_UNKNOWNS", 0)
-    monkeypatch.setattr(solver, "_balanced_within_load", lambda residual, loads: True)
+    monkeypatch.setattr(solver, "_imbalance_over_load", lambda residual, loads: 0.0)
     out = tmp_path / "floor"
     result = runner.invoke(main, ["simulate", "--packing", "loose", "--no-plots", "--out", str(out), "-q"])
     assert result.exit_code == 0, result.output
