@@ -36,6 +36,10 @@ SEARCH_COARSE_STEP = 12
 SEARCH_KEEP = 50
 SEARCH_PIXEL_STEP = 3
 SEARCH_CHUNK = 250
+#: The scan of a start's overall scale scores its trials on every SCAN_PIXEL_STEP-th fitted
+#: pixel, then the best SCAN_KEEP again on all of them.
+SCAN_PIXEL_STEP = 4
+SCAN_KEEP = 4
 #: Tolerances of the local fits (least_squares ftol, xtol, gtol): a relative change of 1e-5
 #: in the forces is far below their errors (~0.3 %); 1e-8 took ~20 % longer for the same forces.
 LOCAL_TOL = 1e-5
@@ -54,6 +58,13 @@ def _offset_and_scale(shape, values_centred, values_mean, fixed_scale=None):
     spread = centred @ centred if centred.ndim == 1 else np.einsum("ij,ij->i", centred, centred)
     amplitude = np.where(spread > 1e-300, (centred @ values_centred) / np.maximum(spread, 1e-300), 0.0)
     return values_mean - amplitude * mean, amplitude
+
+
+def _sum_of_squares(shape, values_centred, values_mean, values, fixed_scale=None):
+    """Sum of squared misfits of ``a + b shape`` against the values, a and b at their best."""
+    offset, amplitude = _offset_and_scale(shape, values_centred, values_mean, fixed_scale)
+    misfit = float(offset) + float(amplitude) * shape - values
+    return float(misfit @ misfit)
 
 
 def _balanced_basis(center, points):
@@ -193,15 +204,26 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     def order_of(difference, shear2):
         return to_order * np.sqrt(difference * difference + shear2 * shear2)
 
+    last = {}
+
     def orders(p):
+        # The local fit asks for the residual and then the Jacobian at the same point: the
+        # second call reuses the first's sums (the same arrays, not a recomputation).
+        if last.get("p") is not None and np.array_equal(last["p"], p):
+            return last["orders"]
         difference, shear2 = p @ diff_fields, p @ shear_fields
-        return difference, shear2, order_of(difference, shear2)
+        result = difference, shear2, order_of(difference, shear2)
+        last["p"], last["orders"] = np.array(p, copy=True), result
+        return result
 
     def shape_of(order):
         return np.cos(np.pi * order) ** 2 if field == "light" else np.sin(np.pi * order) ** 2
 
     def model_shape(p):
-        return shape_of(orders(p)[2])
+        order = orders(p)[2]
+        if last.get("shape_of") is not order:   # the image of the orders in hand, once
+            last["shape_of"], last["shape"] = order, shape_of(order)
+        return last["shape"]
 
     values_mean = float(np.mean(values))
     values_centred = values - values_mean
@@ -221,7 +243,7 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         # d/dp of b * shape(N(p)), with a and b held (Kaufman's simplification of variable
         # projection): dN/dp_j = (t/f) (D dD_j + T dT_j) / S, D = sxx - syy, T = 2 sxy.
         difference, shear2, order = orders(p)
-        _, amplitude = solve_linear(shape_of(order))
+        _, amplitude = solve_linear(model_shape(p))
         magnitude = np.maximum(order / to_order, 1e-300)
         d_order = to_order * (difference * diff_fields + shear2 * shear_fields) / magnitude   # (m, n)
         d_shape = -np.pi * np.sin(2 * np.pi * order) if field == "light" else np.pi * np.sin(2 * np.pi * order)
@@ -261,10 +283,18 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     # The fringe count is what a local fit cannot change: scan the overall magnitude of the
     # starting pattern first (cheap, one image per trial) and refine from the best scales.
     # The order is linear in an overall scale of the forces: one order image serves every trial.
+    # The trials are scored on every SCAN_PIXEL_STEP-th pixel first, and the best SCAN_KEEP of
+    # them again on every pixel.
     trials = np.geomspace(0.25, 6.0, 29)
     order0 = orders(p0)[2]
-    costs = [float(np.sum(misfit(shape_of(factor * order0)) ** 2)) for factor in trials]
-    best_scale = float(trials[int(np.argmin(costs))])
+    sub = slice(None, None, SCAN_PIXEL_STEP)
+    sub_mean = float(np.mean(values[sub]))
+    coarse = [_sum_of_squares(shape_of(factor * order0[sub]), values[sub] - sub_mean, sub_mean, values[sub],
+                              fixed_scale) for factor in trials]
+    kept = np.argsort(coarse)[:SCAN_KEEP]
+    costs = [_sum_of_squares(shape_of(trials[j] * order0), values_centred, values_mean, values, fixed_scale)
+             for j in kept]
+    best_scale = float(trials[kept[int(np.argmin(costs))]])
     starts = [factor * p0 for factor in best_scale * np.asarray(restarts)]
     if search > 0:
         level = max(float(np.max(np.hypot(*start.T))), 1e-6)
