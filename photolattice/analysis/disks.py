@@ -1,7 +1,9 @@
 """Disk detection with sub-pixel centres and radii.
 
 Two stages. (1) Candidates from OpenCV's gradient Hough transform over the
-radius range. (2) Each candidate is refined from radial intensity profiles:
+radius range: first with a strict accumulator threshold, then with the given one
+only in windows where the disks found leave room for another (a dim disk).
+(2) Each candidate is refined from radial intensity profiles:
 the disk edge is the *outermost* strong edge near the candidate radius, which
 is the rim's outer edge in a light-field frame with dark rims, and the
 bright-to-dark step of a disk channel (PeGS red); fringes inside a disk lie
@@ -34,14 +36,57 @@ DISK_TABLE_COLUMNS = ("disk", "x_px", "y_px", "r_px", "edge_support", "edge_resi
 HOUGH_EDGE_THRESHOLD = 40
 
 
-def _candidates(image, rmin, rmax, sensitivity):
+#: The first Hough pass uses this multiple of the accumulator threshold: the Hough stage's
+#: cost grows with the accumulator cells over the threshold (each gets a radius estimate over
+#: the edge pixels), and at 2 x it took a quarter of the time and still gave a candidate on
+#: every disk of the synthetic frames. The full threshold then runs only where the disks found
+#: leave room for another (_uncovered_windows), which is where a dim disk can be missed.
+FIRST_PASS_FACTOR = 2.0
+#: Room for a missed disk: a point at least this fraction of the smallest radius from every
+#: found disk (each widened by ROOM_MARGIN of its radius).
+ROOM_FRACTION = 0.8
+ROOM_MARGIN = 0.1
+
+
+def _hough_image(image, rmin):
+    """The 8-bit, percentile-stretched and blurred frame the Hough stage reads."""
     lo, hi = np.percentile(image, [0.5, 99.5])
     scaled = np.clip((image - lo) / max(hi - lo, 1e-12), 0, 1)
     img8 = np.rint(scaled * 255).astype(np.uint8)
-    img8 = cv2.GaussianBlur(img8, (0, 0), max(1.0, rmin / 35.0))
+    return cv2.GaussianBlur(img8, (0, 0), max(1.0, rmin / 35.0))
+
+
+def _candidates(img8, rmin, rmax, threshold, origin=(0, 0)):
+    """Hough circles (x, y, r) of an 8-bit frame (or a window of it at ``origin`` = (x0, y0)),
+    strongest first."""
     found = cv2.HoughCircles(img8, cv2.HOUGH_GRADIENT, dp=1, minDist=0.7 * rmin, param1=HOUGH_EDGE_THRESHOLD,
-                             param2=sensitivity, minRadius=int(np.floor(rmin)), maxRadius=int(np.ceil(rmax)))
-    return np.zeros((0, 3)) if found is None else found[0].astype(np.float64)
+                             param2=threshold, minRadius=int(np.floor(rmin)), maxRadius=int(np.ceil(rmax)))
+    if found is None:
+        return np.zeros((0, 3))
+    circles = found[0].astype(np.float64)
+    circles[:, 0] += origin[0]
+    circles[:, 1] += origin[1]
+    return circles
+
+
+def _uncovered_windows(shape, rows, rmin, rmax):
+    """Windows (x0, y0, x1, y1) of the frame with room for a disk the found ``rows`` leave.
+
+    Room: points at least ROOM_FRACTION rmin from every found disk (widened by ROOM_MARGIN);
+    each connected patch of them, widened by rmax and the Hough blur, is one window.
+    """
+    free = np.ones(shape, dtype=np.uint8)
+    for row in rows:
+        cv2.circle(free, (int(round(row[0])), int(round(row[1]))), int(np.ceil((1 + ROOM_MARGIN) * row[2])), 0, -1)
+    distance = cv2.distanceTransform(free, cv2.DIST_L2, 5)
+    room = (distance >= ROOM_FRACTION * rmin).astype(np.uint8)
+    count, _, stats, _ = cv2.connectedComponentsWithStats(room, connectivity=8)
+    reach = int(np.ceil(rmax + 3 * max(1.0, rmin / 35.0) + 2))
+    windows = []
+    for x, y, w, h, _ in stats[1:count]:
+        windows.append((max(x - reach, 0), max(y - reach, 0), min(x + w + reach, shape[1]),
+                        min(y + h + reach, shape[0])))
+    return windows
 
 
 #: Scale (px) of the soft-L1 loss of the circle fit: edge points farther off count less.
@@ -273,17 +318,25 @@ def detect_disks(image, radius_range, *, min_support=0.35, sensitivity=22, n_ray
         return refined is not None and refined[3] >= min_support and 0.95 * rmin <= refined[2] <= 1.05 * rmax
 
     failed = []
-    # Hough candidates come strongest first. One that lies on a disk already accepted is
-    # that disk again (or a fringe inside it) and is not refined: a low edge threshold finds
-    # dim disks and also many such candidates (105 for the 29 disks of PeGS2 Step09).
-    for cx, cy, r0 in _candidates(image, rmin, rmax, sensitivity):
-        if not clear_of_rows(cx, cy, r0):
-            continue
-        refined = _refine_twice(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support)
-        if accept(refined):
-            rows.append(refined)
-        else:
-            failed.append((cx, cy, r0))
+
+    def refine_candidates(candidates):
+        # Hough candidates come strongest first. One that lies on a disk already accepted is
+        # that disk again (or a fringe inside it) and is not refined: a low edge threshold finds
+        # dim disks and also many such candidates (105 for the 29 disks of PeGS2 Step09).
+        for cx, cy, r0 in candidates:
+            if not clear_of_rows(cx, cy, r0):
+                continue
+            refined = _refine_twice(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support)
+            if accept(refined):
+                rows.append(refined)
+            else:
+                failed.append((cx, cy, r0))
+
+    img8 = _hough_image(image, rmin)
+    refine_candidates(_candidates(img8, rmin, rmax, FIRST_PASS_FACTOR * sensitivity))
+    # The full threshold where the disks found leave room for more.
+    for x0, y0, x1, y1 in _uncovered_windows(image.shape, rows, rmin, rmax):
+        refine_candidates(_candidates(img8[y0:y1, x0:x1], rmin, rmax, sensitivity, origin=(x0, y0)))
     # A Hough centre far off (a disk full of fringes, or heavy noise, pulls it) can lock the
     # rays onto a fringe inside the disk. Candidates that failed where no accepted disk is
     # (not in the gaps between found disks) are tried again from seeds around them.

@@ -74,3 +74,27 @@ def test_symmetric_3x3_solve_matches_numpy_and_reports_singular():
     x = _solve_symmetric_3x3(sym[0, 0], sym[0, 1], sym[0, 2], sym[1, 1], sym[1, 2], sym[2, 2], rhs)
     np.testing.assert_allclose(sym @ x, rhs, rtol=1e-12, atol=1e-12)
     assert _solve_symmetric_3x3(1.0, 1.0, 1.0, 1.0, 1.0, 1.0, rhs) is None
+
+
+def test_a_dim_disk_the_strict_first_hough_pass_misses_is_found_in_the_room_left():
+    """The Hough stage runs at FIRST_PASS_FACTOR x the threshold, then at the threshold only
+    where the disks found leave room: a dim disk among bright ones is still found."""
+    from photolattice.analysis import disks as detection
+
+    rng = np.random.default_rng(4)
+    yy, xx = np.mgrid[0:420, 0:560].astype(float)
+    image = np.full(yy.shape, 0.2)
+    centres = [(100, 100, 0.9), (250, 100, 0.9), (400, 100, 0.9), (100, 300, 0.9), (250, 300, 0.9),
+               (420, 300, 0.29)]   # the last one dim
+    for x, y, level in centres:
+        inside = np.clip(70.0 - np.hypot(xx - x, yy - y) + 0.5, 0.0, 1.0)   # antialiased edge
+        image = image + inside * (level - 0.2)
+    image = image + rng.normal(0, 0.03, image.shape)
+    img8 = detection._hough_image(image, 60)
+    strict = detection._candidates(img8, 60, 80, detection.FIRST_PASS_FACTOR * 22)
+    near_dim = np.hypot(strict[:, 0] - 420, strict[:, 1] - 300) < 10 if len(strict) else np.zeros(0, bool)
+    assert not near_dim.any()   # the strict pass alone would miss it
+    found = detect_disks(image, (60, 80))
+    truth = np.array([[x, y] for x, y, _ in centres])
+    dist, idx = cKDTree(np.column_stack([found["x_px"], found["y_px"]])).query(truth)
+    assert len(found["disk"]) == len(centres) and np.all(dist < 1.0)

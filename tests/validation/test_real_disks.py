@@ -116,7 +116,8 @@ def test_large_frame_detection_floor(large_frame):
     """The 5616 x 3744 PeGS2 frame: 186 genuine reference disks, r ~ 117-148 px, seen obliquely,
     so each disk's side wall shows as a bright band on one side. Measured 2026-12-13 (session 5):
     186 disks found, 159 of the 186 within 5 px of one of ours (median 2.1 px), all within 30 px.
-    This floor guards that level; the target is the strict xfail below."""
+    Session 10 (two-pass Hough): 186 found, 162 within 5 px. This floor guards that level; the
+    target is the strict xfail below."""
     _, found, _, dist, _ = large_frame
     assert len(found["disk"]) >= 184
     assert np.sum(dist < 5) >= 155
@@ -124,9 +125,10 @@ def test_large_frame_detection_floor(large_frame):
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "short (2026-12-13, session 5): all 186 genuine reference disks are found, but 6 are "
-    "5.8-14.9 px off where the reference circle has the clearly higher edge contrast (ours "
-    "-7.9..16.7 against 13.8..22.4): the fit took the face circle inside the side-wall band"))
+    "short (2026-12-17, session 10): all 186 genuine reference disks are found, but 4 are "
+    "5.8-8.4 px off where the reference circle has the clearly higher edge contrast (ours "
+    "-7.9..16.7 against 15.5..21.8; session 5: 6 disks, 5.8-14.9 px): the fit took the face "
+    "circle inside the side-wall band"))
 def test_large_frame_every_reference_disk_found_and_as_good_as_the_reference(large_frame):
     """Where ours is 5 px or more from the reference, the image decides as on the PeGS2 frames:
     our circle's edge contrast must be at least the reference's (within two standard errors)."""
