@@ -314,8 +314,8 @@ class TrussSolver:
         loads = np.asarray(nodal_loads, dtype=np.float64)
         rhs = self._cached("_loads_part", loads, lambda: matvec(self.T_t, loads)) + matvec(self.G_red_t, bar_load)
         q, residual = self._solve_reduced(rhs)
-        norm = np.linalg.norm(rhs)
-        rel = float(np.linalg.norm(residual) / norm) if norm > 0 else 0.0
+        norm = _norm(rhs)
+        rel = float(_norm(residual) / norm) if norm > 0 else 0.0
         finite = bool(np.all(np.isfinite(q)))
         imbalance = _imbalance_over_load(residual, loads)
         self.at_rounding_floor = False
@@ -370,6 +370,13 @@ class TrussSolver:
         return value
 
 
+def _norm(x):
+    """2-norm of a vector. ``np.linalg.norm`` goes through BLAS, whose threads cost more to
+    wake than the sum itself at these sizes (0.26 ms against 0.06 ms at 44,000 unknowns;
+    three per solve). The norms only feed the residual checks, never the solution."""
+    return float(np.sqrt(np.einsum("i,i->", x, x)))
+
+
 def _imbalance_over_load(residual, nodal_loads):
     """The largest unknown's imbalance over the total applied load, max|r| / sum|R|.
 
@@ -385,7 +392,7 @@ def _imbalance_over_load(residual, nodal_loads):
 
 def _within_limit(residual, rhs):
     """Whether a solve's residual meets RESIDUAL_RTOL (finite, 2-norms)."""
-    return bool(np.all(np.isfinite(residual)) and np.linalg.norm(residual) <= RESIDUAL_RTOL * np.linalg.norm(rhs))
+    return bool(np.all(np.isfinite(residual)) and _norm(residual) <= RESIDUAL_RTOL * _norm(rhs))
 
 
 def _refined_further(q, residual, rhs, inverse, product):
@@ -394,13 +401,13 @@ def _refined_further(q, residual, rhs, inverse, product):
     The seed-sized lattices never take one (their residuals are near 1e-11 after the first
     step), so their solves are unchanged bit for bit.
     """
-    norm = np.linalg.norm(residual)
+    norm = _norm(residual)
     for _ in range(EXTRA_REFINEMENTS):
         if not np.isfinite(norm) or _within_limit(residual, rhs):
             break
         trial = q - inverse(residual)
         trial_residual = product(trial) - rhs
-        trial_norm = np.linalg.norm(trial_residual)
+        trial_norm = _norm(trial_residual)
         if not trial_norm < 0.5 * norm:   # not converging: a free part, not rounding
             break
         q, residual, norm = trial, trial_residual, trial_norm

@@ -131,7 +131,7 @@ def _contacts(xy, radii, width, height, gap_px):
 
 
 def balanced_contact_forces(xy, radii, contacts, target_normal, *, friction=0.3, tangential_fraction=0.3,
-                            rng=None, iterations=500):
+                            rng=None, iterations=5000):
     """Normal and tangential force per contact, every disk balanced, within the friction cone.
 
     Returns
@@ -163,6 +163,9 @@ def balanced_contact_forces(xy, radii, contacts, target_normal, *, friction=0.3,
     x = np.empty(2 * n_c)
     x[0::2] = target_normal
     x[1::2] = tangential_fraction * target_normal * rng.uniform(-1, 1, n_c)
+    # Alternating projections (balance, cone) until the cone holds: most scenes within a few
+    # hundred, but how many depends on the last digits (a test scene took 500 with one set of
+    # BLAS kernels and about 2,000 with another), so the cap is well above that.
     for _ in range(iterations):
         x = x - a.T @ solve(a @ x)
         nrm, tan = x[0::2], x[1::2]

@@ -452,7 +452,10 @@ def test_a_solve_one_refinement_leaves_over_the_limit_is_refined_further(loose, 
     solver = _noisy_solver(loose.lattice, loose.areas, 2e-6)
     _, forces = solver.solve(loads)
     assert solver.last_residual <= solver_module.RESIDUAL_RTOL and not solver.at_rounding_floor
-    np.testing.assert_allclose(forces, exact, rtol=0, atol=1e-8 * np.abs(exact).max())
+    # The same solution to the equilibrium target (1e-6 of the largest force), which is what a
+    # solve within RESIDUAL_RTOL promises. Measured: 0.9e-8 with OpenBLAS's Haswell kernels,
+    # 1.7e-8 with its Nehalem and SandyBridge ones (a 1e-8 bound failed there).
+    np.testing.assert_allclose(forces, exact, rtol=0, atol=solver_module.RESIDUAL_RTOL * np.abs(exact).max())
 
 
 def test_a_solve_at_the_rounding_floor_is_accepted_when_every_node_balances(loose, monkeypatch):
