@@ -85,6 +85,9 @@ INCREMENT_HALVINGS = 4
 #: A framework increment whose re-formed lattice has this fraction fewer closed contacts than
 #: before it is halved (steps that keep their contacts change the count by up to 5 %).
 COLLAPSE_FRACTION = 0.1
+#: Elastic increments after a framework step that left no mechanism, before the next framework
+#: is formed anyway (3.2.2 goes on loading until there is one).
+ELASTIC_RUN_AFTER_MECHANISM = 400
 #: Largest shear strain accepted: a column of disks turning about its base lies flat at 1.
 MAX_SHEAR_STRAIN = 0.9
 
@@ -166,8 +169,10 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         with an error.
     elastic_per_step : int
         After a framework increment that leaves no mechanism, at most this many elastic
-        increments (each adding ``elastic_increment`` to the strain) to reach one again; the
-        step's ``mechanism`` says whether they did.
+        increments (each adding ``elastic_increment`` to the strain) in the same step to reach
+        one again; the step's ``mechanism`` says whether they did. If they did not, the next
+        steps are elastic ones until there is a mechanism (Fig. 3.13), at most
+        ELASTIC_RUN_AFTER_MECHANISM of them before the framework is formed anyway.
     area_iterations : int
         Eq. 3.19 iterations per step after step 0 (which iterates to convergence); the areas
         continue from the previous step, bar by bar.
@@ -308,6 +313,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
     state = state0
     first_increment = None
     in_mechanism = False
+    first_mechanism_seen = False
     elastic_run = 0
     cr = cr0
     tol = 1e-12
@@ -318,6 +324,14 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             d_gamma = min(elastic_increment, shear_strain - gamma)
             gamma += d_gamma
             elastic_run += 1
+            if first_mechanism_seen and elastic_run > ELASTIC_RUN_AFTER_MECHANISM:
+                # No mechanism again after this many elastic increments on a re-formed lattice:
+                # the framework is formed anyway (what every step did before, bench/RESULTS.md).
+                in_mechanism = True
+                elastic_run = 0
+                gamma -= d_gamma
+                step -= 1
+                continue
             if elastic_run > max_elastic_increments:
                 raise ShearStepError(
                     f"simple shear, step {step} (shear strain {gamma:.6g}): no mechanism after "
@@ -334,6 +348,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             in_mechanism = _is_mechanism(state, increment, first_increment)
             if in_mechanism:
                 elastic_run = 0
+                first_mechanism_seen = True
             yield record(step, gamma, "elastic", in_mechanism, current, state, dropped)
             continue
         # The mechanism framework (3.2.2): move the disks, re-form the lattice at the new
@@ -381,6 +396,13 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             remember(state)
             cr = constraint_ratio(state)
             mechanism = _is_mechanism(state, shear_load(state) - load_before, first_increment)
+        # Fig. 3.13: the framework moves a mechanism only. A state that is still none after
+        # these increments goes on with elastic increments (next steps) until it is one again;
+        # a framework formed on it is rigid, and forcing it through the increment pulled the
+        # dense packing apart (CR 0.96 -> 0.23, 69 -> 1,819 N at 3.4 %, bench/RESULTS.md).
+        if not mechanism:
+            in_mechanism = False
+            elastic_run = 0
         yield record(step, gamma, "mechanism", mechanism, current, state, dropped, framework)
 
 

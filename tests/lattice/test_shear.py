@@ -154,9 +154,36 @@ def _framework_gains(steps, increment):
     """Strain each framework step gained, and how many elastic increments (1e-5) of it were
     not ``increment``; away from the end, where the last increment is what remains."""
     strains = np.array([st.shear_strain for st in steps])
-    first = next(i for i, st in enumerate(steps) if st.phase == "mechanism")
-    gained = np.diff(strains)[first - 1:][strains[first:] < strains[-1] - 2e-3]
+    framework = np.array([st.phase == "mechanism" for st in steps])
+    framework[0] = False
+    rows = np.flatnonzero(framework & (strains < strains[-1] - 2e-3))
+    gained = strains[rows] - strains[rows - 1]
     return gained, np.round((gained - increment) / 1e-5)
+
+
+def test_the_framework_moves_mechanisms_only(loose_steps):
+    # Fig. 3.13: a framework step whose state is not a mechanism is followed by elastic
+    # increments (1e-5 each) until it is one again; a framework increment starts from one.
+    steps = list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.006, elastic_per_step=0))
+    first = next(i for i, st in enumerate(steps) if st.phase == "mechanism")
+    followed = 0
+    for before, after in zip(steps[first - 1:], steps[first:]):
+        if after.phase == "mechanism":
+            assert before.mechanism
+        if before.phase == "mechanism" and not before.mechanism:
+            assert after.phase == "elastic" and after.shear_strain - before.shear_strain == pytest.approx(1e-5)
+            followed += 1
+    assert followed >= 1   # the case happens in this test
+
+
+def test_after_many_elastic_increments_without_a_mechanism_the_framework_is_formed_anyway(monkeypatch):
+    # The fallback: ELASTIC_RUN_AFTER_MECHANISM increments without a mechanism after the first
+    # one (here 1).
+    monkeypatch.setattr(shear_module, "ELASTIC_RUN_AFTER_MECHANISM", 1)
+    steps = list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.006, elastic_per_step=0))
+    first = next(i for i, st in enumerate(steps) if st.phase == "mechanism")
+    pairs = list(zip(steps[first:], steps[first + 1:]))
+    assert any(a.phase == "elastic" and not a.mechanism and b.phase == "mechanism" for a, b in pairs)
 
 
 @pytest.mark.parametrize("per_step", [0, 1])
