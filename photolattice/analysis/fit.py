@@ -221,8 +221,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
 
     def model_shape(p):
         order = orders(p)[2]
-        if last.get("shape_of") is not order:   # the image of the orders in hand, once
-            last["shape_of"], last["shape"] = order, shape_of(order)
+        if last.get("shape_for") is not order:   # the image of the orders in hand, once
+            last["shape_for"], last["shape"] = order, shape_of(order)
         return last["shape"]
 
     values_mean = float(np.mean(values))
@@ -288,9 +288,11 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     trials = np.geomspace(0.25, 6.0, 29)
     order0 = orders(p0)[2]
     sub = slice(None, None, SCAN_PIXEL_STEP)
-    sub_mean = float(np.mean(values[sub]))
-    coarse = [_sum_of_squares(shape_of(factor * order0[sub]), values[sub] - sub_mean, sub_mean, values[sub],
-                              fixed_scale) for factor in trials]
+    sub_order, sub_values = order0[sub], values[sub]
+    sub_mean = float(np.mean(sub_values))
+    sub_centred = sub_values - sub_mean
+    coarse = [_sum_of_squares(shape_of(factor * sub_order), sub_centred, sub_mean, sub_values, fixed_scale)
+              for factor in trials]
     kept = np.argsort(coarse)[:SCAN_KEEP]
     costs = [_sum_of_squares(shape_of(trials[j] * order0), values_centred, values_mean, values, fixed_scale)
              for j in kept]

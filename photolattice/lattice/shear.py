@@ -320,19 +320,15 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
     while gamma < shear_strain - tol:
         step += 1
         keep = _closed_keys(state)
+        if not in_mechanism and first_mechanism_seen and elastic_run >= ELASTIC_RUN_AFTER_MECHANISM:
+            # No mechanism again after this many elastic increments on a re-formed lattice: the
+            # framework is formed anyway (what every step did before, bench/RESULTS.md).
+            in_mechanism, elastic_run = True, 0
         if not in_mechanism:
             d_gamma = min(elastic_increment, shear_strain - gamma)
             gamma += d_gamma
             elastic_run += 1
-            if first_mechanism_seen and elastic_run > ELASTIC_RUN_AFTER_MECHANISM:
-                # No mechanism again after this many elastic increments on a re-formed lattice:
-                # the framework is formed anyway (what every step did before, bench/RESULTS.md).
-                in_mechanism = True
-                elastic_run = 0
-                gamma -= d_gamma
-                step -= 1
-                continue
-            if elastic_run > max_elastic_increments:
+            if not first_mechanism_seen and elastic_run > max_elastic_increments:
                 raise ShearStepError(
                     f"simple shear, step {step} (shear strain {gamma:.6g}): no mechanism after "
                     f"{max_elastic_increments} elastic increments of {elastic_increment:g}; raise "
