@@ -64,6 +64,10 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
         if bar is not None:
             bar.__enter__()
         for step in generator:
+            if steps:
+                # Only the last step's lattice is written (bars.csv); the others live on in
+                # their tables. A 50 % run has thousands of steps (0.25 MB of lattice each).
+                steps[-1].state = None
             steps.append(step)
             target = int(length * min(1.0, step.shear_strain / shear_strain)) if shear_strain else length
             if bar is not None and target > done:
