@@ -60,10 +60,15 @@ def _offset_and_scale(shape, values_centred, values_mean, fixed_scale=None):
     return values_mean - amplitude * mean, amplitude
 
 
-def _sum_of_squares(shape, values_centred, values_mean, values, fixed_scale=None):
-    """Sum of squared misfits of ``a + b shape`` against the values, a and b at their best."""
+def _misfit(shape, values_centred, values_mean, values, fixed_scale=None):
+    """Per-pixel misfit ``a + b shape - values`` of one model image, a and b at their best."""
     offset, amplitude = _offset_and_scale(shape, values_centred, values_mean, fixed_scale)
-    misfit = float(offset) + float(amplitude) * shape - values
+    return float(offset) + float(amplitude) * shape - values
+
+
+def _sum_of_squares(shape, values_centred, values_mean, values, fixed_scale=None):
+    """Sum of squared misfits (:func:`_misfit`)."""
+    misfit = _misfit(shape, values_centred, values_mean, values, fixed_scale)
     return float(misfit @ misfit)
 
 
@@ -233,8 +238,7 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         return float(offset), float(amplitude)
 
     def misfit(shape):
-        offset, amplitude = solve_linear(shape)
-        return offset + amplitude * shape - values
+        return _misfit(shape, values_centred, values_mean, values, fixed_scale)
 
     def residual(p):
         return misfit(model_shape(p))
