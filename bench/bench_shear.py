@@ -8,6 +8,7 @@ strains, initial shear modulus). Run from the repository root:
     python bench/bench_shear.py                   # both packings to 50 %
     python bench/bench_shear.py --packings dense --strain 0.1
     python bench/bench_shear.py --elastic-per-step 1   # one incremental load per framework step
+    python bench/bench_shear.py --area-iterations 1    # one eq. 3.19 area update per step
 """
 
 import argparse
@@ -29,12 +30,13 @@ SEED_MAX_FORCE = {"loose": {2e-5: 24.639, 0.1: 30.904, 0.3: 36.690},
                   "dense": {1e-4: 28.069, 4e-4: 50.248, 0.1: 53.608}}
 
 
-def run(kind, strain, elastic_per_step=10):
+def run(kind, strain, elastic_per_step=10, area_iterations=None):
     packing = L.loose_packing() if kind == "loose" else L.dense_packing()
     steps, failure = [], None
     start = time.perf_counter()
     try:
-        for step in L.simple_shear(packing, QUARTZ, 268.0, strain, elastic_per_step=elastic_per_step):
+        extra = {} if area_iterations is None else {"area_iterations": area_iterations}
+        for step in L.simple_shear(packing, QUARTZ, 268.0, strain, elastic_per_step=elastic_per_step, **extra):
             steps.append(step)
     except L.ShearStepError as exc:
         failure = str(exc)
@@ -42,7 +44,8 @@ def run(kind, strain, elastic_per_step=10):
     table = L.steps_table(steps)
     g = table["shear_strain"]
     first = next((s for s in steps if s.mechanism), None)
-    row = {"packing": kind, "elastic_per_step": elastic_per_step, "seconds": round(elapsed, 1),
+    row = {"packing": kind, "elastic_per_step": elastic_per_step, "area_iterations": area_iterations,
+           "seconds": round(elapsed, 1),
            "steps": len(steps),
            "reached_shear_strain": float(g[-1]), "failure": failure,
            "first_mechanism": None if first is None else first.shear_strain,
@@ -93,10 +96,12 @@ def main():
     parser.add_argument("--strain", type=float, default=0.5)
     parser.add_argument("--elastic-per-step", type=int, default=10,
                         help="simple_shear's cap on elastic increments after a framework increment")
+    parser.add_argument("--area-iterations", type=int, default=None,
+                        help="simple_shear's eq. 3.19 area updates per step (default: its own)")
     args = parser.parse_args()
     print(json.dumps({"machine": describe()}), flush=True)
     for kind in args.packings:
-        print(json.dumps(run(kind, args.strain, args.elastic_per_step)), flush=True)
+        print(json.dumps(run(kind, args.strain, args.elastic_per_step, args.area_iterations)), flush=True)
 
 
 if __name__ == "__main__":

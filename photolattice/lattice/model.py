@@ -47,6 +47,8 @@ THIN_RATIO = 1e-3
 NOISE_RTOL = 1e-9
 #: Steps of Anderson mixing kept for the eq. 3.19 iteration.
 ANDERSON_DEPTH = 5
+#: What the area iterations' mixing can extrapolate (see solve_vertical_load's area_mixing).
+AREA_MIXINGS = ("areas", "log-areas")
 #: Area of the weak bars at a node that weak bars alone would hold, relative to the largest.
 FLOPPY_RATIO = 1e-3
 #: Thin bars are made weak every this many area iterations.
@@ -234,7 +236,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
                         friction_rtol=1e-4, area_rtol=1e-6, tension_rtol=1e-9,
                         max_area_iterations=300, max_friction_iterations=5000, progress=None,
                         contacts=None, boundary_shear=0.0, start_areas=None, start_forces=None,
-                        open_rtol=OPEN_RTOL, warn=True):
+                        open_rtol=OPEN_RTOL, area_mixing="areas", warn=True):
     """Contact forces of ``packing`` under a vertical platen load (Part I 4.4-4.5).
 
     Parameters
@@ -270,6 +272,10 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         3.2.2) and ``boundary_shear`` is an increment on top of them.
     open_rtol : float
         Critical normal force, relative to the largest, below which a contact is split (3.3.2).
+    area_mixing : {"areas", "log-areas"}
+        What the Anderson mixing of the area iterations extrapolates: the areas (default), or
+        their logarithms (what every analysis did before session 11; the shear test still
+        does, :data:`.shear.SHEAR_AREA_MIXING`). Both converge to the same criterion.
     warn : bool
         Warn when the areas do not settle (otherwise only ``report["areas_converged"]``).
 
@@ -287,6 +293,8 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         Iterations that do not converge, or a singular lattice.
     """
     started = time.perf_counter()
+    if area_mixing not in AREA_MIXINGS:
+        raise InputError(f"area_mixing: must be one of {', '.join(AREA_MIXINGS)}, got {area_mixing!r}")
     if not isinstance(vertical_load_N, (int, float)) or not vertical_load_N > 0:
         raise InputError(f"vertical_load_N: must be a load > 0 N, got {vertical_load_N!r}")
     vertical_load_N = float(vertical_load_N)
@@ -489,7 +497,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         reference = float(np.max(disk_area[strong]))
         target = disk_area.copy()
         update = strong & np.isfinite(new_area)
-        # Bars eq. 3.19 has no use for come back as 0; floor them at AWBAR (log-safe for the
+        # Bars eq. 3.19 has no use for come back as 0; floor them at AWBAR (positive, for the
         # mixing below) until the thinning rule makes them weak.
         target[update] = np.maximum(new_area[update], AWBAR_RATIO * reference)
         # Convergence: the seed's (the largest area settles, 3.1.6) and the contact forces'.
@@ -507,8 +515,12 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         if area_iteration % THIN_EVERY:
             # Thinning restarts the mixing history; doing it every few steps lets the mixing work.
             thin = thin[:0]
-        # Eq. 3.19 as a fixed point A = G(A), accelerated by Anderson mixing on log A; the
-        # history restarts whenever the set of weak bars changes.
+        # Eq. 3.19 as a fixed point A = G(A), accelerated by Anderson mixing on A itself; the
+        # history restarts whenever the set of weak bars changes. Not on log A: the bars the
+        # elastic disk has no use for shrink towards A = 0 ever more slowly (about 1/k^2 in
+        # the dense packing), a root that log A puts at minus infinity, out of the mixing's
+        # reach; on A the mixing extrapolates to it (dense 72 area iterations instead of 177,
+        # hexagonal 95 / 1,008 disks 89 / 94 instead of 171 / 170, bench/RESULTS.md).
         if thin.size:
             weak[thin] = True
         if not np.array_equal(weak, weak_before):
@@ -516,11 +528,15 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
             weak_before = weak.copy()
             disk_area = target
         else:
-            mixed = history.step(np.log(disk_area[strong]), np.log(target[strong]))
-            plain = np.log(target[strong])
-            disk_area = target.copy()
-            # Keep each accelerated step within a factor e of the plain one.
-            disk_area[strong] = np.exp(np.clip(mixed, plain - 1.0, plain + 1.0))
+            disk_area_before, disk_area = disk_area, target.copy()
+            # Keep each accelerated step within a factor e of the plain one (and so > 0).
+            if area_mixing == "areas":
+                mixed = history.step(disk_area_before[strong], target[strong])
+                disk_area[strong] = np.clip(mixed, target[strong] / np.e, target[strong] * np.e)
+            else:
+                mixed = history.step(np.log(disk_area_before[strong]), np.log(target[strong]))
+                plain = np.log(target[strong])
+                disk_area[strong] = np.exp(np.clip(mixed, plain - 1.0, plain + 1.0))
         if progress is not None:
             progress("areas", area_iteration, area_change)
         if area_change < area_rtol:

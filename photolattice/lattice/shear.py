@@ -90,6 +90,13 @@ COLLAPSE_FRACTION = 0.1
 ELASTIC_RUN_AFTER_MECHANISM = 400
 #: Largest shear strain accepted: a column of disks turning about its base lies flat at 1.
 MAX_SHEAR_STRAIN = 0.9
+#: The area iterations of the shear test mix log areas, as every analysis did before session
+#: 11. With the areas themselves mixed (the vertical-load default, 2.5 x fewer iterations) the
+#: loose test is unchanged to 0.5 % in its forces, but the dense test found no mechanism in 400
+#: elastic increments: its first one, at 0.189 %, comes with a sudden loss of 34 contacts that
+#: the other path does not meet (bench/RESULTS.md, session 11). Kept until the mechanism test
+#: no longer hangs on such an event.
+SHEAR_AREA_MIXING = "log-areas"
 
 
 class ShearStepError(NumericalError):
@@ -265,7 +272,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                         state = solve_vertical_load(
                             held, material, vertical_load_N, contacts=contacts, boundary_shear=d_gamma,
                             start_areas=carried(areas, held), start_forces=carried(forces, held),
-                            open_rtol=open_rtol, max_area_iterations=area_iterations, warn=False)
+                            open_rtol=open_rtol, max_area_iterations=area_iterations,
+                            area_mixing=SHEAR_AREA_MIXING, warn=False)
                     break
                 except SingularLatticeError as singular:
                     last_singular = singular
@@ -291,7 +299,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
 
     # Step 0: the vertical load (Part I 4.5), areas to convergence.
     try:
-        state0 = solve_vertical_load(packing, material, vertical_load_N, gap_rtol=gap_rtol, warn=False)
+        state0 = solve_vertical_load(packing, material, vertical_load_N, gap_rtol=gap_rtol,
+                                     area_mixing=SHEAR_AREA_MIXING, warn=False)
     except (NumericalError, InputError) as exc:
         raise ShearStepError(f"simple shear, step 0 (vertical load): {exc}", 0, 0.0) from exc
     remember(state0)

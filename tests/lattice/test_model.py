@@ -88,7 +88,10 @@ def test_laterally_restrained_disk_finds_the_elastic_lateral_reaction():
     # Part I Fig. 3.7: the lateral reaction R makes the horizontal diameter keep its length:
     # shortening under R (Hertz at the walls) = expansion under P.
     P = 100.0
-    state = solve_vertical_load(_one_disk(D), QUARTZ, P)
+    # The closed form is the fixed point of eq. 3.19. A change of 1e-6 between iterations
+    # leaves the areas up to about 4e-6 of the largest from it (this iteration contracts
+    # slowly), which moves R by 3e-5: iterate to 1e-8 to compare at 1e-5.
+    state = solve_vertical_load(_one_disk(D), QUARTZ, P, area_rtol=1e-8)
 
     def mismatch(q):
         a = hertz_half_width(q, T, (D / 2, np.inf), (E, E), (NU, NU))
@@ -230,6 +233,25 @@ def test_packing_that_does_not_reach_the_platen_is_refused():
     lower = Packing(p.x_m, p.y_m, p.r_m, (p.box[0], p.box[1], p.box[2], p.box[3] + 0.5 * D))
     with pytest.raises(InputError, match="no disk touches the top platen"):
         solve_vertical_load(lower, QUARTZ, LOAD)
+
+
+@pytest.mark.parametrize("case, rtol", [("loose", 1e-5), ("dense", 1e-3)])
+def test_mixing_areas_or_log_areas_settles_on_the_same_forces(case, rtol, request):
+    # The mixing only accelerates eq. 3.19's fixed point. The dense packing's friction states
+    # are not unique (another path ends with other bars weak): there the two agree to
+    # 3.4e-4 of the largest force, with the same CR; the loose packing has no friction to do.
+    state = request.getfixturevalue(case)
+    packing = loose_packing() if case == "loose" else dense_packing()
+    other = solve_vertical_load(packing, QUARTZ, LOAD, area_mixing="log-areas")
+    scale = np.max(np.abs(state.normal_N[:, 0]))
+    assert np.max(np.abs(other.normal_N[:, 0] - state.normal_N[:, 0])) < rtol * scale
+    assert np.max(np.abs(other.shear_N[:, 0] - state.shear_N[:, 0])) < rtol * scale
+    assert constraint_ratio(other) == constraint_ratio(state)
+
+
+def test_unknown_area_mixing_is_refused():
+    with pytest.raises(InputError, match="area_mixing"):
+        solve_vertical_load(loose_packing(), QUARTZ, LOAD, area_mixing="lin")
 
 
 def test_unsettled_area_iteration_warns_and_reports_it():
