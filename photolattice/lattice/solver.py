@@ -62,6 +62,11 @@ FLOOR_MIN_UNKNOWNS = 2000
 #: At most this many bars may differ from the factorised ones: each costs one
 #: back-substitution, about 1/50 of a factorisation at 10,000 disks (bench/RESULTS.md).
 UPDATE_MAX_RANK = 40
+#: Diagonal shift, relative to the median diagonal entry, of the probe that finds the free
+#: part of an exactly singular stiffness, and the share of the largest probe displacement
+#: that counts as free (TrussSolver._disks_free_to_move).
+SINGULAR_PROBE_SHIFT = 1e-12
+SINGULAR_PROBE_SHARE = 1e-2
 
 
 class SingularLatticeError(NumericalError):
@@ -217,15 +222,44 @@ class TrussSolver:
             self.lu = splinalg.splu(self.K_red, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=PIVOT,
                                     options={"SymmetricMode": True})
         except RuntimeError as exc:   # "Factor is exactly singular"
+            disks = self._disks_free_to_move()
             raise SingularLatticeError(
                 f"the lattice stiffness matrix is singular ({exc}); some disks are not held by "
-                "any load path: remove floating disks or rattlers from the packing",
-                [],
+                f"any load path (disks {disks} move most freely, Part I Fig. 3.15): remove floating "
+                "disks or rattlers from the packing",
+                disks,
             ) from None
         # Whether the solves use another solver's factorisation through a low-rank update.
         self._base = None
         self.low_rank = False
         self._update_columns = {}
+
+    def _disks_free_to_move(self):
+        """The disks a free part of a singular stiffness moves most (none if not found).
+
+        The exact factorisation fails without saying where. With every diagonal entry raised
+        by SINGULAR_PROBE_SHIFT of the median one, a free mode answers a probe load with
+        displacements about 1 / SINGULAR_PROBE_SHIFT times those of a typical node, and 1e4
+        times those of a node that weak bars alone (AWBAR, 1e-8) hold. The disks with nodes
+        that move more than SINGULAR_PROBE_SHARE of the largest displacement are named.
+        """
+        k = self.K_red
+        diagonal = np.abs(k.diagonal())
+        shift = SINGULAR_PROBE_SHIFT * float(np.median(diagonal[diagonal > 0])) if np.any(diagonal > 0) else 1.0
+        try:
+            lu = splinalg.splu((k + shift * sparse.identity(k.shape[0], format="csc")).tocsc(),
+                               permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=PIVOT,
+                               options={"SymmetricMode": True})
+        except RuntimeError:
+            return []
+        # A fixed probe, so that the same lattice always names the same disks.
+        probe = np.random.default_rng(0).standard_normal(k.shape[0])
+        q = lu.solve(probe)
+        if not np.all(np.isfinite(q)):
+            return []
+        u = np.abs(matvec(self.T, q))
+        nodes = np.unique(np.flatnonzero(u >= SINGULAR_PROBE_SHARE * float(np.max(u))) // 2)
+        return _disks_of_nodes(self.lattice, nodes)
 
     def _share_geometry(self, lattice, geometry, stiffness):
         self.lattice = lattice
@@ -328,9 +362,7 @@ class TrussSolver:
             # keeps the 2-norm figure. (Only solves that would fail otherwise reach this.)
             self.at_rounding_floor = True
         elif not finite or rel > RESIDUAL_RTOL:
-            u_bad = np.abs(self.T @ np.where(np.isfinite(q), q, 1e300))
-            nodes = np.unique(np.argsort(u_bad)[::-1][:8] // 2)
-            disks = sorted(set(np.flatnonzero(np.isin(self.lattice.disk_nodes, nodes).any(axis=1)).tolist()))
+            disks = _disks_moving_most(self.lattice, self.T @ np.where(np.isfinite(q), q, 1e300))
             if finite and rel < ROUNDING_RESIDUAL:
                 # Just over the limit: not a free part (that gives residuals of order one) but
                 # the last digits, lost to stiffnesses spanning 14 decades in a large system.
@@ -368,6 +400,16 @@ class TrussSolver:
         value = compute()
         setattr(self, name, (key.copy(), value))
         return value
+
+
+def _disks_of_nodes(lattice, nodes):
+    """Disks (indices, sorted) that hold any of ``nodes``."""
+    return sorted(set(np.flatnonzero(np.isin(lattice.disk_nodes, nodes).any(axis=1)).tolist()))
+
+
+def _disks_moving_most(lattice, u):
+    """Disks holding the nodes of the 8 largest displacement components of ``u``."""
+    return _disks_of_nodes(lattice, np.unique(np.argsort(np.abs(u))[::-1][:8] // 2))
 
 
 def _norm(x):

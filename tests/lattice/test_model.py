@@ -517,3 +517,22 @@ def test_a_solve_that_does_not_refine_is_still_reported_singular(loose):
     with pytest.raises(SingularLatticeError, match="rattlers"):
         solver.solve(_platen_loads(loose.lattice, 1.0))
     assert solver.lu.calls == 3   # the solve, its refinement, one further trial
+
+
+def test_an_exactly_singular_stiffness_names_the_disk_that_is_free(deposited):
+    # A factorisation that fails outright says nothing of where; the probe of a shifted
+    # stiffness finds it. Here one disk's bars all lose their stiffness: its bondless nodes
+    # are then held by nothing (Part I Fig. 3.15), and the error must name that disk.
+    from photolattice.lattice import SingularLatticeError
+
+    lattice = deposited.lattice
+    contact_nodes = set(lattice.contact_nodes.ravel().tolist())
+    with_bondless = [d for d in range(lattice.disk_nodes.shape[0])
+                     if any(n >= 0 and n not in contact_nodes for n in lattice.disk_nodes[d])]
+    assert with_bondless, "the fixture should have a disk with a bondless node"
+    free = with_bondless[len(with_bondless) // 2]
+    areas = deposited.areas.copy()
+    areas[lattice.bar_disk == free] = 0.0
+    with pytest.raises(SingularLatticeError, match="singular") as caught:
+        TrussSolver(lattice, areas, E)
+    assert caught.value.disks == [free]
