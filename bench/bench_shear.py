@@ -9,6 +9,7 @@ strains, initial shear modulus). Run from the repository root:
     python bench/bench_shear.py --packings dense --strain 0.1
     python bench/bench_shear.py --elastic-per-step 1   # one incremental load per framework step
     python bench/bench_shear.py --area-iterations 1    # one eq. 3.19 area update per step
+    python bench/bench_shear.py --mechanism-at-flow-load   # reloading stops at the flow load
 """
 
 import argparse
@@ -30,12 +31,13 @@ SEED_MAX_FORCE = {"loose": {2e-5: 24.639, 0.1: 30.904, 0.3: 36.690},
                   "dense": {1e-4: 28.069, 4e-4: 50.248, 0.1: 53.608}}
 
 
-def run(kind, strain, elastic_per_step=10, area_iterations=None):
+def run(kind, strain, elastic_per_step=10, area_iterations=None, mechanism_at_flow_load=False):
     packing = L.loose_packing() if kind == "loose" else L.dense_packing()
     steps, failure = [], None
     start = time.perf_counter()
     try:
         extra = {} if area_iterations is None else {"area_iterations": area_iterations}
+        extra["mechanism_at_flow_load"] = mechanism_at_flow_load
         for step in L.simple_shear(packing, QUARTZ, 268.0, strain, elastic_per_step=elastic_per_step, **extra):
             steps.append(step)
     except L.ShearStepError as exc:
@@ -45,6 +47,7 @@ def run(kind, strain, elastic_per_step=10, area_iterations=None):
     g = table["shear_strain"]
     first = next((s for s in steps if s.mechanism), None)
     row = {"packing": kind, "elastic_per_step": elastic_per_step, "area_iterations": area_iterations,
+           "mechanism_at_flow_load": mechanism_at_flow_load,
            "seconds": round(elapsed, 1),
            "steps": len(steps),
            "reached_shear_strain": float(g[-1]), "failure": failure,
@@ -98,10 +101,13 @@ def main():
                         help="simple_shear's cap on elastic increments after a framework increment")
     parser.add_argument("--area-iterations", type=int, default=None,
                         help="simple_shear's eq. 3.19 area updates per step (default: its own)")
+    parser.add_argument("--mechanism-at-flow-load", action="store_true",
+                        help="simple_shear's mechanism_at_flow_load rule")
     args = parser.parse_args()
     print(json.dumps({"machine": describe()}), flush=True)
     for kind in args.packings:
-        print(json.dumps(run(kind, args.strain, args.elastic_per_step, args.area_iterations)), flush=True)
+        print(json.dumps(run(kind, args.strain, args.elastic_per_step, args.area_iterations,
+                             args.mechanism_at_flow_load)), flush=True)
 
 
 if __name__ == "__main__":

@@ -57,6 +57,10 @@ def _packing(spec, n_disks, seed, px_per_m, disk_diameter):
 @click.option("--elastic-per-step", type=click.IntRange(min=0), default=10, show_default=True,
               help="After a framework increment whose re-formed lattice is no mechanism, at most this "
                    "many elastic increments to reach one again (3.2.2; bench/RESULTS.md measures 1, 3, 10).")
+@click.option("--mechanism-at-flow-load", is_flag=True,
+              help="After the first mechanism, count reloading back to the last mechanism's shear load as a "
+                   "mechanism (the loose test stays near the seed's forces and runs 4-5 x faster; the dense "
+                   "test comes apart with it: bench/RESULTS.md).")
 @click.option("--picture-strains", default="0.0001,0.0004,0.1,0.3", show_default=True,
               help="Shear strains (comma separated) at which to draw forces, frameworks and boundaries "
                    "(besides the start, the first mechanism and the end).")
@@ -67,7 +71,7 @@ def _packing(spec, n_disks, seed, px_per_m, disk_diameter):
 @user_errors
 def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_per_m, disk_diameter,
                      contact_tolerance, drop_floating, shear_strain, elastic_increment, mechanism_increment,
-                     elastic_per_step, picture_strains, no_plots, out_dir, quiet):
+                     elastic_per_step, mechanism_at_flow_load, picture_strains, no_plots, out_dir, quiet):
     """Contact forces of a packing under a vertical load (and simple shear) by the lattice type model
     (seed Part I)."""
     start = time.perf_counter()
@@ -91,7 +95,8 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
 
         return run_shear(packing, disk_material, record, vertical_load, shear_strain,
                          elastic_increment=elastic_increment, mechanism_increment=mechanism_increment,
-                         elastic_per_step=elastic_per_step, picture_strains=picture_strains,
+                         elastic_per_step=elastic_per_step, mechanism_at_flow_load=mechanism_at_flow_load,
+                         picture_strains=picture_strains,
                          contact_tolerance=contact_tolerance,
                          no_plots=no_plots, out_dir=out_dir, quiet=quiet, source=source, dropped=dropped,
                          parameters={"packing": packing_spec, "material": record.name,
@@ -99,6 +104,7 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
                                      "elastic_increment": elastic_increment,
                                      "mechanism_increment": mechanism_increment,
                                      "elastic_per_step": elastic_per_step,
+                                     "mechanism_at_flow_load": mechanism_at_flow_load,
                                      "n_disks": n_disks if packing_spec == "random" else None, "seed": seed,
                                      "px_per_m": px_per_m, "disk_diameter_m": disk_diameter,
                                      "contact_tolerance": contact_tolerance, "drop_floating": drop_floating},

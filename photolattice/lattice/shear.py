@@ -157,7 +157,7 @@ def _check_inputs(shear_strain, elastic_increment, mechanism_increment):
 def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                  elastic_increment=ELASTIC_INCREMENT, mechanism_increment=MECHANISM_INCREMENT,
                  max_elastic_increments=400, elastic_per_step=10, area_iterations=5, gap_rtol=2e-3,
-                 progress=None):
+                 mechanism_at_flow_load=False, progress=None):
     """Simple shear of ``packing`` under a constant vertical load, step by step (a generator).
 
     Parameters
@@ -183,6 +183,14 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
     area_iterations : int
         Eq. 3.19 iterations per step after step 0 (which iterates to convergence); the areas
         continue from the previous step, bar by bar.
+    mechanism_at_flow_load : bool
+        After the first mechanism, an elastic increment that brings the shear load back to
+        (or above) the load of the last mechanism counts as a mechanism too: a mechanism
+        deforms "with no increase in stress" (Part I 2, CR = 1), so the reloading after a
+        framework increment stops at the load the packing flowed at. Off by default: it
+        keeps the loose test near the seed (31.1 / 44.5 N at 10 / 30 %, seed 30.9 / 36.7 N;
+        78 N without) and 4-5 x faster, but the dense test comes apart with it (CR 0.1-0.6
+        from 5 % on; bench/RESULTS.md, session 11).
     progress : callable, optional
         ``progress(step, shear_strain, phase)`` after each step.
 
@@ -323,6 +331,10 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
     first_increment = None
     in_mechanism = False
     first_mechanism_seen = False
+    flow_load = None     # the shear load of the last mechanism (mechanism_at_flow_load)
+
+    def back_at_flow_load(state):
+        return mechanism_at_flow_load and flow_load is not None and shear_load(state) >= flow_load
     elastic_run = 0
     cr = cr0
     tol = 1e-12
@@ -350,10 +362,11 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                 first_increment = increment
             remember(state)
             cr = constraint_ratio(state)
-            in_mechanism = _is_mechanism(state, increment, first_increment)
+            in_mechanism = _is_mechanism(state, increment, first_increment) or back_at_flow_load(state)
             if in_mechanism:
                 elastic_run = 0
                 first_mechanism_seen = True
+                flow_load = shear_load(state)
             yield record(step, gamma, "elastic", in_mechanism, current, state, dropped)
             continue
         # The mechanism framework (3.2.2): move the disks, re-form the lattice at the new
@@ -400,7 +413,10 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                                             open_rtol_for(cr), step, gamma)
             remember(state)
             cr = constraint_ratio(state)
-            mechanism = _is_mechanism(state, shear_load(state) - load_before, first_increment)
+            mechanism = (_is_mechanism(state, shear_load(state) - load_before, first_increment)
+                         or back_at_flow_load(state))
+        if mechanism:
+            flow_load = shear_load(state)
         # Fig. 3.13: the framework moves a mechanism only. A state that is still none after
         # these increments goes on with elastic increments (next steps) until it is one again;
         # a framework formed on it is rigid, and forcing it through the increment pulled the

@@ -135,6 +135,25 @@ def test_simulate_shear_passes_the_cap_on_elastic_increments(runner, tmp_path):
     assert bad.exit_code == 2 and not (tmp_path / "bad").exists()
 
 
+def test_simulate_shear_passes_the_flow_load_rule(runner, tmp_path, monkeypatch):
+    from photolattice.lattice import shear as shear_module
+
+    seen = {}
+    real = shear_module.simple_shear
+
+    def recording(*args, **kwargs):
+        seen.update(kwargs)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr("photolattice.lattice.simple_shear", recording)
+    out = tmp_path / "flow"
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.0002", "--no-plots",
+                                  "--mechanism-at-flow-load", "--out", str(out), "-q"])
+    assert result.exit_code == 0, result.output
+    assert seen["mechanism_at_flow_load"] is True
+    assert json.loads((out / "summary.json").read_text())["parameters"]["mechanism_at_flow_load"] is True
+
+
 @pytest.mark.parametrize("strain, message", [("-0.1", "must be >= 0"), ("5", "more than this model can take")])
 def test_simulate_shear_refuses_bad_strain_and_writes_nothing(runner, tmp_path, strain, message):
     out = tmp_path / "bad"

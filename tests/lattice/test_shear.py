@@ -339,3 +339,42 @@ def test_solve_held_disks_leaves_out_a_disk_that_hangs_by_one_contact():
     assert len(state.packing) == 8
     with pytest.raises(InputError):
         solve_vertical_load(packing, QUARTZ, 30.0)
+
+
+def _reloads(steps):
+    """Elastic steps after the first mechanism at or above the last mechanism's shear load,
+    as (step, mechanism) pairs."""
+    first = next(i for i, st in enumerate(steps) if st.mechanism)
+    flow = steps[first].measures["shear_load_N"]
+    found = []
+    for st in steps[first + 1:]:
+        load = st.measures["shear_load_N"]
+        if st.phase == "elastic" and load >= flow:
+            found.append((st.step, st.mechanism))
+        if st.mechanism:
+            flow = load
+    return found
+
+
+def test_with_the_flow_load_rule_reloading_stops_at_the_last_mechanisms_load(monkeypatch):
+    # mechanism_at_flow_load: after the first mechanism, an elastic increment that brings the
+    # shear load back to the last mechanism's load is a mechanism (no increase in stress).
+    # Both rules of 3.2.2 are switched off after the first mechanism here, so that only the
+    # flow-load rule can end a reloading.
+    real, real_sliding = shear_module._is_mechanism, shear_module._sliding_rule
+    seen = []
+
+    def first_only(state, increment, first_increment):
+        found = not seen and real(state, increment, first_increment)
+        if found:
+            seen.append(True)
+        return found
+
+    monkeypatch.setattr(shear_module, "_is_mechanism", first_only)
+    monkeypatch.setattr(shear_module, "_sliding_rule", lambda state: not seen and real_sliding(state))
+    with_rule = _reloads(list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.006, elastic_per_step=0,
+                                           mechanism_at_flow_load=True)))
+    assert with_rule and all(mechanism for _, mechanism in with_rule)
+    seen.clear()
+    without = _reloads(list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.006, elastic_per_step=0)))
+    assert any(not mechanism for _, mechanism in without)
