@@ -219,8 +219,7 @@ class TrussSolver:
         self.K_red = (self.G_red_t @ sparse.diags(self.stiffness) @ self.G_red).tocsc()
         try:
             # K_red is symmetric positive definite: symmetric ordering, no pivoting search.
-            self.lu = splinalg.splu(self.K_red, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=PIVOT,
-                                    options={"SymmetricMode": True})
+            self.lu = _symmetric_lu(self.K_red)
         except RuntimeError as exc:   # "Factor is exactly singular"
             disks = self._disks_free_to_move()
             raise SingularLatticeError(
@@ -247,9 +246,7 @@ class TrussSolver:
         diagonal = np.abs(k.diagonal())
         shift = SINGULAR_PROBE_SHIFT * float(np.median(diagonal[diagonal > 0])) if np.any(diagonal > 0) else 1.0
         try:
-            lu = splinalg.splu((k + shift * sparse.identity(k.shape[0], format="csc")).tocsc(),
-                               permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=PIVOT,
-                               options={"SymmetricMode": True})
+            lu = _symmetric_lu((k + shift * sparse.identity(k.shape[0], format="csc")).tocsc())
         except RuntimeError:
             return []
         # A fixed probe, so that the same lattice always names the same disks.
@@ -400,6 +397,13 @@ class TrussSolver:
         value = compute()
         setattr(self, name, (key.copy(), value))
         return value
+
+
+def _symmetric_lu(matrix):
+    """SuperLU factors of a symmetric positive definite CSC matrix: symmetric ordering, no
+    pivoting search. Raises RuntimeError if a pivot is exactly zero."""
+    return splinalg.splu(matrix, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=PIVOT,
+                         options={"SymmetricMode": True})
 
 
 def _disks_of_nodes(lattice, nodes):
