@@ -330,18 +330,18 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
     state = state0
     first_increment = None
     in_mechanism = False
-    first_mechanism_seen = False
-    flow_load = None     # the shear load of the last mechanism (mechanism_at_flow_load)
-
-    def back_at_flow_load(state):
-        return mechanism_at_flow_load and flow_load is not None and shear_load(state) >= flow_load
+    flow_load = None     # the shear load of the last mechanism; None before the first one
     elastic_run = 0
     cr = cr0
     tol = 1e-12
+
+    def back_at_flow_load(state):
+        return mechanism_at_flow_load and flow_load is not None and shear_load(state) >= flow_load
+
     while gamma < shear_strain - tol:
         step += 1
         keep = _closed_keys(state)
-        if not in_mechanism and first_mechanism_seen and elastic_run >= ELASTIC_RUN_AFTER_MECHANISM:
+        if not in_mechanism and flow_load is not None and elastic_run >= ELASTIC_RUN_AFTER_MECHANISM:
             # No mechanism again after this many elastic increments on a re-formed lattice: the
             # framework is formed anyway (what every step did before, bench/RESULTS.md).
             in_mechanism, elastic_run = True, 0
@@ -349,7 +349,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             d_gamma = min(elastic_increment, shear_strain - gamma)
             gamma += d_gamma
             elastic_run += 1
-            if not first_mechanism_seen and elastic_run > max_elastic_increments:
+            if flow_load is None and elastic_run > max_elastic_increments:
                 raise ShearStepError(
                     f"simple shear, step {step} (shear strain {gamma:.6g}): no mechanism after "
                     f"{max_elastic_increments} elastic increments of {elastic_increment:g}; raise "
@@ -365,7 +365,6 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             in_mechanism = _is_mechanism(state, increment, first_increment) or back_at_flow_load(state)
             if in_mechanism:
                 elastic_run = 0
-                first_mechanism_seen = True
                 flow_load = shear_load(state)
             yield record(step, gamma, "elastic", in_mechanism, current, state, dropped)
             continue
