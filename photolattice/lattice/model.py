@@ -169,6 +169,41 @@ class _SlotForces:
         return np.column_stack([fx, fy])
 
 
+class _ContactForces:
+    """Normal and shear force at given slots straight from the bar forces: one sparse product.
+
+    The same sums as :class:`_SlotForces` followed by :func:`_normal_shear` (up to rounding),
+    without building every slot's force: the friction passes need the contacts' forces after
+    every solve, the slots' forces only once the passes end. Row ``i`` of the map is the normal
+    force at ``slots[i]``, row ``len(slots) + i`` its shear.
+    """
+
+    def __init__(self, lattice, direction, slot_normal, slots):
+        from scipy import sparse
+
+        disk_bar = np.flatnonzero(~lattice.is_platen_bar)
+        row_of_slot = np.full(lattice.disk_nodes.size, -1, dtype=np.int64)
+        row_of_slot[slots] = np.arange(len(slots))
+        rows, cols, vals = [], [], []
+        for end, sign in ((0, 1.0), (1, -1.0)):
+            slot = lattice.bar_slots[disk_bar, end]
+            row = row_of_slot[np.maximum(slot, 0)]
+            at = (slot >= 0) & (row >= 0)
+            bars, row, slot = disk_bar[at], row[at], slot[at]
+            d, n = direction[bars], slot_normal[slot]
+            # The bar pushes the slot with sign F d: normal -sign (d . n), shear sign (d . t).
+            rows += [row, len(slots) + row]
+            cols += [bars, bars]
+            vals += [-sign * (d * n).sum(axis=1), sign * (-d[:, 0] * n[:, 1] + d[:, 1] * n[:, 0])]
+        self.map = sparse.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                                     shape=(2 * len(slots), lattice.n_bars))
+        self.n = len(slots)
+
+    def __call__(self, bar_forces):
+        both = matvec(self.map, bar_forces)
+        return both[:self.n], both[self.n:]
+
+
 def _normal_shear(slot_forces, slot_normal, slots):
     """Normal (``-F . n``) and shear (``F . t``, ``t = (-n_y, n_x)``) at the given slots."""
     f = slot_forces[slots]
@@ -367,6 +402,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     residuals = []
     timings = {"factorise_s": 0.0, "solve_s": 0.0, "areas_s": 0.0}
     contact_slots = slot_of[:, 0]
+    contact_forces_of = _ContactForces(lattice, direction, slot_normal, contact_slots)
     has_b = slot_of[:, 1] >= 0
     can_slide = ~np.isin(contacts.other, (WALL_CODES["left"], WALL_CODES["right"]))
 
@@ -393,9 +429,8 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         timings["solve_s"] += time.perf_counter() - t0
         residuals.append(solver.last_residual)
         counts["rounding_floor_solves"] += int(solver.at_rounding_floor)
-        slot_forces = slot_forces_of(bar_forces)
-        normal, shear = _normal_shear(slot_forces, slot_normal, contact_slots)
-        return u, bar_forces, slot_forces, normal, shear
+        normal, shear = contact_forces_of(bar_forces)
+        return u, bar_forces, normal, shear
 
     held_for = [None, None]
 
@@ -426,7 +461,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         prestress = np.where(weak, 0.0, carried_forces)
         transfer = transfer_for = mixing = mixing_rows = None
         for _ in range(max_friction_iterations):
-            u, bar_forces, slot_forces, normal, shear = state_of(solver, prestress)
+            u, bar_forces, normal, shear = state_of(solver, prestress)
             scale = float(np.max(np.abs(bar_forces[disk_bar])))
             tension = disk_bar & ~weak & (bar_forces < -tension_rtol * scale)
             if np.any(tension):
@@ -443,7 +478,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
             # carries goes through weak bars, and no friction limit applies to it.
             over = can_slide & loaded & held_contacts(weak) & (excess > friction_rtol * mu * normal)
             if not over.any():
-                return prestress, (u, bar_forces, slot_forces, normal, shear)
+                return prestress, (u, bar_forces, slot_forces_of(bar_forces), normal, shear)
             counts["friction_passes"] += 1
             if counts["friction_passes"] % 25 == 0:
                 # A contact side held by a single strong bar can only push along that bar: if
@@ -789,9 +824,12 @@ class _ShearTransfer:
         change[self.slot_of[rows, 0]] = -t
         two = self.slot_of[rows, 1] >= 0
         change[self.slot_of[rows[two], 1]] = t[two]
-        touched = np.unique(np.concatenate([self.slot_of[rows, 0], self.slot_of[rows[two], 1]]))
-        w = np.zeros((self.n_slots, 2))
-        w[touched] = np.einsum("nij,nj->ni", self.inverse[touched], change[touched])
+        if len(rows) * 8 < self.n_slots:
+            touched = np.unique(np.concatenate([self.slot_of[rows, 0], self.slot_of[rows[two], 1]]))
+            w = np.zeros((self.n_slots, 2))
+            w[touched] = np.einsum("nij,nj->ni", self.inverse[touched], change[touched])
+        else:   # many rows: every slot at once costs less than finding the touched ones
+            w = np.einsum("nij,nj->ni", self.inverse, change)
         return matvec(self.to_bars, w.ravel())
 
 

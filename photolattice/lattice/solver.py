@@ -25,6 +25,8 @@ returned as NaN.
 
 import numpy as np
 from scipy import linalg, sparse
+from scipy.linalg import lapack
+from scipy.sparse import csgraph
 from scipy.sparse import linalg as splinalg
 
 try:  # the kernels behind ``@`` (see matvec)
@@ -53,6 +55,11 @@ UPDATE_MIN_UNKNOWNS = 2000
 #: floor does not move (the 1e5-disk residual of 1.1e-6 did not, bench/RESULTS.md), nor does
 #: a free part of the lattice, which is still reported.
 EXTRA_REFINEMENTS = 3
+#: A first solve whose relative residual is already at most this is kept without refinement:
+#: one step cannot go below the rounding floor it is at. Measured before and after the step
+#: (medians over every solve): loose 2.6e-9 / 2.5e-9, dense 1.4e-9 / 1.4e-9, 1,000 disks
+#: 6.0e-9 / 2.3e-8. The step cost a second back-substitution in every solve (bench/RESULTS.md).
+REFINE_ABOVE = 1e-8
 #: Solves at the rounding floor (see TrussSolver.solve) are accepted from this many unknowns on.
 #: A large lattice's 2-norm residual reaches the limit by the sheer number of rows it sums
 #: (1.1e-6 at 1e5 disks); a seed-sized one (400-600 unknowns) sits near 1e-11, and a residual
@@ -62,6 +69,10 @@ FLOOR_MIN_UNKNOWNS = 2000
 #: At most this many bars may differ from the factorised ones: each costs one
 #: back-substitution, about 1/50 of a factorisation at 10,000 disks (bench/RESULTS.md).
 UPDATE_MAX_RANK = 40
+#: Below this many unknowns the stiffness is factorised as a band (Cholesky, reverse
+#: Cuthill-McKee order) instead of by SuperLU. The seed packings (400-600 unknowns): 0.64 ms
+#: against 2.2 ms a factorisation; equal at about 2,500 unknowns (bench/RESULTS.md).
+BANDED_MAX_UNKNOWNS = 2000
 #: Diagonal shift, relative to the median diagonal entry, of the probe that finds the free
 #: part of an exactly singular stiffness, and the share of the largest probe displacement
 #: that counts as free (TrussSolver._disks_free_to_move).
@@ -185,6 +196,60 @@ class TrussGeometry:
         # Reduced elongation map G T: K_red = (G T)^T diag(k) (G T) = T^T K T (eq. 3.2).
         self.G_red = (self.G @ self.T).tocsr()
         self.G_red_t = self.G_red.T.tocsr()
+        self._assembly = None
+        self._band = None
+
+    def reduced_stiffness(self, stiffness):
+        """``K_red = (G T)^T diag(k) (G T)`` (CSC) for bar stiffnesses ``k``.
+
+        Every factorisation of the lattice has the same pattern, so the map from the bar
+        stiffnesses to the matrix entries (each entry a sum over the bars at it) is built once,
+        and each assembly is one sparse product instead of two.
+        """
+        if self._assembly is None:
+            self._assembly = _stiffness_map(self.G_red)
+        to_entries, indices, indptr, shape = self._assembly
+        return sparse.csc_matrix((matvec(to_entries, stiffness), indices, indptr), shape=shape)
+
+    def band_layout(self):
+        """Reverse Cuthill-McKee order of ``K_red`` and where its lower entries go in the band."""
+        if self._band is None:
+            if self._assembly is None:
+                self._assembly = _stiffness_map(self.G_red)
+            _, indices, indptr, shape = self._assembly
+            pattern = sparse.csc_matrix((np.ones(len(indices)), indices, indptr), shape=shape)
+            order = csgraph.reverse_cuthill_mckee(pattern.tocsr(), symmetric_mode=True)
+            inverse = np.empty(shape[0], dtype=np.int64)
+            inverse[order] = np.arange(shape[0])
+            col = np.repeat(np.arange(shape[1]), np.diff(indptr))
+            row_p, col_p = inverse[indices], inverse[col]
+            lower = np.flatnonzero(row_p >= col_p)
+            offset = row_p[lower] - col_p[lower]
+            rows = int(offset.max(initial=0)) + 1
+            # Places in the column-major band array (rows x n) of _BandedCholesky.
+            self._band = order, lower, col_p[lower] * rows + offset, rows
+        return self._band
+
+
+def _stiffness_map(reduced_elongation):
+    """The pattern of ``G^T diag(k) G`` (CSC, sorted) and the sparse map from k to its entries."""
+    g = reduced_elongation.tocsr()
+    g.sum_duplicates()
+    n_bars, n = g.shape
+    per_row = np.diff(g.indptr)
+    bar_of = np.repeat(np.arange(n_bars), per_row)
+    # Every pair (a, b) of nonzeros of one row: entry (col a, col b) gets g_a g_b k_row.
+    partners = per_row[bar_of]
+    first = np.repeat(np.arange(g.nnz), partners)
+    start = np.repeat(np.cumsum(partners) - partners, partners)
+    second = g.indptr[bar_of[first]] + (np.arange(len(first)) - start)
+    rows, cols = g.indices[first], g.indices[second]
+    # Entries keyed column-major: np.unique sorts them into CSC order (columns, then rows).
+    keys, entry = np.unique(cols.astype(np.int64) * n + rows, return_inverse=True)
+    to_entries = sparse.csr_matrix((g.data[first] * g.data[second], (entry, bar_of[first])),
+                                   shape=(len(keys), n_bars))
+    indptr = np.searchsorted(keys // n, np.arange(n + 1)).astype(np.int32)
+    return to_entries, (keys % n).astype(np.int32), indptr, (n, n)
 
 
 class TrussSolver:
@@ -216,10 +281,19 @@ class TrussSolver:
         return solver
 
     def _factorise(self):
-        self.K_red = (self.G_red_t @ sparse.diags(self.stiffness) @ self.G_red).tocsc()
+        self.K_red = self.geometry.reduced_stiffness(self.stiffness)
+        self.lu = None
+        if self.K_red.shape[0] < BANDED_MAX_UNKNOWNS:
+            try:
+                self.lu = _BandedCholesky(self.K_red, self.geometry.band_layout())
+            except linalg.LinAlgError:
+                # Not positive definite to working precision (a nearly free part): SuperLU,
+                # which either factorises it or reports it exactly singular, as before.
+                self.lu = None
         try:
             # K_red is symmetric positive definite: symmetric ordering, no pivoting search.
-            self.lu = _symmetric_lu(self.K_red)
+            if self.lu is None:
+                self.lu = _symmetric_lu(self.K_red)
         except RuntimeError as exc:   # "Factor is exactly singular"
             disks = self._disks_free_to_move()
             raise SingularLatticeError(
@@ -383,6 +457,8 @@ class TrussSolver:
         """``q`` with ``K_red q = rhs``, and its residual ``K_red q - rhs``."""
         q = self.lu.solve(rhs)
         residual = matvec(self.K_red, q) - rhs
+        if _at_most(residual, rhs, REFINE_ABOVE):
+            return q, residual
         # One step of iterative refinement: the areas span 14 decades, and it costs one
         # back-substitution to win back the digits the pivoting lost.
         q -= self.lu.solve(residual)
@@ -397,6 +473,40 @@ class TrussSolver:
         value = compute()
         setattr(self, name, (key.copy(), value))
         return value
+
+
+class _BandedCholesky:
+    """Cholesky factors of a symmetric positive definite matrix stored as a band.
+
+    ``layout`` is :meth:`TrussGeometry.band_layout` (a reverse Cuthill-McKee order narrows the
+    band); ``matrix`` must have the geometry's pattern. ``solve`` takes one right-hand side or
+    a column block, as SuperLU's does. Raises LinAlgError if the matrix is
+    not positive definite to working precision.
+    """
+
+    def __init__(self, matrix, layout):
+        order, lower, place, rows = layout
+        # LAPACK's band storage, column-major: entry (i, j), i >= j, at row i - j of column j.
+        # Called directly: SciPy's cholesky_banded and cho_solve_banded wrappers cost more than
+        # the factorisation itself at these sizes (the shear test makes tens of thousands).
+        band = np.zeros((rows, matrix.shape[0]), order="F")
+        band.ravel(order="F")[place] = matrix.data[lower]
+        self.factor, info = lapack.dpbtrf(band, lower=1, overwrite_ab=1)
+        if info > 0:
+            raise linalg.LinAlgError(f"band Cholesky: leading minor {info} is not positive definite")
+        if info < 0:   # pragma: no cover - a malformed call, not a property of the matrix
+            raise ValueError(f"dpbtrf: argument {-info} is illegal")
+        self.order = order
+
+    def solve(self, rhs):
+        rhs = np.asarray(rhs, dtype=np.float64)
+        block = rhs[self.order].reshape(rhs.shape[0], -1)
+        solution, info = lapack.dpbtrs(self.factor, block, lower=1)
+        if info != 0:   # pragma: no cover - only an illegal argument gives one
+            raise ValueError(f"dpbtrs: argument {-info} is illegal")
+        x = np.empty_like(rhs)
+        x[self.order] = solution.reshape(rhs.shape)
+        return x
 
 
 def _symmetric_lu(matrix):
@@ -436,9 +546,14 @@ def _imbalance_over_load(residual, nodal_loads):
     return float(np.max(np.abs(residual))) / total
 
 
+def _at_most(residual, rhs, rtol):
+    """Whether a solve's residual is finite and at most ``rtol`` relative (2-norms)."""
+    return bool(np.all(np.isfinite(residual)) and _norm(residual) <= rtol * _norm(rhs))
+
+
 def _within_limit(residual, rhs):
     """Whether a solve's residual meets RESIDUAL_RTOL (finite, 2-norms)."""
-    return bool(np.all(np.isfinite(residual)) and _norm(residual) <= RESIDUAL_RTOL * _norm(rhs))
+    return _at_most(residual, rhs, RESIDUAL_RTOL)
 
 
 def _refined_further(q, residual, rhs, inverse, product):
@@ -486,7 +601,7 @@ class _LowRankUpdate(TrussSolver):
 
     @property
     def K_red(self):
-        return (self.G_red_t @ sparse.diags(self.stiffness) @ self.G_red).tocsc()
+        return self.geometry.reduced_stiffness(self.stiffness)
 
     def _inverse(self, r):
         y = self.factorised.lu.solve(r)
@@ -498,9 +613,13 @@ class _LowRankUpdate(TrussSolver):
     def _solve_reduced(self, rhs):
         if not self.low_rank:   # factorised anew below
             return TrussSolver._solve_reduced(self.factorised, rhs)
-        # As the direct solve: one step of iterative refinement, against K itself.
+        # As the direct solve: one step of iterative refinement against K itself, unless the
+        # first solve is already within REFINE_ABOVE.
         q = self._inverse(rhs)
-        q -= self._inverse(self._product(q) - rhs)
+        residual = self._product(q) - rhs
+        if _at_most(residual, rhs, REFINE_ABOVE):
+            return q, residual
+        q -= self._inverse(residual)
         q, residual = _refined_further(q, self._product(q) - rhs, rhs, self._inverse, self._product)
         if _within_limit(residual, rhs):
             return q, residual

@@ -506,6 +506,20 @@ def test_a_solve_at_the_rounding_floor_is_accepted_when_every_node_balances(loos
     np.testing.assert_allclose(forces, exact, rtol=0, atol=1e-4 * np.abs(exact).max())
 
 
+def test_a_first_solve_at_the_rounding_floor_is_not_refined_and_one_over_it_is(loose):
+    # Refinement cannot go below the rounding floor: a first solve within REFINE_ABOVE is kept
+    # (one back-substitution), one off by 1e-7 relative is refined (the second one).
+    loads = _platen_loads(loose.lattice, 1.0)
+    exact = TrussSolver(loose.lattice, loose.areas, E)
+    exact.lu = _PlantedFactors(exact.lu)
+    _, forces = exact.solve(loads)
+    assert exact.lu.calls == 1 and exact.last_residual <= solver_module.REFINE_ABOVE
+    noisy = _noisy_solver(loose.lattice, loose.areas, 1e-7)
+    _, noisy_forces = noisy.solve(loads)
+    assert noisy.lu.calls == 2 and noisy.last_residual <= solver_module.RESIDUAL_RTOL
+    np.testing.assert_allclose(noisy_forces, forces, rtol=0, atol=1e-6 * np.abs(forces).max())
+
+
 def test_a_solve_that_does_not_refine_is_still_reported_singular(loose):
     # A free part does not refine away: a step that does not halve the residual ends the
     # refinement (one trial step, not EXTRA_REFINEMENTS of them) and the error names rattlers.
@@ -536,3 +550,70 @@ def test_an_exactly_singular_stiffness_names_the_disk_that_is_free(deposited):
     with pytest.raises(SingularLatticeError, match="singular") as caught:
         TrussSolver(lattice, areas, E)
     assert caught.value.disks == [free]
+
+
+@pytest.mark.parametrize("name", ["dense", "deposited"])
+def test_the_contact_force_map_gives_the_slot_sums_at_each_contact(name, request):
+    # The friction passes read each contact's normal and shear force through one sparse map
+    # (model._ContactForces); it must be the slots' force sums (eqs. 3.12-3.13) resolved on
+    # the contact's normal, on both sides of every contact.
+    from photolattice.lattice import model as model_module
+
+    state = request.getfixturevalue(name)
+    lattice = state.lattice
+    length, direction = lattice.bar_geometry()
+    slot_of, _, slot_normal, _ = model_module._slot_tables(lattice, state.packing)
+    slot_forces = model_module._SlotForces(lattice, direction, lattice.disk_nodes.size)(state.bar_forces)
+    for side in (0, 1):
+        slots = slot_of[slot_of[:, side] >= 0, side]
+        normal, shear = model_module._ContactForces(lattice, direction, slot_normal, slots)(state.bar_forces)
+        expected_normal, expected_shear = model_module._normal_shear(slot_forces, slot_normal, slots)
+        scale = np.abs(expected_normal).max()
+        np.testing.assert_allclose(normal, expected_normal, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(shear, expected_shear, rtol=0, atol=1e-12 * scale)
+    # And what the analysis reports on the first side is that reading.
+    normal, shear = model_module._ContactForces(lattice, direction, slot_normal, slot_of[:, 0])(state.bar_forces)
+    scale = np.abs(normal).max()
+    np.testing.assert_allclose(state.normal_N[:, 0], normal, rtol=0, atol=1e-12 * scale)
+    np.testing.assert_allclose(state.shear_N[:, 0], shear, rtol=0, atol=1e-12 * scale)
+
+
+def test_the_reduced_stiffness_is_the_sum_of_the_bar_matrices(dense):
+    # Eq. 3.2 through the bond map: T^T (sum_b k_b g_b g_b^T) T, here from the assembled full
+    # stiffness, against the geometry's precomputed map from bar stiffnesses to entries.
+    lattice = dense.lattice
+    geometry = TrussGeometry(lattice)
+    stiffness = np.random.default_rng(4).uniform(0.5, 2.0, lattice.n_bars) * 1e6
+    full = geometry.G.T @ (stiffness[:, None] * geometry.G.toarray())
+    expected = geometry.T.T @ full @ geometry.T
+    reduced = geometry.reduced_stiffness(stiffness)
+    assert reduced.format == "csc" and reduced.has_sorted_indices
+    np.testing.assert_allclose(reduced.toarray(), expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+
+
+def test_banded_and_superlu_factorisations_give_the_same_solution(dense, monkeypatch):
+    # Below BANDED_MAX_UNKNOWNS the stiffness is factorised as a band; SuperLU must agree.
+    loads = _platen_loads(dense.lattice, LOAD / len(dense.lattice.top_chord))
+    banded = TrussSolver(dense.lattice, dense.areas, E)
+    assert isinstance(banded.lu, solver_module._BandedCholesky)
+    u, forces = banded.solve(loads)
+    monkeypatch.setattr(solver_module, "BANDED_MAX_UNKNOWNS", 0)
+    sparse_lu = TrussSolver(dense.lattice, dense.areas, E)
+    assert not isinstance(sparse_lu.lu, solver_module._BandedCholesky)
+    u_lu, forces_lu = sparse_lu.solve(loads)
+    # 1e-8 of the largest, as for the low-rank updates: with areas spanning 14 decades the
+    # solution of a solve at the rounding floor is known to about that (measured: 4e-9).
+    np.testing.assert_allclose(forces, forces_lu, rtol=0, atol=1e-8 * np.abs(forces_lu).max())
+    np.testing.assert_allclose(u, u_lu, rtol=0, atol=1e-8 * np.abs(u_lu).max())
+
+
+def test_a_stiffness_that_is_not_positive_definite_goes_to_superlu(dense):
+    # One bar with a negative stiffness makes the matrix indefinite: the band Cholesky fails,
+    # and SuperLU (which factorises indefinite matrices) takes over; its solve balances.
+    areas = dense.areas.copy()
+    disk_bar = np.flatnonzero(dense.lattice.bar_slots[:, 0] >= 0)[10]
+    areas[disk_bar] = -50 * areas.max()
+    solver = TrussSolver(dense.lattice, areas, E)
+    assert not isinstance(solver.lu, solver_module._BandedCholesky)
+    solver.solve(_platen_loads(dense.lattice, 1.0))
+    assert solver.last_residual <= solver_module.RESIDUAL_RTOL
