@@ -156,7 +156,7 @@ def _check_inputs(shear_strain, elastic_increment, mechanism_increment):
 
 def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                  elastic_increment=ELASTIC_INCREMENT, mechanism_increment=MECHANISM_INCREMENT,
-                 max_elastic_increments=400, elastic_per_step=10, area_iterations=5, gap_rtol=2e-3,
+                 max_elastic_increments=1000, elastic_per_step=10, area_iterations=5, gap_rtol=2e-3,
                  mechanism_at_flow_load=False, progress=None):
     """Simple shear of ``packing`` under a constant vertical load, step by step (a generator).
 
@@ -173,7 +173,9 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         The seed's 1e-5 and 1e-3 (3.2.1-3.2.2).
     max_elastic_increments : int
         Elastic increments before the first mechanism; without one by then the test stops
-        with an error.
+        with an error. 1,000 (0.01 shear strain at 1e-5): the dense test's first mechanism
+        comes at 0.19-0.40 % from one rounding of its path to another (bench/RESULTS.md), and
+        400 stopped some paths just short of it.
     elastic_per_step : int
         After a framework increment that leaves no mechanism, at most this many elastic
         increments (each adding ``elastic_increment`` to the strain) in the same step to reach

@@ -60,12 +60,13 @@ EXTRA_REFINEMENTS = 3
 #: (medians over every solve): loose 2.6e-9 / 2.5e-9, dense 1.4e-9 / 1.4e-9, 1,000 disks
 #: 6.0e-9 / 2.3e-8. The step cost a second back-substitution in every solve (bench/RESULTS.md).
 REFINE_ABOVE = 1e-8
-#: Solves at the rounding floor (see TrussSolver.solve) are accepted from this many unknowns on.
-#: A large lattice's 2-norm residual reaches the limit by the sheer number of rows it sums
-#: (1.1e-6 at 1e5 disks); a seed-sized one (400-600 unknowns) sits near 1e-11, and a residual
-#: over the limit there marks a nearly free part, which the shear test leaves out by the disks
-#: the error names (its path depends on that: accepting them too moved the dense test).
-FLOOR_MIN_UNKNOWNS = 2000
+#: Solves at the rounding floor (see TrussSolver.solve) are accepted on every lattice whose
+#: unknowns all balance within RESIDUAL_RTOL of the load. Until session 12 only from 2,000
+#: unknowns on: a seed-sized lattice over the 2-norm limit was taken for a nearly free part,
+#: and the shear test left out the disks moving most. Those were the corner disks of a
+#: lattice that had only lost its last digits (dense test, residuals 1.2e-6 to 1.6e-6), and
+#: leaving them out cascaded until no disk reached the platen (bench/RESULTS.md).
+FLOOR_MIN_UNKNOWNS = 0
 #: At most this many bars may differ from the factorised ones: each costs one
 #: back-substitution, about 1/50 of a factorisation at 10,000 disks (bench/RESULTS.md).
 UPDATE_MAX_RANK = 40
@@ -429,15 +430,15 @@ class TrussSolver:
             # Refinement could not take the 2-norm under the limit (it stops at the rounding
             # floor, which grows with the lattice: 1.1e-6 at 1e5 disks), yet every unknown's
             # imbalance is within RESIDUAL_RTOL of the applied load, the equilibrium target.
-            # Accepted and flagged on a large lattice (FLOOR_MIN_UNKNOWNS); ``last_residual``
-            # keeps the 2-norm figure. (Only solves that would fail otherwise reach this.)
+            # Accepted and flagged (FLOOR_MIN_UNKNOWNS); ``last_residual`` keeps the 2-norm
+            # figure. (Only solves that would fail otherwise reach this.)
             self.at_rounding_floor = True
         elif not finite or rel > RESIDUAL_RTOL:
             disks = _disks_moving_most(self.lattice, self.T @ np.where(np.isfinite(q), q, 1e300))
             if finite and rel < ROUNDING_RESIDUAL:
                 # Just over the limit: not a free part (that gives residuals of order one) but
                 # the last digits, lost to stiffnesses spanning 14 decades in a large system.
-                why = (f"the solve lost its last digits on this large lattice ({self.n_unknowns} unknowns; "
+                why = (f"the solve lost its last digits on this lattice ({self.n_unknowns} unknowns; "
                        f"bar stiffnesses span about 14 decades; largest imbalance {imbalance:.2g} of the load): "
                        "solve a smaller packing, or part of it")
             else:

@@ -491,8 +491,9 @@ def test_a_solve_at_the_rounding_floor_is_accepted_when_every_node_balances(loos
     _, exact = exact_solver.solve(loads)
     assert not exact_solver.at_rounding_floor
     monkeypatch.setattr(solver_module, "EXTRA_REFINEMENTS", 0)
-    # On a lattice this small (384 unknowns) the floor is not accepted: over the limit here
-    # is a nearly free part (FLOOR_MIN_UNKNOWNS).
+    # With a lattice-size gate (before session 12: 2,000 unknowns) this small one (384) is not
+    # accepted; without it, it is.
+    monkeypatch.setattr(solver_module, "FLOOR_MIN_UNKNOWNS", 2000)
     with pytest.raises(SingularLatticeError, match="lost its last digits"):
         _noisy_solver(loose.lattice, loose.areas, 1e-6).solve(loads)
     monkeypatch.setattr(solver_module, "FLOOR_MIN_UNKNOWNS", 0)
