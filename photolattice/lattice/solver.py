@@ -23,6 +23,8 @@ relative residual is checked: the areas span 1e-8 to 1e6 of the typical
 returned as NaN.
 """
 
+import functools
+
 import numpy as np
 from scipy import linalg, sparse
 from scipy.linalg import lapack
@@ -71,7 +73,7 @@ FLOOR_MIN_UNKNOWNS = 0
 #: back-substitution, about 1/50 of a factorisation at 10,000 disks (bench/RESULTS.md).
 UPDATE_MAX_RANK = 40
 #: Below this many unknowns the stiffness is factorised as a band (Cholesky, reverse
-#: Cuthill-McKee order) instead of by SuperLU. The seed packings (400-600 unknowns): 0.64 ms
+#: Cuthill-McKee order) instead of by SuperLU. The dense packing (576 unknowns): 0.36 ms
 #: against 2.2 ms a factorisation; equal at about 2,500 unknowns (bench/RESULTS.md).
 BANDED_MAX_UNKNOWNS = 2000
 #: Diagonal shift, relative to the median diagonal entry, of the probe that finds the free
@@ -197,26 +199,25 @@ class TrussGeometry:
         # Reduced elongation map G T: K_red = (G T)^T diag(k) (G T) = T^T K T (eq. 3.2).
         self.G_red = (self.G @ self.T).tocsr()
         self.G_red_t = self.G_red.T.tocsr()
-        self._assembly = None
         self._band = None
+
+    @functools.cached_property
+    def _assembly(self):
+        # Every factorisation of the lattice has the same pattern: built once.
+        return _stiffness_map(self.G_red)
 
     def reduced_stiffness(self, stiffness):
         """``K_red = (G T)^T diag(k) (G T)`` (CSC) for bar stiffnesses ``k``.
 
-        Every factorisation of the lattice has the same pattern, so the map from the bar
-        stiffnesses to the matrix entries (each entry a sum over the bars at it) is built once,
-        and each assembly is one sparse product instead of two.
+        Through the map from the bar stiffnesses to the matrix entries (each entry a sum over
+        the bars at it): one sparse product instead of two.
         """
-        if self._assembly is None:
-            self._assembly = _stiffness_map(self.G_red)
         to_entries, indices, indptr, shape = self._assembly
         return sparse.csc_matrix((matvec(to_entries, stiffness), indices, indptr), shape=shape)
 
     def band_layout(self):
         """Reverse Cuthill-McKee order of ``K_red`` and where its lower entries go in the band."""
         if self._band is None:
-            if self._assembly is None:
-                self._assembly = _stiffness_map(self.G_red)
             _, indices, indptr, shape = self._assembly
             pattern = sparse.csc_matrix((np.ones(len(indices)), indices, indptr), shape=shape)
             order = csgraph.reverse_cuthill_mckee(pattern.tocsr(), symmetric_mode=True)
