@@ -408,10 +408,19 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             # Not a mechanism on the new geometry: elastic increments (the incremental load of
             # 3.2.2) until it is one again, at most elastic_per_step of them in this step.
             load_before = shear_load(state)
-            gamma += elastic_increment
             loaded += 1
-            state, dropped, current = solve(current, elastic_increment, _closed_keys(state),
-                                            open_rtol_for(cr), step, gamma)
+            trial, trial_dropped, trial_current = solve(current, elastic_increment, _closed_keys(state),
+                                                        open_rtol_for(cr), step, gamma + elastic_increment)
+            if _contacts_collapsed(_closed_count(state), trial):
+                # The packing cannot take this load increment: it comes apart (the dense test at
+                # 6.8 %: 134 -> 23 closed contacts, CR 0.81 -> 0.17, the whole load on one
+                # contact, 19 disks floating, after a framework increment that kept them all).
+                # A state that cannot carry an additional load is a mechanism (3.2.2); the
+                # increment is dropped and the framework moves the state before it.
+                mechanism = True
+                break
+            gamma += elastic_increment
+            state, dropped, current = trial, trial_dropped, trial_current
             remember(state)
             cr = constraint_ratio(state)
             mechanism = (_is_mechanism(state, shear_load(state) - load_before, first_increment)

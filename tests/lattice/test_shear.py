@@ -262,6 +262,42 @@ def test_a_framework_increment_that_opens_too_many_contacts_is_halved(monkeypatc
     assert np.allclose(np.array(tried[:3]) / height, [1e-3, 0.5e-3, 0.25e-3])
 
 
+def test_an_elastic_increment_that_pulls_the_packing_apart_is_dropped_and_the_state_is_a_mechanism(monkeypatch):
+    # Planted: after each framework increment (whose own check passes) every elastic reload
+    # increment "opens" the lattice. Each is dropped: the framework step ends on the state the
+    # framework left, as a mechanism, having gained its 1e-3 and no elastic increment, and the
+    # next step is a framework step again.
+    tried = _advance_limited_to(monkeypatch)
+    checks = {"since_advance": 0, "dropped": 0}
+    real_advance = shear_module._advance
+
+    def counting_advance(*args, **kwargs):
+        checks["since_advance"] = 0
+        return real_advance(*args, **kwargs)
+
+    def collapsed(before, state):
+        checks["since_advance"] += 1
+        if checks["since_advance"] == 1:
+            return False          # the framework increment's own check
+        checks["dropped"] += 1
+        return True               # any reload increment after it
+
+    monkeypatch.setattr(shear_module, "_advance", counting_advance)
+    monkeypatch.setattr(shear_module, "_contacts_collapsed", collapsed)
+    steps = list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.004))
+    framework = [i for i, st in enumerate(steps) if st.phase == "mechanism"]
+    assert len(framework) >= 3 and checks["dropped"] > 0 and tried
+    for i in framework:
+        assert steps[i].mechanism
+        gain = steps[i].shear_strain - steps[i - 1].shear_strain
+        if i < len(steps) - 1:    # the last one ends at the requested strain
+            assert gain == pytest.approx(1e-3, abs=1e-12)
+        else:
+            assert 0 < gain <= 1e-3 + 1e-12 and steps[i].shear_strain == pytest.approx(0.004)
+    # Once the framework runs, it runs on: no elastic step follows a dropped increment.
+    assert all(st.phase == "mechanism" for st in steps[framework[0]:])
+
+
 def test_the_collapse_test_counts_closed_contacts(loose_steps):
     state = loose_steps[-1].state
     closed = int(np.sum(shear_module.contact_states(state) != "debonded"))
