@@ -291,19 +291,19 @@ class TrussSolver:
             except linalg.LinAlgError:
                 # Not positive definite to working precision (a nearly free part): SuperLU,
                 # which either factorises it or reports it exactly singular, as before.
-                self.lu = None
-        try:
-            # K_red is symmetric positive definite: symmetric ordering, no pivoting search.
-            if self.lu is None:
+                pass
+        if self.lu is None:
+            try:
+                # K_red is symmetric positive definite: symmetric ordering, no pivoting search.
                 self.lu = _symmetric_lu(self.K_red)
-        except RuntimeError as exc:   # "Factor is exactly singular"
-            disks = self._disks_free_to_move()
-            raise SingularLatticeError(
-                f"the lattice stiffness matrix is singular ({exc}); some disks are not held by "
-                f"any load path (disks {disks} move most freely, Part I Fig. 3.15): remove floating "
-                "disks or rattlers from the packing",
-                disks,
-            ) from None
+            except RuntimeError as exc:   # "Factor is exactly singular"
+                disks = self._disks_free_to_move()
+                raise SingularLatticeError(
+                    f"the lattice stiffness matrix is singular ({exc}); some disks are not held by "
+                    f"any load path (disks {disks} move most freely, Part I Fig. 3.15): remove floating "
+                    "disks or rattlers from the packing",
+                    disks,
+                ) from None
         # Whether the solves use another solver's factorisation through a low-rank update.
         self._base = None
         self.low_rank = False
