@@ -13,6 +13,7 @@ ROI start, fits, reconciliation), one process, best of --repeat runs. Run from t
 """
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -22,6 +23,7 @@ from scipy.spatial import cKDTree
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from bench.machine import describe, reference_seconds  # noqa: E402
 from photolattice.analysis import analyze_frame  # noqa: E402
 from photolattice.optics import load_material  # noqa: E402
 from photolattice.render import render_scene, scene_from_dict, synthetic_scene  # noqa: E402
@@ -86,6 +88,7 @@ def main():
     parser.add_argument("--seeds", type=int, nargs="+", default=list(range(17, 27)))
     parser.add_argument("--repeat", type=int, default=3, help="time each frame this many times, keep the best")
     args = parser.parse_args()
+    print(json.dumps({"machine": describe(), "reference": reference_seconds()}), flush=True)
     rows = []
     for seed in args.seeds:
         row = run(seed, repeat=args.repeat)

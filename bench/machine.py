@@ -1,7 +1,11 @@
-"""What a benchmark ran on: CPU model, NumPy / SciPy versions and the OpenBLAS kernels in use.
+"""What a benchmark ran on: CPU model, NumPy / SciPy versions, the OpenBLAS kernels in use, and
+how fast the machine is right now.
 
 The lattice iterations are sensitive to the last digits, which the BLAS kernels set (bench/RESULTS.md),
-so benchmark records carry them. ``python bench/machine.py`` prints the line.
+so benchmark records carry them. The same code has run up to twice as slow from one hour to the
+next on this machine (bench/RESULTS.md, sessions 10-13), so each record also carries the time of
+three fixed reference workloads (:func:`reference_seconds`): a figure is then comparable with
+another session's at the same reference times. ``python bench/machine.py`` prints the line.
 """
 
 import ctypes
@@ -9,9 +13,12 @@ import glob
 import json
 import os
 import platform
+import time
 
 import numpy as np
 import scipy
+from scipy import sparse
+from scipy.sparse import linalg as splinalg
 
 
 def _openblas_cores():
@@ -46,5 +53,48 @@ def describe():
             "openblas": _openblas_cores(), "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE")}
 
 
+def _best_of(work, repeat):
+    best = np.inf
+    for _ in range(repeat):
+        start = time.perf_counter()
+        work()
+        best = min(best, time.perf_counter() - start)
+    return round(best, 4)
+
+
+def reference_seconds(repeat=3):
+    """Best-of-``repeat`` times (s) of three fixed workloads, one per kind of work the benchmarks do.
+
+    ``splu``: SuperLU factors and one solve of the 5-point Laplacian on a 150 x 150 grid (22,500
+    unknowns, the lattice model's kernel, with its options). ``numpy``: cos^2 and two reductions
+    over 2e6 floats (the fit's model images). ``python``: 2e5 iterations of a small pure-Python
+    loop (the per-step bookkeeping of the shear test). Seconds, so a slower machine shows larger
+    figures; single-threaded work only, as the benchmarks are pinned to one core.
+    """
+    side = 150
+    one = sparse.diags([-np.ones(side - 1), 2 * np.ones(side), -np.ones(side - 1)], [-1, 0, 1])
+    laplacian = (sparse.kron(one, sparse.identity(side)) + sparse.kron(sparse.identity(side), one)).tocsc()
+    rhs = np.ones(side * side)
+
+    def factorise():
+        splinalg.splu(laplacian, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                      options={"SymmetricMode": True}).solve(rhs)
+
+    values = np.linspace(0.0, 10.0, 2_000_000)
+
+    def images():
+        shape = np.cos(np.pi * values) ** 2
+        float(shape @ values) + float(shape.sum())
+
+    def bookkeeping():
+        total = 0
+        for k in range(200_000):
+            total += k % 7
+        return total
+
+    return {"splu_s": _best_of(factorise, repeat), "numpy_s": _best_of(images, repeat),
+            "python_s": _best_of(bookkeeping, repeat)}
+
+
 if __name__ == "__main__":
-    print(json.dumps({"machine": describe()}))
+    print(json.dumps({"machine": describe(), "reference": reference_seconds()}))

@@ -330,11 +330,16 @@ def test_a_low_rank_update_solves_as_a_new_factorisation_does(loose, monkeypatch
         assert updated.low_rank and updated.factorised is factorised
         u, forces = updated.solve(loads)
         u_new, forces_new = TrussSolver(lattice, weak, E).solve(loads)
-        # 1e-8 of the largest: the direct solve itself moves by 4e-9 of it under further
-        # refinement (the areas span 14 decades).
+        # 1e-7 of the largest, ten times under the equilibrium target (1e-6): two exact solves
+        # of this lattice (areas spanning 14 decades) agree only to its rounding floor, which
+        # the BLAS kernels set. The direct solve moves by 4e-9 of the largest force under further
+        # refinement with Haswell kernels; with SkylakeX kernels (session 13) the update and the
+        # new factorisation differ by 1.1e-8 of it, both with residuals within RESIDUAL_RTOL, and
+        # three direct solves of the second lattice (band Cholesky, SuperLU with MMD and with
+        # COLAMD orderings) differ from each other by 0.7-1.3e-8 of it.
         scale = np.abs(forces_new).max()
-        np.testing.assert_allclose(forces, forces_new, rtol=0, atol=1e-8 * scale)
-        np.testing.assert_allclose(u, u_new, rtol=0, atol=1e-8 * np.abs(u_new).max())
+        np.testing.assert_allclose(forces, forces_new, rtol=0, atol=1e-7 * scale)
+        np.testing.assert_allclose(u, u_new, rtol=0, atol=1e-7 * np.abs(u_new).max())
         assert updated.last_residual <= solver_module.RESIDUAL_RTOL
         solver = updated   # the next update starts from the same factorisation
     assert len(factorised._update_columns) == len(second)
