@@ -108,6 +108,14 @@ class ShearStepError(NumericalError):
         self.shear_strain = shear_strain
 
 
+class PlatenLostError(ShearStepError):
+    """No disk that a load path holds reaches the platen at this step (see ``simple_shear``)."""
+
+
+class _NoDiskUnderPlaten(InputError):
+    """Raised inside a step's solve; the step turns it into :class:`PlatenLostError`."""
+
+
 @dataclass
 class ShearStep:
     """One step of the test.
@@ -266,11 +274,11 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                     # whole top row was left out, would have come down 1.77 radii).
                     top = float(np.max(held.y_m + held.r_m))
                     if top >= current.box[3] or lowered == PLATEN_DROPS:
-                        raise InputError("no disk held by a load path reaches the platen")
+                        raise _NoDiskUnderPlaten("no disk held by a load path reaches the platen")
                     drop = (current.box[3] - top) / float(np.mean(current.r_m))
                     if drop > PLATEN_DROP_LIMIT:
                         under = _disks_under_platen(current, held)
-                        raise InputError(
+                        raise _NoDiskUnderPlaten(
                             f"no disk held by a load path reaches the platen: the highest held disk is "
                             f"{drop:.2g} radii below it, under disks {under} that no load path holds (left "
                             "out as floating or singular); the platen cannot come down through them")
@@ -291,8 +299,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             else:
                 raise last_singular
         except (NumericalError, InputError) as exc:
-            raise ShearStepError(f"simple shear, step {step} (shear strain {gamma:.6g}): {exc}", step,
-                                 gamma) from exc
+            kind = PlatenLostError if isinstance(exc, _NoDiskUnderPlaten) else ShearStepError
+            raise kind(f"simple shear, step {step} (shear strain {gamma:.6g}): {exc}", step, gamma) from exc
         dropped = sorted(set(current.disk_id.tolist()) - set(held.disk_id.tolist()))
         return state, dropped, current
 
@@ -357,7 +365,20 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                     f"{max_elastic_increments} elastic increments of {elastic_increment:g}; raise "
                     "max_elastic_increments or check the packing", step, gamma)
             load_before = shear_load(state)
-            state, dropped, current = solve(current, d_gamma, keep, open_rtol_for(cr), step, gamma)
+            try:
+                state, dropped, current = solve(current, d_gamma, keep, open_rtol_for(cr), step, gamma)
+            except PlatenLostError:
+                if flow_load is None:
+                    raise
+                # After a framework step (an elastic run on a re-formed lattice): the increment
+                # leaves no held disk under the platen, so the state before it cannot carry an
+                # additional load: a mechanism (3.2.2), as in the reload loop below. The
+                # increment is dropped and the framework moves the state before it.
+                gamma -= d_gamma
+                step -= 1
+                in_mechanism, elastic_run = True, 0
+                flow_load = shear_load(state)
+                continue
             # The load increment per elastic increment (3.3.2's test is on this).
             increment = (shear_load(state) - load_before) * elastic_increment / d_gamma
             if first_increment is None:
@@ -388,7 +409,16 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                         f"{INCREMENT_HALVINGS} times): {exc}", step, gamma + d_gamma) from exc
                 d_gamma /= 2
                 continue
-            trial, dropped, placed = solve(moved, 0.0, keep, open_rtol_for(cr), step, gamma + d_gamma)
+            try:
+                trial, dropped, placed = solve(moved, 0.0, keep, open_rtol_for(cr), step, gamma + d_gamma)
+            except PlatenLostError:
+                # The increment moved the disks under the platen out of every load path (the
+                # dense test at 33-34 % on two of three paths, bench/RESULTS.md): as for disks
+                # that cannot be placed, half the increment, from the same positions.
+                if last_try:
+                    raise
+                d_gamma /= 2
+                continue
             # The carried bar forces fit the geometry they came from. Where an increment moves
             # the disks too far for them (1.6e-2 of a radius against an elastic contact
             # shortening of 4e-4, in a state saved from the dense test at 19.7 %), the
@@ -409,8 +439,14 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             # 3.2.2) until it is one again, at most elastic_per_step of them in this step.
             load_before = shear_load(state)
             loaded += 1
-            trial, trial_dropped, trial_current = solve(current, elastic_increment, _closed_keys(state),
-                                                        open_rtol_for(cr), step, gamma + elastic_increment)
+            try:
+                trial, trial_dropped, trial_current = solve(current, elastic_increment, _closed_keys(state),
+                                                            open_rtol_for(cr), step, gamma + elastic_increment)
+            except PlatenLostError:
+                # The increment leaves no held disk under the platen: the state cannot carry
+                # it, a mechanism, as a collapse below is.
+                mechanism = True
+                break
             if _contacts_collapsed(_closed_count(state), trial):
                 # The packing cannot take this load increment: it comes apart (the dense test at
                 # 6.8 %: 134 -> 23 closed contacts, CR 0.81 -> 0.17, the whole load on one

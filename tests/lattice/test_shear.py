@@ -298,6 +298,85 @@ def test_an_elastic_increment_that_pulls_the_packing_apart_is_dropped_and_the_st
     assert all(st.phase == "mechanism" for st in steps[framework[0]:])
 
 
+def _platen_lost_after_advance(monkeypatch, lost):
+    """Plant a lost platen: after each framework increment, the solves for which
+    ``lost(increment_m, solve_index)`` holds (index -1: the framework increment's own solve,
+    0 the next) see the top row of disks left out as floating, so no held disk reaches the platen."""
+    real_advance, real_remove = shear_module._advance, shear_module.remove_floating
+    seen = {"dx": None, "solves": -1, "planted": 0}
+
+    def advance(packing, framework, platen_dx, **kwargs):
+        seen["dx"], seen["solves"] = platen_dx, -1
+        return real_advance(packing, framework, platen_dx, **kwargs)
+
+    def remove(packing, **kwargs):
+        held, dropped = real_remove(packing, **kwargs)
+        if seen["dx"] is None or not lost(seen["dx"], seen["solves"]):
+            return held, dropped
+        top_row = held.y_m + held.r_m > float(np.max(held.y_m + held.r_m)) - 0.5 * float(np.min(held.r_m))
+        seen["planted"] += 1
+        return held.subset(~top_row), dropped + held.disk_id[top_row].tolist()
+
+    real_solve = shear_module.solve_vertical_load
+
+    def counting_solve(*args, **kwargs):
+        # A step's solve asks remove_floating first: there, -1 is the framework increment's own.
+        seen["solves"] += 1
+        return real_solve(*args, **kwargs)
+
+    monkeypatch.setattr(shear_module, "_advance", advance)
+    monkeypatch.setattr(shear_module, "remove_floating", remove)
+    monkeypatch.setattr(shear_module, "solve_vertical_load", counting_solve)
+    return seen
+
+
+def test_a_framework_increment_that_loses_the_platen_is_halved(monkeypatch):
+    # Planted: framework increments above a quarter of the platen's 1e-3 leave no held disk
+    # under the platen. Each framework step is retried at half, then a quarter, and goes on.
+    height = loose_packing().height_m
+    tried = _advance_limited_to(monkeypatch)
+    seen = _platen_lost_after_advance(monkeypatch, lambda dx, solves: solves < 0 and dx > 0.3e-3 * height)
+    steps = list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.004))
+    gained, extra = _framework_gains(steps, 0.25e-3)
+    assert len(gained) >= 5 and seen["planted"] > 0
+    assert np.allclose(gained, 0.25e-3 + extra * 1e-5, atol=1e-12) and np.all(extra >= 0)
+    assert np.allclose(np.array(tried[:3]) / height, [1e-3, 0.5e-3, 0.25e-3])
+
+
+def test_an_elastic_increment_that_loses_the_platen_is_dropped_and_the_state_is_a_mechanism(monkeypatch):
+    # Planted: every solve after a framework increment's own (the reload increments, and the
+    # elastic steps of a framework step that ended as no mechanism) loses the platen. Each such
+    # increment is dropped: every framework step gains its 1e-3 and no elastic increment, and
+    # the framework runs on, as with a planted collapse.
+    seen = _platen_lost_after_advance(monkeypatch, lambda dx, solves: solves >= 0)
+    steps = list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.004))
+    framework = [i for i, st in enumerate(steps) if st.phase == "mechanism"]
+    assert len(framework) >= 3 and seen["planted"] > 0
+    for i in framework:
+        assert steps[i].mechanism
+        gain = steps[i].shear_strain - steps[i - 1].shear_strain
+        if i < len(steps) - 1:
+            assert gain == pytest.approx(1e-3, abs=1e-12)
+    assert all(st.phase == "mechanism" for st in steps[framework[0]:])
+
+
+def test_a_lost_platen_before_any_mechanism_still_stops_the_test(monkeypatch):
+    # Before the first mechanism there is no state to fall back on: the error names the step.
+    real_remove = shear_module.remove_floating
+    calls = itertools.count()
+
+    def remove(packing, **kwargs):
+        held, dropped = real_remove(packing, **kwargs)
+        if next(calls) < 3:
+            return held, dropped
+        top_row = held.y_m + held.r_m > float(np.max(held.y_m + held.r_m)) - 0.5 * float(np.min(held.r_m))
+        return held.subset(~top_row), dropped + held.disk_id[top_row].tolist()
+
+    monkeypatch.setattr(shear_module, "remove_floating", remove)
+    with pytest.raises(shear_module.PlatenLostError, match=r"step \d+ \(shear strain .*no disk held by a load path"):
+        list(simple_shear(loose_packing(), QUARTZ, LOAD, 1e-3))
+
+
 def test_the_collapse_test_counts_closed_contacts(loose_steps):
     state = loose_steps[-1].state
     closed = int(np.sum(shear_module.contact_states(state) != "debonded"))
