@@ -2,10 +2,11 @@
 how fast the machine is right now.
 
 The lattice iterations are sensitive to the last digits, which the BLAS kernels set (bench/RESULTS.md),
-so benchmark records carry them. The same code has run up to twice as slow from one hour to the
-next on this machine (bench/RESULTS.md, sessions 10-13), so each record also carries the time of
-three fixed reference workloads (:func:`reference_seconds`): a figure is then comparable with
-another session's at the same reference times. ``python bench/machine.py`` prints the line.
+so benchmark records carry them. The same code has run up to twice as slow from one session to
+the next: on another machine (session 13: an Intel Xeon instead of an AMD EPYC), or on the same
+one with other work beside it (bench/RESULTS.md). So each record also carries the time of three
+fixed reference workloads (:func:`reference_seconds`): a figure is then comparable with another
+session's at the same reference times. ``python bench/machine.py`` prints the line.
 """
 
 import ctypes

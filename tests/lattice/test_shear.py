@@ -298,6 +298,12 @@ def test_an_elastic_increment_that_pulls_the_packing_apart_is_dropped_and_the_st
     assert all(st.phase == "mechanism" for st in steps[framework[0]:])
 
 
+def _top_row_left_out(held, dropped):
+    """``remove_floating``'s answer with the top row of the held disks left out as well."""
+    top_row = held.y_m + held.r_m > float(np.max(held.y_m + held.r_m)) - 0.5 * float(np.min(held.r_m))
+    return held.subset(~top_row), dropped + held.disk_id[top_row].tolist()
+
+
 def _platen_lost_after_advance(monkeypatch, lost):
     """Plant a lost platen: after each framework increment, the solves for which
     ``lost(increment_m, solve_index)`` holds (index -1: the framework increment's own solve,
@@ -313,9 +319,8 @@ def _platen_lost_after_advance(monkeypatch, lost):
         held, dropped = real_remove(packing, **kwargs)
         if seen["dx"] is None or not lost(seen["dx"], seen["solves"]):
             return held, dropped
-        top_row = held.y_m + held.r_m > float(np.max(held.y_m + held.r_m)) - 0.5 * float(np.min(held.r_m))
         seen["planted"] += 1
-        return held.subset(~top_row), dropped + held.disk_id[top_row].tolist()
+        return _top_row_left_out(held, dropped)
 
     real_solve = shear_module.solve_vertical_load
 
@@ -367,10 +372,7 @@ def test_a_lost_platen_before_any_mechanism_still_stops_the_test(monkeypatch):
 
     def remove(packing, **kwargs):
         held, dropped = real_remove(packing, **kwargs)
-        if next(calls) < 3:
-            return held, dropped
-        top_row = held.y_m + held.r_m > float(np.max(held.y_m + held.r_m)) - 0.5 * float(np.min(held.r_m))
-        return held.subset(~top_row), dropped + held.disk_id[top_row].tolist()
+        return (held, dropped) if next(calls) < 3 else _top_row_left_out(held, dropped)
 
     monkeypatch.setattr(shear_module, "remove_floating", remove)
     with pytest.raises(shear_module.PlatenLostError, match=r"step \d+ \(shear strain .*no disk held by a load path"):
