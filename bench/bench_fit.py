@@ -13,7 +13,6 @@ ROI start, fits, reconciliation), one process, best of --repeat runs. Run from t
 """
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -23,7 +22,7 @@ from scipy.spatial import cKDTree
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.machine import describe, reference_seconds  # noqa: E402
+from bench.machine import machine_line  # noqa: E402
 from photolattice.analysis import analyze_frame  # noqa: E402
 from photolattice.optics import load_material  # noqa: E402
 from photolattice.render import render_scene, scene_from_dict, synthetic_scene  # noqa: E402
@@ -88,7 +87,7 @@ def main():
     parser.add_argument("--seeds", type=int, nargs="+", default=list(range(17, 27)))
     parser.add_argument("--repeat", type=int, default=3, help="time each frame this many times, keep the best")
     args = parser.parse_args()
-    print(json.dumps({"machine": describe(), "reference": reference_seconds()}), flush=True)
+    print(machine_line(), flush=True)
     rows = []
     for seed in args.seeds:
         row = run(seed, repeat=args.repeat)

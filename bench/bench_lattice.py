@@ -20,7 +20,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from bench.machine import describe, reference_seconds  # noqa: E402
+from bench.machine import machine_line  # noqa: E402
 
 CASE = r"""
 import json, resource, sys, time, warnings
@@ -107,7 +107,7 @@ def main():
     parser.add_argument("--direct-only", action="store_true",
                         help="no low-rank updates: a new factorisation after every tension pass")
     args = parser.parse_args()
-    print(json.dumps({"machine": describe(), "reference": reference_seconds()}), flush=True)
+    print(machine_line(), flush=True)
     kinds = set(args.kinds.split(","))
     rows = []
     for kind in [k for k in ("loose", "dense") if k in kinds]:

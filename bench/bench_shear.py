@@ -23,7 +23,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import photolattice.lattice as L  # noqa: E402
-from bench.machine import describe, reference_seconds  # noqa: E402
+from bench.machine import machine_line  # noqa: E402
 
 QUARTZ = L.DiskMaterial(50e9, 0.2, 0.5, 2.54e-3, "quartz")
 #: The seed's maximum contact forces (Figs. 4.9 and 4.14), N, at shear strains.
@@ -104,7 +104,7 @@ def main():
     parser.add_argument("--mechanism-at-flow-load", action="store_true",
                         help="simple_shear's mechanism_at_flow_load rule")
     args = parser.parse_args()
-    print(json.dumps({"machine": describe(), "reference": reference_seconds()}), flush=True)
+    print(machine_line(), flush=True)
     for kind in args.packings:
         print(json.dumps(run(kind, args.strain, args.elastic_per_step, args.area_iterations,
                              args.mechanism_at_flow_load)), flush=True)

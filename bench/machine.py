@@ -97,5 +97,10 @@ def reference_seconds(repeat=3):
             "python_s": _best_of(bookkeeping, repeat)}
 
 
+def machine_line():
+    """The JSON line a benchmark starts its output with: :func:`describe` and :func:`reference_seconds`."""
+    return json.dumps({"machine": describe(), "reference": reference_seconds()})
+
+
 if __name__ == "__main__":
-    print(json.dumps({"machine": describe(), "reference": reference_seconds()}))
+    print(machine_line())
