@@ -24,7 +24,7 @@ from scipy import ndimage
 
 from .._shared.errors import InputError
 from .._shared.tables import empty_table
-from .preprocess import to_float_image
+from .preprocess import sample_bilinear, to_float_image
 
 log = logging.getLogger(__name__)
 
@@ -152,8 +152,7 @@ def _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support):
         & (ys.max(axis=1) <= height - 1)
     if valid_ray.mean() < 0.3:
         return None
-    profiles = ndimage.map_coordinates(smooth, [ys.ravel(), xs.ravel()], order=1, mode="nearest")
-    profiles = profiles.reshape(xs.shape)
+    profiles = sample_bilinear(smooth, ys, xs)
     grad = np.gradient(profiles, step, axis=1)
     median_grad = np.median(grad[valid_ray], axis=0)
     strength = np.abs(median_grad)

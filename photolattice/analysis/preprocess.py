@@ -1,6 +1,10 @@
-"""Bring any supported frame to a float image in [0, 1] without losing precision."""
+"""Bring any supported frame to a float image in [0, 1] without losing precision, and sample it."""
 
+import functools
+
+import cv2
 import numpy as np
+from scipy import ndimage
 
 from .._shared.errors import InputError
 
@@ -30,3 +34,58 @@ def to_float_image(image):
             raise InputError("image: contains NaN or infinity")
         return out
     raise InputError(f"image: unsupported pixel type {image.dtype}")
+
+
+#: cv2.remap takes at most this many map columns (SHRT_MAX - 1): longer point lists are
+#: folded into rows.
+_REMAP_COLUMNS = 32766
+
+
+@functools.lru_cache(maxsize=1)
+def _remap_is_exact():
+    """Whether cv2.remap interpolates at the float coordinates given (OpenCV 5), or at
+    coordinates rounded to 1/32 px (OpenCV 4: up to 1/64 px off, 2 % of a steep fringe)."""
+    ramp = np.array([[0.0, 1.0], [0.0, 1.0]], dtype=np.float32)
+    at = np.full((1, 1), 0.01, dtype=np.float32)
+    value = float(cv2.remap(ramp, at, np.zeros_like(at), cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)[0, 0])
+    return abs(value - 0.01) < 1e-6
+
+
+def sample_bilinear(image, ys, xs):
+    """Bilinear samples of ``image`` at the points (ys, xs), outside points clamped to the edge.
+
+    What ``scipy.ndimage.map_coordinates(image, [ys, xs], order=1, mode="nearest")`` gives,
+    to float32 precision (the samples differ by ~1e-7 of the image's range), about ten times
+    faster: detection and the ROI method sample tens of thousands of points per disk, and
+    map_coordinates was a quarter of a frame's analysis. Only the window around the points is
+    converted to float32 (cv2.remap's interpolating type), so a whole frame is never copied
+    per call. Where cv2.remap rounds the coordinates (OpenCV 4), map_coordinates is used.
+    """
+    image = np.asarray(image)
+    ys = np.asarray(ys, dtype=np.float64)
+    xs = np.asarray(xs, dtype=np.float64)
+    shape = np.broadcast(ys, xs).shape
+    ys, xs = np.broadcast_to(ys, shape).ravel(), np.broadcast_to(xs, shape).ravel()
+    if ys.size == 0:
+        return np.zeros(shape)
+    if not _remap_is_exact():
+        return ndimage.map_coordinates(image, [ys, xs], order=1, mode="nearest").reshape(shape)
+    height, width = image.shape
+    # The window spans the points' cells, cut to the image. Points beyond an edge of the image
+    # lie beyond the same edge of the window, where BORDER_REPLICATE repeats the edge pixels:
+    # the clamping of mode="nearest".
+    y0 = min(max(int(np.floor(ys.min())), 0), height - 1)
+    x0 = min(max(int(np.floor(xs.min())), 0), width - 1)
+    y1 = min(max(int(np.floor(ys.max())) + 2, y0 + 1), height)
+    x1 = min(max(int(np.floor(xs.max())) + 2, x0 + 1), width)
+    window = np.ascontiguousarray(image[y0:y1, x0:x1], dtype=np.float32)
+    n = ys.size
+    columns = min(n, _REMAP_COLUMNS)
+    rows = -(-n // columns)
+    map_x = np.zeros(rows * columns, dtype=np.float32)
+    map_y = np.zeros(rows * columns, dtype=np.float32)
+    np.subtract(xs, x0, out=map_x[:n], casting="same_kind")
+    np.subtract(ys, y0, out=map_y[:n], casting="same_kind")
+    out = cv2.remap(window, map_x.reshape(rows, columns), map_y.reshape(rows, columns), cv2.INTER_LINEAR,
+                    borderMode=cv2.BORDER_REPLICATE)
+    return out.ravel()[:n].astype(np.float64).reshape(shape)

@@ -27,10 +27,11 @@ underestimates P in a disk by about 5-9 % at 0.1 D (PHYSICS.md section 3).
 """
 
 import numpy as np
-from scipy import ndimage
 
+from .._shared.periodic import cos_2pi
 from .._shared.validation import choice, positive_number
 from .fringes import count_fringe_order
+from .preprocess import sample_bilinear
 
 WINDOW = (0.07, 0.14)
 N_DIAMETERS = 28
@@ -54,7 +55,7 @@ def _circle_samples(image, px, py, ux, uy, diameters):
     across = half * np.sin(phi)[None, :]
     qx = px + along * ux - across * uy
     qy = py + along * uy + across * ux
-    return ndimage.map_coordinates(image, [qy.ravel(), qx.ravel()], order=1, mode="nearest").reshape(qx.shape)
+    return sample_bilinear(image, qy, qx)
 
 
 def fit_fringe_amount(values, shape, field, max_amount, n_grid=1200):
@@ -68,7 +69,7 @@ def fit_fringe_amount(values, shape, field, max_amount, n_grid=1200):
     (A, r2)
     """
     grid = np.linspace(0.0, max_amount, n_grid)
-    basis = np.cos(2 * np.pi * grid[:, None] * np.asarray(shape)[None, :])
+    basis = cos_2pi(grid[:, None] * np.asarray(shape)[None, :])
     y = np.asarray(values, dtype=np.float64)
     y = y - y.mean()
     c = basis - basis.mean(axis=1, keepdims=True)
@@ -226,7 +227,7 @@ def _counted_order(image, contact, direction, amount, disk_diameter, roi_d, fiel
     r = np.linspace(outer, inner, 200)
     x = contact[0] + r * direction[0]
     y = contact[1] + r * direction[1]
-    values = ndimage.map_coordinates(image, [y, x], order=1, mode="nearest")
+    values = sample_bilinear(image, y, x)
     window = _circle_samples(image, contact[0], contact[1], direction[0], direction[1],
                              np.linspace(0.07, 0.14, 8) * disk_diameter)
     full = float(np.percentile(window, 98) - np.percentile(window, 2))

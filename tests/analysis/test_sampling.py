@@ -1,0 +1,52 @@
+"""Bilinear sampling (preprocess.sample_bilinear) against scipy's map_coordinates."""
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from photolattice.analysis import preprocess
+from photolattice.analysis.preprocess import sample_bilinear
+
+
+def _reference(image, ys, xs):
+    return ndimage.map_coordinates(image, [np.ravel(ys), np.ravel(xs)], order=1, mode="nearest").reshape(np.shape(ys))
+
+
+@pytest.mark.parametrize("y_range", [(-40.0, -5.0), (-5.0, 125.0), (30.0, 60.0), (118.0, 160.0)])
+def test_matches_map_coordinates_inside_and_beyond_every_edge(y_range):
+    rng = np.random.default_rng(7)
+    image = rng.random((120, 150))
+    ys = rng.uniform(*y_range, size=(40, 50))
+    xs = rng.uniform(-10.0, 160.0, size=(40, 50))
+    sampled = sample_bilinear(image, ys, xs)
+    assert sampled.shape == ys.shape
+    # float32 interpolation: the coordinates' rounding (~1e-5 px) times the steepest gradient (~1).
+    np.testing.assert_allclose(sampled, _reference(image, ys, xs), atol=5e-5)
+
+
+def test_sub_pixel_positions_are_not_rounded():
+    # OpenCV 4's remap rounds coordinates to 1/32 px; a ramp shows whether that happens here.
+    ramp = np.tile(np.linspace(0.0, 1.0, 50), (30, 1))
+    xs = np.linspace(0.0, 49.0, 4001)
+    np.testing.assert_allclose(sample_bilinear(ramp, np.full_like(xs, 12.3), xs), xs / 49.0, atol=1e-6)
+
+
+def test_long_point_lists_fold_into_rows():
+    rng = np.random.default_rng(8)
+    image = rng.random((60, 70))
+    ys, xs = rng.uniform(0, 59, 70_001), rng.uniform(0, 69, 70_001)
+    np.testing.assert_allclose(sample_bilinear(image, ys, xs), _reference(image, ys, xs), atol=5e-5)
+
+
+def test_scalars_and_empty():
+    image = np.arange(12.0).reshape(3, 4)
+    assert float(sample_bilinear(image, 1.5, 2.25)) == pytest.approx(8.25, abs=1e-5)
+    assert sample_bilinear(image, np.array([]), np.array([])).shape == (0,)
+
+
+def test_falls_back_where_remap_rounds(monkeypatch):
+    monkeypatch.setattr(preprocess, "_remap_is_exact", lambda: False)
+    rng = np.random.default_rng(9)
+    image = rng.random((40, 50))
+    ys, xs = rng.uniform(-3, 43, 500), rng.uniform(-3, 53, 500)
+    np.testing.assert_array_equal(sample_bilinear(image, ys, xs), _reference(image, ys, xs))
