@@ -16,15 +16,21 @@ starts in no useful basin. The image cannot tell a force set from its reverse; t
 compressive one is returned.
 """
 
+from types import SimpleNamespace
+
 import numpy as np
 from scipy.fft import irfft2, next_fast_len, rfft2
-from scipy.optimize import least_squares
 
+from .._shared.periodic import cos_2pi, sin_2pi
 from .._shared.validation import choice, positive_number
 from ..elastic import disk_stress, equilibrium_matrix, project_to_equilibrium
 
 
 
+#: Fitted pixels lie this many radii apart (every 2nd pixel at R = 70 px, every 4th at 125 px):
+#: the fringe pattern scales with the disk, so a spacing in radii resolves the same fringes at
+#: any resolution, and every disk has ~3,000 fitted pixels.
+FIT_PIXEL_SPACING = 1.0 / 35.0
 #: A model image whose cos^2 varies by less than this (orders below ~0.02) has no fringes to
 #: scale: its misfit is reported against the image's scatter.
 FLAT_MODEL = 1e-3
@@ -70,6 +76,66 @@ def _sum_of_squares(shape, values_centred, values_mean, values, fixed_scale=None
     """Sum of squared misfits (:func:`_misfit`)."""
     misfit = _misfit(shape, values_centred, values_mean, values, fixed_scale)
     return float(misfit @ misfit)
+
+
+def _levenberg_marquardt(residual, jacobian, x0, *, tol, max_nfev):
+    """Minimise ``0.5 |residual(x)|^2`` from x0: Levenberg-Marquardt with Marquardt's diagonal
+    scaling and Nielsen's damping update (Madsen, Nielsen & Tingleff 2004, Algorithm 3.16).
+
+    A disk's fit has 1-15 unknowns and thousands of residuals: the normal equations of that
+    size cost microseconds, where scipy's trust-region solver spends about a millisecond per
+    step on an SVD of the Jacobian and its bookkeeping, half the fit's time. Stops as
+    MINPACK does: when a step lowers the cost by less than ``tol`` of it, moves the unknowns
+    by less than ``tol`` of their size, or the scaled gradient is below ``tol``.
+    Returns (x, cost, fun, jac, success, message).
+    """
+    x = np.array(x0, dtype=np.float64)
+    fun = residual(x)
+    cost = 0.5 * float(fun @ fun)
+    jac = jacobian(x)
+    nfev, damping, growth = 1, None, 2.0
+    message = "the evaluation budget ran out"
+    while nfev < max_nfev:
+        normal = jac.T @ jac
+        gradient = jac.T @ fun
+        diagonal = np.maximum(normal.diagonal(), 1e-12 * max(float(normal.diagonal().max()), 1e-300))
+        if float(np.max(np.abs(gradient) / np.sqrt(diagonal))) <= tol * max(np.sqrt(2 * cost), 1e-300):
+            message = "the scaled gradient is below the tolerance"
+            break
+        if damping is None:
+            damping = 1e-3
+        try:
+            step = np.linalg.solve(normal + damping * np.diag(diagonal), -gradient)
+        except np.linalg.LinAlgError:
+            damping *= growth
+            growth *= 2.0
+            continue
+        trial = x + step
+        trial_fun = residual(trial)
+        nfev += 1
+        trial_cost = 0.5 * float(trial_fun @ trial_fun)
+        predicted = -(float(gradient @ step) + 0.5 * float(step @ normal @ step))
+        gain = (cost - trial_cost) / predicted if predicted > 0 else -1.0
+        if gain > 0:
+            decrease = cost - trial_cost
+            x, fun, cost = trial, trial_fun, trial_cost
+            jac = jacobian(x)
+            damping *= max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3)
+            growth = 2.0
+            if decrease <= tol * cost:
+                message = "the cost changed by less than the tolerance"
+                break
+            if np.linalg.norm(step) <= tol * (tol + np.linalg.norm(x)):
+                message = "the unknowns changed by less than the tolerance"
+                break
+        else:
+            damping *= growth
+            growth *= 2.0
+            if np.linalg.norm(step) <= tol * (tol + np.linalg.norm(x)):
+                message = "no step lowers the cost"
+                break
+    success = not message.startswith("the evaluation budget")
+    return x, cost, fun, jac, success, message
 
 
 def _balanced_basis(center, points):
@@ -131,7 +197,7 @@ def disk_pixels(shape, center_px, radius_px, contact_px, *, rim=0.05, exclusion=
 
 
 def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *, field="light",
-                    fringe_constant_N_per_m, thickness_m, px_per_m, stride=2, restarts=(1.0,),
+                    fringe_constant_N_per_m, thickness_m, px_per_m, stride=None, restarts=(1.0,),
                     uncertain=None, search=0, accept_residual=None, fixed_scale=None):
     """Contact forces of one disk fitted to its fringe pattern.
 
@@ -145,8 +211,9 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         Contact points on the rim, px (image axes, y down). K >= 2.
     initial_forces_N : (K, 2) array_like
         Starting forces (N, on the disk); projected onto the balanced ones.
-    stride : int
-        Use every ``stride``-th pixel in each direction.
+    stride : int, optional
+        Use every ``stride``-th pixel in each direction. By default the spacing follows the
+        disk's size (``FIT_PIXEL_SPACING``), so a disk costs the same at any resolution.
     restarts : sequence of float
         Local fits start from these multiples of the best overall scale of the start (one
         by default: further multiples changed no result on the held-out frames once the
@@ -190,6 +257,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     points_m = points_px / scale
     offsets = points_m - center_m
     points_m = center_m + offsets * (radius_m / np.hypot(offsets[:, 0], offsets[:, 1]))[:, None]
+    if stride is None:
+        stride = max(1, int(round(FIT_PIXEL_SPACING * float(radius_px))))
     xs, ys = disk_pixels(image.shape, center_px, radius_px, points_px, stride=stride)
     values = np.asarray(image, dtype=np.float64)[ys.astype(int), xs.astype(int)]
     x_m, y_m = xs / scale, ys / scale
@@ -222,7 +291,11 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         return result
 
     def shape_of(order):
-        return np.cos(np.pi * order) ** 2 if field == "light" else np.sin(np.pi * order) ** 2
+        # cos^2(pi N) = (1 + cos 2 pi N) / 2 (light), sin^2(pi N) = (1 - cos 2 pi N) / 2 (dark).
+        wave = cos_2pi(order)
+        wave *= 0.5 if field == "light" else -0.5
+        wave += 0.5
+        return wave
 
     def model_shape(p):
         order = orders(p)[2]
@@ -250,7 +323,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         _, amplitude = solve_linear(model_shape(p))
         magnitude = np.maximum(order / to_order, 1e-300)
         d_order = to_order * (difference * diff_fields + shear2 * shear_fields) / magnitude   # (m, n)
-        d_shape = -np.pi * np.sin(2 * np.pi * order) if field == "light" else np.pi * np.sin(2 * np.pi * order)
+        d_shape = sin_2pi(order)
+        d_shape *= -np.pi if field == "light" else np.pi
         return (amplitude * d_shape * d_order).T
 
     def search_costs(candidates, step):
@@ -318,8 +392,9 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         starts = [candidates[j] for j in np.argsort(costs)[:SEARCH_STARTS]] + starts
     best = None
     for p_start in starts:
-        result = least_squares(residual, p_start, jac=jacobian, method="trf", x_scale="jac", max_nfev=200,
-                               ftol=LOCAL_TOL, xtol=LOCAL_TOL, gtol=LOCAL_TOL)
+        result = SimpleNamespace(**dict(zip(("x", "cost", "fun", "jac", "success", "message"),
+                                            _levenberg_marquardt(residual, jacobian, p_start, tol=LOCAL_TOL,
+                                                                 max_nfev=200))))
         if best is None or result.cost < best.cost:
             best = result
         if accept_residual is not None:
