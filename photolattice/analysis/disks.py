@@ -138,6 +138,14 @@ def _fit_circle(points, x0, *, iterations=50, tol=1e-4):
 SUPPORT_MARGIN = 0.25
 
 
+def _column_median(values):
+    """``np.median(values, axis=0)``, the same numbers, by a sort along the columns (~4 x faster
+    than numpy's partition across a strided axis, a fifth of a candidate's refinement)."""
+    ordered = np.sort(values, axis=0)
+    n = len(ordered)
+    return ordered[n // 2] if n % 2 else (ordered[n // 2 - 1] + ordered[n // 2]) / 2
+
+
 def _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support):
     """Refined (cx, cy, r, support, rms) of one candidate, or None."""
     height, width = smooth.shape
@@ -154,7 +162,7 @@ def _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support):
         return None
     profiles = sample_bilinear(smooth, ys, xs)
     grad = np.gradient(profiles, step, axis=1)
-    median_grad = np.median(grad[valid_ray], axis=0)
+    median_grad = _column_median(grad[valid_ray])
     strength = np.abs(median_grad)
     if strength.max() < grad_scale:
         return None

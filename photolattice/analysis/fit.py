@@ -3,8 +3,8 @@
 For one disk with K contacts the unknowns are the contact forces, restricted to the
 balanced ones: ``f = B p`` with B an orthonormal basis of the null space of the three
 equilibrium equations (force and torque), so every trial set balances by
-construction and there are 2K - 3 unknowns. The model image is the Michell stress of
-:func:`photolattice.elastic.disk_stress` through the stress-optic law and the
+construction and there are 2K - 3 unknowns. The model image is the Michell stress
+(:func:`photolattice.elastic.isochromatic_unit_fields`) through the stress-optic law and the
 polariscope, ``I = a + b cos^2(pi N)`` (light field; ``sin^2`` dark), with the disk's
 intensity offset a and scale b solved linearly for each trial (variable projection).
 The residual runs over the pixels inside the rim, leaving out a small neighbourhood of
@@ -23,7 +23,7 @@ from scipy.fft import irfft2, next_fast_len, rfft2
 
 from .._shared.periodic import cos_2pi, sin_2pi
 from .._shared.validation import choice, positive_number
-from ..elastic import disk_stress, equilibrium_matrix, project_to_equilibrium
+from ..elastic import equilibrium_matrix, isochromatic_unit_fields, project_to_equilibrium
 
 
 
@@ -70,12 +70,6 @@ def _misfit(shape, values_centred, values_mean, values, fixed_scale=None):
     """Per-pixel misfit ``a + b shape - values`` of one model image, a and b at their best."""
     offset, amplitude = _offset_and_scale(shape, values_centred, values_mean, fixed_scale)
     return float(offset) + float(amplitude) * shape - values
-
-
-def _sum_of_squares(shape, values_centred, values_mean, values, fixed_scale=None):
-    """Sum of squared misfits (:func:`_misfit`)."""
-    misfit = _misfit(shape, values_centred, values_mean, values, fixed_scale)
-    return float(misfit @ misfit)
 
 
 def _levenberg_marquardt(residual, jacobian, x0, *, tol, max_nfev):
@@ -136,6 +130,13 @@ def _levenberg_marquardt(residual, jacobian, x0, *, tol, max_nfev):
                 break
     success = not message.startswith("the evaluation budget")
     return x, cost, fun, jac, success, message
+
+
+def _batch_sum_of_squares(shapes, values_centred, values_mean, values, fixed_scale=None):
+    """Sum of squared misfits (:func:`_misfit`) of each row of a stack of model images (m, n)."""
+    offset, amplitude = _offset_and_scale(shapes, values_centred, values_mean, fixed_scale)
+    misfit = offset[:, None] + amplitude[:, None] * shapes - values
+    return np.einsum("ij,ij->i", misfit, misfit)
 
 
 def _balanced_basis(center, points):
@@ -264,16 +265,15 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     x_m, y_m = xs / scale, ys / scale
     basis = _balanced_basis(center_m, points_m)
 
-    # The stress is linear in the forces: the field of each balanced basis set, once, makes
-    # every trial a weighted sum and the Jacobian analytic.
-    fields = np.array([disk_stress(x_m, y_m, center=center_m, radius=radius_m, thickness=t,
-                                   contact_points=points_m, forces=basis[:, j].reshape(-1, 2), rtol=1e-6)
-                       for j in range(basis.shape[1])])          # (m, 3, n)
+    # The stress is linear in the forces: the fields of each balanced basis set, once, make
+    # every trial a weighted sum and the Jacobian analytic. The isochromatic order sees
+    # sxx - syy and 2 sxy only (principal_stress_difference), so each trial needs two weighted
+    # sums, of the basis sets' fields, themselves sums of the unit forces' fields.
+    unit_difference, unit_shear = isochromatic_unit_fields(x_m, y_m, center=center_m, radius=radius_m,
+                                                           thickness=t, contact_points=points_m)
+    diff_fields = basis.T @ unit_difference                      # (m, n)
+    shear_fields = basis.T @ unit_shear
     to_order = t / fsig
-    # The isochromatic order sees sxx - syy and 2 sxy only (principal_stress_difference), so
-    # each trial needs two weighted sums of the basis fields, not three.
-    diff_fields = fields[:, 0] - fields[:, 1]                    # (m, n)
-    shear_fields = 2.0 * fields[:, 2]
 
     def order_of(difference, shear2):
         return to_order * np.sqrt(difference * difference + shear2 * shear2)
@@ -337,9 +337,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         for chunk in range(0, len(candidates), SEARCH_CHUNK):
             trial = candidates[chunk:chunk + SEARCH_CHUNK]
             shape = shape_of(order_of(trial @ diff_fields[:, sub], trial @ shear_fields[:, sub]))
-            offset, amplitude = _offset_and_scale(shape, sub_centred, sub_mean, fixed_scale)
-            trial_misfit = offset[:, None] + amplitude[:, None] * shape - values[sub]
-            costs[chunk:chunk + SEARCH_CHUNK] = np.einsum("ij,ij->i", trial_misfit, trial_misfit)
+            costs[chunk:chunk + SEARCH_CHUNK] = _batch_sum_of_squares(shape, sub_centred, sub_mean, values[sub],
+                                                                      fixed_scale)
         return costs
 
     start = np.asarray(initial_forces_N, dtype=np.float64).reshape(-1, 2).copy()
@@ -369,11 +368,11 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     sub_order, sub_values = order0[sub], values[sub]
     sub_mean = float(np.mean(sub_values))
     sub_centred = sub_values - sub_mean
-    coarse = [_sum_of_squares(shape_of(factor * sub_order), sub_centred, sub_mean, sub_values, fixed_scale)
-              for factor in trials]
+    coarse = _batch_sum_of_squares(shape_of(trials[:, None] * sub_order[None, :]), sub_centred, sub_mean,
+                                   sub_values, fixed_scale)
     kept = np.argsort(coarse)[:SCAN_KEEP]
-    costs = [_sum_of_squares(shape_of(trials[j] * order0), values_centred, values_mean, values, fixed_scale)
-             for j in kept]
+    costs = _batch_sum_of_squares(shape_of(trials[kept, None] * order0[None, :]), values_centred, values_mean,
+                                  values, fixed_scale)
     best_scale = float(trials[kept[int(np.argmin(costs))]])
     starts = [factor * p0 for factor in best_scale * np.asarray(restarts)]
     if search > 0:

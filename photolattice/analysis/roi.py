@@ -230,7 +230,8 @@ def _counted_order(image, contact, direction, amount, disk_diameter, roi_d, fiel
     values = sample_bilinear(image, y, x)
     window = _circle_samples(image, contact[0], contact[1], direction[0], direction[1],
                              np.linspace(0.07, 0.14, 8) * disk_diameter)
-    full = float(np.percentile(window, 98) - np.percentile(window, 2))
+    low, high = np.percentile(window, [2, 98])
+    full = float(high - low)
     start = amount / outer
     # The reference: the fitted order at the window's outer end fixes the branch to count from.
     order, ambiguous = count_fringe_order(values, field=field, full_range=full,

@@ -238,6 +238,48 @@ def disk_stress(x, y, *, center, radius, thickness, contact_points, forces, rtol
     return sxx, syy, sxy
 
 
+def isochromatic_unit_fields(x, y, *, center, radius, thickness, contact_points):
+    """What the isochromatics see of a unit force at each rim point: ``sxx - syy`` and
+    ``2 sxy`` of a unit force along x, then along y, at each of the K points.
+
+    The isotropic term of :func:`disk_stress` cancels in both, so they are the Flamant fields
+    alone, and each single force has them even though it cannot be loaded alone. For a
+    balanced set F the two quantities are ``F.ravel() @ difference`` and ``F.ravel() @ shear``:
+    a fit over many trial sets evaluates the 2K fields once.
+
+    Returns
+    -------
+    difference, shear : (2K, ...) ndarray
+        Rows 2k and 2k + 1 belong to the x and y unit forces at point k (N per length unit
+        squared per N), over the broadcast shape of x and y.
+    """
+    center = as_float_array(center, "center", shape=(2,))
+    radius = positive_number(radius, "radius")
+    thickness = positive_number(thickness, "thickness")
+    points, _ = rim_points(center, radius, as_float_array(contact_points, "contact_points").reshape(-1, 2))
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    shape = np.broadcast_shapes(x.shape, y.shape)
+    difference = np.empty((2 * len(points),) + shape)
+    shear = np.empty((2 * len(points),) + shape)
+    floor = (1e-9 * radius) ** 2
+    scale = 2.0 / (np.pi * thickness)
+    for k, (px, py) in enumerate(points):
+        rx = x - px
+        ry = y - py
+        r2 = np.maximum(rx * rx + ry * ry, floor)
+        # Flamant (disk_stress): sigma = -(2/(pi t)) (F.r) r r / |r|^4, so for F = e_x:
+        # sxx - syy = -(2/(pi t)) rx (rx^2 - ry^2) / |r|^4 and 2 sxy = -(2/(pi t)) rx 2 rx ry / |r|^4.
+        q = scale / (r2 * r2)
+        a = (rx * rx - ry * ry) * q
+        b = 2.0 * rx * ry * q
+        difference[2 * k] = -rx * a
+        difference[2 * k + 1] = -ry * a
+        shear[2 * k] = -rx * b
+        shear[2 * k + 1] = -ry * b
+    return difference, shear
+
+
 def principal_stress_difference(sxx, syy, sxy):
     """Isochromatic quantity sigma_1 - sigma_2 = sqrt((sxx - syy)^2 + 4 sxy^2) (>= 0)."""
     sxx = np.asarray(sxx, dtype=np.float64)

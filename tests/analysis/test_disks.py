@@ -98,3 +98,11 @@ def test_a_dim_disk_the_strict_first_hough_pass_misses_is_found_in_the_room_left
     truth = np.array([[x, y] for x, y, _ in centres])
     dist, idx = cKDTree(np.column_stack([found["x_px"], found["y_px"]])).query(truth)
     assert len(found["disk"]) == len(centres) and np.all(dist < 1.0)
+
+
+@pytest.mark.parametrize("rows", [1, 2, 179, 180])
+def test_column_median_is_numpys(rows):
+    from photolattice.analysis.disks import _column_median
+
+    values = np.random.default_rng(rows).normal(size=(rows, 37))
+    np.testing.assert_array_equal(_column_median(values), np.median(values, axis=0))

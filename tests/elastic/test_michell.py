@@ -9,6 +9,7 @@ from photolattice.elastic import (
     check_equilibrium,
     disk_stress,
     equilibrium_residual,
+    isochromatic_unit_fields,
     normal_tangential,
     principal_stress_difference,
     project_to_equilibrium,
@@ -165,3 +166,30 @@ def test_normal_and_tangential_components():
     normal, tangential = normal_tangential(center, points, [[-4.0, 1.5]])
     # n = (1, 0), t = (0, 1): normal = -F.n = 4 (compression), tangential = F.t = 1.5
     assert normal[0] == pytest.approx(4.0) and tangential[0] == pytest.approx(1.5)
+
+
+@pytest.mark.parametrize("P, R, t", [(100.0, 0.01, 0.005), (2.5, 1.0, 1.0)])
+def test_unit_fields_give_the_diametral_centre_difference(P, R, t):
+    # Centre of diametral compression: sxx - syy = 8P/(pi D t), sxy = 0 (PHYSICS.md section 2).
+    points, forces = diametral(P, R)
+    difference, shear = isochromatic_unit_fields(0.0, 0.0, center=(0, 0), radius=R, thickness=t,
+                                                 contact_points=points)
+    f = forces.ravel()
+    assert f @ difference == pytest.approx(8 * P / (np.pi * 2 * R * t), rel=1e-12)
+    assert abs(f @ shear) < 1e-12 * P / (R * t)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), k=st.integers(2, 7))
+def test_unit_fields_superpose_to_disk_stress(seed, k):
+    center, R, points, forces, _ = random_balanced(seed, k)
+    rng = np.random.default_rng(seed)
+    radius, angle = R * np.sqrt(rng.uniform(0, 0.9, 200)), rng.uniform(0, 2 * np.pi, 200)
+    x, y = center[0] + radius * np.cos(angle), center[1] + radius * np.sin(angle)
+    sxx, syy, sxy = disk_stress(x, y, center=center, radius=R, thickness=0.3, contact_points=points, forces=forces)
+    difference, shear = isochromatic_unit_fields(x, y, center=center, radius=R, thickness=0.3,
+                                                 contact_points=points)
+    scale = np.max(np.abs(sxx - syy)) + np.max(np.abs(2 * sxy))
+    np.testing.assert_allclose(forces.ravel() @ difference, sxx - syy, atol=1e-10 * scale)
+    np.testing.assert_allclose(forces.ravel() @ shear, 2 * sxy, atol=1e-10 * scale)
+    assert difference.shape == shear.shape == (2 * k, 200)
