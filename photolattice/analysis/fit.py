@@ -317,15 +317,30 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         return misfit(model_shape(p))
 
     def jacobian(p):
-        # d/dp of b * shape(N(p)), with a and b held (Kaufman's simplification of variable
-        # projection): dN/dp_j = (t/f) (D dD_j + T dT_j) / S, D = sxx - syy, T = 2 sxy.
+        # The variable-projection Jacobian (Golub & Pereyra 1973) of the misfit r = a + b s - y,
+        # with a and b re-solved at every p: dr/dp_j = P (b ds_j) - (ds_j . r) s_c / |s_c|^2,
+        # P the projection off the constant and the shape s (s_c its centred part), and
+        # ds_j = dcos^2(pi N)/dN dN/dp_j, dN/dp_j = (t/f) (D dD_j + T dT_j) / S (D = sxx - syy,
+        # T = 2 sxy). With b given (fixed_scale) only the constant is re-solved: P is the
+        # projection off it and the second term is absent. Kaufman's simplification (the first
+        # term alone, unprojected) was 1-60 % off a finite difference, and the fit took about
+        # 1.5 x the iterations.
         difference, shear2, order = orders(p)
-        _, amplitude = solve_linear(model_shape(p))
+        shape = model_shape(p)
+        _, amplitude = solve_linear(shape)
         magnitude = np.maximum(order / to_order, 1e-300)
         d_order = to_order * (difference * diff_fields + shear2 * shear_fields) / magnitude   # (m, n)
         d_shape = sin_2pi(order)
         d_shape *= -np.pi if field == "light" else np.pi
-        return (amplitude * d_shape * d_order).T
+        d_shapes = d_shape * d_order                                 # ds_j, (m, n)
+        columns = amplitude * d_shapes
+        columns -= columns.mean(axis=1, keepdims=True)
+        if fixed_scale is None:
+            centred = shape - shape.mean()
+            spread = float(centred @ centred)
+            if spread > 1e-300:
+                columns -= np.outer((columns @ centred + d_shapes @ misfit(shape)) / spread, centred)
+        return columns.T
 
     def search_costs(candidates, step):
         """Sum of squared misfits of many trial coordinate sets at once, on every step-th pixel

@@ -236,3 +236,36 @@ def test_levenberg_marquardt_says_when_its_budget_runs_out():
                                                 lambda p: np.array([[-20 * p[0], 10.0], [-1.0, 0.0]]),
                                                 np.array([-1.2, 1.0]), tol=1e-12, max_nfev=3)
     assert not success and "budget" in message
+
+
+@pytest.mark.parametrize("field, fixed_scale", [("light", None), ("dark", None), ("light", 0.8)])
+def test_the_fits_jacobian_is_the_derivative_of_its_residual(frame, monkeypatch, field, fixed_scale):
+    """The variable-projection Jacobian handed to the solver, against central differences of
+    the residual it is handed with (a step of 1e-3 of the unknowns: the float32 cosines put
+    ~1e-7 of noise on the residual, which smaller steps would amplify)."""
+    from photolattice.analysis import fit as fit_module
+
+    spec, image = frame
+    image = image.astype(float) / 65535
+    if field == "dark":
+        image = 1.0 - image
+    captured = []
+
+    def capture(residual, jacobian, x0, **options):
+        captured.append((residual, jacobian, np.array(x0)))
+        return _levenberg_marquardt(residual, jacobian, x0, **options)
+
+    monkeypatch.setattr(fit_module, "_levenberg_marquardt", capture)
+    d = max(spec["disks"], key=lambda d: sum(c["disk"] == d["disk"] for c in spec["contacts"]))
+    mine = [c for c in spec["contacts"] if c["disk"] == d["disk"]]
+    points = np.array([[c["x_px"], c["y_px"]] for c in mine])
+    forces = np.array([[c["fx_N"], c["fy_N"]] for c in mine])
+    fit_disk_forces(image, (d["x_px"], d["y_px"]), d["r_px"], points, 1.1 * forces, field=field,
+                    fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m, thickness_m=PSM1.thickness_m,
+                    px_per_m=spec["px_per_m"], fixed_scale=fixed_scale)
+    residual, jacobian, x = captured[0]
+    assert len(x) >= 3
+    analytic = jacobian(x).copy()
+    h = 1e-3 * np.linalg.norm(x)
+    numeric = np.column_stack([(residual(x + h * e) - residual(x - h * e)) / (2 * h) for e in np.eye(len(x))])
+    assert np.linalg.norm(analytic - numeric) <= 1e-3 * np.linalg.norm(numeric)
