@@ -6,7 +6,8 @@ carrying >= 5 % of the frame's mean force); <= 50 ms per disk per core. Frames a
 analysis issue: 20 bidisperse jammed disks (r = 70 / 98 px), mean force 60 N, PSM-1, light
 field, 16-bit, dark rims 3 px, blur 0.8 px, noise 2 %, vignetting 0.3; walls given as the
 scene's box. Timed: the whole ``analyze_frame(..., method="fit")`` (detection, contacts,
-ROI start, fits, reconciliation), one process, best of --repeat runs. Run from the repository root:
+ROI start, fits, reconciliation), one process, best of --repeat runs; and the fit stage alone,
+as that time less the same analysis with ``method="roi"``. Run from the repository root:
 
     python bench/bench_fit.py                  # seeds 17-26, each timed best of 3
     python bench/bench_fit.py --seeds 17 18
@@ -58,12 +59,12 @@ def synthetic_frame(seed, n_disks=20):
     return spec, image
 
 
-def fit_frame(spec, image):
+def fit_frame(spec, image, method="fit"):
     """``analyze_frame(..., method="fit")`` on a synthetic frame, walls at the scene's box."""
     height, width = spec["shape"]
     return analyze_frame(image, image, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
                          px_per_m=spec["px_per_m"], box_px=(12.0, width - 12.0, 12.0, height - 12.0),
-                         method="fit", fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
+                         method=method, fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
                          thickness_m=PSM1.thickness_m)
 
 
@@ -71,15 +72,21 @@ def run(seed, n_disks=20, repeat=1):
     """Errors and time of one frame; the time is the best of ``repeat`` identical analyses
     (the machine's timing scatters by +-30 % from run to run; the result does not change)."""
     spec, image = synthetic_frame(seed, n_disks)
-    elapsed = np.inf
+    elapsed = roi_elapsed = np.inf
     for _ in range(max(int(repeat), 1)):
         start = time.perf_counter()
         disks, contacts = fit_frame(spec, image)
         elapsed = min(elapsed, time.perf_counter() - start)
+        # The same analysis up to the fit's start (detection, contacts, ROI readings): the
+        # difference is the fit stage, the part that pepe and PeGS time per particle.
+        start = time.perf_counter()
+        fit_frame(spec, image, method="roi")
+        roi_elapsed = min(roi_elapsed, time.perf_counter() - start)
     share, rel, angle = frame_errors(spec, contacts)
+    n = max(len(disks["disk"]), 1)
     return dict(seed=seed, disks=len(disks["disk"]), share=share, median=np.median(rel),
                 p90=np.percentile(rel, 90), angle=np.nanmedian(angle), seconds=elapsed,
-                per_disk=elapsed / max(len(disks["disk"]), 1))
+                per_disk=elapsed / n, fit_per_disk=max(elapsed - roi_elapsed, 0.0) / n)
 
 
 def main():
@@ -94,13 +101,15 @@ def main():
         rows.append(row)
         print(f"seed {seed}: {row['disks']} disks, forces for {row['share']:.2f} of loaded contacts, median "
               f"{100 * row['median']:.2f} %, p90 {100 * row['p90']:.2f} %, direction {row['angle']:.2f} deg; "
-              f"{row['seconds']:.2f} s ({1000 * row['per_disk']:.0f} ms per disk)", flush=True)
-    keys = ("share", "median", "p90", "angle", "per_disk")
+              f"{row['seconds']:.2f} s ({1000 * row['per_disk']:.0f} ms per disk, of which the fit stage "
+              f"{1000 * row['fit_per_disk']:.0f})", flush=True)
+    keys = ("share", "median", "p90", "angle", "per_disk", "fit_per_disk")
     lo = {k: min(r[k] for r in rows) for k in keys}
     hi = {k: max(r[k] for r in rows) for k in keys}
     print(f"all: share {lo['share']:.2f}-{hi['share']:.2f}, median {100 * lo['median']:.2f}-{100 * hi['median']:.2f} %, "
           f"p90 {100 * lo['p90']:.2f}-{100 * hi['p90']:.2f} %, direction {lo['angle']:.2f}-{hi['angle']:.2f} deg, "
-          f"{1000 * lo['per_disk']:.0f}-{1000 * hi['per_disk']:.0f} ms per disk")
+          f"{1000 * lo['per_disk']:.0f}-{1000 * hi['per_disk']:.0f} ms per disk (the fit stage "
+          f"{1000 * lo['fit_per_disk']:.0f}-{1000 * hi['fit_per_disk']:.0f})")
 
 
 if __name__ == "__main__":
