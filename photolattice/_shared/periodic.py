@@ -1,4 +1,4 @@
-"""cos(2 pi x) and sin(2 pi x) of large arrays, fast, to about 1e-7 absolute.
+"""cos(2 pi x) and sin(2 pi x) of large arrays, fast, to within 1e-6 absolute.
 
 NumPy's float64 cosine runs at about 40 ns an element on the benchmark machine (no SIMD
 kernel for float64 there), its float32 cosine at about 3.5 ns. The fringe fits evaluate

@@ -81,7 +81,7 @@ def _levenberg_marquardt(residual, jacobian, x0, *, tol, max_nfev):
     step on an SVD of the Jacobian and its bookkeeping, half the fit's time. Stops as
     MINPACK does: when a step lowers the cost by less than ``tol`` of it, moves the unknowns
     by less than ``tol`` of their size, or the scaled gradient is below ``tol``.
-    Returns (x, cost, fun, jac, success, message).
+    Returns a namespace: ``x``, ``cost``, ``fun`` and ``jac`` (at x), ``success``, ``message``.
     """
     x = np.array(x0, dtype=np.float64)
     fun = residual(x)
@@ -129,7 +129,7 @@ def _levenberg_marquardt(residual, jacobian, x0, *, tol, max_nfev):
                 message = "no step lowers the cost"
                 break
     success = not message.startswith("the evaluation budget")
-    return x, cost, fun, jac, success, message
+    return SimpleNamespace(x=x, cost=cost, fun=fun, jac=jac, success=success, message=message)
 
 
 def _batch_sum_of_squares(shapes, values_centred, values_mean, values, fixed_scale=None):
@@ -322,9 +322,9 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         # P the projection off the constant and the shape s (s_c its centred part), and
         # ds_j = dcos^2(pi N)/dN dN/dp_j, dN/dp_j = (t/f) (D dD_j + T dT_j) / S (D = sxx - syy,
         # T = 2 sxy). With b given (fixed_scale) only the constant is re-solved: P is the
-        # projection off it and the second term is absent. Kaufman's simplification (the first
-        # term alone, unprojected) was 1-60 % off a finite difference, and the fit took about
-        # 1.5 x the iterations.
+        # projection off it and the second term is absent. The first term alone, not projected
+        # (used until session 14), was 6-71 % off a central difference, and most fits took twice
+        # the iterations (about 10 residual evaluations instead of 5) and stopped short.
         difference, shear2, order = orders(p)
         shape = model_shape(p)
         _, amplitude = solve_linear(shape)
@@ -406,9 +406,7 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         starts = [candidates[j] for j in np.argsort(costs)[:SEARCH_STARTS]] + starts
     best = None
     for p_start in starts:
-        result = SimpleNamespace(**dict(zip(("x", "cost", "fun", "jac", "success", "message"),
-                                            _levenberg_marquardt(residual, jacobian, p_start, tol=LOCAL_TOL,
-                                                                 max_nfev=200))))
+        result = _levenberg_marquardt(residual, jacobian, p_start, tol=LOCAL_TOL, max_nfev=200)
         if best is None or result.cost < best.cost:
             best = result
         if accept_residual is not None:

@@ -44,7 +44,7 @@ _REMAP_COLUMNS = 32766
 @functools.lru_cache(maxsize=1)
 def _remap_is_exact():
     """Whether cv2.remap interpolates at the float coordinates given (OpenCV 5), or at
-    coordinates rounded to 1/32 px (OpenCV 4: up to 1/64 px off, 2 % of a steep fringe)."""
+    coordinates rounded to 1/32 px (OpenCV 4.10: 0.019 of the range off on white noise)."""
     ramp = np.array([[0.0, 1.0], [0.0, 1.0]], dtype=np.float32)
     at = np.full((1, 1), 0.01, dtype=np.float32)
     value = float(cv2.remap(ramp, at, np.zeros_like(at), cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)[0, 0])
@@ -55,8 +55,9 @@ def sample_bilinear(image, ys, xs):
     """Bilinear samples of ``image`` at the points (ys, xs), outside points clamped to the edge.
 
     What ``scipy.ndimage.map_coordinates(image, [ys, xs], order=1, mode="nearest")`` gives,
-    to float32 precision (the samples differ by ~1e-7 of the image's range), about ten times
-    faster: detection and the ROI method sample tens of thousands of points per disk, and
+    to float32 precision, about ten times faster. The samples differ by the float32 rounding
+    of the coordinates (~1e-5 px) times the image's gradient: under 2e-5 of the range on white
+    noise, ~1e-7 on a smooth ramp. Speed matters here: detection and the ROI method sample tens of thousands of points per disk, and
     map_coordinates was a quarter of a frame's analysis. Only the window around the points is
     converted to float32 (cv2.remap's interpolating type), so a whole frame is never copied
     per call. Where cv2.remap rounds the coordinates (OpenCV 4), map_coordinates is used.

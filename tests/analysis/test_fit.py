@@ -217,25 +217,25 @@ def test_levenberg_marquardt_reaches_the_least_squares_solution():
     # Linear: the normal equations' solution, to the tolerance's order.
     rng = np.random.default_rng(4)
     a, b = rng.normal(size=(300, 5)), rng.normal(size=300)
-    x, cost, fun, jac, success, _ = _levenberg_marquardt(lambda p: a @ p - b, lambda p: a, np.zeros(5),
-                                                         tol=1e-10, max_nfev=100)
+    out = _levenberg_marquardt(lambda p: a @ p - b, lambda p: a, np.zeros(5), tol=1e-10, max_nfev=100)
     exact = np.linalg.lstsq(a, b, rcond=None)[0]
-    assert success
-    np.testing.assert_allclose(x, exact, rtol=1e-8, atol=1e-10)
-    assert cost == pytest.approx(0.5 * np.sum((a @ exact - b) ** 2), rel=1e-12)
+    assert out.success
+    np.testing.assert_allclose(out.x, exact, rtol=1e-8, atol=1e-10)
+    assert out.cost == pytest.approx(0.5 * np.sum((a @ exact - b) ** 2), rel=1e-12)
+    np.testing.assert_allclose(out.fun, a @ out.x - b)
     # Rosenbrock's valley as residuals: the minimum (1, 1) with zero cost, from the classic start.
-    x, cost, *_ = _levenberg_marquardt(lambda p: np.array([10 * (p[1] - p[0] ** 2), 1 - p[0]]),
-                                       lambda p: np.array([[-20 * p[0], 10.0], [-1.0, 0.0]]),
-                                       np.array([-1.2, 1.0]), tol=1e-12, max_nfev=200)
-    np.testing.assert_allclose(x, [1.0, 1.0], atol=1e-8)
-    assert cost < 1e-16
+    out = _levenberg_marquardt(lambda p: np.array([10 * (p[1] - p[0] ** 2), 1 - p[0]]),
+                               lambda p: np.array([[-20 * p[0], 10.0], [-1.0, 0.0]]),
+                               np.array([-1.2, 1.0]), tol=1e-12, max_nfev=200)
+    np.testing.assert_allclose(out.x, [1.0, 1.0], atol=1e-8)
+    assert out.cost < 1e-16
 
 
 def test_levenberg_marquardt_says_when_its_budget_runs_out():
-    *_, success, message = _levenberg_marquardt(lambda p: np.array([10 * (p[1] - p[0] ** 2), 1 - p[0]]),
-                                                lambda p: np.array([[-20 * p[0], 10.0], [-1.0, 0.0]]),
-                                                np.array([-1.2, 1.0]), tol=1e-12, max_nfev=3)
-    assert not success and "budget" in message
+    out = _levenberg_marquardt(lambda p: np.array([10 * (p[1] - p[0] ** 2), 1 - p[0]]),
+                               lambda p: np.array([[-20 * p[0], 10.0], [-1.0, 0.0]]),
+                               np.array([-1.2, 1.0]), tol=1e-12, max_nfev=3)
+    assert not out.success and "budget" in out.message
 
 
 @pytest.mark.parametrize("field, fixed_scale", [("light", None), ("dark", None), ("light", 0.8)])
