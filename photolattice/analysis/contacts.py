@@ -15,8 +15,9 @@ neighbours are kept (with zero force); disks that do not touch never make a cont
 import logging
 
 import numpy as np
-from scipy import ndimage
 from scipy.spatial import cKDTree
+
+from .preprocess import gaussian_smooth
 
 log = logging.getLogger(__name__)
 
@@ -30,7 +31,7 @@ LEVEL_SHIFT = 0.25
 
 
 def _gradient_energy(image, sigma):
-    smooth = ndimage.gaussian_filter(image, sigma)
+    smooth = gaussian_smooth(image, sigma)
     gy, gx = np.gradient(smooth)
     return gx * gx + gy * gy
 

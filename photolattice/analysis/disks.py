@@ -20,11 +20,10 @@ import logging
 
 import cv2
 import numpy as np
-from scipy import ndimage
 
 from .._shared.errors import InputError
 from .._shared.tables import empty_table
-from .preprocess import sample_bilinear, to_float_image
+from .preprocess import gaussian_smooth, sample_bilinear, to_float_image
 
 log = logging.getLogger(__name__)
 
@@ -313,7 +312,7 @@ def detect_disks(image, radius_range, *, min_support=0.35, sensitivity=22, n_ray
     contrast = np.subtract(*np.percentile(image, [99, 1]))
     # smooth more only where noise is heavy: smoothing biases the edge of a thin dark rim
     sigma = 1.0 + 2.0 * float(np.clip((noise / max(contrast, 1e-12) - 0.05) / 0.1, 0.0, 1.0))
-    smooth = ndimage.gaussian_filter(image, sigma)
+    smooth = gaussian_smooth(image, sigma)
     # the ray-median gradient of pure noise stays below this (per px)
     grad_scale = 5.0 * noise / (sigma**1.5 * np.sqrt(n_rays))
     rows = []

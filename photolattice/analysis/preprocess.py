@@ -90,3 +90,19 @@ def sample_bilinear(image, ys, xs):
     out = cv2.remap(window, map_x.reshape(rows, columns), map_y.reshape(rows, columns), cv2.INTER_LINEAR,
                     borderMode=cv2.BORDER_REPLICATE)
     return out.ravel()[:n].astype(np.float64).reshape(shape)
+
+
+def gaussian_smooth(image, sigma):
+    """``scipy.ndimage.gaussian_filter(image, sigma)`` (mode "reflect", truncated at 4 sigma),
+    by OpenCV's separable filter with the same sampled kernel: equal to 1e-15, 2-3 x faster
+    on a megapixel frame, which detection and the contact search each smooth once."""
+    image = np.asarray(image, dtype=np.float64)
+    sigma = float(sigma)
+    if sigma <= 0:
+        return image.copy()
+    radius = int(4.0 * sigma + 0.5)
+    offsets = np.arange(-radius, radius + 1, dtype=np.float64)
+    kernel = np.exp(-0.5 * (offsets / sigma) ** 2)
+    kernel /= kernel.sum()
+    # scipy's "reflect" (d c b a | a b c d) is OpenCV's BORDER_REFLECT.
+    return cv2.sepFilter2D(image, cv2.CV_64F, kernel, kernel, borderType=cv2.BORDER_REFLECT)

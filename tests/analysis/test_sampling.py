@@ -1,4 +1,4 @@
-"""Bilinear sampling (preprocess.sample_bilinear) against scipy's map_coordinates."""
+"""Bilinear sampling and Gaussian smoothing (analysis.preprocess) against scipy.ndimage."""
 
 import numpy as np
 import pytest
@@ -50,3 +50,10 @@ def test_falls_back_where_remap_rounds(monkeypatch):
     image = rng.random((40, 50))
     ys, xs = rng.uniform(-3, 43, 500), rng.uniform(-3, 53, 500)
     np.testing.assert_array_equal(sample_bilinear(image, ys, xs), _reference(image, ys, xs))
+
+
+@pytest.mark.parametrize("sigma", [0.7, 1.0, 2.3, 3.0])
+def test_gaussian_smooth_is_scipys(sigma):
+    image = np.random.default_rng(10).random((83, 97))
+    np.testing.assert_allclose(preprocess.gaussian_smooth(image, sigma), ndimage.gaussian_filter(image, sigma),
+                               rtol=0, atol=1e-14)
