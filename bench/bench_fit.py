@@ -60,7 +60,7 @@ def synthetic_frame(seed, n_disks=20):
 
 
 def fit_frame(spec, image, method="fit"):
-    """``analyze_frame(..., method="fit")`` on a synthetic frame, walls at the scene's box."""
+    """``analyze_frame(..., method=method)`` on a synthetic frame, walls at the scene's box."""
     height, width = spec["shape"]
     return analyze_frame(image, image, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
                          px_per_m=spec["px_per_m"], box_px=(12.0, width - 12.0, 12.0, height - 12.0),

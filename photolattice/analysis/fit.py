@@ -87,7 +87,7 @@ def _levenberg_marquardt(residual, jacobian, x0, *, tol, max_nfev):
     fun = residual(x)
     cost = 0.5 * float(fun @ fun)
     jac = jacobian(x)
-    nfev, damping, growth = 1, None, 2.0
+    nfev, damping, growth = 1, 1e-3, 2.0
     message = "the evaluation budget ran out"
     while nfev < max_nfev:
         normal = jac.T @ jac
@@ -96,8 +96,6 @@ def _levenberg_marquardt(residual, jacobian, x0, *, tol, max_nfev):
         if float(np.max(np.abs(gradient) / np.sqrt(diagonal))) <= tol * max(np.sqrt(2 * cost), 1e-300):
             message = "the scaled gradient is below the tolerance"
             break
-        if damping is None:
-            damping = 1e-3
         try:
             step = np.linalg.solve(normal + damping * np.diag(diagonal), -gradient)
         except np.linalg.LinAlgError:
@@ -327,7 +325,7 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         # the iterations (about 10 residual evaluations instead of 5) and stopped short.
         difference, shear2, order = orders(p)
         shape = model_shape(p)
-        _, amplitude = solve_linear(shape)
+        offset, amplitude = solve_linear(shape)
         magnitude = np.maximum(order / to_order, 1e-300)
         d_order = to_order * (difference * diff_fields + shear2 * shear_fields) / magnitude   # (m, n)
         d_shape = sin_2pi(order)
@@ -339,7 +337,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
             centred = shape - shape.mean()
             spread = float(centred @ centred)
             if spread > 1e-300:
-                columns -= np.outer((columns @ centred + d_shapes @ misfit(shape)) / spread, centred)
+                fun = offset + amplitude * shape - values              # the misfit r at p
+                columns -= np.outer((columns @ centred + d_shapes @ fun) / spread, centred)
         return columns.T
 
     def search_costs(candidates, step):

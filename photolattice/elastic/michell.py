@@ -245,7 +245,9 @@ def isochromatic_unit_fields(x, y, *, center, radius, thickness, contact_points)
     The isotropic term of :func:`disk_stress` cancels in both, so they are the Flamant fields
     alone, and each single force has them even though it cannot be loaded alone. For a
     balanced set F the two quantities are ``F.ravel() @ difference`` and ``F.ravel() @ shear``:
-    a fit over many trial sets evaluates the 2K fields once.
+    a fit over many trial sets evaluates the 2K fields once. The full-field fit uses these and
+    the renderer :func:`disk_stress`: the same physics by separate code, so a render-then-fit
+    round trip checks one against the other (and a test checks their superposition).
 
     Returns
     -------
