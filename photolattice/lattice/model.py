@@ -444,6 +444,9 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         held_for[:] = [weak_now.copy(), held]
         return held
 
+    # The first friction transfer built: later ones (each area iteration) share its structure.
+    transfers = [None]
+
     def equilibrate():
         """Tension (3.1.6) and friction (3.1.7) at the current areas.
 
@@ -460,6 +463,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         # Forces carried from a previous step are the state this analysis continues from.
         prestress = np.where(weak, 0.0, carried_forces)
         transfer = transfer_for = mixing = mixing_rows = None
+        like = transfers[0]
         for _ in range(max_friction_iterations):
             u, bar_forces, normal, shear = state_of(solver, prestress)
             scale = float(np.max(np.abs(bar_forces[disk_bar])))
@@ -494,7 +498,9 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
             rows = np.flatnonzero(over)
             if transfer is None or transfer_for is not solver:
                 if transfer is None:
-                    transfer = _ShearTransfer(lattice, solver.stiffness * ~weak, direction, slot_normal, slot_of)
+                    transfer = _ShearTransfer(lattice, solver.stiffness * ~weak, direction, slot_normal, slot_of,
+                                              like=like)
+                    transfers[0] = transfer
                 else:   # after a tension pass or a debond: the same lattice, a few bars changed
                     transfer = transfer.with_stiffness(solver.stiffness * ~weak)
                 transfer_for = solver
@@ -656,11 +662,17 @@ def disk_bar_keys(lattice, packing):
 
 def _node_stiffness(lattice, weights, direction, bars):
     """Per disk-node slot, ``sum w e e^T`` over the given disk bars meeting there: (n_slots, 2, 2)."""
-    local = np.zeros((lattice.disk_nodes.size, 2, 2))
+    n_slots = lattice.disk_nodes.size
     e = direction[bars]
-    kee = weights[bars, None, None] * e[:, :, None] * e[:, None, :]
-    np.add.at(local, lattice.bar_slots[bars, 0], kee)
-    np.add.at(local, lattice.bar_slots[bars, 1], kee)
+    weighted = weights[bars, None] * e
+    # Both ends of every bar, the first ends first: bincount adds in that order, as two
+    # np.add.at passes over the ends would (the same sums to the last bit, 3 x faster).
+    ends = np.concatenate([lattice.bar_slots[bars, 0], lattice.bar_slots[bars, 1]])
+    local = np.empty((n_slots, 2, 2))
+    for i in range(2):
+        for j in range(2):
+            term = weighted[:, i] * e[:, j]
+            local[:, i, j] = np.bincount(ends, np.concatenate([term, term]), minlength=n_slots)
     return local
 
 
@@ -751,7 +763,7 @@ class _ShearTransfer:
     factorisation.
     """
 
-    def __init__(self, lattice, stiffness, direction, slot_normal, slot_of):
+    def __init__(self, lattice, stiffness, direction, slot_normal, slot_of, *, like=None):
         from scipy import sparse
 
         n_slots = lattice.disk_nodes.size
@@ -760,21 +772,27 @@ class _ShearTransfer:
         self.slot_normal = slot_normal
         disk_bar = np.flatnonzero(~lattice.is_platen_bar)
         self.disk_bar = disk_bar
-        s0, s1 = lattice.bar_slots[disk_bar, 0], lattice.bar_slots[disk_bar, 1]
         self.stiffness = stiffness
         k = stiffness[disk_bar]
         e = direction[disk_bar]
         self.inverse = self._inverses(_node_stiffness(lattice, stiffness, direction, disk_bar))
-        # A bar pushes its disk with F e at the back node and -F e at the fore node
-        # (_slot_forces), so F_b = k_b e_b . w(back) - k_b e_b . w(fore) changes the sum over a
-        # node's bars by exactly (sum k e e^T) w.
-        rows = np.concatenate([disk_bar, disk_bar, disk_bar, disk_bar])
-        cols = np.concatenate([2 * s0, 2 * s0 + 1, 2 * s1, 2 * s1 + 1])
-        # Built with each entry's position as its value (no two entries share a place), so
-        # that new stiffnesses fill the same structure (with_stiffness).
-        where = sparse.csr_matrix((np.arange(1.0, len(rows) + 1), (rows, cols)), shape=(lattice.n_bars, 2 * n_slots))
-        self._entry = where.data.astype(np.int64) - 1
-        self._indices, self._indptr, self._shape = where.indices, where.indptr, where.shape
+        if like is not None:
+            # Another transfer of the same lattice (an earlier area iteration): the same structure.
+            self._entry, self._indices, self._indptr, self._shape = (like._entry, like._indices, like._indptr,
+                                                                     like._shape)
+        else:
+            # A bar pushes its disk with F e at the back node and -F e at the fore node
+            # (_slot_forces), so F_b = k_b e_b . w(back) - k_b e_b . w(fore) changes the sum over a
+            # node's bars by exactly (sum k e e^T) w.
+            s0, s1 = lattice.bar_slots[disk_bar, 0], lattice.bar_slots[disk_bar, 1]
+            rows = np.concatenate([disk_bar, disk_bar, disk_bar, disk_bar])
+            cols = np.concatenate([2 * s0, 2 * s0 + 1, 2 * s1, 2 * s1 + 1])
+            # Built with each entry's position as its value (no two entries share a place), so
+            # that new stiffnesses fill the same structure (with_stiffness).
+            where = sparse.csr_matrix((np.arange(1.0, len(rows) + 1), (rows, cols)),
+                                      shape=(lattice.n_bars, 2 * n_slots))
+            self._entry = where.data.astype(np.int64) - 1
+            self._indices, self._indptr, self._shape = where.indices, where.indptr, where.shape
         self.to_bars = self._bar_map(k, e)
         self.n_slots = n_slots
 

@@ -419,12 +419,14 @@ class TrussSolver:
             u0 = np.asarray(offsets, dtype=np.float64)
             bar_load -= self._cached("_offset_part", u0, lambda: self.stiffness * matvec(self.G, u0))
         loads = np.asarray(nodal_loads, dtype=np.float64)
-        rhs = self._cached("_loads_part", loads, lambda: matvec(self.T_t, loads)) + matvec(self.G_red_t, bar_load)
+        loads_part, load_total = self._cached("_loads_part", loads,
+                                              lambda: (matvec(self.T_t, loads), _total_load(loads)))
+        rhs = loads_part + matvec(self.G_red_t, bar_load)
         q, residual = self._solve_reduced(rhs)
         norm = _norm(rhs)
         rel = float(_norm(residual) / norm) if norm > 0 else 0.0
         finite = bool(np.all(np.isfinite(q)))
-        imbalance = _imbalance_over_load(residual, loads)
+        imbalance = _imbalance_over_load(residual, load_total)
         self.at_rounding_floor = False
         if (self.n_unknowns >= FLOOR_MIN_UNKNOWNS and finite and RESIDUAL_RTOL < rel < ROUNDING_RESIDUAL
                 and imbalance <= RESIDUAL_RTOL):
@@ -535,17 +537,23 @@ def _norm(x):
     return float(np.sqrt(np.einsum("i,i->", x, x)))
 
 
-def _imbalance_over_load(residual, nodal_loads):
+def _total_load(nodal_loads):
+    """sum|R| of the applied nodal loads (what :func:`_imbalance_over_load` divides by)."""
+    return float(np.sum(np.abs(nodal_loads)))
+
+
+def _imbalance_over_load(residual, total_load):
     """The largest unknown's imbalance over the total applied load, max|r| / sum|R|.
 
     The equilibrium target's own measure (each disk balanced within 1e-6 of the load); inf
     without nodal loads (a purely prescribed-displacement solve has no load to compare with)
-    or with a non-finite residual.
+    or with a non-finite residual. ``total_load`` is :func:`_total_load` of the loads (kept
+    across the friction passes, which solve for the same loads many times).
     """
-    total = float(np.sum(np.abs(nodal_loads)))
-    if not total > 0 or not np.all(np.isfinite(residual)):
+    largest = float(np.max(np.abs(residual)))   # NaN or inf if any entry is not finite
+    if not total_load > 0 or not np.isfinite(largest):
         return np.inf
-    return float(np.max(np.abs(residual))) / total
+    return largest / total_load
 
 
 def _at_most(residual, rhs, rtol):

@@ -120,37 +120,41 @@ def build_lattice(packing, contacts: Contacts):
     contact_nodes[:, 0] = new_nodes(contacts.point, NODE_CONTACT)
     contact_nodes[pair, 1] = new_nodes(contacts.point[pair], NODE_CONTACT)
 
-    members = [[] for _ in range(n_disks)]
-    for k in range(k_contacts):
-        members[contacts.disk[k]].append(contact_nodes[k, 0])
-        if pair[k]:
-            members[contacts.other[k]].append(contact_nodes[k, 1])
-
+    # Each disk's contact nodes in contact order (the second side of a pair on the other disk).
+    member_disk = np.concatenate([contacts.disk, contacts.other[pair]])
+    member_node = np.concatenate([contact_nodes[:, 0], contact_nodes[pair, 1]])
+    in_order = np.lexsort((np.concatenate([np.arange(k_contacts), np.flatnonzero(pair)]), member_disk))
+    member_disk, member_node = member_disk[in_order], member_node[in_order]
     node_points = np.concatenate(xy)
-    disk_node_lists = []
-    for d in range(n_disks):
-        nodes = list(members[d])
-        offsets = node_points[nodes] - centres[d] if nodes else np.zeros((0, 2))
-        angles = list(np.arctan2(offsets[:, 1], offsets[:, 0])) if nodes else []
-        missing = MIN_NODES_PER_DISK - len(nodes)
-        if missing > 0:
-            extra = _bondless_angles(angles, missing)
-            points = centres[d] + packing.r_m[d] * np.column_stack([np.cos(extra), np.sin(extra)])
-            nodes.extend(new_nodes(points, NODE_BONDLESS).tolist())
-            angles.extend(extra)
-        order = np.argsort(np.mod(angles, 2 * np.pi))
-        disk_node_lists.append([nodes[i] for i in order])
-
-    n_max = max(len(n) for n in disk_node_lists)
+    offsets = node_points[member_node] - centres[member_disk]
+    member_angle = np.arctan2(offsets[:, 1], offsets[:, 0])
+    count = np.bincount(member_disk, minlength=n_disks)
+    # Disks with fewer than four contacts get bondless nodes (in disk order).
+    first = np.concatenate([[0], np.cumsum(count)])
+    extra_disk, extra_node, extra_angle = [], [], []
+    for d in np.flatnonzero(count < MIN_NODES_PER_DISK):
+        extra = _bondless_angles(list(member_angle[first[d]:first[d + 1]]), MIN_NODES_PER_DISK - count[d])
+        points = centres[d] + packing.r_m[d] * np.column_stack([np.cos(extra), np.sin(extra)])
+        extra_node.append(new_nodes(points, NODE_BONDLESS))
+        extra_disk.append(np.full(len(extra), d))
+        extra_angle.append(np.asarray(extra, dtype=np.float64))
+    node_disk = np.concatenate([member_disk] + extra_disk)
+    node_ids = np.concatenate([member_node] + extra_node).astype(np.int64)
+    node_angle = np.concatenate([member_angle] + extra_angle)
+    # Counter-clockwise from the +x axis on each disk; ties (none in practice) keep the list order.
+    ccw = np.lexsort((np.arange(len(node_ids)), np.mod(node_angle, 2 * np.pi), node_disk))
+    node_disk, node_ids = node_disk[ccw], node_ids[ccw]
+    per_disk = np.bincount(node_disk, minlength=n_disks)
+    n_max = int(per_disk.max())
+    position = np.arange(len(node_ids)) - np.concatenate([[0], np.cumsum(per_disk)])[node_disk]
     disk_nodes = np.full((n_disks, n_max), -1, dtype=np.int64)
-    bars, bar_disk, slots = [], [], []
-    for d, nodes in enumerate(disk_node_lists):
-        disk_nodes[d, : len(nodes)] = nodes
-        for i in range(len(nodes)):
-            for j in range(i + 1, len(nodes)):
-                bars.append((nodes[i], nodes[j]))
-                bar_disk.append(d)
-                slots.append((d * n_max + i, d * n_max + j))
+    disk_nodes[node_disk, position] = node_ids
+    # A bar between every two nodes of a disk, pairs (i, j), i < j, in row order per disk.
+    pair_i, pair_j = np.triu_indices(n_max, 1)
+    has = pair_j[None, :] < per_disk[:, None]
+    bar_disk_of, which = np.nonzero(has)
+    disk_bars = np.column_stack([disk_nodes[bar_disk_of, pair_i[which]], disk_nodes[bar_disk_of, pair_j[which]]])
+    disk_slots = np.column_stack([bar_disk_of * n_max + pair_i[which], bar_disk_of * n_max + pair_j[which]])
 
     # Rigid platen truss over the top contacts (Part I 3.3.2, Fig. 4.1).
     top = np.flatnonzero(contacts.other == WALL_CODES["top"])
@@ -161,25 +165,26 @@ def build_lattice(packing, contacts: Contacts):
     bottom_chord = new_nodes(contacts.point[top], NODE_PLATEN)
     contact_nodes[top, 1] = bottom_chord
     top_chord = new_nodes(contacts.point[top] + np.array([0.0, depth]), NODE_PLATEN)
-    n_disk_bars = len(bars)
+    platen_bars = []
     for i in range(len(top)):
-        bars.append((int(bottom_chord[i]), int(top_chord[i])))
+        platen_bars.append((int(bottom_chord[i]), int(top_chord[i])))
         if i + 1 < len(top):
             b0, b1, t0, t1 = (int(bottom_chord[i]), int(bottom_chord[i + 1]),
                               int(top_chord[i]), int(top_chord[i + 1]))
-            bars.extend([(b0, b1), (t0, t1), (b0, t1), (t0, b1)])
-    n_platen = len(bars) - n_disk_bars
-    bar_disk.extend([-1] * n_platen)
-    slots.extend([(-1, -1)] * n_platen)
+            platen_bars.extend([(b0, b1), (t0, t1), (b0, t1), (t0, b1)])
+    n_platen = len(platen_bars)
+    bars = np.concatenate([disk_bars, np.array(platen_bars, dtype=np.int64).reshape(-1, 2)])
+    bar_disk = np.concatenate([bar_disk_of, np.full(n_platen, -1)])
+    slots = np.concatenate([disk_slots, np.full((n_platen, 2), -1)])
 
     return Lattice(
         node_xy=np.concatenate(xy),
         node_kind=np.concatenate(kind),
         contact_nodes=contact_nodes,
-        bar_nodes=np.array(bars, dtype=np.int64),
-        bar_disk=np.array(bar_disk, dtype=np.int64),
+        bar_nodes=bars.astype(np.int64),
+        bar_disk=bar_disk.astype(np.int64),
         disk_nodes=disk_nodes,
-        bar_slots=np.array(slots, dtype=np.int64),
+        bar_slots=slots.astype(np.int64),
         platen_nodes=np.concatenate([bottom_chord, top_chord]),
         top_chord=top_chord,
         contacts=contacts,
