@@ -843,7 +843,8 @@ class _ShearTransfer:
         two = self.slot_of[rows, 1] >= 0
         change[self.slot_of[rows[two], 1]] = t[two]
         if len(rows) * 8 < self.n_slots:
-            touched = np.unique(np.concatenate([self.slot_of[rows, 0], self.slot_of[rows[two], 1]]))
+            # Each slot holds one side of one contact: these are distinct (no np.unique needed).
+            touched = np.concatenate([self.slot_of[rows, 0], self.slot_of[rows[two], 1]])
             w = np.zeros((self.n_slots, 2))
             w[touched] = np.einsum("nij,nj->ni", self.inverse[touched], change[touched])
         else:   # many rows: every slot at once costs less than finding the touched ones
