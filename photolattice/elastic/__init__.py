@@ -25,6 +25,7 @@ from .displacement import (
     hertz_core_radius,
     hertz_half_width,
     plane_strain_moduli,
+    RimDisplacements,
     rim_displacements,
 )
 
@@ -45,6 +46,7 @@ __all__ = [
     "plane_strain_moduli",
     "principal_stress_difference",
     "project_to_equilibrium",
+    "RimDisplacements",
     "rim_displacements",
     "rim_points",
 ]

@@ -139,42 +139,64 @@ def rim_displacements(offsets, forces, *, radius, youngs_modulus, poisson_ratio,
     (D, K, 2) ndarray
         Displacements of the points, up to a rigid-body motion of each disk.
     """
-    offsets = np.asarray(offsets, dtype=np.float64)
-    forces = np.asarray(forces, dtype=np.float64)
-    n_disks = offsets.shape[0]
-    radius = np.broadcast_to(np.asarray(radius, dtype=np.float64), (n_disks,))
-    modulus = np.broadcast_to(np.asarray(youngs_modulus, dtype=np.float64), (n_disks,))
-    nu = np.broadcast_to(np.asarray(poisson_ratio, dtype=np.float64), (n_disks,))
-    core = np.asarray(core_radius, dtype=np.float64)
-    normals = offsets / np.hypot(offsets[..., 0], offsets[..., 1])[..., None]
-    inward = -normals
-    f_normal = (forces * inward).sum(axis=-1)                          # (D, K)
-    f_tangent = forces[..., 0] * normals[..., 1] * -1.0 + forces[..., 1] * normals[..., 0]
-    # Pairwise offsets field point a minus load point b: (D, Ka, Kb).
-    dx = offsets[:, :, None, 0] - offsets[:, None, :, 0]
-    dy = offsets[:, :, None, 1] - offsets[:, None, :, 1]
-    same = np.eye(offsets.shape[1], dtype=bool)[None]
-    # A point's own force is evaluated at core_radius from it along the inward normal: the
-    # same gauge (branch of theta, rigid terms) as at every other point, so the chord changes
-    # do not depend on it (a log-only self term would break mirror symmetry by a
-    # tangential-force translation).
-    core = np.broadcast_to(core, offsets.shape[:2])
-    dx = np.where(same, (inward[..., 0] * core)[:, None, :], dx)
-    dy = np.where(same, (inward[..., 1] * core)[:, None, :], dy)
-    mx = inward[:, None, :, 0]
-    my = inward[:, None, :, 1]
-    (unx, uny), (utx, uty) = _flamant_unit_fields(
-        dx, dy, mx, my, modulus[:, None, None], nu[:, None, None], thickness)
-    fn = f_normal[:, None, :]
-    ft = f_tangent[:, None, :]
-    ux = (unx * fn + utx * ft).sum(axis=2)
-    uy = (uny * fn + uty * ft).sum(axis=2)
-    # Isotropic Michell term: sigma0 = sum(N) / (2 pi R t), strain sigma0 (1 - nu) / E.
-    sigma0 = f_normal.sum(axis=1) / (2.0 * np.pi * radius * thickness)
-    strain = sigma0 * (1.0 - nu) / modulus
-    ux += strain[:, None] * offsets[..., 0]
-    uy += strain[:, None] * offsets[..., 1]
-    return np.stack([ux, uy], axis=-1)
+    rim = RimDisplacements(offsets, radius=radius, youngs_modulus=youngs_modulus, poisson_ratio=poisson_ratio,
+                           thickness=thickness)
+    return rim(forces, core_radius)
+
+
+class RimDisplacements:
+    """:func:`rim_displacements` for fixed points, many force sets (the area iterations of eq. 3.19).
+
+    The Flamant fields between two different points depend on the geometry alone and are
+    computed once; each call adds the self terms, which depend on the forces through the
+    Hertz core radius. The numbers are those of :func:`rim_displacements`.
+    """
+
+    def __init__(self, offsets, *, radius, youngs_modulus, poisson_ratio, thickness):
+        offsets = np.asarray(offsets, dtype=np.float64)
+        n_disks = offsets.shape[0]
+        self.offsets = offsets
+        self.radius = np.broadcast_to(np.asarray(radius, dtype=np.float64), (n_disks,))
+        self.modulus = np.broadcast_to(np.asarray(youngs_modulus, dtype=np.float64), (n_disks,))
+        self.nu = np.broadcast_to(np.asarray(poisson_ratio, dtype=np.float64), (n_disks,))
+        self.thickness = thickness
+        self.normals = offsets / np.hypot(offsets[..., 0], offsets[..., 1])[..., None]
+        self.inward = -self.normals
+        # Pairwise offsets field point a minus load point b: (D, Ka, Kb); the diagonal (a
+        # point's own force) is filled per call.
+        dx = offsets[:, :, None, 0] - offsets[:, None, :, 0]
+        dy = offsets[:, :, None, 1] - offsets[:, None, :, 1]
+        self.same = np.eye(offsets.shape[1], dtype=bool)[None]
+        # Any point off the load point stands in on the diagonal until the call's self terms.
+        dx = np.where(self.same, self.inward[:, None, :, 0], dx)
+        dy = np.where(self.same, self.inward[:, None, :, 1], dy)
+        self.fields = _flamant_unit_fields(dx, dy, self.inward[:, None, :, 0], self.inward[:, None, :, 1],
+                                           self.modulus[:, None, None], self.nu[:, None, None], thickness)
+
+    def __call__(self, forces, core_radius):
+        offsets, inward, normals = self.offsets, self.inward, self.normals
+        forces = np.asarray(forces, dtype=np.float64)
+        core = np.broadcast_to(np.asarray(core_radius, dtype=np.float64), offsets.shape[:2])
+        f_normal = (forces * inward).sum(axis=-1)                          # (D, K)
+        f_tangent = forces[..., 0] * normals[..., 1] * -1.0 + forces[..., 1] * normals[..., 0]
+        # A point's own force is evaluated at core_radius from it along the inward normal: the
+        # same gauge (branch of theta, rigid terms) as at every other point, so the chord changes
+        # do not depend on it (a log-only self term would break mirror symmetry by a
+        # tangential-force translation).
+        own = _flamant_unit_fields(inward[..., 0] * core, inward[..., 1] * core, inward[..., 0], inward[..., 1],
+                                   self.modulus[:, None], self.nu[:, None], self.thickness)
+        (unx, uny), (utx, uty) = [[np.where(self.same, o[:, None, :], f) for o, f in zip(own_pair, pair)]
+                                  for own_pair, pair in zip(own, self.fields)]
+        fn = f_normal[:, None, :]
+        ft = f_tangent[:, None, :]
+        ux = (unx * fn + utx * ft).sum(axis=2)
+        uy = (uny * fn + uty * ft).sum(axis=2)
+        # Isotropic Michell term: sigma0 = sum(N) / (2 pi R t), strain sigma0 (1 - nu) / E.
+        sigma0 = f_normal.sum(axis=1) / (2.0 * np.pi * self.radius * self.thickness)
+        strain = sigma0 * (1.0 - self.nu) / self.modulus
+        ux += strain[:, None] * offsets[..., 0]
+        uy += strain[:, None] * offsets[..., 1]
+        return np.stack([ux, uy], axis=-1)
 
 
 def disk_displacement(x, y, *, center, contact_points, forces, radius, youngs_modulus,

@@ -30,7 +30,7 @@ import numpy as np
 
 from .._shared.errors import InputError, NumericalError
 from .._shared.validation import positive_number
-from ..elastic import diametral_shortening, hertz_core_radius, hertz_half_width, rim_displacements
+from ..elastic import RimDisplacements, diametral_shortening, hertz_core_radius, hertz_half_width
 from .contacts import DEFAULT_GAP_RTOL, WALL_CODES, FloatingDisksError, find_contacts, floating_disks
 from .solver import TrussGeometry, TrussSolver, bond_map, matvec
 from .truss import build_lattice
@@ -220,31 +220,41 @@ def _initial_areas(packing, material, load_per_contact):
     return load_per_contact * 2 * radius / (e * delta)
 
 
-def _disk_bar_areas(state_parts, lattice, packing, material, length, direction, slot_offset,
-                    slot_valid, contact_radius):
+def _rim_points(lattice, packing, material, slot_offset, slot_valid):
+    """The disks' rim displacements (eqs. 3.15-3.18) at their nodes, for :func:`_disk_bar_areas`.
+
+    Padding slots become distinct rim points that carry no force.
+    """
+    n_disks, n_max = lattice.disk_nodes.shape
+    offsets = slot_offset.reshape(n_disks, n_max, 2).copy()
+    valid = slot_valid.reshape(n_disks, n_max)
+    radius = packing.r_m
+    pad_angle = np.arange(n_max) * 2 * np.pi / n_max + 0.123
+    pad = radius[:, None, None] * np.stack([np.cos(pad_angle), np.sin(pad_angle)], axis=-1)[None]
+    offsets = np.where(valid[..., None], offsets, pad)
+    return RimDisplacements(offsets, radius=radius, youngs_modulus=material.youngs_modulus_Pa,
+                            poisson_ratio=material.poisson_ratio, thickness=material.thickness_m)
+
+
+def _disk_bar_areas(state_parts, lattice, packing, material, length, direction, rim, contact_radius):
     """Areas of eq. 3.19 from the elastic disks' chord shortenings under the current forces.
 
-    Returns the disk-bar indices and their new areas: 0 for a bar with no use (round-off
-    force or a lengthening chord), NaN for the bars of a disk that carries nothing.
+    ``rim`` is :func:`_rim_points` of the lattice. Returns the disk-bar indices and their new
+    areas: 0 for a bar with no use (round-off force or a lengthening chord), NaN for the bars
+    of a disk that carries nothing.
     """
     slot_forces, bar_forces = state_parts
     n_disks, n_max = lattice.disk_nodes.shape
     e, nu, t = material.youngs_modulus_Pa, material.poisson_ratio, material.thickness_m
-    offsets = slot_offset.reshape(n_disks, n_max, 2).copy()
+    offsets = rim.offsets
     forces = slot_forces.reshape(n_disks, n_max, 2)
-    valid = slot_valid.reshape(n_disks, n_max)
     radius = packing.r_m
-    # Padding slots: distinct rim points carrying no force.
-    pad_angle = np.arange(n_max) * 2 * np.pi / n_max + 0.123
-    pad = radius[:, None, None] * np.stack([np.cos(pad_angle), np.sin(pad_angle)], axis=-1)[None]
-    offsets = np.where(valid[..., None], offsets, pad)
     normal_force = np.clip(-(forces * offsets).sum(axis=-1) / radius[:, None], 0.0, None)
     # Hertz half-width a = sqrt(4 P R* / (pi t E*)) (elastic.hertz_half_width), one per contact.
     e_star = e / (2 * (1 - nu**2))
     half_width = np.sqrt(4 * normal_force * contact_radius.reshape(n_disks, n_max) / (np.pi * t * e_star))
     core = hertz_core_radius(np.maximum(half_width, 1e-9 * radius[:, None]), nu)
-    u = rim_displacements(offsets, forces, radius=radius, youngs_modulus=e, poisson_ratio=nu,
-                          thickness=t, core_radius=core).reshape(-1, 2)
+    u = rim(forces, core).reshape(-1, 2)
     disk_bar = np.flatnonzero(~lattice.is_platen_bar)
     s0, s1 = lattice.bar_slots[disk_bar, 0], lattice.bar_slots[disk_bar, 1]
     shortening = ((u[s0] - u[s1]) * direction[disk_bar]).sum(axis=1)
@@ -350,6 +360,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     length, direction = lattice.bar_geometry()
     n_slots = lattice.disk_nodes.size
     slot_of, slot_offset, slot_normal, slot_valid = _slot_tables(lattice, packing)
+    rim = _rim_points(lattice, packing, material, slot_offset, slot_valid)
     platen = lattice.is_platen_bar
     disk_bar = ~platen
 
@@ -531,8 +542,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         used_areas, used_weak = areas_now(), weak.copy()
         t0 = time.perf_counter()
         rows, new_area = _disk_bar_areas(
-            (slot_forces, bar_forces), lattice, packing, material, length, direction,
-            slot_offset, slot_valid, contact_radius)
+            (slot_forces, bar_forces), lattice, packing, material, length, direction, rim, contact_radius)
         timings["areas_s"] += time.perf_counter() - t0
         strong = ~weak[rows]
         reference = float(np.max(disk_area[strong]))
@@ -676,6 +686,14 @@ def _node_stiffness(lattice, weights, direction, bars):
     return local
 
 
+def _at_slots(bar_slots, slots, n_slots):
+    """Bars (mask) with an end at any of ``slots`` (a lookup table: np.isin sorts both arrays).
+    Platen bars (slots -1) read the last slot's entry; callers mask them out."""
+    marked = np.zeros(n_slots, dtype=bool)
+    marked[slots] = True
+    return marked[bar_slots[:, 0]] | marked[bar_slots[:, 1]]
+
+
 def _strong_bar_count(lattice, weak):
     """Per disk-node slot, how many strong (not weak) disk bars meet there."""
     n_slots = lattice.disk_nodes.size
@@ -710,7 +728,7 @@ class _FloppySlots:
         else:
             slots = lattice.bar_slots
             touched = np.unique(slots[changed].ravel())
-            at_touched = strong & (np.isin(slots[:, 0], touched) | np.isin(slots[:, 1], touched))
+            at_touched = strong & _at_slots(slots, touched, lattice.disk_nodes.size)
             local = _node_stiffness(lattice, areas, self.direction, np.flatnonzero(at_touched))
             values = self._values.copy()
             values[touched] = np.linalg.eigvalsh(local[touched])
@@ -827,7 +845,7 @@ class _ShearTransfer:
         slots = self.lattice.bar_slots[disk_bar]
         touched = np.unique(slots[changed].ravel())
         # Every disk bar at a touched node, in bar order (the sums of _node_stiffness).
-        at_touched = np.isin(slots[:, 0], touched) | np.isin(slots[:, 1], touched)
+        at_touched = _at_slots(slots, touched, self.n_slots)
         local = _node_stiffness(self.lattice, stiffness, self.direction, disk_bar[at_touched])
         new.inverse = self.inverse.copy()
         new.inverse[touched] = self._inverses(local[touched])

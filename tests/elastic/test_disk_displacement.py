@@ -122,3 +122,23 @@ def test_rigid_motions_do_not_matter_and_results_are_linear_in_force():
     chords = lambda p, u: [(u[j] - u[i]) @ (p[j] - p[i]) / np.linalg.norm(p[j] - p[i])
                            for i in range(4) for j in range(i + 1, 4)]
     np.testing.assert_allclose(chords(points @ rot.T, u3), chords(points, u1), rtol=1e-9)
+
+
+def test_kept_rim_fields_serve_many_force_sets_with_the_numbers_of_a_fresh_superposition():
+    # The lattice keeps one RimDisplacements per lattice through its area iterations: each
+    # call must depend on its own forces and core radii only, not on the calls before it.
+    from photolattice.elastic import RimDisplacements
+
+    sets = [_balanced_set(seed, 5) for seed in (21, 22)]
+    points = sets[0][0]
+    other_forces = project_to_equilibrium((0, 0), points, sets[1][1])
+    kw = dict(radius=R, youngs_modulus=E, poisson_ratio=NU, thickness=T)
+    kept = RimDisplacements(np.stack([points, points]), **kw)
+    forces = np.stack([sets[0][1], other_forces])
+    cores = [np.full((2, 5), 1e-6), np.array([np.linspace(1e-6, 3e-6, 5), np.linspace(2e-6, 4e-6, 5)])]
+    first = kept(forces, cores[0])
+    second = kept(2 * forces[::-1], cores[1])
+    assert np.array_equal(kept(forces, cores[0]), first)
+    for k in range(2):
+        fresh = rim_displacements(points[None], (2 * forces[::-1])[k][None], core_radius=cores[1][k][None], **kw)
+        np.testing.assert_allclose(second[k], fresh[0], rtol=1e-13, atol=1e-13 * np.abs(fresh).max())
