@@ -226,17 +226,25 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
     thickness = material.thickness_m
     core = core_disks(packing)
     areas, forces = {}, {}
+    # The bar names of the lattice last asked about: each solve asks three times (the carried
+    # areas, the carried forces, then remember) about the lattice it builds.
+    named = [None, None]
+
+    def bar_keys(lattice, packing):
+        if named[0] is not lattice:
+            named[:] = [lattice, disk_bar_keys(lattice, packing)]
+        return named[1]
 
     def remember(state):
         """Carry this state's bar areas and forces into the next lattice, bar by bar."""
-        keys = disk_bar_keys(state.lattice, state.packing)
+        keys = bar_keys(state.lattice, state.packing)
         disk_bar = ~state.lattice.is_platen_bar
         weak = state.weak[disk_bar]
         areas.update(zip(keys, np.where(weak, np.nan, state.areas[disk_bar])))
         forces.update(zip(keys, np.where(weak, 0.0, state.bar_forces[disk_bar])))
 
     def carried(table, held):
-        return lambda lattice: np.array([table.get(k, np.nan) for k in disk_bar_keys(lattice, held)])
+        return lambda lattice: np.array([table.get(k, np.nan) for k in bar_keys(lattice, held)])
 
     def solve(current, d_gamma, keep, open_rtol, step, gamma):
         """The lattice at ``current`` positions, on the disks a load path holds, continuing
