@@ -743,69 +743,78 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
              ((WALL_CODES["left"], left, -1.0), (WALL_CODES["right"], right, 1.0))]
     held_bottom = held_by[WALL_CODES["bottom"]]
     r_top = r[at_top]
+    # The sweeps work on contiguous x and y (the same arithmetic, element by element, as on
+    # the columns of xy: a third of the shear test's framework steps is spent here).
+    x, y = xy[:, 0].copy(), xy[:, 1].copy()
+    on_bottom = bottom + r
     for sweep in range(2 * sweeps):
         # A framework that is not quite a mechanism cannot keep every stiff bar at length: after
         # ``sweeps`` sweeps the stiff lengths are let go and only overlaps and walls are fixed.
         restore_lengths = sweep < sweeps
         # The largest correction of this sweep, by kind (the error message names them).
         worst = {}
-        d = xy[pb] - xy[pa]
-        dist = np.hypot(d[:, 0], d[:, 1])
+        dx, dy = x[pb] - x[pa], y[pb] - y[pa]
+        dist = np.hypot(dx, dy)
         overlap = r_pair - dist
         deep = overlap > 0
         # Each violated constraint pushes its two disks half-way each (Jacobi sweeps).
-        ends, pushes = [], []
+        ends, push_x, push_y = [], [], []
         if deep.any():
-            push = 0.5 * overlap[deep, None] * d[deep] / dist[deep, None]
+            half, gap = 0.5 * overlap[deep], dist[deep]
+            px, py = half * dx[deep] / gap, half * dy[deep] / gap
             ends += [pa[deep], pb[deep]]
-            pushes += [-push, push]
+            push_x += [-px, px]
+            push_y += [-py, py]
             worst["overlap"] = float(overlap[deep].max())
         if len(sa) and restore_lengths:
-            d = xy[sb] - xy[sa]
-            dist = np.hypot(d[:, 0], d[:, 1])
+            dx, dy = x[sb] - x[sa], y[sb] - y[sa]
+            dist = np.hypot(dx, dy)
             stretch = dist - length0
-            push = 0.5 * stretch[:, None] * d / dist[:, None]
+            half = 0.5 * stretch
+            px, py = half * dx / dist, half * dy / dist
             ends += [sa, sb]
-            pushes += [push, -push]
+            push_x += [px, -px]
+            push_y += [py, -py]
             worst["stiff bar length"] = float(np.abs(stretch).max())
         if ends:
-            idx, push = np.concatenate(ends), np.concatenate(pushes)
+            idx = np.concatenate(ends)
             count = np.maximum(np.bincount(idx, minlength=n), 1)
             # Plain averaged (Jacobi) steps: over-relaxing by 1.6 was faster on the dense
             # packing but bent the loose packing's rigid columns.
-            xy[:, 0] += np.bincount(idx, push[:, 0], minlength=n) / count
-            xy[:, 1] += np.bincount(idx, push[:, 1], minlength=n) / count
+            x += np.bincount(idx, np.concatenate(push_x), minlength=n) / count
+            y += np.bincount(idx, np.concatenate(push_y), minlength=n) / count
         # Walls: the turned side walls (along their horizontal rollers), the bottom and the
         # platen. A stiff link to a wall keeps its disk at the wall; any disk stays inside.
         side_worst = 0.0
         for origin_x, sign, held in sides:
             # Along the horizontal rollers (contacts.wall_clearance).
-            inside = sign * (origin_x + slope * (xy[:, 1] - bottom) - xy[:, 0]) - r
+            inside = sign * (origin_x + slope * (y - bottom) - x) - r
             fix = (inside < 0) | held
             if fix.any():
-                xy[fix, 0] += sign * inside[fix]
+                x[fix] += sign * inside[fix]
                 side_worst = max(side_worst, float(np.abs(inside[fix]).max()))
         worst["side wall"] = side_worst
-        low = (xy[:, 1] < bottom + r) | held_bottom
-        worst["bottom"] = float(np.abs(xy[low, 1] - bottom - r[low]).max()) if low.any() else 0.0
-        xy[low, 1] = bottom + r[low]
+        low = (y < on_bottom) | held_bottom
+        worst["bottom"] = float(np.abs(y[low] - bottom - r[low]).max()) if low.any() else 0.0
+        y[low] = on_bottom[low]
         platen_worst = None
         if r_top.size and restore_lengths:
             # The rigid platen is flat: the disks it holds share one top height.
-            level = float(np.mean(xy[at_top, 1] + r_top))
-            platen_worst = float(np.abs(xy[at_top, 1] + r_top - level).max())
-            xy[at_top, 1] = level - r_top
+            level = float(np.mean(y[at_top] + r_top))
+            platen_worst = float(np.abs(y[at_top] + r_top - level).max())
+            y[at_top] = level - r_top
         # The loaded platen presses down any disk that would stick up through it.
-        high = xy[:, 1] + r > level
+        high = y + r > level
         if high.any():
-            above = float((xy[high, 1] + r[high] - level).max())
+            above = float((y[high] + r[high] - level).max())
             platen_worst = above if platen_worst is None else max(platen_worst, above)
-            xy[high, 1] = level - r[high]
+            y[high] = level - r[high]
         if platen_worst is not None:
             worst["platen"] = platen_worst
         moved = max(worst.values())
         if moved < PLACE_RTOL * r_mean:
             break
+    xy = np.column_stack([x, y])
     if moved > 3e-3 * r_mean:
         # Below 3e-3 of a radius, what is left is inside the contact tolerance (0.2 % of the
         # sum of the radii, 4e-3 of a radius): the re-formed contacts take it, and the next
