@@ -47,9 +47,11 @@ ROOM_FRACTION = 0.8
 ROOM_MARGIN = 0.1
 
 
-def _hough_image(image, rmin):
-    """The 8-bit, percentile-stretched and blurred frame the Hough stage reads."""
-    lo, hi = np.percentile(image, [0.5, 99.5])
+def _hough_image(image, rmin, stretch=None):
+    """The 8-bit, percentile-stretched and blurred frame the Hough stage reads.
+
+    ``stretch`` is the image's 0.5 and 99.5 percentiles, if already known."""
+    lo, hi = np.percentile(image, [0.5, 99.5]) if stretch is None else stretch
     scaled = np.clip((image - lo) / max(hi - lo, 1e-12), 0, 1)
     img8 = np.rint(scaled * 255).astype(np.uint8)
     return cv2.GaussianBlur(img8, (0, 0), max(1.0, rmin / 35.0))
@@ -309,7 +311,9 @@ def detect_disks(image, radius_range, *, min_support=0.35, sensitivity=22, n_ray
         raise InputError(f"radius_range: MIN = {rmin:g} px does not fit in an image of shape {image.shape}")
     # pixel noise from the median absolute difference of neighbours (robust to edges)
     noise = 1.4826 * np.median(np.abs(np.diff(image, axis=1))) / np.sqrt(2)
-    contrast = np.subtract(*np.percentile(image, [99, 1]))
+    # One partition for the contrast (1 to 99 %) and the Hough stretch (0.5 to 99.5 %).
+    p05, p1, p99, p995 = np.percentile(image, [0.5, 1, 99, 99.5])
+    contrast = p99 - p1
     # smooth more only where noise is heavy: smoothing biases the edge of a thin dark rim
     sigma = 1.0 + 2.0 * float(np.clip((noise / max(contrast, 1e-12) - 0.05) / 0.1, 0.0, 1.0))
     smooth = gaussian_smooth(image, sigma)
@@ -338,7 +342,7 @@ def detect_disks(image, radius_range, *, min_support=0.35, sensitivity=22, n_ray
             else:
                 failed.append((cx, cy, r0))
 
-    img8 = _hough_image(image, rmin)
+    img8 = _hough_image(image, rmin, (p05, p995))
     refine_candidates(_candidates(img8, rmin, rmax, FIRST_PASS_FACTOR * sensitivity))
     # The full threshold where the disks found leave room for more.
     for x0, y0, x1, y1 in _uncovered_windows(image.shape, rows, rmin, rmax):
