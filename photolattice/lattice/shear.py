@@ -786,9 +786,10 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
         # Walls: the turned side walls (along their horizontal rollers), the bottom and the
         # platen. A stiff link to a wall keeps its disk at the wall; any disk stays inside.
         side_worst = 0.0
+        lean = slope * (y - bottom)     # the turned walls' offset at each disk (y is fixed here)
         for origin_x, sign, held in sides:
             # Along the horizontal rollers (contacts.wall_clearance).
-            inside = sign * (origin_x + slope * (y - bottom) - x) - r
+            inside = sign * (origin_x + lean - x) - r
             fix = (inside < 0) | held
             if fix.any():
                 x[fix] += sign * inside[fix]
@@ -800,7 +801,7 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
         platen_worst = None
         if r_top.size and restore_lengths:
             # The rigid platen is flat: the disks it holds share one top height.
-            level = float(np.mean(y[at_top] + r_top))
+            level = float(np.add.reduce(y[at_top] + r_top)) / len(r_top)   # np.mean's arithmetic
             platen_worst = float(np.abs(y[at_top] + r_top - level).max())
             y[at_top] = level - r_top
         # The loaded platen presses down any disk that would stick up through it.
