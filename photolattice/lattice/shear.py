@@ -744,7 +744,7 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
     held_bottom = held_by[WALL_CODES["bottom"]]
     r_top = r[at_top]
     # The sweeps work on contiguous x and y (the same arithmetic, element by element, as on
-    # the columns of xy: a third of the shear test's framework steps is spent here).
+    # the columns of xy): they were 41 % of the loose test to 5 % shear (bench/RESULTS.md).
     x, y = xy[:, 0].copy(), xy[:, 1].copy()
     on_bottom = bottom + r
     for sweep in range(2 * sweeps):
