@@ -78,7 +78,8 @@ try:
     row.update(seconds=seconds, ok=True, contacts_closed=int(closed.sum()), **counts,
                max_contact_N=float(np.hypot(state.normal_N[:, 0], state.shear_N[:, 0]).max()),
                **{{k: state.report[k] for k in ("area_iterations", "friction_passes", "factorisations",
-                                                 "low_rank_updates", "rounding_floor_solves", "unknowns", "areas_converged",
+                                                 "low_rank_updates", "rounding_floor_solves", "extended_precision_solves",
+                                                 "unknowns", "areas_converged",
                                                  "timings_s")}})
 except Exception as exc:
     row.update(seconds=time.perf_counter() - start, ok=False, error=f"{{type(exc).__name__}}: {{exc}}"[:300])

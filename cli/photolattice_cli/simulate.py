@@ -181,3 +181,7 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
                    f"lattice (relative residual up to {state.report['max_relative_residual']:.2g}, limit 1e-6) and were "
                    "accepted: every node balances within 1e-6 of the load (summary.json: rounding_floor_solves)",
                    err=True)
+    if state.report.get("extended_precision_solves"):
+        click.echo(f"note: {state.report['extended_precision_solves']} solve(s) were over the float64 rounding floor "
+                   "of this large lattice and were refined in extended precision "
+                   "(summary.json: extended_precision_solves)", err=True)

@@ -409,7 +409,8 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         return areas
 
     counts = {"area_iterations": 0, "tension_passes": 0, "friction_passes": 0, "friction_debonds": 0,
-              "factorisations": 0, "low_rank_updates": 0, "rounding_floor_solves": 0}
+              "factorisations": 0, "low_rank_updates": 0, "rounding_floor_solves": 0,
+              "extended_precision_solves": 0}
     residuals = []
     timings = {"factorise_s": 0.0, "solve_s": 0.0, "areas_s": 0.0}
     contact_slots = slot_of[:, 0]
@@ -440,6 +441,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         timings["solve_s"] += time.perf_counter() - t0
         residuals.append(solver.last_residual)
         counts["rounding_floor_solves"] += int(solver.at_rounding_floor)
+        counts["extended_precision_solves"] += int(solver.extended_precision)
         normal, shear = contact_forces_of(bar_forces)
         return u, bar_forces, normal, shear
 

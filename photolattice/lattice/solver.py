@@ -23,6 +23,7 @@ relative residual is checked: the areas span 1e-8 to 1e6 of the typical
 returned as NaN.
 """
 
+import collections
 import functools
 
 import numpy as np
@@ -62,6 +63,9 @@ EXTRA_REFINEMENTS = 3
 #: (medians over every solve): loose 2.6e-9 / 2.5e-9, dense 1.4e-9 / 1.4e-9, 1,000 disks
 #: 6.0e-9 / 2.3e-8. The step cost a second back-substitution in every solve (bench/RESULTS.md).
 REFINE_ABOVE = 1e-8
+#: Steps of the extended-precision refinement (TrussSolver._refine_extended) at most: each
+#: wins back about as many digits as the float64 factors keep (8 or more at 30,000 disks).
+EXTENDED_REFINEMENTS = 4
 #: Solves at the rounding floor (see TrussSolver.solve) are accepted on every lattice whose
 #: unknowns all balance within RESIDUAL_RTOL of the load. Until session 12 only from 2,000
 #: unknowns on: a seed-sized lattice over the 2-norm limit was taken for a nearly free part,
@@ -174,6 +178,9 @@ def matvec(matrix, x):
     return out
 
 
+_ExtendedMaps = collections.namedtuple("_ExtendedMaps", "T T_t G G_red_t")
+
+
 class TrussGeometry:
     """What the stiffness of a lattice needs besides the bar areas (one per lattice).
 
@@ -200,6 +207,12 @@ class TrussGeometry:
         self.G_red = (self.G @ self.T).tocsr()
         self.G_red_t = self.G_red.T.tocsr()
         self._band = None
+
+    @functools.cached_property
+    def extended(self):
+        """T, T^T, G and (G T)^T with their entries in ``np.longdouble`` (built on request:
+        only solves at the float64 rounding floor use them, TrussSolver._refine_extended)."""
+        return _ExtendedMaps(*(m.astype(np.longdouble) for m in (self.T, self.T_t, self.G, self.G_red_t)))
 
     @functools.cached_property
     def _assembly(self):
@@ -344,6 +357,8 @@ class TrussSolver:
         self.last_residual = 0.0
         #: Whether the last solve was accepted at the rounding floor (see ``solve``).
         self.at_rounding_floor = False
+        #: Whether the last solve was refined in extended precision (see ``_refine_extended``).
+        self.extended_precision = False
         # The friction passes solve many times with the same loads and offsets: their parts
         # of the right-hand side are kept (the same arithmetic as recomputing them).
         self._loads_part = None
@@ -428,6 +443,7 @@ class TrussSolver:
         finite = bool(np.all(np.isfinite(q)))
         imbalance = _imbalance_over_load(residual, load_total)
         self.at_rounding_floor = False
+        self.extended_precision = False
         if (self.n_unknowns >= FLOOR_MIN_UNKNOWNS and finite and RESIDUAL_RTOL < rel < ROUNDING_RESIDUAL
                 and imbalance <= RESIDUAL_RTOL):
             # Refinement could not take the 2-norm under the limit (it stops at the rounding
@@ -436,14 +452,23 @@ class TrussSolver:
             # Accepted and flagged (FLOOR_MIN_UNKNOWNS); ``last_residual`` keeps the 2-norm
             # figure. (Only solves that would fail otherwise reach this.)
             self.at_rounding_floor = True
-        elif not finite or rel > RESIDUAL_RTOL:
+        elif finite and RESIDUAL_RTOL < rel < ROUNDING_RESIDUAL:
+            # The float64 rounding floor is over the equilibrium target (30,000 disks, or stiffer
+            # platens): refined in extended precision, which only solves that would fail reach,
+            # so every solve that passes above is unchanged bit for bit.
+            extended = self._refine_extended(q, loads, f0, u0 if offsets is not None else None, norm, load_total)
+            if extended is not None:
+                self.extended_precision = True
+                return extended
+            rel, imbalance = self._extended_residual
+        if not finite or (rel > RESIDUAL_RTOL and not self.at_rounding_floor):
             disks = _disks_moving_most(self.lattice, self.T @ np.where(np.isfinite(q), q, 1e300))
             if finite and rel < ROUNDING_RESIDUAL:
                 # Just over the limit: not a free part (that gives residuals of order one) but
                 # the last digits, lost to stiffnesses spanning 14 decades in a large system.
                 why = (f"the solve lost its last digits on this lattice ({self.n_unknowns} unknowns; "
-                       f"bar stiffnesses span about 14 decades; largest imbalance {imbalance:.2g} of the load): "
-                       "solve a smaller packing, or part of it")
+                       f"bar stiffnesses span about 14 decades; largest imbalance {imbalance:.2g} of the load, "
+                       "also after refinement in extended precision): solve a smaller packing, or part of it")
             else:
                 why = (f"the stiffness matrix is singular or nearly so; disks {disks} move most freely "
                        "(Part I Fig. 3.15): remove floating disks or rattlers")
@@ -456,6 +481,63 @@ class TrussSolver:
         if offsets is not None:
             u = u + u0
         return u, -self.stiffness * matvec(self.G, u) + f0
+
+    def _inverse(self, r):
+        """``K_red^-1 r`` through the factors (no refinement)."""
+        return self.lu.solve(r)
+
+    def _refine_extended(self, q, loads, initial_forces, offsets, rhs_norm, load_total):
+        """Displacements and bar forces of a solve refined in extended precision, or None.
+
+        At the float64 rounding floor the residual cannot fall further: it is about
+        eps |K| |q| / |f|, and bar stiffnesses spanning 14 decades (the platen's 1e6 times the
+        largest disk bar's against AWBAR's 1e-8) make that of the order of the target at
+        30,000 disks (bench/RESULTS.md). Even the float64 rounding of the exact q sits on it.
+        So q, the displacements u = T q + u0 and the bar forces F0 - k G u are kept in
+        ``np.longdouble`` (x86's 80-bit format, eps 1.1e-19), the residual is the unknowns'
+        force imbalance ``T^T (R + G^T F)`` computed from those bar forces, and each step
+        corrects q by the float64 factors' solve of it (mixed-precision refinement). Only
+        the results are rounded to float64: the forces, of the order of the load, lose
+        nothing against the 1e-6 target by it. Where ``np.longdouble`` is float64 (Windows,
+        ARM) nothing is won and the solve fails as before.
+
+        Returns None (and keeps the best ``(rel, imbalance)`` in ``_extended_residual``)
+        unless the result meets the residual check: the 2-norm within RESIDUAL_RTOL, or
+        every unknown balanced within RESIDUAL_RTOL of the load (the rounding floor's rule).
+        """
+        ext = self.geometry.extended
+        wide = np.longdouble
+        q = np.asarray(q, dtype=wide)
+        k = self.stiffness.astype(wide)
+        f0 = np.asarray(initial_forces, dtype=wide)
+        u0 = None if offsets is None else np.asarray(offsets, dtype=wide)
+        loads_part = ext.T_t @ np.asarray(loads, dtype=wide)
+        best = None
+        for _ in range(EXTENDED_REFINEMENTS + 1):
+            u = ext.T @ q
+            if u0 is not None:
+                u = u + u0
+            forces = f0 - k * (ext.G @ u)
+            unbalanced = loads_part + ext.G_red_t @ forces   # rhs - K_red q, from the bar forces
+            rel = float(np.sqrt(np.sum(unbalanced * unbalanced)) / rhs_norm) if rhs_norm > 0 else 0.0
+            if not np.isfinite(rel) or (best is not None and not rel < 0.5 * best[0]):
+                break   # no longer converging: keep the best step
+            best = (rel, u, forces, unbalanced)
+            if rel <= REFINE_ABOVE:
+                break
+            q = q + self._inverse(unbalanced.astype(np.float64))
+        if best is None:
+            self._extended_residual = (np.inf, np.inf)
+            return None
+        rel, u, forces, unbalanced = best
+        imbalance = _imbalance_over_load(unbalanced.astype(np.float64), load_total)
+        self._extended_residual = (rel, imbalance)
+        at_floor = self.n_unknowns >= FLOOR_MIN_UNKNOWNS and imbalance <= RESIDUAL_RTOL
+        if not (rel <= RESIDUAL_RTOL or at_floor):
+            return None
+        self.at_rounding_floor = rel > RESIDUAL_RTOL
+        self.last_residual = rel
+        return u.astype(np.float64), forces.astype(np.float64)
 
     def _solve_reduced(self, rhs):
         """``q`` with ``K_red q = rhs``, and its residual ``K_red q - rhs``."""
@@ -614,6 +696,8 @@ class _LowRankUpdate(TrussSolver):
         return self.geometry.reduced_stiffness(self.stiffness)
 
     def _inverse(self, r):
+        if not self.low_rank:   # factorised anew (see _solve_reduced)
+            return self.factorised.lu.solve(r)
         y = self.factorised.lu.solve(r)
         return y - self._Z @ linalg.lu_solve(self._capacitance, self._rows @ y, check_finite=False)
 

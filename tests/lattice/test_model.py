@@ -472,6 +472,9 @@ def test_a_solve_one_refinement_leaves_over_the_limit_is_refined_further(loose, 
 
     loads = _platen_loads(loose.lattice, 1.0)
     _, exact = TrussSolver(loose.lattice, loose.areas, E).solve(loads)
+    # Only the float64 steps under test: the extended-precision ones (tested below) would
+    # rescue the first solve too.
+    monkeypatch.setattr(solver_module, "EXTENDED_REFINEMENTS", 0)
     monkeypatch.setattr(solver_module, "EXTRA_REFINEMENTS", 0)
     with pytest.raises(SingularLatticeError, match="lost its last digits"):
         _noisy_solver(loose.lattice, loose.areas, 2e-6).solve(loads)
@@ -496,6 +499,7 @@ def test_a_solve_at_the_rounding_floor_is_accepted_when_every_node_balances(loos
     _, exact = exact_solver.solve(loads)
     assert not exact_solver.at_rounding_floor
     monkeypatch.setattr(solver_module, "EXTRA_REFINEMENTS", 0)
+    monkeypatch.setattr(solver_module, "EXTENDED_REFINEMENTS", 0)   # the float64 rule alone
     # With a lattice-size gate (before session 12: 2,000 unknowns) this small one (384) is not
     # accepted; without it, it is.
     monkeypatch.setattr(solver_module, "FLOOR_MIN_UNKNOWNS", 2000)
@@ -510,6 +514,40 @@ def test_a_solve_at_the_rounding_floor_is_accepted_when_every_node_balances(loos
     imbalance = solver.T_t @ (solver.K @ u - loads)
     assert np.max(np.abs(imbalance)) <= 1e-6 * np.sum(np.abs(loads))
     np.testing.assert_allclose(forces, exact, rtol=0, atol=1e-4 * np.abs(exact).max())
+
+
+def test_a_solve_over_the_float64_floor_is_refined_in_extended_precision(loose, monkeypatch):
+    # Planted: platen bars 1e4 times stiffer than PLATEN_RATIO makes them. That raises the
+    # float64 floor to 2.5e-5 relative on the loose lattice (measured), over the equilibrium
+    # target, as 30,000 disks do at the standard ratio (bench/RESULTS.md).
+    from photolattice.lattice import SingularLatticeError
+
+    lattice = loose.lattice
+    areas = loose.areas.copy()
+    areas[lattice.is_platen_bar] *= 1e4
+    loads = _platen_loads(lattice, 1.0)
+    monkeypatch.setattr(solver_module, "EXTENDED_REFINEMENTS", 0)   # evaluated, never stepped
+    with pytest.raises(SingularLatticeError, match="lost its last digits"):
+        TrussSolver(lattice, areas, E).solve(loads)
+    monkeypatch.setattr(solver_module, "RESIDUAL_RTOL", 1e-3)
+    _, float64_forces = TrussSolver(lattice, areas, E).solve(loads)
+    monkeypatch.undo()
+
+    solver = TrussSolver(lattice, areas, E)
+    u, forces = solver.solve(loads)
+    assert solver.extended_precision and not solver.at_rounding_floor
+    assert solver.last_residual <= solver_module.RESIDUAL_RTOL
+    assert u.dtype == forces.dtype == np.float64
+    # Independently of the solver's residual: every unknown's force imbalance, from the
+    # returned (float64) bar forces alone, within 1e-6 of the load.
+    unbalanced = solver.T_t @ (loads + solver.G.T @ forces)
+    assert np.max(np.abs(unbalanced)) <= solver_module.RESIDUAL_RTOL * np.sum(np.abs(loads))
+    # And the float64 solve's forces to its own accuracy (a residual of 2.5e-5).
+    np.testing.assert_allclose(forces, float64_forces, rtol=0, atol=1e-4 * np.abs(forces).max())
+    # A solve that passes in float64 never takes the extended path.
+    plain = TrussSolver(lattice, loose.areas, E)
+    plain.solve(loads)
+    assert not plain.extended_precision
 
 
 def test_a_first_solve_at_the_rounding_floor_is_not_refined_and_one_over_it_is(loose):
