@@ -183,5 +183,5 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
                    err=True)
     if state.report.get("extended_precision_solves"):
         click.echo(f"note: {state.report['extended_precision_solves']} solve(s) were over the float64 rounding floor "
-                   "of this large lattice and were refined in extended precision "
+                   "of this lattice and were refined in extended precision "
                    "(summary.json: extended_precision_solves)", err=True)

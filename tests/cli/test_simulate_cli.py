@@ -200,3 +200,20 @@ def test_simulate_says_when_solves_were_accepted_at_the_rounding_floor(runner, t
     summary = json.loads((out / "summary.json").read_text())
     count = summary["results"]["rounding_floor_solves"]
     assert count > 0 and f"note: {count} solve(s) ended at the rounding floor" in result.output
+
+
+def test_simulate_says_when_solves_were_refined_in_extended_precision(runner, tmp_path, monkeypatch):
+    # Planted: platen bars 1e4 times stiffer than the standard ratio raise the float64 rounding
+    # floor of the loose lattice over the 1e-6 limit (as 30,000 disks do at the standard one).
+    # The analysis still ends, in equilibrium, with the solves refined in extended precision.
+    from photolattice.lattice import model
+
+    monkeypatch.setattr(model, "PLATEN_RATIO", 1e4 * model.PLATEN_RATIO)
+    out = tmp_path / "extended"
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--no-plots", "--out", str(out), "-q"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())["results"]
+    count = summary["extended_precision_solves"]
+    assert count > 0 and f"note: {count} solve(s) were over the float64 rounding floor" in result.output
+    assert summary["max_relative_residual"] <= 1e-6
+    assert summary["max_contact_force_N"] == pytest.approx(22.337, rel=1e-4)   # the seed's 22.386 within 0.2 %
