@@ -499,7 +499,7 @@ class TrussSolver:
         corrects q by the float64 factors' solve of it (mixed-precision refinement). Only
         the results are rounded to float64: the forces, of the order of the load, lose
         nothing against the 1e-6 target by it. Where ``np.longdouble`` is float64 (Windows,
-        ARM) nothing is won and the solve fails as before.
+        macOS on ARM) nothing is won and the solve fails as before.
 
         Returns None (and keeps the best ``(rel, imbalance)`` in ``_extended_residual``)
         unless the result meets the residual check: the 2-norm within RESIDUAL_RTOL, or
