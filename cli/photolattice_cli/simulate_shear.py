@@ -103,6 +103,8 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
         "max_contact_force_N": float(np.nanmax(steps_tab["max_contact_N"])),
         "bars_csv_step": last.step,
         "dropped_floating_disks": dropped,
+        "rounding_floor_solves": int(np.sum(steps_tab["rounding_floor_solves"])),
+        "extended_precision_solves": int(np.sum(steps_tab["extended_precision_solves"])),
     }
     if mechanism_steps:
         m = mechanism_steps[0].measures
@@ -132,6 +134,11 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
                f"mechanism at {'none' if first is None else f'{100 * first:.4g} %'}, void ratio "
                f"{results['initial_void_ratio']:.3f} -> {results['final_void_ratio']:.3f}, in {elapsed:.1f} s")
     click.echo(message)
+    if results["extended_precision_solves"]:
+        refined = np.flatnonzero(steps_tab["extended_precision_solves"] > 0)
+        click.echo(f"note: {results['extended_precision_solves']} solve(s) in {len(refined)} step(s) (first: step "
+                   f"{int(steps_tab['step'][refined[0]])}) were over the float64 rounding floor and were refined "
+                   "in extended precision (steps.csv: extended_precision_solves)", err=True)
     if failure is not None:
         raise ComputationFailure(f"{failure}; the {len(steps)} steps before it are written to {out_dir}")
 

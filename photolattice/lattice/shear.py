@@ -317,6 +317,10 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         measures = assembly_measures(table, current, thickness, core_ids=core, initial_area_m2=area0)
         measures["constraint_ratio"] = constraint_ratio(state)
         measures["shear_load_N"] = shear_load(state)
+        # How the step's solves met the residual check (solver.TrussSolver.solve): accepted at the
+        # float64 rounding floor, or refined in extended precision. Kept here, as the state is not.
+        measures["rounding_floor_solves"] = int(state.report.get("rounding_floor_solves", 0))
+        measures["extended_precision_solves"] = int(state.report.get("extended_precision_solves", 0))
         result = ShearStep(step, gamma, phase, bool(mechanism), current, state, table, measures, framework,
                            dropped)
         if progress is not None:
@@ -836,7 +840,7 @@ STEP_COLUMNS = (
     "sxx_Pa", "syy_Pa", "txy_Pa", "s1_Pa", "s3_Pa", "psi_deg", "ratio_vertical", "ratio_horizontal",
     "sxx_core_Pa", "syy_core_Pa", "txy_core_Pa", "psi_deg_core", "ratio_vertical_core",
     "ratio_horizontal_core", "bottom_ratio", "bottom_ratio_middle", "max_contact_N", "shear_load_N",
-    "disks_left_out",
+    "disks_left_out", "rounding_floor_solves", "extended_precision_solves",
 )
 
 

@@ -217,3 +217,22 @@ def test_simulate_says_when_solves_were_refined_in_extended_precision(runner, tm
     assert count > 0 and f"note: {count} solve(s) were over the float64 rounding floor" in result.output
     assert summary["max_relative_residual"] <= 1e-6
     assert summary["max_contact_force_N"] == pytest.approx(22.337, rel=1e-4)   # the seed's 22.386 within 0.2 %
+
+
+def test_simulate_shear_counts_the_solves_refined_in_extended_precision(runner, tmp_path, monkeypatch):
+    # The planted stiff platen of the test above, through a few shear steps: the vertical load's
+    # solves (step 0) are over the float64 floor; steps.csv counts them per step (the later
+    # steps, which start from carried forces, measured 0), summary.json in all.
+    from photolattice.lattice import model
+
+    monkeypatch.setattr(model, "PLATEN_RATIO", 1e4 * model.PLATEN_RATIO)
+    out = tmp_path / "extended_shear"
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.00003", "--no-plots",
+                                  "--out", str(out), "-q"])
+    assert result.exit_code == 0, result.output
+    steps = plio.read_table(out / "steps.csv")
+    counts = steps["extended_precision_solves"]
+    assert counts[0] > 0 and np.all(counts >= 0)
+    total = json.loads((out / "summary.json").read_text())["results"]["extended_precision_solves"]
+    assert total == int(np.sum(counts))
+    assert f"note: {total} solve(s) in {int(np.sum(counts > 0))} step(s) (first: step 0)" in result.output
