@@ -440,6 +440,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         u, bar_forces = solver.solve(loads, initial_forces=prestress, offsets=offsets)
         timings["solve_s"] += time.perf_counter() - t0
         residuals.append(solver.last_residual)
+        # A solve refined in extended precision that still ends at the floor counts in both.
         counts["rounding_floor_solves"] += int(solver.at_rounding_floor)
         counts["extended_precision_solves"] += int(solver.extended_precision)
         normal, shear = contact_forces_of(bar_forces)
