@@ -456,7 +456,7 @@ class TrussSolver:
             # The float64 rounding floor is over the equilibrium target (30,000 disks, or stiffer
             # platens): refined in extended precision, which only solves that would fail reach,
             # so every solve that passes above is unchanged bit for bit.
-            extended = self._refine_extended(q, loads, f0, u0 if offsets is not None else None, norm, load_total)
+            extended = self._refine_extended(q, loads, f0, offsets, norm, load_total)
             if extended is not None:
                 self.extended_precision = True
                 return extended
