@@ -16,6 +16,7 @@ starts in no useful basin. The image cannot tell a force set from its reverse; t
 compressive one is returned.
 """
 
+import functools
 from types import SimpleNamespace
 
 import numpy as np
@@ -144,6 +145,17 @@ def _balanced_basis(center, points):
     return vt[rank:].T
 
 
+@functools.lru_cache(maxsize=16)
+def _lag_rings(shape):
+    """Each cell's ring of lag (the rounded length of its cyclic lag) on an FFT grid of ``shape``:
+    the same for every disk of a size, so made once (a sixth of the estimate's time)."""
+    lag_y = np.fft.fftfreq(shape[0]) * shape[0]
+    lag_x = np.fft.fftfreq(shape[1]) * shape[1]
+    ring = np.rint(np.hypot(lag_y[:, None], lag_x[None, :])).astype(int)
+    ring.flags.writeable = False
+    return ring
+
+
 def residual_correlation_area(xs, ys, residual, stride):
     """Sum of a disk's misfit autocorrelation over the lags, in fitted pixels (>= 1).
 
@@ -169,9 +181,7 @@ def residual_correlation_area(xs, ys, residual, stride):
     # Lags with enough pixel pairs to estimate from (a quarter of the pixels at least).
     usable = overlaps > 0.25 * overlaps[0, 0]
     rho = np.where(usable, products / np.maximum(overlaps, 1.0), 0.0) / (products[0, 0] / overlaps[0, 0])
-    lag_y = np.fft.fftfreq(shape[0]) * shape[0]
-    lag_x = np.fft.fftfreq(shape[1]) * shape[1]
-    ring = np.rint(np.hypot(lag_y[:, None], lag_x[None, :])).astype(int)
+    ring = _lag_rings(shape)
     counts = np.bincount(ring[usable], minlength=ring.max() + 1)
     sums = np.bincount(ring[usable], rho[usable], minlength=ring.max() + 1)
     with np.errstate(invalid="ignore"):
@@ -323,22 +333,32 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         # projection off it and the second term is absent. The first term alone, not projected
         # (used until session 14), was 6-71 % off a central difference, and most fits took twice
         # the iterations (about 10 residual evaluations instead of 5) and stopped short.
+        # The per-pixel factors (ds/dN (t/f) D / S and its T twin) are folded into two (n,)
+        # weights first, so the (m, n) arrays are touched a few times in place: a third of the
+        # time of forming d_order and d_shapes one product at a time.
         difference, shear2, order = orders(p)
         shape = model_shape(p)
         offset, amplitude = solve_linear(shape)
         magnitude = np.maximum(order / to_order, 1e-300)
-        d_order = to_order * (difference * diff_fields + shear2 * shear_fields) / magnitude   # (m, n)
-        d_shape = sin_2pi(order)
-        d_shape *= -np.pi if field == "light" else np.pi
-        d_shapes = d_shape * d_order                                 # ds_j, (m, n)
-        columns = amplitude * d_shapes
-        columns -= columns.mean(axis=1, keepdims=True)
+        weight = sin_2pi(order)
+        weight *= (-np.pi if field == "light" else np.pi) * to_order
+        weight /= magnitude
+        d_shapes = np.multiply(diff_fields, weight * difference)     # ds_j, (m, n)
+        d_shapes += shear_fields * (weight * shear2)
+        fun = None
         if fixed_scale is None:
             centred = shape - shape.mean()
             spread = float(centred @ centred)
             if spread > 1e-300:
                 fun = offset + amplitude * shape - values              # the misfit r at p
-                columns -= np.outer((columns @ centred + d_shapes @ fun) / spread, centred)
+                shape_term = d_shapes @ fun
+        columns = d_shapes                                           # b ds_j, then projected
+        columns *= amplitude
+        means = columns.mean(axis=1)
+        if fun is not None:
+            projected = columns @ centred - means * centred.sum()   # (b ds_j - mean) . s_c
+            columns -= np.outer((projected + shape_term) / spread, centred)
+        columns -= means[:, None]
         return columns.T
 
     def search_costs(candidates, step):

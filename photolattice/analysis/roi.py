@@ -26,6 +26,8 @@ poor is reported as ``roi-unreadable`` with no force. The half-plane constant
 underestimates P in a disk by about 5-9 % at 0.1 D (PHYSICS.md section 3).
 """
 
+import functools
+
 import numpy as np
 
 from .._shared.periodic import cos_2pi
@@ -49,13 +51,34 @@ def _circle_samples(image, px, py, ux, uy, diameters):
     # Angle around each circle measured from its centre, 0 = far side, the contact at +-pi.
     phi = np.linspace(-np.pi + EXCLUDED_ARC, np.pi - EXCLUDED_ARC, N_AROUND)
     half = 0.5 * np.asarray(diameters, dtype=np.float64)[:, None]
-    ux, uy = np.asarray(ux, dtype=np.float64)[..., None, None], np.asarray(uy, dtype=np.float64)[..., None, None]
-    # Point = contact + (d/2) u + (d/2) (cos(phi) u + sin(phi) u_perp)
+    ux, uy = np.asarray(ux, dtype=np.float64), np.asarray(uy, dtype=np.float64)
+    # Point = contact + (d/2) u + (d/2) (cos(phi) u + sin(phi) u_perp): for every direction the
+    # same offsets along u and across it: broadcast over all of a direction's points at once
+    # (a broadcast over the short circle axis cost twice the sampling itself).
     along = half * (1 + np.cos(phi))[None, :]
     across = half * np.sin(phi)[None, :]
-    qx = px + along * ux - across * uy
-    qy = py + along * uy + across * ux
-    return sample_bilinear(image, qy, qx)
+    offsets = np.stack([along.ravel(), across.ravel()])                      # (2, sizes * around)
+    directions = np.stack(np.broadcast_arrays(ux, uy), axis=-1).reshape(-1, 2)
+    qx = px + directions[:, 0:1] * offsets[0] - directions[:, 1:2] * offsets[1]
+    qy = py + directions[:, 1:2] * offsets[0] + directions[:, 0:1] * offsets[1]
+    samples = sample_bilinear(image, qy, qx)
+    return samples.reshape(np.shape(ux) + along.shape)
+
+
+@functools.lru_cache(maxsize=8)
+def _amount_basis(shape_bytes, max_amount, n_grid):
+    """The grid of A, its cosines ``cos(2 pi A s)``, their row means and centred squared norms
+    (:func:`fit_fringe_amount`). They depend on the circle sizes only, the same for every contact
+    of a disk: made once per disk instead of once per contact."""
+    shape = np.frombuffer(shape_bytes, dtype=np.float64)
+    grid = np.linspace(0.0, max_amount, n_grid)
+    basis = cos_2pi(grid[:, None] * shape[None, :])
+    basis_mean = basis.mean(axis=1)
+    centred = basis - basis_mean[:, None]
+    denom = np.einsum("ij,ij->i", centred, centred)
+    for array in (grid, basis, basis_mean, denom):
+        array.flags.writeable = False
+    return grid, basis, basis_mean, denom
 
 
 def fit_fringe_amount(values, shape, field, max_amount, n_grid=1200):
@@ -68,15 +91,15 @@ def fit_fringe_amount(values, shape, field, max_amount, n_grid=1200):
     -------
     (A, r2)
     """
-    grid = np.linspace(0.0, max_amount, n_grid)
-    basis = cos_2pi(grid[:, None] * np.asarray(shape)[None, :])
+    shape = np.ascontiguousarray(shape, dtype=np.float64)
+    grid, basis, basis_mean, denom = _amount_basis(shape.tobytes(), float(max_amount), int(n_grid))
     y = np.asarray(values, dtype=np.float64)
     y = y - y.mean()
-    c = basis - basis.mean(axis=1, keepdims=True)
-    denom = np.einsum("ij,ij->i", c, c)
-    b = np.where(denom > 1e-12, c @ y / np.maximum(denom, 1e-12), 0.0)
+    # c = basis - its row means; c @ y = basis @ y - mean * sum(y) (y is centred, sum(y) ~ 0).
+    cy = basis @ y - basis_mean * y.sum()
+    b = np.where(denom > 1e-12, cy / np.maximum(denom, 1e-12), 0.0)
     sign_ok = b > 0 if field == "light" else b < 0
-    sse = np.where(sign_ok, np.dot(y, y) - b * (c @ y), np.inf)
+    sse = np.where(sign_ok, np.dot(y, y) - b * cy, np.inf)
     k = int(np.argmin(sse))
     total = float(np.dot(y, y))
     return float(grid[k]), (1.0 - float(sse[k]) / total if total > 0 else 0.0)
@@ -118,11 +141,20 @@ def fit_contact_fringes(image, contact_px, inward, diameters, *, field="light", 
         c, s = np.cos(angle), np.sin(angle)
         ux, uy = c * inward[0] - s * inward[1], s * inward[0] + c * inward[1]
         samples = _circle_samples(image, px, py, ux, uy, sizes)
-        total = samples.reshape(samples.shape[:-2] + (-1,)).var(axis=-1) + 1e-18
         # A point force's isochromatics are symmetric about its line of action: compare each
-        # circle's two halves (phi and -phi), and ask each circle to be near-constant.
-        mirror = ((samples - samples[..., ::-1]) ** 2).mean(axis=(-2, -1)) / (2 * total)
-        within = samples.var(axis=-1).mean(axis=-1) / total
+        # circle's two halves (phi and -phi), and ask each circle to be near-constant. All three
+        # measures come from three sums per circle (of x, x^2 and x times its mirror image):
+        # sum (x - x_mirror)^2 = 2 sum x^2 - 2 sum x x_mirror, variances as E[x^2] - E[x]^2.
+        # The intensities are O(1) and their spread >> 1e-8, so the differences lose nothing
+        # that matters, in a third of the passes over the samples.
+        n_around = samples.shape[-1]
+        sums = samples.sum(axis=-1)
+        squares = np.einsum("...a,...a->...", samples, samples)
+        mirrored = np.einsum("...a,...a->...", samples, samples[..., ::-1])
+        n_all = n_around * samples.shape[-2]
+        total = squares.sum(axis=-1) / n_all - (sums.sum(axis=-1) / n_all) ** 2 + 1e-18
+        mirror = (squares - mirrored).sum(axis=-1) / n_all / total
+        within = (squares / n_around - (sums / n_around) ** 2).mean(axis=-1) / total
         return mirror + 0.25 * within, samples, (ux, uy)
 
     angles = np.deg2rad(np.arange(-max_angle_deg, max_angle_deg + 1e-9, 2.0))
