@@ -38,11 +38,14 @@ FLAT_MODEL = 1e-3
 #: Local fits started from the best sets of a random search (``search``).
 SEARCH_STARTS = 3
 #: The search scores its trials on every SEARCH_COARSE_STEP-th pixel of the fit, then the best
-#: SEARCH_KEEP again on every SEARCH_PIXEL_STEP-th, in chunks of trials.
+#: SEARCH_KEEP again on every SEARCH_PIXEL_STEP-th, in chunks of trials of about
+#: SEARCH_CHUNK_VALUES values (trials x pixels). Chunks of 128 kB stay in the core's cache and
+#: below the size at which glibc's malloc maps fresh pages for every temporary: the same sums
+#: in a third of the time of chunks of 250 trials (580 kB).
 SEARCH_COARSE_STEP = 12
 SEARCH_KEEP = 50
 SEARCH_PIXEL_STEP = 3
-SEARCH_CHUNK = 250
+SEARCH_CHUNK_VALUES = 16384
 #: The scan of a start's overall scale scores its trials on every SCAN_PIXEL_STEP-th fitted
 #: pixel, then the best SCAN_KEEP again on all of them.
 SCAN_PIXEL_STEP = 4
@@ -67,12 +70,6 @@ def _offset_and_scale(shape, values_centred, values_mean, fixed_scale=None):
     return values_mean - amplitude * mean, amplitude
 
 
-def _misfit(shape, values_centred, values_mean, values, fixed_scale=None):
-    """Per-pixel misfit ``a + b shape - values`` of one model image, a and b at their best."""
-    offset, amplitude = _offset_and_scale(shape, values_centred, values_mean, fixed_scale)
-    return float(offset) + float(amplitude) * shape - values
-
-
 def _levenberg_marquardt(residual, jacobian, x0, *, tol, max_nfev):
     """Minimise ``0.5 |residual(x)|^2`` from x0: Levenberg-Marquardt with Marquardt's diagonal
     scaling and Nielsen's damping update (Madsen, Nielsen & Tingleff 2004, Algorithm 3.16).
@@ -90,13 +87,15 @@ def _levenberg_marquardt(residual, jacobian, x0, *, tol, max_nfev):
     jac = jacobian(x)
     nfev, damping, growth = 1, 1e-3, 2.0
     message = "the evaluation budget ran out"
+    normal = None                  # the normal equations at x, made again only when x moves
     while nfev < max_nfev:
-        normal = jac.T @ jac
-        gradient = jac.T @ fun
-        diagonal = np.maximum(normal.diagonal(), 1e-12 * max(float(normal.diagonal().max()), 1e-300))
-        if float(np.max(np.abs(gradient) / np.sqrt(diagonal))) <= tol * max(np.sqrt(2 * cost), 1e-300):
-            message = "the scaled gradient is below the tolerance"
-            break
+        if normal is None:
+            normal = jac.T @ jac
+            gradient = jac.T @ fun
+            diagonal = np.maximum(normal.diagonal(), 1e-12 * max(float(normal.diagonal().max()), 1e-300))
+            if float(np.max(np.abs(gradient) / np.sqrt(diagonal))) <= tol * max(np.sqrt(2 * cost), 1e-300):
+                message = "the scaled gradient is below the tolerance"
+                break
         try:
             step = np.linalg.solve(normal + damping * np.diag(diagonal), -gradient)
         except np.linalg.LinAlgError:
@@ -113,6 +112,7 @@ def _levenberg_marquardt(residual, jacobian, x0, *, tol, max_nfev):
             decrease = cost - trial_cost
             x, fun, cost = trial, trial_fun, trial_cost
             jac = jacobian(x)
+            normal = None
             damping *= max(1.0 / 3.0, 1.0 - (2.0 * gain - 1.0) ** 3)
             growth = 2.0
             if decrease <= tol * cost:
@@ -132,7 +132,8 @@ def _levenberg_marquardt(residual, jacobian, x0, *, tol, max_nfev):
 
 
 def _batch_sum_of_squares(shapes, values_centred, values_mean, values, fixed_scale=None):
-    """Sum of squared misfits (:func:`_misfit`) of each row of a stack of model images (m, n)."""
+    """Sum of squared misfits ``a + b shape - values`` (a and b at their best) of each row of a
+    stack of model images (m, n)."""
     offset, amplitude = _offset_and_scale(shapes, values_centred, values_mean, fixed_scale)
     misfit = offset[:, None] + amplitude[:, None] * shapes - values
     return np.einsum("ij,ij->i", misfit, misfit)
@@ -318,11 +319,13 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         offset, amplitude = _offset_and_scale(shape, values_centred, values_mean, fixed_scale)
         return float(offset), float(amplitude)
 
-    def misfit(shape):
-        return _misfit(shape, values_centred, values_mean, values, fixed_scale)
-
     def residual(p):
-        return misfit(model_shape(p))
+        shape = model_shape(p)
+        offset, amplitude = solve_linear(shape)
+        fun = offset + amplitude * shape - values            # the misfit, a and b at their best
+        # The Jacobian at the same point (the local fit asks for it next) reuses a, b and r.
+        last["misfit_for"], last["misfit"] = shape, (offset, amplitude, fun)
+        return fun
 
     def jacobian(p):
         # The variable-projection Jacobian (Golub & Pereyra 1973) of the misfit r = a + b s - y,
@@ -338,24 +341,26 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         # time of forming d_order and d_shapes one product at a time.
         difference, shear2, order = orders(p)
         shape = model_shape(p)
-        offset, amplitude = solve_linear(shape)
+        if last.get("misfit_for") is not shape:
+            residual(p)
+        offset, amplitude, fun = last["misfit"]
         magnitude = np.maximum(order / to_order, 1e-300)
         weight = sin_2pi(order)
         weight *= (-np.pi if field == "light" else np.pi) * to_order
         weight /= magnitude
         d_shapes = np.multiply(diff_fields, weight * difference)     # ds_j, (m, n)
         d_shapes += shear_fields * (weight * shear2)
-        fun = None
+        projecting = False
         if fixed_scale is None:
             centred = shape - shape.mean()
             spread = float(centred @ centred)
             if spread > 1e-300:
-                fun = offset + amplitude * shape - values              # the misfit r at p
-                shape_term = d_shapes @ fun
+                projecting = True
+                shape_term = d_shapes @ fun                            # ds_j . r, r the misfit at p
         columns = d_shapes                                           # b ds_j, then projected
         columns *= amplitude
         means = columns.mean(axis=1)
-        if fun is not None:
+        if projecting:
             projected = columns @ centred - means * centred.sum()   # (b ds_j - mean) . s_c
             columns -= np.outer((projected + shape_term) / spread, centred)
         columns -= means[:, None]
@@ -368,11 +373,11 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         sub_mean = float(np.mean(values[sub]))
         sub_centred = values[sub] - sub_mean
         costs = np.empty(len(candidates))
-        for chunk in range(0, len(candidates), SEARCH_CHUNK):
-            trial = candidates[chunk:chunk + SEARCH_CHUNK]
+        chunk = max(1, SEARCH_CHUNK_VALUES // len(sub_centred))
+        for first in range(0, len(candidates), chunk):
+            trial = candidates[first:first + chunk]
             shape = shape_of(order_of(trial @ diff_fields[:, sub], trial @ shear_fields[:, sub]))
-            costs[chunk:chunk + SEARCH_CHUNK] = _batch_sum_of_squares(shape, sub_centred, sub_mean, values[sub],
-                                                                      fixed_scale)
+            costs[first:first + chunk] = _batch_sum_of_squares(shape, sub_centred, sub_mean, values[sub], fixed_scale)
         return costs
 
     start = np.asarray(initial_forces_N, dtype=np.float64).reshape(-1, 2).copy()

@@ -81,8 +81,10 @@ def sample_bilinear(image, ys, xs):
     x1 = min(max(int(np.floor(xs.max())) + 2, x0 + 1), width)
     window = np.ascontiguousarray(image[y0:y1, x0:x1], dtype=np.float32)
     n = ys.size
-    columns = min(n, _REMAP_COLUMNS)
-    rows = -(-n // columns)
+    # As few rows as the column limit allows, filled evenly: rows of the limit would leave up to
+    # a row of padding points, which cv2.remap interpolates too.
+    rows = -(-n // _REMAP_COLUMNS)
+    columns = -(-n // rows)
     map_x = np.zeros(rows * columns, dtype=np.float32)
     map_y = np.zeros(rows * columns, dtype=np.float32)
     np.subtract(xs, x0, out=map_x[:n], casting="same_kind")
