@@ -50,9 +50,13 @@ SEARCH_CHUNK_VALUES = 16384
 #: pixel, then the best SCAN_KEEP again on all of them.
 SCAN_PIXEL_STEP = 4
 SCAN_KEEP = 4
-#: Tolerances of the local fits (least_squares ftol, xtol, gtol): a relative change of 1e-5
-#: in the forces is far below their errors (~0.3 %); 1e-8 took ~20 % longer for the same forces.
-LOCAL_TOL = 1e-5
+#: Tolerances of the local fits (MINPACK's ftol, xtol, gtol). A fit's cost at its optimum is
+#: about n s^2 / 2 (n pixels, s the misfit per pixel) and the forces' own statistical spread
+#: moves it by about m s^2 / 2 (m unknowns), a relative 1e-3 for 5 unknowns and 3,500 pixels:
+#: 1e-4 stops well inside that. It took a fifth fewer evaluations than 1e-5 on the held-out
+#: frames, with the same errors to 0.01 % and the same Step09 agreement to 0.001; 1e-8 had
+#: taken ~20 % longer than 1e-5 for the same forces.
+LOCAL_TOL = 1e-4
 
 
 def _offset_and_scale(shape, values_centred, values_mean, fixed_scale=None):
