@@ -190,7 +190,8 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0)
     evidence = at_contact / np.maximum(baseline[disk_idx], floor)
     # Fringes finer than the optical blur wash out into a flat grey: no gradient left, but
     # the level is far from that of the unloaded rim. Such a contact counts as loaded too.
-    contrast = float(np.percentile(image, 99) - np.percentile(image, 1)) + 1e-12
+    low, high = np.percentile(image, [1, 99])     # one partition of the frame for both
+    contrast = float(high - low) + 1e-12
     washed = np.abs(level_at_contact - level_baseline[disk_idx]) > LEVEL_SHIFT * contrast
     # A disk pair is one contact: both sides share the larger evidence; a pair beyond the gap
     # tolerance is kept only when both sides show strong fringes (twice the loaded threshold).

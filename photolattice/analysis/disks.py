@@ -23,7 +23,7 @@ import numpy as np
 
 from .._shared.errors import InputError
 from .._shared.tables import empty_table
-from .preprocess import gaussian_smooth, sample_bilinear, to_float_image
+from .preprocess import frame_noise, frame_percentiles, gaussian_smooth, sample_bilinear, to_float_image
 
 log = logging.getLogger(__name__)
 
@@ -96,13 +96,15 @@ CIRCLE_LOSS_SCALE = 0.5
 
 def _solve_symmetric_3x3(a, b, c, d, e, f, rhs):
     """Solution of [[a, b, c], [b, d, e], [c, e, f]] x = rhs by cofactors (None if singular):
-    a general solver's call overhead was a sixth of the detection's time."""
-    cof = np.array([[d * f - e * e, c * e - b * f, b * e - c * d],
-                    [c * e - b * f, a * f - c * c, b * c - a * e],
-                    [b * e - c * d, b * c - a * e, a * d - b * b]])
-    det = a * cof[0, 0] + b * cof[0, 1] + c * cof[0, 2]
+    a general solver's call overhead was a sixth of the detection's time. The cofactors are
+    taken in Python floats (the same IEEE products as NumPy's scalars, at a tenth of the cost)."""
+    a, b, c, d, e, f = float(a), float(b), float(c), float(d), float(e), float(f)
+    c01, c02, c12 = c * e - b * f, b * e - c * d, b * c - a * e
+    c00 = d * f - e * e
+    det = a * c00 + b * c01 + c * c02
     if not abs(det) > 1e-12 * max(abs(a * d * f), 1e-300):
         return None
+    cof = np.array([[c00, c01, c02], [c01, a * f - c * c, c12], [c02, c12, a * d - b * b]])
     return cof @ rhs / det
 
 
@@ -129,7 +131,7 @@ def _fit_circle(points, x0, *, iterations=50, tol=1e-4):
         if step is None:
             break
         p += step
-        if np.max(np.abs(step)) < tol:
+        if max(abs(float(v)) for v in step) < tol:
             break
     return p, np.hypot(px - p[0], py - p[1]) - p[2]
 
@@ -306,13 +308,14 @@ def detect_disks(image, radius_range, *, min_support=0.35, sensitivity=22, n_ray
     rmin, rmax = (float(v) for v in radius_range)
     if not 0 < rmin <= rmax:
         raise InputError(f"radius_range: expected 0 < MIN <= MAX px, got ({rmin:g}, {rmax:g})")
+    raw = image
     image = to_float_image(image)
     if min(image.shape) < 2 * rmin:
         raise InputError(f"radius_range: MIN = {rmin:g} px does not fit in an image of shape {image.shape}")
     # pixel noise from the median absolute difference of neighbours (robust to edges)
-    noise = 1.4826 * np.median(np.abs(np.diff(image, axis=1))) / np.sqrt(2)
-    # One partition for the contrast (1 to 99 %) and the Hough stretch (0.5 to 99.5 %).
-    p05, p1, p99, p995 = np.percentile(image, [0.5, 1, 99, 99.5])
+    noise = frame_noise(raw, image)
+    # The contrast (1 to 99 %) and the Hough stretch (0.5 to 99.5 %) at once.
+    p05, p1, p99, p995 = frame_percentiles(raw, [0.5, 1, 99, 99.5])
     contrast = p99 - p1
     # smooth more only where noise is heavy: smoothing biases the edge of a thin dark rim
     sigma = 1.0 + 2.0 * float(np.clip((noise / max(contrast, 1e-12) - 0.05) / 0.1, 0.0, 1.0))

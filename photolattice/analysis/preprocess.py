@@ -36,6 +36,51 @@ def to_float_image(image):
     raise InputError(f"image: unsupported pixel type {image.dtype}")
 
 
+def frame_percentiles(image, percents):
+    """``np.percentile(to_float_image(image), percents)`` (linear interpolation), the same
+    numbers; for an 8- or 16-bit frame from a histogram of its integer values.
+
+    The percentiles of a whole frame (contrast, stretch) cost a partition of its million
+    floats each, ~13 ms; the histogram's order statistics are the same pixel values, found in
+    one counting pass, and are interpolated as NumPy does.
+    """
+    image = np.asarray(image)
+    if image.dtype not in (np.uint8, np.uint16) or image.ndim != 2 or image.size == 0:
+        return np.percentile(to_float_image(image), percents)
+    return _integer_percentiles(image, percents, 255.0 if image.dtype == np.uint8 else 65535.0)
+
+
+def _integer_percentiles(values, percents, scale):
+    """Percentiles of non-negative integers divided by ``scale``, as np.percentile gives them
+    for ``values / scale``: the order statistics from cumulative counts, then NumPy's lerp."""
+    cumulative = np.cumsum(np.bincount(values.ravel()))
+    n = int(cumulative[-1])
+    virtual = (n - 1) * (np.asarray(percents, dtype=np.float64) / 100)
+    below = np.floor(virtual)
+    above = np.minimum(below + 1, n - 1)
+    # The value of rank k (from 0) is the first whose cumulative count exceeds k.
+    low = np.searchsorted(cumulative, below, side="right").astype(np.float64) / scale
+    high = np.searchsorted(cumulative, above, side="right").astype(np.float64) / scale
+    gamma = virtual - below
+    # numpy's _lerp: a + (b - a) t, and b - (b - a) (1 - t) where t >= 0.5.
+    difference = high - low
+    return np.where(gamma >= 0.5, high - difference * (1 - gamma), low + difference * gamma)
+
+
+def frame_noise(image, float_image):
+    """Pixel noise of a frame: 1.4826 x the median absolute difference of horizontal neighbours
+    over sqrt(2) (robust to edges), in the units of ``float_image`` (the frame by
+    :func:`to_float_image`). For an 8- or 16-bit frame the median comes from a histogram of
+    the integer differences (equal to the float one to ~1e-14 of it, a sixth of the time)."""
+    image = np.asarray(image)
+    if image.dtype in (np.uint8, np.uint16) and image.ndim == 2 and image.shape[1] > 1:
+        steps = np.abs(np.diff(image.astype(np.int32), axis=1))
+        median = float(_integer_percentiles(steps, [50.0], 255.0 if image.dtype == np.uint8 else 65535.0)[0])
+    else:
+        median = float(np.median(np.abs(np.diff(float_image, axis=1))))
+    return 1.4826 * median / np.sqrt(2)
+
+
 #: cv2.remap takes at most this many map columns (SHRT_MAX - 1): longer point lists are
 #: folded into rows.
 _REMAP_COLUMNS = 32766

@@ -57,3 +57,30 @@ def test_gaussian_smooth_is_scipys(sigma):
     image = np.random.default_rng(10).random((83, 97))
     np.testing.assert_allclose(preprocess.gaussian_smooth(image, sigma), ndimage.gaussian_filter(image, sigma),
                                rtol=0, atol=1e-14)
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16])
+def test_frame_percentiles_of_an_integer_frame_are_numpys_to_the_bit(dtype):
+    rng = np.random.default_rng(11)
+    top = np.iinfo(dtype).max
+    percents = [0.0, 0.5, 1.0, 37.3, 50.0, 99.0, 99.5, 100.0]
+    for shape, high in (((31, 47), top), ((64, 64), top // 7), ((1, 5), 3), ((50, 3), top)):
+        frame = rng.integers(0, high, size=shape, endpoint=True).astype(dtype)
+        expected = np.percentile(preprocess.to_float_image(frame), percents)
+        np.testing.assert_array_equal(preprocess.frame_percentiles(frame, percents), expected)
+
+
+def test_frame_percentiles_of_a_float_frame_are_numpys():
+    frame = np.random.default_rng(12).random((40, 30))
+    np.testing.assert_array_equal(preprocess.frame_percentiles(frame, [2, 98]), np.percentile(frame, [2, 98]))
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16, np.float64])
+def test_frame_noise_is_the_scaled_median_neighbour_difference(dtype):
+    rng = np.random.default_rng(13)
+    frame = rng.normal(0.5, 0.05, size=(80, 90)).clip(0, 1)
+    if dtype is not np.float64:
+        frame = np.rint(frame * np.iinfo(dtype).max).astype(dtype)
+    as_float = preprocess.to_float_image(frame)
+    expected = 1.4826 * np.median(np.abs(np.diff(as_float, axis=1))) / np.sqrt(2)
+    assert preprocess.frame_noise(frame, as_float) == pytest.approx(expected, rel=1e-13)
