@@ -158,7 +158,18 @@ def fit_contact_fringes(image, contact_px, inward, diameters, *, field="light", 
         return mirror + 0.25 * within, samples, (ux, uy)
 
     angles = np.deg2rad(np.arange(-max_angle_deg, max_angle_deg + 1e-9, 2.0))
-    scores = spread(angles, diameters[::SCAN_DIAMETER_STEP])[0]
+    sizes = diameters[::SCAN_DIAMETER_STEP]
+    # Every second angle of the 2-degree grid first, then the two grid neighbours of the best:
+    # the score is smooth over a few degrees, so the grid's lowest score lies next to the
+    # coarse one (the same minimum on every contact of the held-out frames), for half the
+    # samples. Every neighbour of the lowest scored angle is then scored too.
+    scores = np.full(len(angles), np.inf)
+    coarse = np.arange(0, len(angles), 2)
+    scores[coarse] = spread(angles[coarse], sizes)[0]
+    k = int(coarse[np.argmin(scores[coarse])])
+    near = np.array([j for j in (k - 1, k + 1) if 0 <= j < len(angles)])
+    if len(near):
+        scores[near] = spread(angles[near], sizes)[0]
     k = int(np.argmin(scores))
     best = angles[k]
     if 0 < k < len(angles) - 1:
