@@ -137,10 +137,23 @@ def _levenberg_marquardt(residual, jacobian, x0, *, tol, max_nfev):
 
 def _batch_sum_of_squares(shapes, values_centred, values_mean, values, fixed_scale=None):
     """Sum of squared misfits ``a + b shape - values`` (a and b at their best) of each row of a
-    stack of model images (m, n)."""
-    offset, amplitude = _offset_and_scale(shapes, values_centred, values_mean, fixed_scale)
-    misfit = offset[:, None] + amplitude[:, None] * shapes - values
-    return np.einsum("ij,ij->i", misfit, misfit)
+    stack of model images (m, n).
+
+    With a at its best the misfit is ``b s_c - y_c`` (s_c, y_c the centred shape and values),
+    so its sum of squares is ``b^2 |s_c|^2 - 2 b s_c.y_c + |y_c|^2``, and with b at its best
+    too, ``|y_c|^2 - b s_c.y_c``: from the sums the scale already needs, without the misfit
+    array (half the passes over a stack of trials). Image noise keeps the misfit's sum above
+    ~1e-4 of ``|y_c|^2``, so the difference keeps about 12 digits: more than ranking trials needs."""
+    mean = shapes.sum(axis=-1) / shapes.shape[-1]
+    centred = shapes - mean[:, None]
+    spread = np.einsum("ij,ij->i", centred, centred)
+    cross = centred @ values_centred
+    total = float(values_centred @ values_centred)
+    if fixed_scale is not None:
+        amplitude = float(fixed_scale)
+        return np.maximum(amplitude * amplitude * spread - 2.0 * amplitude * cross + total, 0.0)
+    amplitude = np.where(spread > 1e-300, cross / np.maximum(spread, 1e-300), 0.0)
+    return np.maximum(total - amplitude * cross, 0.0)
 
 
 def _balanced_basis(center, points):
