@@ -149,6 +149,28 @@ def _column_median(values):
     return ordered[n // 2] if n % 2 else (ordered[n // 2 - 1] + ordered[n // 2]) / 2
 
 
+def _median(values):
+    """``np.median`` of a 1-D array without NaNs, the same number: the middle order statistic(s)
+    by one partition (np.median's call overhead was most of its cost on a ray's few hundred)."""
+    n = len(values)
+    half = n // 2
+    if n % 2:
+        return np.partition(values, half)[half]
+    ordered = np.partition(values, [half - 1, half])
+    return (ordered[half - 1] + ordered[half]) / 2
+
+
+def _ray_gradient(profiles, step):
+    """``np.gradient(profiles, step, axis=1)``, the same numbers: central differences inside,
+    one-sided at the two ends."""
+    out = np.empty_like(profiles)
+    np.subtract(profiles[:, 2:], profiles[:, :-2], out=out[:, 1:-1])
+    out[:, 1:-1] /= 2.0 * step
+    out[:, 0] = (profiles[:, 1] - profiles[:, 0]) / step
+    out[:, -1] = (profiles[:, -1] - profiles[:, -2]) / step
+    return out
+
+
 def _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support):
     """Refined (cx, cy, r, support, rms) of one candidate, or None."""
     height, width = smooth.shape
@@ -164,7 +186,7 @@ def _refine(smooth, grad_scale, cx, cy, r0, rmin, rmax, n_rays, min_support):
     if valid_ray.mean() < 0.3:
         return None
     profiles = sample_bilinear(smooth, ys, xs)
-    grad = np.gradient(profiles, step, axis=1)
+    grad = _ray_gradient(profiles, step)
     median_grad = _column_median(grad[valid_ray])
     strength = np.abs(median_grad)
     if strength.max() < grad_scale:
@@ -242,7 +264,7 @@ def _fit_edge(grad, radii, median_grad, k_edge, valid_ray, cos, sin, cx, cy, n_r
     params, res = _fit_circle(points, np.array([cx, cy, r_edge]))
     kept = None
     for _ in range(3):
-        keep = np.abs(res) < max(1.0, 2.5 * np.median(np.abs(res)))
+        keep = np.abs(res) < max(1.0, 2.5 * _median(np.abs(res)))
         if keep.sum() < 0.25 * n_rays:
             return None
         if kept is not None and np.array_equal(keep, kept):

@@ -110,8 +110,12 @@ def sample_bilinear(image, ys, xs):
     image = np.asarray(image)
     ys = np.asarray(ys, dtype=np.float64)
     xs = np.asarray(xs, dtype=np.float64)
-    shape = np.broadcast(ys, xs).shape
-    ys, xs = np.broadcast_to(ys, shape).ravel(), np.broadcast_to(xs, shape).ravel()
+    if ys.shape == xs.shape:
+        shape = ys.shape
+        ys, xs = ys.ravel(), xs.ravel()
+    else:
+        shape = np.broadcast(ys, xs).shape
+        ys, xs = np.broadcast_to(ys, shape).ravel(), np.broadcast_to(xs, shape).ravel()
     if ys.size == 0:
         return np.zeros(shape)
     if not _remap_is_exact():

@@ -45,18 +45,24 @@ SCAN_DIAMETER_STEP = 2
 EXCLUDED_ARC = np.deg2rad(55.0)
 
 
+#: Angle around each circle measured from its centre, 0 = far side, the contact at +-pi; the
+#: offsets along the force line (1 + cos) and across it (sin), in radii (made once: ROI
+#: readings sample circles some ten times per contact).
+_AROUND = np.linspace(-np.pi + EXCLUDED_ARC, np.pi - EXCLUDED_ARC, N_AROUND)
+_AROUND_ALONG = 1 + np.cos(_AROUND)
+_AROUND_ACROSS = np.sin(_AROUND)
+
+
 def _circle_samples(image, px, py, ux, uy, diameters):
     """Intensity on circles through (px, py) centred along u: (n_diameters, n_around), or
     (n_directions, n_diameters, n_around) for arrays of directions ``ux, uy``."""
-    # Angle around each circle measured from its centre, 0 = far side, the contact at +-pi.
-    phi = np.linspace(-np.pi + EXCLUDED_ARC, np.pi - EXCLUDED_ARC, N_AROUND)
     half = 0.5 * np.asarray(diameters, dtype=np.float64)[:, None]
     ux, uy = np.asarray(ux, dtype=np.float64), np.asarray(uy, dtype=np.float64)
     # Point = contact + (d/2) u + (d/2) (cos(phi) u + sin(phi) u_perp): for every direction the
     # same offsets along u and across it: broadcast over all of a direction's points at once
     # (a broadcast over the short circle axis cost twice the sampling itself).
-    along = half * (1 + np.cos(phi))[None, :]
-    across = half * np.sin(phi)[None, :]
+    along = half * _AROUND_ALONG[None, :]
+    across = half * _AROUND_ACROSS[None, :]
     offsets = np.stack([along.ravel(), across.ravel()])                      # (2, sizes * around)
     directions = np.stack(np.broadcast_arrays(ux, uy), axis=-1).reshape(-1, 2)
     qx = px + directions[:, 0:1] * offsets[0] - directions[:, 1:2] * offsets[1]
