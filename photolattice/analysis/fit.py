@@ -64,7 +64,7 @@ def _offset_and_scale(shape, values_centred, values_mean, fixed_scale=None):
     along the last axis: one model image (n,) or a stack of them (m, n). The values come
     centred, with their mean (the fit calls this for every trial). With ``fixed_scale`` b is
     given and only a is solved for."""
-    mean = shape.mean(axis=-1)
+    mean = shape.sum(axis=-1) / shape.shape[-1]     # np.mean's arithmetic, without its overhead
     if fixed_scale is not None:
         amplitude = np.full(np.shape(mean), float(fixed_scale))
         return values_mean - amplitude * mean, amplitude
@@ -369,14 +369,14 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         d_shapes += shear_fields * (weight * shear2)
         projecting = False
         if fixed_scale is None:
-            centred = shape - shape.mean()
+            centred = shape - shape.sum() / shape.size
             spread = float(centred @ centred)
             if spread > 1e-300:
                 projecting = True
                 shape_term = d_shapes @ fun                            # ds_j . r, r the misfit at p
         columns = d_shapes                                           # b ds_j, then projected
         columns *= amplitude
-        means = columns.mean(axis=1)
+        means = columns.sum(axis=1) / columns.shape[1]
         if projecting:
             projected = columns @ centred - means * centred.sum()   # (b ds_j - mean) . s_c
             columns -= np.outer((projected + shape_term) / spread, centred)
