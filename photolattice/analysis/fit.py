@@ -40,8 +40,9 @@ SEARCH_STARTS = 3
 #: The search scores its trials on every SEARCH_COARSE_STEP-th pixel of the fit, then the best
 #: SEARCH_KEEP again on every SEARCH_PIXEL_STEP-th, in chunks of trials of about
 #: SEARCH_CHUNK_VALUES values (trials x pixels). Chunks of 128 kB stay in the core's cache and
-#: below the size at which glibc's malloc maps fresh pages for every temporary: the same sums
-#: in a third of the time of chunks of 250 trials (580 kB).
+#: below the size at which glibc's malloc maps fresh pages for every temporary (a 25 x 3,500
+#: stack of orders: 0.48 ms in chunks of 5 trials, 1.5 ms at once, timed alone; chunks of 250
+#: trials were 580 kB). The same sums either way.
 SEARCH_COARSE_STEP = 12
 SEARCH_KEEP = 50
 SEARCH_PIXEL_STEP = 3
@@ -135,7 +136,7 @@ def _levenberg_marquardt(residual, jacobian, x0, *, tol, max_nfev):
     return SimpleNamespace(x=x, cost=cost, fun=fun, jac=jac, success=success, message=message)
 
 
-def _batch_sum_of_squares(shapes, values_centred, values_mean, values, fixed_scale=None):
+def _batch_sum_of_squares(shapes, values_centred, fixed_scale=None):
     """Sum of squared misfits ``a + b shape - values`` (a and b at their best) of each row of a
     stack of model images (m, n).
 
@@ -387,14 +388,13 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         """Sum of squared misfits of many trial coordinate sets at once, on every step-th pixel
         (the same sums as ``residual`` gives one set at a time)."""
         sub = slice(None, None, step)
-        sub_mean = float(np.mean(values[sub]))
-        sub_centred = values[sub] - sub_mean
+        sub_centred = values[sub] - float(np.mean(values[sub]))
         costs = np.empty(len(candidates))
         chunk = max(1, SEARCH_CHUNK_VALUES // len(sub_centred))
         for first in range(0, len(candidates), chunk):
             trial = candidates[first:first + chunk]
             shape = shape_of(order_of(trial @ diff_fields[:, sub], trial @ shear_fields[:, sub]))
-            costs[first:first + chunk] = _batch_sum_of_squares(shape, sub_centred, sub_mean, values[sub], fixed_scale)
+            costs[first:first + chunk] = _batch_sum_of_squares(shape, sub_centred, fixed_scale)
         return costs
 
     start = np.asarray(initial_forces_N, dtype=np.float64).reshape(-1, 2).copy()
@@ -422,13 +422,10 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     order0 = orders(p0)[2]
     sub = slice(None, None, SCAN_PIXEL_STEP)
     sub_order, sub_values = order0[sub], values[sub]
-    sub_mean = float(np.mean(sub_values))
-    sub_centred = sub_values - sub_mean
-    coarse = _batch_sum_of_squares(shape_of(trials[:, None] * sub_order[None, :]), sub_centred, sub_mean,
-                                   sub_values, fixed_scale)
+    sub_centred = sub_values - float(np.mean(sub_values))
+    coarse = _batch_sum_of_squares(shape_of(trials[:, None] * sub_order[None, :]), sub_centred, fixed_scale)
     kept = np.argsort(coarse)[:SCAN_KEEP]
-    costs = _batch_sum_of_squares(shape_of(trials[kept, None] * order0[None, :]), values_centred, values_mean,
-                                  values, fixed_scale)
+    costs = _batch_sum_of_squares(shape_of(trials[kept, None] * order0[None, :]), values_centred, fixed_scale)
     best_scale = float(trials[kept[int(np.argmin(costs))]])
     starts = [factor * p0 for factor in best_scale * np.asarray(restarts)]
     if search > 0:

@@ -58,9 +58,8 @@ def _circle_samples(image, px, py, ux, uy, diameters):
     (n_directions, n_diameters, n_around) for arrays of directions ``ux, uy``."""
     half = 0.5 * np.asarray(diameters, dtype=np.float64)[:, None]
     ux, uy = np.asarray(ux, dtype=np.float64), np.asarray(uy, dtype=np.float64)
-    # Point = contact + (d/2) u + (d/2) (cos(phi) u + sin(phi) u_perp): for every direction the
-    # same offsets along u and across it: broadcast over all of a direction's points at once
-    # (a broadcast over the short circle axis cost twice the sampling itself).
+    # Point = contact + (d/2) u + (d/2) (cos(phi) u + sin(phi) u_perp): every direction has the
+    # same offsets along u and across it, one row of points per direction.
     along = half * _AROUND_ALONG[None, :]
     across = half * _AROUND_ACROSS[None, :]
     offsets = np.stack([along.ravel(), across.ravel()])                      # (2, sizes * around)
@@ -167,8 +166,9 @@ def fit_contact_fringes(image, contact_px, inward, diameters, *, field="light", 
     sizes = diameters[::SCAN_DIAMETER_STEP]
     # Every second angle of the 2-degree grid first, then the two grid neighbours of the best:
     # the score is smooth over a few degrees, so the grid's lowest score lies next to the
-    # coarse one (the same minimum on every contact of the held-out frames), for half the
-    # samples. Every neighbour of the lowest scored angle is then scored too.
+    # coarse one (the same minimum as the full grid on every readable contact of the ten
+    # held-out frames of bench/bench_fit.py), for half the samples. Both grid neighbours of the
+    # lowest score are then scored too, for the parabola below.
     scores = np.full(len(angles), np.inf)
     coarse = np.arange(0, len(angles), 2)
     scores[coarse] = spread(angles[coarse], sizes)[0]
