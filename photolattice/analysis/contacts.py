@@ -33,7 +33,10 @@ LEVEL_SHIFT = 0.25
 def _gradient_energy(image, sigma):
     smooth = gaussian_smooth(image, sigma)
     gy, gx = np.gradient(smooth)
-    return gx * gx + gy * gy
+    gx *= gx                        # gx^2 + gy^2 in place: two frame-sized temporaries fewer
+    gy *= gy
+    gx += gy
+    return gx
 
 
 def _patch_mean(energy, x, y, radius):

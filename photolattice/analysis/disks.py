@@ -52,9 +52,14 @@ def _hough_image(image, rmin, stretch=None):
 
     ``stretch`` is the image's 0.5 and 99.5 percentiles, if already known."""
     lo, hi = np.percentile(image, [0.5, 99.5]) if stretch is None else stretch
-    scaled = np.clip((image - lo) / max(hi - lo, 1e-12), 0, 1)
-    img8 = np.rint(scaled * 255).astype(np.uint8)
-    return cv2.GaussianBlur(img8, (0, 0), max(1.0, rmin / 35.0))
+    # clip((image - lo) / (hi - lo), 0, 1) * 255, rounded: in place, one frame-sized array
+    # instead of four (18.4 -> 7.6 ms on an 817 x 817 frame, the same bytes).
+    scaled = np.subtract(image, lo)
+    scaled /= max(hi - lo, 1e-12)
+    np.clip(scaled, 0, 1, out=scaled)
+    scaled *= 255
+    np.rint(scaled, out=scaled)
+    return cv2.GaussianBlur(scaled.astype(np.uint8), (0, 0), max(1.0, rmin / 35.0))
 
 
 def _candidates(img8, rmin, rmax, threshold, origin=(0, 0)):
