@@ -148,21 +148,11 @@ SUPPORT_MARGIN = 0.25
 
 def _column_median(values):
     """``np.median(values, axis=0)``, the same numbers, by a sort along the columns (~4 x faster
-    than numpy's partition across a strided axis, a fifth of a candidate's refinement)."""
+    than numpy's partition across a strided axis, a fifth of a candidate's refinement); of a
+    1-D array, its median, without np.median's call overhead."""
     ordered = np.sort(values, axis=0)
     n = len(ordered)
     return ordered[n // 2] if n % 2 else (ordered[n // 2 - 1] + ordered[n // 2]) / 2
-
-
-def _median(values):
-    """``np.median`` of a 1-D array without NaNs, the same number: the middle order statistic(s)
-    by one partition (np.median's call overhead was most of its cost on a ray's few hundred)."""
-    n = len(values)
-    half = n // 2
-    if n % 2:
-        return np.partition(values, half)[half]
-    ordered = np.partition(values, [half - 1, half])
-    return (ordered[half - 1] + ordered[half]) / 2
 
 
 def _ray_gradient(profiles, step):
@@ -269,7 +259,7 @@ def _fit_edge(grad, radii, median_grad, k_edge, valid_ray, cos, sin, cx, cy, n_r
     params, res = _fit_circle(points, np.array([cx, cy, r_edge]))
     kept = None
     for _ in range(3):
-        keep = np.abs(res) < max(1.0, 2.5 * _median(np.abs(res)))
+        keep = np.abs(res) < max(1.0, 2.5 * _column_median(np.abs(res)))
         if keep.sum() < 0.25 * n_rays:
             return None
         if kept is not None and np.array_equal(keep, kept):

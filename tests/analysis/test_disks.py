@@ -109,12 +109,14 @@ def test_column_median_is_numpys(rows):
 
 
 def test_the_ray_helpers_give_numpys_numbers():
-    from photolattice.analysis.disks import _median, _ray_gradient
+    from photolattice.analysis.disks import _column_median, _ray_gradient
 
     rng = np.random.default_rng(21)
     for n in (1, 2, 3, 4, 179, 180):
         values = rng.random(n)
-        assert _median(values) == np.median(values)
+        assert _column_median(values) == np.median(values)
+        columns = rng.random((n, 7))
+        np.testing.assert_array_equal(_column_median(columns), np.median(columns, axis=0))
         if n >= 2:
             profiles = rng.random((6, n))
             np.testing.assert_array_equal(_ray_gradient(profiles, 0.25), np.gradient(profiles, 0.25, axis=1))
