@@ -61,18 +61,18 @@ LOCAL_TOL = 1e-4
 
 
 def _offset_and_scale(shape, values_centred, values_mean, fixed_scale=None):
-    """Offset a and scale b of ``a + b shape`` nearest the values (closed-form least squares),
-    along the last axis: one model image (n,) or a stack of them (m, n). The values come
-    centred, with their mean (the fit calls this for every trial). With ``fixed_scale`` b is
-    given and only a is solved for."""
-    mean = shape.sum(axis=-1) / shape.shape[-1]     # np.mean's arithmetic, without its overhead
+    """Offset a and scale b of ``a + b shape`` nearest the values (closed-form least squares)
+    for one model image (n,); stacks of trials are scored by :func:`_batch_sum_of_squares`.
+    The values come centred, with their mean (the fit calls this for every trial). With
+    ``fixed_scale`` b is given and only a is solved for. Returns floats (a, b)."""
+    mean = shape.sum() / shape.size                 # np.mean's arithmetic, without its overhead
     if fixed_scale is not None:
-        amplitude = np.full(np.shape(mean), float(fixed_scale))
-        return values_mean - amplitude * mean, amplitude
-    centred = shape - mean[..., None]
-    spread = centred @ centred if centred.ndim == 1 else np.einsum("ij,ij->i", centred, centred)
-    amplitude = np.where(spread > 1e-300, (centred @ values_centred) / np.maximum(spread, 1e-300), 0.0)
-    return values_mean - amplitude * mean, amplitude
+        amplitude = float(fixed_scale)
+        return float(values_mean - amplitude * mean), amplitude
+    centred = shape - mean
+    spread = float(centred @ centred)
+    amplitude = float(centred @ values_centred) / spread if spread > 1e-300 else 0.0
+    return float(values_mean - amplitude * mean), amplitude
 
 
 def _levenberg_marquardt(residual, jacobian, x0, *, tol, max_nfev):
@@ -334,8 +334,7 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     values_centred = values - values_mean
 
     def solve_linear(shape):
-        offset, amplitude = _offset_and_scale(shape, values_centred, values_mean, fixed_scale)
-        return float(offset), float(amplitude)
+        return _offset_and_scale(shape, values_centred, values_mean, fixed_scale)
 
     def residual(p):
         shape = model_shape(p)

@@ -57,17 +57,16 @@ def _circle_samples(image, px, py, ux, uy, diameters):
     """Intensity on circles through (px, py) centred along u: (n_diameters, n_around), or
     (n_directions, n_diameters, n_around) for arrays of directions ``ux, uy``."""
     half = 0.5 * np.asarray(diameters, dtype=np.float64)[:, None]
-    ux, uy = np.asarray(ux, dtype=np.float64), np.asarray(uy, dtype=np.float64)
+    ux, uy = np.broadcast_arrays(np.asarray(ux, dtype=np.float64), np.asarray(uy, dtype=np.float64))
     # Point = contact + (d/2) u + (d/2) (cos(phi) u + sin(phi) u_perp): every direction has the
     # same offsets along u and across it, one row of points per direction.
-    along = half * _AROUND_ALONG[None, :]
-    across = half * _AROUND_ACROSS[None, :]
-    offsets = np.stack([along.ravel(), across.ravel()])                      # (2, sizes * around)
-    directions = np.stack(np.broadcast_arrays(ux, uy), axis=-1).reshape(-1, 2)
-    qx = px + directions[:, 0:1] * offsets[0] - directions[:, 1:2] * offsets[1]
-    qy = py + directions[:, 1:2] * offsets[0] + directions[:, 0:1] * offsets[1]
+    along = (half * _AROUND_ALONG[None, :]).ravel()
+    across = (half * _AROUND_ACROSS[None, :]).ravel()
+    cu, su = ux.reshape(-1, 1), uy.reshape(-1, 1)
+    qx = px + cu * along - su * across
+    qy = py + su * along + cu * across
     samples = sample_bilinear(image, qy, qx)
-    return samples.reshape(np.shape(ux) + along.shape)
+    return samples.reshape(ux.shape + (len(half), len(_AROUND)))
 
 
 @functools.lru_cache(maxsize=8)
