@@ -9,7 +9,7 @@ strains, initial shear modulus). Run from the repository root:
     python bench/bench_shear.py --packings dense --strain 0.1
     python bench/bench_shear.py --elastic-per-step 1   # one incremental load per framework step
     python bench/bench_shear.py --area-iterations 1    # one eq. 3.19 area update per step
-    python bench/bench_shear.py --mechanism-at-flow-load   # reloading stops at the flow load
+    python bench/bench_shear.py --no-mechanism-at-flow-load   # reloading until 3.2.2's rules hold
 """
 
 import argparse
@@ -31,7 +31,7 @@ SEED_MAX_FORCE = {"loose": {2e-5: 24.639, 0.1: 30.904, 0.3: 36.690},
                   "dense": {1e-4: 28.069, 4e-4: 50.248, 0.1: 53.608}}
 
 
-def run(kind, strain, elastic_per_step=10, area_iterations=None, mechanism_at_flow_load=False):
+def run(kind, strain, elastic_per_step=10, area_iterations=None, mechanism_at_flow_load=True):
     packing = L.loose_packing() if kind == "loose" else L.dense_packing()
     steps, failure = [], None
     start = time.perf_counter()
@@ -101,8 +101,8 @@ def main():
                         help="simple_shear's cap on elastic increments after a framework increment")
     parser.add_argument("--area-iterations", type=int, default=None,
                         help="simple_shear's eq. 3.19 area updates per step (default: its own)")
-    parser.add_argument("--mechanism-at-flow-load", action="store_true",
-                        help="simple_shear's mechanism_at_flow_load rule")
+    parser.add_argument("--no-mechanism-at-flow-load", dest="mechanism_at_flow_load", action="store_false",
+                        help="without simple_shear's mechanism_at_flow_load rule (on by default)")
     args = parser.parse_args()
     print(machine_line(), flush=True)
     for kind in args.packings:

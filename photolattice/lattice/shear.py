@@ -165,7 +165,7 @@ def _check_inputs(shear_strain, elastic_increment, mechanism_increment):
 def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                  elastic_increment=ELASTIC_INCREMENT, mechanism_increment=MECHANISM_INCREMENT,
                  max_elastic_increments=1000, elastic_per_step=10, area_iterations=5, gap_rtol=2e-3,
-                 mechanism_at_flow_load=False, progress=None):
+                 mechanism_at_flow_load=True, progress=None):
     """Simple shear of ``packing`` under a constant vertical load, step by step (a generator).
 
     Parameters
@@ -197,10 +197,15 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         After the first mechanism, an elastic increment that brings the shear load back to
         (or above) the load of the last mechanism counts as a mechanism too: a mechanism
         deforms "with no increase in stress" (Part I 2, CR = 1), so the reloading after a
-        framework increment stops at the load the packing flowed at. Off by default: it
-        keeps the loose test near the seed (31.1 / 44.5 N at 10 / 30 %, seed 30.9 / 36.7 N;
-        78 N without) and 4-5 x faster, but the dense test comes apart with it (CR 0.1-0.6
-        from 5 % on; bench/RESULTS.md, session 11).
+        framework increment stops at the load the packing flowed at (3.2.2: "incremental
+        load is applied. The criterion for mechanism is again checked"). On by default
+        since session 18: the loose test keeps near the seed's forces (31.1 / 44.5 N at
+        10 / 30 %, seed 30.9 / 36.7 N; 31.8 / 78.5 N without) in 527 steps instead of
+        8,057, and the dense test, which came apart with it in session 11 (CR 0.1-0.6 from
+        5 %), now reaches 50 % in 944 steps instead of 4,400, as far as without the rule on
+        two perturbed paths of three (bench/RESULTS.md, "Simple shear", session 18). False
+        gives the reloading of sessions 10-17: elastic increments until one of 3.2.2's two
+        rules holds.
     progress : callable, optional
         ``progress(step, shear_strain, phase)`` after each step.
 

@@ -135,7 +135,9 @@ def test_simulate_shear_passes_the_cap_on_elastic_increments(runner, tmp_path):
     assert bad.exit_code == 2 and not (tmp_path / "bad").exists()
 
 
-def test_simulate_shear_passes_the_flow_load_rule(runner, tmp_path, monkeypatch):
+@pytest.mark.parametrize("flag, expected", [((), True), (("--no-mechanism-at-flow-load",), False),
+                                            (("--mechanism-at-flow-load",), True)])
+def test_simulate_shear_passes_the_flow_load_rule(runner, tmp_path, monkeypatch, flag, expected):
     from photolattice.lattice import shear as shear_module
 
     seen = {}
@@ -148,10 +150,10 @@ def test_simulate_shear_passes_the_flow_load_rule(runner, tmp_path, monkeypatch)
     monkeypatch.setattr("photolattice.lattice.simple_shear", recording)
     out = tmp_path / "flow"
     result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.0002", "--no-plots",
-                                  "--mechanism-at-flow-load", "--out", str(out), "-q"])
+                                  *flag, "--out", str(out), "-q"])
     assert result.exit_code == 0, result.output
-    assert seen["mechanism_at_flow_load"] is True
-    assert json.loads((out / "summary.json").read_text())["parameters"]["mechanism_at_flow_load"] is True
+    assert seen["mechanism_at_flow_load"] is expected
+    assert json.loads((out / "summary.json").read_text())["parameters"]["mechanism_at_flow_load"] is expected
 
 
 @pytest.mark.parametrize("strain, message", [("-0.1", "must be >= 0"), ("5", "more than this model can take")])

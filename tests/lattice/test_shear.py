@@ -474,8 +474,8 @@ def _reloads(steps):
 
 
 def test_with_the_flow_load_rule_reloading_stops_at_the_last_mechanisms_load(monkeypatch):
-    # mechanism_at_flow_load: after the first mechanism, an elastic increment that brings the
-    # shear load back to the last mechanism's load is a mechanism (no increase in stress).
+    # mechanism_at_flow_load (the default): after the first mechanism, an elastic increment that
+    # brings the shear load back to the last mechanism's load is a mechanism (no increase in stress).
     # Both rules of 3.2.2 are switched off after the first mechanism here, so that only the
     # flow-load rule can end a reloading.
     real, real_sliding = shear_module._is_mechanism, shear_module._sliding_rule
@@ -489,9 +489,9 @@ def test_with_the_flow_load_rule_reloading_stops_at_the_last_mechanisms_load(mon
 
     monkeypatch.setattr(shear_module, "_is_mechanism", first_only)
     monkeypatch.setattr(shear_module, "_sliding_rule", lambda state: not seen and real_sliding(state))
-    with_rule = _reloads(list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.006, elastic_per_step=0,
-                                           mechanism_at_flow_load=True)))
+    with_rule = _reloads(list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.006, elastic_per_step=0)))
     assert with_rule and all(mechanism for _, mechanism in with_rule)
     seen.clear()
-    without = _reloads(list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.006, elastic_per_step=0)))
+    without = _reloads(list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.006, elastic_per_step=0,
+                                         mechanism_at_flow_load=False)))
     assert any(not mechanism for _, mechanism in without)
