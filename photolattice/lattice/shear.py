@@ -756,6 +756,13 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
     # the columns of xy): they were 41 % of the loose test to 5 % shear (bench/RESULTS.md).
     x, y = xy[:, 0].copy(), xy[:, 1].copy()
     on_bottom = bottom + r
+    # Every sweep pushes along all near pairs and stiff bars at once, an overlap-free pair
+    # with a zero push: adding zeros leaves each disk's sum as it was, term by term in the
+    # same order (the pairs' ends, then the stiff bars'), so only the overlapping pairs count
+    # in a disk's average. Masks and zeros in place of boolean selections: a fifth fewer
+    # NumPy calls a sweep (bench/RESULTS.md, session 18), the same arithmetic.
+    ends_with_bars = np.concatenate([pa, pb, sa, sb])
+    bar_counts = np.ones(2 * len(sa))
     for sweep in range(2 * sweeps):
         # A framework that is not quite a mechanism cannot keep every stiff bar at length: after
         # ``sweeps`` sweeps the stiff lengths are let go and only overlaps and walls are fixed.
@@ -767,31 +774,31 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
         overlap = r_pair - dist
         deep = overlap > 0
         # Each violated constraint pushes its two disks half-way each (Jacobi sweeps).
-        ends, push_x, push_y = [], [], []
-        if deep.any():
-            half, gap = 0.5 * overlap[deep], dist[deep]
-            px, py = half * dx[deep] / gap, half * dy[deep] / gap
-            ends += [pa[deep], pb[deep]]
-            push_x += [-px, px]
-            push_y += [-py, py]
-            worst["overlap"] = float(overlap[deep].max())
+        half = np.where(deep, 0.5 * overlap, 0.0)
+        px, py = half * dx / dist, half * dy / dist
+        deepest = float(overlap.max()) if len(overlap) else 0.0
+        if deepest > 0:
+            worst["overlap"] = deepest
+        push_x, push_y, counted = [-px, px], [-py, py], [deep, deep]
         if len(sa) and restore_lengths:
             dx, dy = x[sb] - x[sa], y[sb] - y[sa]
             dist = np.hypot(dx, dy)
             stretch = dist - length0
             half = 0.5 * stretch
             px, py = half * dx / dist, half * dy / dist
-            ends += [sa, sb]
             push_x += [px, -px]
             push_y += [py, -py]
+            counted.append(bar_counts)
             worst["stiff bar length"] = float(np.abs(stretch).max())
-        if ends:
-            idx = np.concatenate(ends)
-            count = np.maximum(np.bincount(idx, minlength=n), 1)
+            ends = ends_with_bars
+        else:
+            ends = ends_with_bars[:2 * len(pa)]
+        if len(ends):
+            count = np.maximum(np.bincount(ends, np.concatenate(counted), minlength=n), 1)
             # Plain averaged (Jacobi) steps: over-relaxing by 1.6 was faster on the dense
             # packing but bent the loose packing's rigid columns.
-            x += np.bincount(idx, np.concatenate(push_x), minlength=n) / count
-            y += np.bincount(idx, np.concatenate(push_y), minlength=n) / count
+            x += np.bincount(ends, np.concatenate(push_x), minlength=n) / count
+            y += np.bincount(ends, np.concatenate(push_y), minlength=n) / count
         # Walls: the turned side walls (along their horizontal rollers), the bottom and the
         # platen. A stiff link to a wall keeps its disk at the wall; any disk stays inside.
         side_worst = 0.0
@@ -799,19 +806,19 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
         for origin_x, sign, held in sides:
             # Along the horizontal rollers (contacts.wall_clearance).
             inside = sign * (origin_x + lean - x) - r
-            fix = (inside < 0) | held
-            if fix.any():
-                x[fix] += sign * inside[fix]
-                side_worst = max(side_worst, float(np.abs(inside[fix]).max()))
+            fix = np.where((inside < 0) | held, inside, 0.0)
+            x += sign * fix
+            side_worst = max(side_worst, float(np.abs(fix).max()))
         worst["side wall"] = side_worst
         low = (y < on_bottom) | held_bottom
-        worst["bottom"] = float(np.abs(y[low] - bottom - r[low]).max()) if low.any() else 0.0
-        y[low] = on_bottom[low]
+        worst["bottom"] = float(np.abs(np.where(low, y - bottom - r, 0.0)).max())
+        np.copyto(y, on_bottom, where=low)
         platen_worst = None
         if r_top.size and restore_lengths:
             # The rigid platen is flat: the disks it holds share one top height.
-            level = float(np.add.reduce(y[at_top] + r_top)) / len(r_top)   # np.mean's arithmetic
-            platen_worst = float(np.abs(y[at_top] + r_top - level).max())
+            tops = y[at_top] + r_top
+            level = float(np.add.reduce(tops)) / len(r_top)   # np.mean's arithmetic
+            platen_worst = float(np.abs(tops - level).max())
             y[at_top] = level - r_top
         # The loaded platen presses down any disk that would stick up through it.
         high = y + r > level
