@@ -60,8 +60,8 @@ def _packing(spec, n_disks, seed, px_per_m, disk_diameter):
 @click.option("--mechanism-at-flow-load/--no-mechanism-at-flow-load", default=True, show_default=True,
               help="After the first mechanism, count reloading back to the last mechanism's shear load as a "
                    "mechanism (a mechanism flows at constant stress): the loose test stays near the seed's "
-                   "forces, and both tests take 2-15 x fewer steps (bench/RESULTS.md). --no-mechanism-at-"
-                   "flow-load reloads until one of 3.2.2's two rules holds.")
+                   "forces, and the dense and loose tests take 5 and 15 x fewer steps (bench/RESULTS.md). "
+                   "--no-mechanism-at-flow-load reloads until one of 3.2.2's two rules holds.")
 @click.option("--picture-strains", default="0.0001,0.0004,0.1,0.3", show_default=True,
               help="Shear strains (comma separated) at which to draw forces, frameworks and boundaries "
                    "(besides the start, the first mechanism and the end).")
