@@ -40,7 +40,7 @@ def _label(gamma):
 
 def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic_increment, mechanism_increment,
               elastic_per_step, picture_strains, contact_tolerance, no_plots, out_dir, quiet, source, dropped,
-              parameters, started, mechanism_at_flow_load=True):
+              parameters, started, mechanism_at_flow_load):
     """Run the test, write its tables and pictures (also when a step fails), and report."""
     wanted = _parse_strains(picture_strains)
     steps = []
