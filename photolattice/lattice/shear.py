@@ -752,9 +752,17 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
              ((WALL_CODES["left"], left, -1.0), (WALL_CODES["right"], right, 1.0))]
     held_bottom = held_by[WALL_CODES["bottom"]]
     r_top = r[at_top]
-    # The sweeps work on contiguous x and y (the same arithmetic, element by element, as on
-    # the columns of xy): they were 41 % of the loose test to 5 % shear (bench/RESULTS.md).
-    x, y = xy[:, 0].copy(), xy[:, 1].copy()
+    # The sweeps work on x and y stacked as the two rows of one array, with x and y its
+    # views: each step of the pairs' and bars' arithmetic is one NumPy call for both
+    # coordinates, element by element the same operations as on separate arrays (the calls,
+    # not the arithmetic, are a sweep's cost at these sizes: bench/RESULTS.md, session 19).
+    xy_rows = np.ascontiguousarray(xy.T)
+    x, y = xy_rows[0], xy_rows[1]
+    # Gathers from the flat view with both rows' indices at once (one call; indexing the
+    # 2-D array by columns costs 4 x more).
+    flat = xy_rows.ravel()
+    pair_a, pair_b = np.concatenate([pa, pa + n]), np.concatenate([pb, pb + n])
+    bar_a, bar_b = np.concatenate([sa, sa + n]), np.concatenate([sb, sb + n])
     on_bottom = bottom + r
     # Every sweep pushes along all near pairs and stiff bars at once, an overlap-free pair
     # with a zero push: adding zeros leaves each disk's sum as it was, term by term in the
@@ -762,76 +770,102 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
     # in a disk's average. Masks and zeros in place of boolean selections: a fifth fewer
     # NumPy calls a sweep (bench/RESULTS.md, session 18), the same arithmetic.
     ends_with_bars = np.concatenate([pa, pb, sa, sb])
+    ends_pairs = ends_with_bars[:2 * len(pa)]
+    # One bincount for both coordinates: x's pushes in bins 0..n-1, y's in n..2n-1, each bin
+    # adding its terms in the order the separate sums did.
+    both_with_bars = np.concatenate([ends_with_bars, ends_with_bars + n])
+    both_pairs = np.concatenate([ends_pairs, ends_pairs + n])
     bar_counts = np.ones(2 * len(sa))
+    limit = PLACE_RTOL * r_mean
     for sweep in range(2 * sweeps):
         # A framework that is not quite a mechanism cannot keep every stiff bar at length: after
         # ``sweeps`` sweeps the stiff lengths are let go and only overlaps and walls are fixed.
         restore_lengths = sweep < sweeps
-        # The largest correction of this sweep, by kind (the error message names them).
+        # The largest correction of this sweep, by kind (the error message names them). Only
+        # the break test and the last sweep's message read them, so once one kind is over the
+        # limit the others are not measured in that sweep (they move nothing).
         worst = {}
-        dx, dy = x[pb] - x[pa], y[pb] - y[pa]
-        dist = np.hypot(dx, dy)
+        last_sweep = sweep == 2 * sweeps - 1
+        d = (flat[pair_b] - flat[pair_a]).reshape(2, -1)
+        dist = np.hypot(d[0], d[1])
         overlap = r_pair - dist
         deep = overlap > 0
         # Each violated constraint pushes its two disks half-way each (Jacobi sweeps).
         half = np.where(deep, 0.5 * overlap, 0.0)
-        px, py = half * dx / dist, half * dy / dist
+        push = half * d / dist
         deepest = float(overlap.max()) if len(overlap) else 0.0
         if deepest > 0:
             worst["overlap"] = deepest
-        push_x, push_y, counted = [-px, px], [-py, py], [deep, deep]
+        over = deepest >= limit and not last_sweep
+        pushes, counted = [-push, push], [deep, deep]
         if len(sa) and restore_lengths:
-            dx, dy = x[sb] - x[sa], y[sb] - y[sa]
-            dist = np.hypot(dx, dy)
+            d = (flat[bar_b] - flat[bar_a]).reshape(2, -1)
+            dist = np.hypot(d[0], d[1])
             stretch = dist - length0
             half = 0.5 * stretch
-            px, py = half * dx / dist, half * dy / dist
-            push_x += [px, -px]
-            push_y += [py, -py]
+            pull = half * d / dist
+            pushes += [pull, -pull]
             counted.append(bar_counts)
-            worst["stiff bar length"] = float(np.abs(stretch).max())
-            ends = ends_with_bars
+            if not over:
+                worst["stiff bar length"] = float(np.abs(stretch).max())
+                over = worst["stiff bar length"] >= limit and not last_sweep
+            ends, both = ends_with_bars, both_with_bars
         else:
-            ends = ends_with_bars[:2 * len(pa)]
+            ends, both = ends_pairs, both_pairs
         if len(ends):
             count = np.maximum(np.bincount(ends, np.concatenate(counted), minlength=n), 1)
             # Plain averaged (Jacobi) steps: over-relaxing by 1.6 was faster on the dense
             # packing but bent the loose packing's rigid columns.
-            x += np.bincount(ends, np.concatenate(push_x), minlength=n) / count
-            y += np.bincount(ends, np.concatenate(push_y), minlength=n) / count
+            sums = np.bincount(both, np.concatenate(pushes, axis=1).ravel(), minlength=2 * n)
+            xy_rows += sums.reshape(2, n) / count
         # Walls: the turned side walls (along their horizontal rollers), the bottom and the
         # platen. A stiff link to a wall keeps its disk at the wall; any disk stays inside.
         side_worst = 0.0
         lean = slope * (y - bottom)     # the turned walls' offset at each disk (y is fixed here)
         for origin_x, sign, held in sides:
-            # Along the horizontal rollers (contacts.wall_clearance).
-            inside = sign * (origin_x + lean - x) - r
+            # Along the horizontal rollers (contacts.wall_clearance): the clearance
+            # sign (origin_x + lean - x) - r, with the sign's product written as the
+            # subtraction it equals exactly (fl(a - b) = -fl(b - a)).
+            wall_x = origin_x + lean
+            inside = (x - wall_x if sign < 0 else wall_x - x) - r
             fix = np.where((inside < 0) | held, inside, 0.0)
-            x += sign * fix
-            side_worst = max(side_worst, float(np.abs(fix).max()))
-        worst["side wall"] = side_worst
+            if sign < 0:
+                x -= fix
+            else:
+                x += fix
+            if not over:
+                side_worst = max(side_worst, float(np.abs(fix).max()))
+        if not over:
+            worst["side wall"] = side_worst
+            over = side_worst >= limit and not last_sweep
         low = (y < on_bottom) | held_bottom
-        worst["bottom"] = float(np.abs(np.where(low, y - bottom - r, 0.0)).max())
+        if not over:
+            worst["bottom"] = float(np.abs(np.where(low, y - bottom - r, 0.0)).max())
+            over = worst["bottom"] >= limit and not last_sweep
         np.copyto(y, on_bottom, where=low)
         platen_worst = None
         if r_top.size and restore_lengths:
             # The rigid platen is flat: the disks it holds share one top height.
             tops = y[at_top] + r_top
             level = float(np.add.reduce(tops)) / len(r_top)   # np.mean's arithmetic
-            platen_worst = float(np.abs(tops - level).max())
+            if not over:
+                platen_worst = float(np.abs(tops - level).max())
             y[at_top] = level - r_top
         # The loaded platen presses down any disk that would stick up through it.
         high = y + r > level
         if high.any():
-            above = float((y[high] + r[high] - level).max())
-            platen_worst = above if platen_worst is None else max(platen_worst, above)
+            if not over:
+                above = float((y[high] + r[high] - level).max())
+                platen_worst = above if platen_worst is None else max(platen_worst, above)
             y[high] = level - r[high]
+        if over:
+            continue
         if platen_worst is not None:
             worst["platen"] = platen_worst
         moved = max(worst.values())
-        if moved < PLACE_RTOL * r_mean:
+        if moved < limit:
             break
-    xy = np.column_stack([x, y])
+    xy = xy_rows.T
     if moved > 3e-3 * r_mean:
         # Below 3e-3 of a radius, what is left is inside the contact tolerance (0.2 % of the
         # sum of the radii, 4e-3 of a radius): the re-formed contacts take it, and the next
