@@ -627,34 +627,40 @@ def _framework_increment(packing, framework, platen_dx):
     a, b, normal, stiff = framework["a"], framework["b"], framework["normal"], framework["stiff"]
     left, right, bottom, top = packing.box
     height = top - bottom
-    rows, cols, vals, target = [], [], [], []
     n_dof = 2 * n + 1
-    for idx in range(len(a)):
-        ai, bi, nn = int(a[idx]), int(b[idx]), normal[idx]
-        r = idx
-        if bi >= 0:
-            rows += [r] * 4
-            cols += [2 * ai, 2 * ai + 1, 2 * bi, 2 * bi + 1]
-            vals += [-nn[0], -nn[1], nn[0], nn[1]]
-            target.append(0.0)
-        else:
-            # n . (u_wall - u_a) = 0, the wall's motion at the disk moved to the right side.
-            y = packing.y_m[ai]
-            if bi == WALL_CODES["bottom"]:
-                wall = np.zeros(2)
-            elif bi == WALL_CODES["top"]:
-                wall = np.array([platen_dx, 0.0])
-                rows += [r]
-                cols += [2 * n]
-                vals += [nn[1]]
-            else:
-                wall = np.array([platen_dx * (y - bottom) / height, 0.0])
-            rows += [r, r]
-            cols += [2 * ai, 2 * ai + 1]
-            vals += [-nn[0], -nn[1]]
-            target.append(-float(nn @ wall))
-    g = sparse.csr_matrix((vals, (rows, cols)), shape=(len(a), n_dof))
-    target = np.asarray(target)
+    m = len(a)
+    pair, top_link = b >= 0, b == WALL_CODES["top"]
+    wall_link = ~pair
+    ai, bi = a.astype(np.int64), np.maximum(b, 0).astype(np.int64)
+    nx, ny = normal[:, 0], normal[:, 1]
+    # One row of g per bar, its entries in the order n . (u_b - u_a) names them: a pair's
+    # (u_a, v_a, u_b, v_b); a platen link's platen unknown first, then its disk's (u, v);
+    # another wall link's disk (u, v). The wall's motion at the disk moves to the right side.
+    cols = np.zeros((m, 4), dtype=np.int64)
+    vals = np.zeros((m, 4))
+    used = np.zeros((m, 4), dtype=bool)
+    cols[pair] = np.column_stack([2 * ai, 2 * ai + 1, 2 * bi, 2 * bi + 1])[pair]
+    vals[pair] = np.column_stack([-nx, -ny, nx, ny])[pair]
+    used[pair] = True
+    disk_first = wall_link & ~top_link
+    cols[disk_first, :2] = np.column_stack([2 * ai, 2 * ai + 1])[disk_first]
+    vals[disk_first, :2] = np.column_stack([-nx, -ny])[disk_first]
+    used[disk_first, :2] = True
+    cols[top_link, :3] = np.column_stack([np.full(m, 2 * n), 2 * ai, 2 * ai + 1])[top_link]
+    vals[top_link, :3] = np.column_stack([ny, -nx, -ny])[top_link]
+    used[top_link, :3] = True
+    g = sparse.csr_matrix((vals[used], (np.nonzero(used)[0], cols[used])), shape=(m, n_dof))
+    # -n . wall for the wall's motion (w, 0): the bottom still, the platen by platen_dx, the
+    # side walls by the triangular displacement at the disk's height.
+    wall_x = np.where(b == WALL_CODES["bottom"], 0.0,
+                      np.where(top_link, platen_dx, platen_dx * (packing.y_m[ai] - bottom) / height))
+    target = np.where(pair, 0.0, -(nx * wall_x + ny * 0.0))
+    # K = g^T diag(k) g from g^T's rows scaled by k: the same sums as the triple product
+    # (each entry's terms in bar order; spsolve takes the canonical form either way), without
+    # converting diag(k) every round. The tiny spring to where each centroid is (below) keeps
+    # disks with no links (rattlers) in place.
+    g_t = g.T.tocsr()
+    spring = sparse.identity(n_dof, format="csc") * 1e-6
     stiff = stiff.copy()
     active = np.ones(len(a), dtype=bool)
     pressed = np.zeros(len(a), dtype=bool)
@@ -662,9 +668,9 @@ def _framework_increment(packing, framework, platen_dx):
     for rounds in range(1, LOCK_RELEASES + 1):
         rigid = stiff | pressed
         k = np.where(active, np.where(rigid, STIFF_RATIO, 1.0), 0.0)
-        stiffness = (g.T @ sparse.diags(k) @ g).tocsc()
-        # A tiny spring to where each centroid is keeps disks with no links (rattlers) in place.
-        stiffness = stiffness + sparse.identity(n_dof, format="csc") * 1e-6
+        scaled = g_t.copy()
+        scaled.data = scaled.data * k[scaled.indices]
+        stiffness = (scaled @ g).tocsc() + spring
         u = splinalg.spsolve(stiffness, g.T @ (k * target))
         if not np.all(np.isfinite(u)):
             raise NumericalError("the mechanism framework could not be solved (non-finite displacements)")
