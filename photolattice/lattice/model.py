@@ -277,11 +277,67 @@ def _disk_bar_areas(state_parts, lattice, packing, material, length, direction, 
     return disk_bar, area
 
 
+class LatticeTables:
+    """What an analysis needs of a packing's lattice besides its loads, areas and forces.
+
+    The lattice (3.1.1) of ``packing`` on ``contacts``, its bar geometry, the slot tables, the
+    rim displacement fields of eq. 3.19 (:class:`.elastic.RimDisplacements`), the stiffness
+    pattern (:class:`.solver.TrussGeometry`) and the maps from bar forces to contact forces.
+    They depend on the geometry alone, so analyses of the same packing, contacts and
+    material objects can share them (``solve_vertical_load(..., tables=)``): the shear
+    test's elastic increments solve the same positions again and again (Fig. 3.13). Built
+    from the same inputs they are the same numbers, so sharing them changes no result.
+
+    Raises
+    ------
+    FloatingDisksError
+        Disks that no load path holds.
+    """
+
+    def __init__(self, packing, contacts, material):
+        floating = floating_disks(len(packing), contacts)
+        if len(floating):
+            ids = packing.disk_id[floating]
+            shown = ", ".join(str(i) for i in ids[:20]) + (" ..." if len(ids) > 20 else "")
+            raise FloatingDisksError(
+                f"packing: {len(ids)} disk(s) are not held by any load path (fewer than two contacts, or "
+                f"not connected to the bottom or side walls): {shown}; remove them (rattlers) or "
+                "raise the contact tolerance",
+                ids.tolist(),
+            )
+        self.packing, self.contacts, self.material = packing, contacts, material
+        self.lattice = lattice = build_lattice(packing, contacts)
+        self.length, self.direction = lattice.bar_geometry()
+        self.n_slots = lattice.disk_nodes.size
+        self.slot_of, slot_offset, self.slot_normal, slot_valid = _slot_tables(lattice, packing)
+        self.rim = _rim_points(lattice, packing, material, slot_offset, slot_valid)
+        # Radius R* of each slot's contact (for the Hertz core of eq. 3.19's displacements).
+        slot_of = self.slot_of
+        slot_disk = np.repeat(np.arange(len(packing)), lattice.disk_nodes.shape[1])
+        contact_radius = packing.r_m[slot_disk].copy()
+        for side in (0, 1):
+            rows = np.flatnonzero(slot_of[:, side] >= 0)
+            other = np.where(side == 0, contacts.other[rows], contacts.disk[rows])
+            r_self = packing.r_m[slot_disk[slot_of[rows, side]]]
+            r_other = np.where(other >= 0, packing.r_m[np.maximum(other, 0)], np.inf)
+            contact_radius[slot_of[rows, side]] = 1.0 / (1.0 / r_self + 1.0 / r_other)
+        self.contact_radius = contact_radius
+        self.slot_forces_of = _SlotForces(lattice, self.direction, self.n_slots)
+        self.contact_forces_of = _ContactForces(lattice, self.direction, self.slot_normal, slot_of[:, 0])
+        self.geometry = TrussGeometry(lattice, bond_map(lattice))
+        #: The first friction transfer of an analysis (its structure serves the later ones).
+        self.transfers = [None]
+
+    def fits(self, packing, contacts, material):
+        """Whether these are the tables of exactly these objects."""
+        return self.packing is packing and self.contacts is contacts and self.material is material
+
+
 def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_GAP_RTOL,
                         friction_rtol=1e-4, area_rtol=1e-6, tension_rtol=1e-9,
                         max_area_iterations=300, max_friction_iterations=5000, progress=None,
                         contacts=None, boundary_shear=0.0, start_areas=None, start_forces=None,
-                        open_rtol=OPEN_RTOL, area_mixing="areas", warn=True):
+                        open_rtol=OPEN_RTOL, area_mixing="areas", warn=True, tables=None):
     """Contact forces of ``packing`` under a vertical platen load (Part I 4.4-4.5).
 
     Parameters
@@ -323,6 +379,9 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         does, :data:`.shear.SHEAR_AREA_MIXING`). Both converge to the same criterion.
     warn : bool
         Warn when the areas do not settle (otherwise only ``report["areas_converged"]``).
+    tables : LatticeTables, optional
+        The lattice tables of ``packing`` on ``contacts`` for ``material`` (the same objects),
+        kept from an earlier analysis of the same geometry; built here otherwise.
 
     Returns
     -------
@@ -345,34 +404,18 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     vertical_load_N = float(vertical_load_N)
     if contacts is None:
         contacts = find_contacts(packing, gap_rtol=gap_rtol)
-    floating = floating_disks(len(packing), contacts)
-    if len(floating):
-        ids = packing.disk_id[floating]
-        shown = ", ".join(str(i) for i in ids[:20]) + (" ..." if len(ids) > 20 else "")
-        raise FloatingDisksError(
-            f"packing: {len(ids)} disk(s) are not held by any load path (fewer than two contacts, or "
-            f"not connected to the bottom or side walls): {shown}; remove them (rattlers) or "
-            "raise the contact tolerance",
-            ids.tolist(),
-        )
-    lattice = build_lattice(packing, contacts)
+    if tables is None:
+        tables = LatticeTables(packing, contacts, material)
+    elif not tables.fits(packing, contacts, material):
+        raise ValueError("tables: built for another packing, contacts or material than this analysis's "
+                         "(pass the same objects, or none)")
+    lattice = tables.lattice
     e, mu = material.youngs_modulus_Pa, material.friction_coefficient
-    length, direction = lattice.bar_geometry()
-    n_slots = lattice.disk_nodes.size
-    slot_of, slot_offset, slot_normal, slot_valid = _slot_tables(lattice, packing)
-    rim = _rim_points(lattice, packing, material, slot_offset, slot_valid)
+    length, direction = tables.length, tables.direction
+    slot_of, slot_normal = tables.slot_of, tables.slot_normal
+    rim, contact_radius = tables.rim, tables.contact_radius
     platen = lattice.is_platen_bar
     disk_bar = ~platen
-
-    # Radius R* of each slot's contact (for the Hertz core of eq. 3.19's displacements).
-    slot_disk = np.repeat(np.arange(len(packing)), lattice.disk_nodes.shape[1])
-    contact_radius = packing.r_m[slot_disk].copy()
-    for side in (0, 1):
-        rows = np.flatnonzero(slot_of[:, side] >= 0)
-        other = np.where(side == 0, contacts.other[rows], contacts.disk[rows])
-        r_self = packing.r_m[slot_disk[slot_of[rows, side]]]
-        r_other = np.where(other >= 0, packing.r_m[np.maximum(other, 0)], np.inf)
-        contact_radius[slot_of[rows, side]] = 1.0 / (1.0 / r_self + 1.0 / r_other)
 
     loads = np.zeros(2 * lattice.n_nodes)
     loads[2 * lattice.top_chord + 1] = -vertical_load_N / len(lattice.top_chord)
@@ -391,7 +434,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     weak = np.zeros(lattice.n_bars, dtype=bool)
 
     floppy_slots = _FloppySlots(lattice, direction)
-    slot_forces_of = _SlotForces(lattice, direction, n_slots)
+    slot_forces_of = tables.slot_forces_of
 
     def areas_now():
         strong_max = float(np.max(disk_area[~weak[disk_bar]])) if np.any(~weak[disk_bar]) else base_area
@@ -413,14 +456,13 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
               "extended_precision_solves": 0}
     residuals = []
     timings = {"factorise_s": 0.0, "solve_s": 0.0, "areas_s": 0.0}
-    contact_slots = slot_of[:, 0]
-    contact_forces_of = _ContactForces(lattice, direction, slot_normal, contact_slots)
+    contact_forces_of = tables.contact_forces_of
     has_b = slot_of[:, 1] >= 0
     can_slide = ~np.isin(contacts.other, (WALL_CODES["left"], WALL_CODES["right"]))
 
     unknowns = [0]
 
-    geometry = TrussGeometry(lattice, bond_map(lattice))
+    geometry = tables.geometry
 
     def factorise(previous=None):
         # After a tension pass or a debond only a few bars change: ``previous`` may then serve
@@ -458,8 +500,9 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         held_for[:] = [weak_now.copy(), held]
         return held
 
-    # The first friction transfer built: later ones (each area iteration) share its structure.
-    transfers = [None]
+    # The first friction transfer built: later ones (each area iteration, and later analyses
+    # with the same tables) share its structure.
+    transfers = tables.transfers
 
     def equilibrate():
         """Tension (3.1.6) and friction (3.1.7) at the current areas.

@@ -40,7 +40,7 @@ from scipy.spatial import cKDTree
 from .._shared.errors import InputError, NumericalError
 from .contacts import WALL_CODES, find_contacts, remove_floating, wall_clearance, wall_lines
 from .measures import assembly_measures, core_disks
-from .model import OPEN_RTOL, disk_bar_keys, solve_vertical_load
+from .model import OPEN_RTOL, LatticeTables, disk_bar_keys, solve_vertical_load
 from .solver import SingularLatticeError
 from .tables import constraint_ratio, contact_states, lattice_contact_table
 
@@ -251,6 +251,12 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
     def carried(table, held):
         return lambda lattice: np.array([table.get(k, np.nan) for k in bar_keys(lattice, held)])
 
+    # The last positions solved, with the keys kept there, the disks held, their contacts and
+    # lattice tables: the elastic increments before the first mechanism and the reloads after
+    # a framework increment solve the same positions again (Fig. 3.13), and the same inputs
+    # give the same held disks, contacts and tables, so they are reused, not rebuilt.
+    solved = {"current": None, "keep": None, "held": None, "contacts": None, "tables": None}
+
     def solve(current, d_gamma, keep, open_rtol, step, gamma):
         """The lattice at ``current`` positions, on the disks a load path holds, continuing
         from the carried bar forces with a boundary distortion increment ``d_gamma``.
@@ -262,6 +268,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         excluded = np.zeros(len(current), dtype=bool)
         lowered = 0
         last_singular = None
+        again = solved["current"] is current and solved["keep"] == keep
 
         found = [None, None]
 
@@ -275,6 +282,10 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         try:
             for _ in range(SINGULAR_RETRIES + 1):
                 while True:
+                    if again and not excluded.any() and not lowered:
+                        # What the last solve found here (it reached the platen, nothing left out).
+                        held, contacts = solved["held"], solved["contacts"]
+                        break
                     held, _ = remove_floating(current.subset(~excluded) if excluded.any() else current,
                                               contacts_of=contacts_of)
                     contacts = contacts_of(held)
@@ -298,13 +309,17 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                     current = _lower_platen(current, top)
                     lowered += 1
                 try:
+                    if solved["held"] is held and solved["contacts"] is contacts:
+                        tables = solved["tables"]
+                    else:
+                        tables = LatticeTables(held, contacts, material)
                     with warnings.catch_warnings():
                         warnings.simplefilter("ignore", RuntimeWarning)
                         state = solve_vertical_load(
                             held, material, vertical_load_N, contacts=contacts, boundary_shear=d_gamma,
                             start_areas=carried(areas, held), start_forces=carried(forces, held),
                             open_rtol=open_rtol, max_area_iterations=area_iterations,
-                            area_mixing=SHEAR_AREA_MIXING, warn=False)
+                            area_mixing=SHEAR_AREA_MIXING, warn=False, tables=tables)
                     break
                 except SingularLatticeError as singular:
                     last_singular = singular
@@ -314,6 +329,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         except (NumericalError, InputError) as exc:
             kind = PlatenLostError if isinstance(exc, _NoDiskUnderPlaten) else ShearStepError
             raise kind(f"simple shear, step {step} (shear strain {gamma:.6g}): {exc}", step, gamma) from exc
+        if not excluded.any():
+            solved.update(current=current, keep=keep, held=held, contacts=contacts, tables=tables)
         dropped = sorted(set(current.disk_id.tolist()) - set(held.disk_id.tolist()))
         return state, dropped, current
 

@@ -661,3 +661,30 @@ def test_a_stiffness_that_is_not_positive_definite_goes_to_superlu(dense):
     assert not isinstance(solver.lu, solver_module._BandedCholesky)
     solver.solve(_platen_loads(dense.lattice, 1.0))
     assert solver.last_residual <= solver_module.RESIDUAL_RTOL
+
+
+def test_an_analysis_with_kept_lattice_tables_is_the_same_to_the_bit():
+    # The tables depend on the geometry alone: a second analysis of the same objects that
+    # reuses them gives exactly the numbers of one that builds its own.
+    from photolattice.lattice.contacts import find_contacts
+    from photolattice.lattice.model import LatticeTables
+
+    packing = dense_packing()
+    contacts = find_contacts(packing)
+    tables = LatticeTables(packing, contacts, QUARTZ)
+    first = solve_vertical_load(packing, QUARTZ, LOAD, contacts=contacts, tables=tables, warn=False)
+    again = solve_vertical_load(packing, QUARTZ, LOAD * 1.1, contacts=contacts, tables=tables, warn=False)
+    fresh = solve_vertical_load(packing, QUARTZ, LOAD * 1.1, contacts=contacts, warn=False)
+    assert first.lattice is again.lattice
+    for name in ("bar_forces", "areas", "normal_N", "shear_N", "u"):
+        assert np.array_equal(getattr(again, name), getattr(fresh, name), equal_nan=True), name
+
+
+def test_lattice_tables_of_other_objects_are_refused():
+    from photolattice.lattice.contacts import find_contacts
+    from photolattice.lattice.model import LatticeTables
+
+    packing = loose_packing()
+    tables = LatticeTables(packing, find_contacts(packing), QUARTZ)
+    with pytest.raises(ValueError, match="another packing, contacts or material"):
+        solve_vertical_load(packing, QUARTZ, LOAD, contacts=find_contacts(packing), tables=tables)

@@ -332,7 +332,25 @@ def _platen_lost_after_advance(monkeypatch, lost):
     monkeypatch.setattr(shear_module, "_advance", advance)
     monkeypatch.setattr(shear_module, "remove_floating", remove)
     monkeypatch.setattr(shear_module, "solve_vertical_load", counting_solve)
+    _every_solve_asks_remove_floating(monkeypatch)
     return seen
+
+
+def _every_solve_asks_remove_floating(monkeypatch):
+    """A solve of the positions and kept contacts of the last one reuses what that one found
+    (simple_shear's ``solved``) without asking ``remove_floating``, where these tests plant
+    their faults: kept-contact keys that compare unequal to any others make every solve ask."""
+    real_keys = shear_module._closed_keys
+    monkeypatch.setattr(shear_module, "_closed_keys", lambda state: _NeverEqual(real_keys(state)))
+
+
+class _NeverEqual(set):
+    """A set of contact keys equal to no other (not even to itself): defeats the reuse test."""
+
+    def __eq__(self, other):
+        return False
+
+    __hash__ = None
 
 
 def test_a_framework_increment_that_loses_the_platen_is_halved(monkeypatch):
@@ -375,6 +393,7 @@ def test_a_lost_platen_before_any_mechanism_still_stops_the_test(monkeypatch):
         return (held, dropped) if next(calls) < 3 else _top_row_left_out(held, dropped)
 
     monkeypatch.setattr(shear_module, "remove_floating", remove)
+    _every_solve_asks_remove_floating(monkeypatch)
     with pytest.raises(shear_module.PlatenLostError, match=r"step \d+ \(shear strain .*no disk held by a load path"):
         list(simple_shear(loose_packing(), QUARTZ, LOAD, 1e-3))
 
@@ -495,3 +514,32 @@ def test_with_the_flow_load_rule_reloading_stops_at_the_last_mechanisms_load(mon
     without = _reloads(list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.006, elastic_per_step=0,
                                          mechanism_at_flow_load=False)))
     assert any(not mechanism for _, mechanism in without)
+
+
+def test_solves_of_the_same_positions_reuse_what_they_found_and_change_nothing(monkeypatch):
+    # The elastic increments before the first mechanism solve the same positions again and
+    # reuse the held disks, contacts and lattice tables found there; the path is the same to
+    # the bit as with every solve finding them anew.
+    def path():
+        steps = list(simple_shear(loose_packing(columns=6, rows=4), QUARTZ, LOAD / 2, 2e-3))
+        return [np.concatenate([st.state.bar_forces, st.packing.x_m, st.packing.y_m]) for st in steps]
+
+    built = []
+    real_tables = shear_module.LatticeTables
+
+    def counting_tables(*args):
+        built.append(1)
+        return real_tables(*args)
+
+    monkeypatch.setattr(shear_module, "LatticeTables", counting_tables)
+    reused = path()
+    reusing_builds = len(built)
+    with monkeypatch.context() as m:
+        _every_solve_asks_remove_floating(m)
+        built.clear()
+        anew = path()
+        fresh_builds = len(built)
+    assert reusing_builds < fresh_builds
+    assert len(reused) == len(anew)
+    for a, b in zip(reused, anew):
+        assert np.array_equal(a, b)
