@@ -395,6 +395,8 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         Disks that no load path holds (remove them, e.g. with :func:`.contacts.remove_floating`).
     NumericalError
         Iterations that do not converge, or a singular lattice.
+    ValueError
+        ``tables`` built for other packing, contacts or material objects.
     """
     started = time.perf_counter()
     if area_mixing not in AREA_MIXINGS:
