@@ -806,9 +806,10 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
         restore_lengths = sweep < sweeps
         # The largest correction of this sweep, by kind (the error message names them). Only
         # the break test and the last sweep's message read them, so once one kind is over the
-        # limit the others are not measured in that sweep (they move nothing).
+        # limit the others are not measured in that sweep (they move nothing); the last sweep
+        # measures them all.
         worst = {}
-        last_sweep = sweep == 2 * sweeps - 1
+        skip_above = np.inf if sweep == 2 * sweeps - 1 else limit
         d = (flat[pair_b] - flat[pair_a]).reshape(2, -1)
         dist = np.hypot(d[0], d[1])
         overlap = r_pair - dist
@@ -819,7 +820,7 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
         deepest = float(overlap.max()) if len(overlap) else 0.0
         if deepest > 0:
             worst["overlap"] = deepest
-        over = deepest >= limit and not last_sweep
+        over = deepest >= skip_above
         pushes, counted = [-push, push], [deep, deep]
         if len(sa) and restore_lengths:
             d = (flat[bar_b] - flat[bar_a]).reshape(2, -1)
@@ -831,7 +832,7 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
             counted.append(bar_counts)
             if not over:
                 worst["stiff bar length"] = float(np.abs(stretch).max())
-                over = worst["stiff bar length"] >= limit and not last_sweep
+                over = worst["stiff bar length"] >= skip_above
             ends, both = ends_with_bars, both_with_bars
         else:
             ends, both = ends_pairs, both_pairs
@@ -860,11 +861,11 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
                 side_worst = max(side_worst, float(np.abs(fix).max()))
         if not over:
             worst["side wall"] = side_worst
-            over = side_worst >= limit and not last_sweep
+            over = side_worst >= skip_above
         low = (y < on_bottom) | held_bottom
         if not over:
             worst["bottom"] = float(np.abs(np.where(low, y - bottom - r, 0.0)).max())
-            over = worst["bottom"] >= limit and not last_sweep
+            over = worst["bottom"] >= skip_above
         np.copyto(y, on_bottom, where=low)
         platen_worst = None
         if r_top.size and restore_lengths:
