@@ -4,10 +4,11 @@ Target: the two sides of each disk-disk contact, fitted independently (the per-d
 before Newton's third law joins them: ``fx_raw_N``, ``fy_raw_N``), agree within a median of
 15 %. Agreement of a pair: ``|F_a + F_b| / (0.5 (|F_a| + |F_b|))`` (0 when the two sides are
 equal and opposite). Also printed: every disk's balance (by construction) and the
-per-disk re-rendered residual, and the agreement over the pairs whose mean force is at least
-5 %, 50 % and 100 % of the frame's mean pair force. Dark field, fringes in the green channel,
-disks in the red; PSM-1 constants assumed; walls at the disks' bounding box. Needs
-../shared/data. Run from the repository root:
+per-disk re-rendered residual, the agreement over the pairs whose mean force is at least
+5 %, 50 % and 100 % of the frame's mean pair force, and the disagreement's two parts: the
+magnitudes' relative difference and the angle between the two lines of action. Dark field,
+fringes in the green channel, disks in the red; PSM-1 constants assumed; walls at the disks'
+bounding box. Needs ../shared/data. Run from the repository root:
 
     python bench/real_fit_pegs.py            # the four Step09 frames
 """
@@ -44,17 +45,19 @@ def fit_frame(frame, *, material="psm1", gap_px=None):
                          thickness_m=record.thickness_m, **common)
 
 
-def two_sided_agreement(contacts, *, with_magnitude=False):
+def two_sided_agreement(contacts, *, with_magnitude=False, with_parts=False):
     """Per disk-disk pair fitted on both sides: |F_a + F_b| / mean(|F_a|, |F_b|).
 
-    With ``with_magnitude`` also each pair's mean(|F_a|, |F_b|), N.
+    With ``with_magnitude`` also each pair's mean(|F_a|, |F_b|), N. With ``with_parts`` also
+    the two parts of the disagreement: the magnitudes' ``||F_a| - |F_b|| / mean`` and the
+    angle between the two lines of action (deg, between F_a and -F_b).
     """
     disk = np.asarray(contacts["disk"]).astype(str)
     other = np.asarray(contacts["other"]).astype(str)
     raw = np.column_stack([np.asarray(contacts["fx_raw_N"], float), np.asarray(contacts["fy_raw_N"], float)])
     method = np.asarray(contacts["method"]).astype(str)
     row = {(d, o): k for k, (d, o) in enumerate(zip(disk, other))}
-    values, magnitudes = [], []
+    values, magnitudes, magnitude_parts, angles = [], [], [], []
     for k, (d, o) in enumerate(zip(disk, other)):
         mate = row.get((o, d))
         if mate is None or mate < k or method[k] != "fit" or method[mate] != "fit":
@@ -64,7 +67,15 @@ def two_sided_agreement(contacts, *, with_magnitude=False):
         if mean > 0 and np.all(np.isfinite(a)) and np.all(np.isfinite(b)):
             values.append(float(np.hypot(*(a + b)) / mean))
             magnitudes.append(float(mean))
-    return (np.array(values), np.array(magnitudes)) if with_magnitude else np.array(values)
+            magnitude_parts.append(float(abs(np.hypot(*a) - np.hypot(*b)) / mean))
+            cos = -float(a @ b) / max(float(np.hypot(*a) * np.hypot(*b)), 1e-300)
+            angles.append(float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))))
+    out = (np.array(values),)
+    if with_magnitude:
+        out += (np.array(magnitudes),)
+    if with_parts:
+        out += (np.array(magnitude_parts), np.array(angles))
+    return out if len(out) > 1 else out[0]
 
 
 def balance(disks, contacts):
@@ -95,7 +106,8 @@ def main():
         start = time.perf_counter()
         disks, contacts = fit_frame(frame, gap_px=args.gap_px)
         elapsed = time.perf_counter() - start
-        agreement, magnitude = two_sided_agreement(contacts, with_magnitude=True)
+        agreement, magnitude, magnitude_part, angle = two_sided_agreement(contacts, with_magnitude=True,
+                                                                           with_parts=True)
         # The same agreement over the stronger pairs: the synthetic targets count contacts
         # carrying >= 5 % of the frame's mean force; the real-frame target counts every pair.
         by_strength = {}
@@ -112,6 +124,9 @@ def main():
                "pairs_fitted_both_sides": int(len(agreement)),
                "median_two_sided": round(float(np.median(agreement)), 3) if len(agreement) else None,
                "p75_two_sided": round(float(np.percentile(agreement, 75)), 3) if len(agreement) else None,
+               # The two parts of the disagreement, each as a median over the same pairs.
+               "median_magnitude_difference": round(float(np.median(magnitude_part)), 3) if len(agreement) else None,
+               "median_line_of_action_deg": round(float(np.median(angle)), 2) if len(agreement) else None,
                **by_strength,
                "worst_disk_balance": balance(disks, contacts),
                "median_disk_residual": round(float(np.median(finite)), 3) if len(finite) else None,
