@@ -36,13 +36,9 @@ def fit_frame(frame, *, material="psm1", gap_px=None):
     """Disks and contacts of one frame by the full-field fit (walls at the disks' bounding box)."""
     record = load_material(material)
     red, green = frame[..., 0], frame[..., 1]
-    common = dict(radius_range=(40, 85), pnd_N_per_m=record.pnd_N_per_m, field="dark", px_per_m=PX_PER_M,
-                  gap_px=gap_px)
-    disks, _ = analyze_frame(red, green, **common)
-    x, y, r = (np.asarray(disks[k], float) for k in ("x_px", "y_px", "r_px"))
-    box = (float(np.min(x - r)), float(np.max(x + r)), float(np.min(y - r)), float(np.max(y + r)))
-    return analyze_frame(red, green, box_px=box, method="fit", fringe_constant_N_per_m=record.fringe_constant_N_per_m,
-                         thickness_m=record.thickness_m, **common)
+    return analyze_frame(red, green, radius_range=(40, 85), pnd_N_per_m=record.pnd_N_per_m, field="dark",
+                         px_per_m=PX_PER_M, gap_px=gap_px, box_px="auto", method="fit",
+                         fringe_constant_N_per_m=record.fringe_constant_N_per_m, thickness_m=record.thickness_m)
 
 
 def two_sided_agreement(contacts, *, with_magnitude=False, with_parts=False):

@@ -9,7 +9,7 @@ import numpy as np
 
 from photolattice import InputError
 from photolattice import io as plio
-from photolattice.analysis import ANALYSIS_CONTACT_COLUMNS, analyze_frame
+from photolattice.analysis import ANALYSIS_CONTACT_COLUMNS, analyze_frame, packing_box
 from photolattice.optics import load_material, material_from_dict, theoretical_pnd
 
 from ._errors import UsageFailure, user_errors
@@ -79,13 +79,16 @@ def _concat(tables):
               help="Polariscope field of the frames.")
 @click.option("--method", type=click.Choice(["roi", "fit"]), default="roi", show_default=True,
               help="Force method: the seed's 0.1 d ROI, or a full-field fit of each disk's fringe pattern "
-                   "(started from the ROI forces; needs every contact of a disk, walls via --box).")
+                   "(started from the ROI forces; needs every contact of a disk, walls via --box or --box-auto).")
 @click.option("--disk-channel", type=click.Choice(plio.CHANNELS), default="gray", show_default=True,
               help="Channel to find disks in (PeGS frames: red).")
 @click.option("--fringe-channel", type=click.Choice(plio.CHANNELS), default="gray", show_default=True,
               help="Channel to read fringes from (PeGS frames: green).")
 @click.option("--box", "box_px", type=float, nargs=4, default=None, metavar="LEFT RIGHT TOP BOTTOM",
               help="Wall positions, px: contacts with the walls are measured too.")
+@click.option("--box-auto", is_flag=True,
+              help="Walls along the detected disks' bounding box (a packing in a box whose walls the frame "
+                   "does not show; each frame's own box). Not with --box.")
 @click.option("--contact-gap", type=float, default=None,
               help="Rim gap (px) still counted as touching; default max(0.5, 0.002 (r1 + r2)), or, where "
                    "the touching disks' detected rims are systematically apart (real frames), that offset "
@@ -98,7 +101,7 @@ def _concat(tables):
 @user_errors
 def analyze_command(image_path, out_dir, material, material_file, fringe_constant, thickness, pnd,
                     disk_diameter, px_per_m, radius_range, field, method, disk_channel, fringe_channel,
-                    box_px, contact_gap, applied_load, jobs, quiet):
+                    box_px, box_auto, contact_gap, applied_load, jobs, quiet):
     """Measure contact forces in IMAGE (a file, a multi-page TIFF or a folder of frames)."""
     start = time.perf_counter()
     record = load_material(str(material_file) if material_file else material)
@@ -119,6 +122,9 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
         raise UsageFailure("forces need a pixel scale: pass --px-per-m or --disk-diameter")
     if not 0 < radius_range[0] < radius_range[1]:
         raise UsageFailure(f"--radius-range: need 0 < MIN < MAX, got {radius_range[0]:g} {radius_range[1]:g}")
+    if box_auto and box_px is not None:
+        raise UsageFailure("--box-auto: puts the walls along the disks' bounding box; give it or --box, not both")
+    walls = "auto" if box_auto else box_px
     frames = list(plio.iter_frames(image_path))
     all_disks, all_contacts, failures, reports = [], [], [], []
     first_image = first_contacts = first_disks = None
@@ -134,7 +140,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
                 warnings.simplefilter("always", RuntimeWarning)
                 disks, contacts = analyze_frame(
                     disk_image, fringe_image, radius_range=radius_range, pnd_N_per_m=pnd, field=field,
-                    px_per_m=px_per_m, disk_diameter_m=disk_diameter, box_px=box_px, frame=index,
+                    px_per_m=px_per_m, disk_diameter_m=disk_diameter, box_px=walls, frame=index,
                     gap_px=contact_gap, method=method, fringe_constant_N_per_m=record.fringe_constant_N_per_m,
                     thickness_m=record.thickness_m, jobs=jobs)
             for w in caught:
@@ -151,6 +157,8 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
                   "forces": int(np.sum(np.isin(methods, ("roi", "fit")))),
                   "unreadable": int(np.sum(np.isin(methods, ("roi-unreadable", "fit-failed")))),
                   "unloaded": int(np.sum(methods == "unloaded"))}
+        if box_auto and len(disks["disk"]):
+            report["box_px"] = list(packing_box(disks))
         if applied_load is not None:
             top = np.asarray(contacts["other"]).astype(str) == "top"
             report["top_wall_force_N"] = float(np.nansum(contacts["normal_N"][top].astype(float))) if top.any() else None
@@ -175,7 +183,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
          "thickness_m": record.thickness_m, "pnd_N_per_m": pnd, "pnd_source": pnd_source,
          "pnd_report": record.pnd_report(), "px_per_m": px_per_m, "disk_diameter_m": disk_diameter,
          "radius_range_px": list(radius_range), "field": field, "method": method, "disk_channel": disk_channel,
-         "fringe_channel": fringe_channel, "box_px": list(box_px) if box_px else None, "contact_gap_px": contact_gap, "jobs": jobs,
+         "fringe_channel": fringe_channel, "box_px": "auto" if box_auto else (list(box_px) if box_px else None), "contact_gap_px": contact_gap, "jobs": jobs,
          "applied_load_N": applied_load},
         inputs=inputs, timings={"total": elapsed}, results={"frames": reports, "failed_frames": failures},
     )

@@ -17,6 +17,7 @@ import logging
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .._shared.errors import InputError
 from .preprocess import gaussian_smooth
 
 log = logging.getLogger(__name__)
@@ -76,6 +77,20 @@ def rim_offset(x, y, r):
     smallest = gaps.min(axis=1)
     offset = float(np.median(smallest))
     return offset, float(1.4826 * np.median(np.abs(smallest - offset)))
+
+
+def packing_box(disks):
+    """Walls along the detected disks' bounding box: ``(left, right, top, bottom)``, px.
+
+    For a packing in a box, the outermost disk on each side touches that wall, so the box
+    through their rims stands in for walls the image does not show (``box_px="auto"`` of
+    :func:`.pipeline.analyze_frame`). Detected rims lie a little inside the physical ones on
+    real frames; :func:`find_contacts` allows for that in its wall tolerance.
+    """
+    x, y, r = (np.asarray(disks[k], dtype=np.float64) for k in ("x_px", "y_px", "r_px"))
+    if len(x) == 0:
+        raise InputError("box_px='auto': no disks to put walls around")
+    return float(np.min(x - r)), float(np.max(x + r)), float(np.min(y - r)), float(np.max(y + r))
 
 
 def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0):

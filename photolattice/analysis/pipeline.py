@@ -8,7 +8,7 @@ from .._shared.errors import InputError
 from .._shared.tables import CONTACT_COLUMNS
 from .._shared.validation import choice, positive_number
 from ..elastic import normal_tangential
-from .contacts import find_contacts
+from .contacts import find_contacts, packing_box
 from .disks import detect_disks
 from .fit import fit_disk_forces
 from .preprocess import to_float_image
@@ -63,8 +63,11 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     field : {'light', 'dark'}
     px_per_m, disk_diameter_m : float
         The scale, given or from the disks' known diameter (one of the two).
-    box_px : (left, right, top, bottom), optional
-        Walls, image coordinates; contacts with them are reported too.
+    box_px : (left, right, top, bottom) or 'auto', optional
+        Walls, image coordinates; contacts with them are reported too. ``'auto'`` puts them
+        along the detected disks' bounding box (:func:`.contacts.packing_box`): a packing in
+        a box whose walls the frame does not show. ``method='fit'`` without walls warns: a disk
+        that touches one is fitted without that contact, and its forces cannot balance.
     gap_px : float, optional
         Contact gap tolerance (:func:`.contacts.find_contacts`).
     method : {'roi', 'fit'}
@@ -88,6 +91,9 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     method = choice(method, "method", ("roi", "fit"))
     if method == "fit" and (fringe_constant_N_per_m is None or thickness_m is None):
         raise InputError("method fit: needs the fringe constant and the thickness (the material)")
+    auto_box = isinstance(box_px, str)
+    if auto_box and box_px != "auto":
+        raise InputError(f"box_px: expected (left, right, top, bottom) in px or 'auto', got {box_px!r}")
     found = detect_disks(disk_image, radius_range)
     scale = pixel_scale(found, px_per_m=px_per_m, disk_diameter_m=disk_diameter_m)
     n = len(found["disk"])
@@ -102,6 +108,12 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     fringes = to_float_image(fringe_image)
     if fringes.shape != np.asarray(disk_image).shape[:2]:
         raise InputError("fringe and disk channels differ in shape")
+    if auto_box:
+        box_px = packing_box(disks)
+    elif box_px is None and method == "fit":
+        warnings.warn(f"frame {frame}: method fit without walls: a disk that touches a wall is fitted without "
+                      "that contact, so its forces cannot balance; give the walls (box_px, --box) or put them "
+                      "along the disks' bounding box (box_px='auto', --box-auto)", RuntimeWarning, stacklevel=2)
     found_contacts = find_contacts(disks, fringes, gap_px=gap_px, box_px=box_px, evidence_ratio=evidence_ratio)
     rows = len(found_contacts["disk"])
     index = {d: k for k, d in enumerate(disks["disk"])}

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from photolattice import InputError
 from photolattice.analysis import analyze_frame, find_contacts
 from photolattice.optics import load_material
 from photolattice.render import render_scene, scene_from_dict, synthetic_scene
@@ -175,3 +176,50 @@ def test_a_systematic_rim_offset_widens_the_gap_tolerance_and_a_dilute_frame_doe
     # Spread out by 30 px between rims: no packing, no contacts (the offset is past 10 % of r).
     sparse = dict(disks, x_px=disks["x_px"] * 1.3, y_px=disks["y_px"] * 1.3)
     assert len(find_contacts(sparse, image)["disk"]) == 0
+
+
+def test_packing_box_runs_along_the_outermost_rims():
+    from photolattice.analysis import packing_box
+
+    disks = {"disk": np.array([0, 1, 2]), "x_px": np.array([100.0, 238.0, 180.0]),
+             "y_px": np.array([150.0, 160.0, 300.0]), "r_px": np.array([50.0, 70.0, 60.0])}
+    assert packing_box(disks) == (50.0, 308.0, 90.0, 360.0)
+    with pytest.raises(InputError, match="no disks"):
+        packing_box({"disk": np.array([]), "x_px": np.array([]), "y_px": np.array([]), "r_px": np.array([])})
+
+
+def test_auto_walls_are_the_detected_disks_bounding_box():
+    """box_px='auto' measures the same contacts as the explicit box through the outer rims,
+    and on a boxed synthetic packing it finds walls where the scene has them."""
+    from photolattice.analysis import packing_box
+
+    spec = synthetic_scene(12, 150.0, mean_force_N=60.0, rng=11)
+    image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02,
+                         vignetting=0.3, rng=11)
+    common = dict(radius_range=(130, 220), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m, px_per_m=spec["px_per_m"])
+    found, auto = analyze_frame(image, image, box_px="auto", **common)
+    _, explicit = analyze_frame(image, image, box_px=packing_box(found), **common)
+    for column in ("disk", "other", "x_px", "y_px", "fx_N", "fy_N"):
+        np.testing.assert_array_equal(np.asarray(auto[column]), np.asarray(explicit[column]))
+    # The scene's packing touches its box: auto walls find every wall contact it lists (within
+    # a pixel, on the same wall), and no other.
+    other = np.asarray(auto["other"]).astype(str)
+    on_wall = np.isin(other, WALLS)
+    found = np.column_stack([auto["x_px"], auto["y_px"]]).astype(float)[on_wall]
+    truth = [c for c in spec["contacts"] if c["other"] in WALLS]
+    assert len(truth) >= 4 and on_wall.sum() == len(truth)
+    for c in truth:
+        same = other[on_wall] == c["other"]
+        assert np.min(np.hypot(*(found[same] - [c["x_px"], c["y_px"]]).T)) < 1.0
+
+
+def test_walls_must_be_a_box_or_auto_and_a_fit_without_walls_warns():
+    image = np.full((200, 200), 0.5)
+    with pytest.raises(InputError, match="'auto'"):
+        analyze_frame(image, image, radius_range=(30, 40), pnd_N_per_m=25000.0, px_per_m=5000.0, box_px="bounding")
+    spec = synthetic_scene(4, 70.0, mean_force_N=60.0, rng=5)
+    frame = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.01, rng=5)
+    with pytest.warns(RuntimeWarning, match="without walls"):
+        analyze_frame(frame, frame, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
+                      px_per_m=spec["px_per_m"], method="fit", fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
+                      thickness_m=PSM1.thickness_m)

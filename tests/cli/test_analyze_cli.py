@@ -113,3 +113,28 @@ def test_analyze_with_the_fit_method_writes_the_re_rendered_frame(frame, tmp_pat
     assert methods <= {"fit", "fit-failed", "unloaded"} and "fit" in methods
     raw = np.column_stack([contacts["fx_raw_N"], contacts["fy_raw_N"]]).astype(float)
     assert np.isfinite(raw[np.asarray(contacts["method"]).astype(str) == "fit"]).all()
+
+
+def test_analyze_box_auto_puts_walls_along_the_disks_and_refuses_a_box_beside_it(frame, tmp_path):
+    path, spec = frame
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, _args(path, out, spec) + ["--box-auto"])
+    assert result.exit_code == 0, result.output
+    contacts = plio.read_table(out / "contacts.csv")
+    assert set(np.asarray(contacts["other"]).astype(str)) & {"left", "right", "top", "bottom"}
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["parameters"]["box_px"] == "auto"
+    left, right, top, bottom = summary["results"]["frames"][0]["box_px"]
+    disks = plio.read_table(out / "disks.csv")
+    x, r = np.asarray(disks["x_px"], float), np.asarray(disks["r_px"], float)
+    assert left == pytest.approx(np.min(x - r)) and right == pytest.approx(np.max(x + r))
+    both = CliRunner().invoke(main, _args(path, tmp_path / "both", spec) + ["--box-auto", "--box", "0", "1", "0", "1"])
+    assert both.exit_code == 2 and "--box-auto" in both.output
+    assert not (tmp_path / "both").exists()
+
+
+def test_analyze_fit_without_walls_says_so(frame, tmp_path):
+    path, spec = frame
+    result = CliRunner().invoke(main, _args(path, tmp_path / "out", spec) + ["--method", "fit"])
+    assert result.exit_code == 0, result.output
+    assert "without walls" in result.output and "--box-auto" in result.output
