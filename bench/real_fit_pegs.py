@@ -41,8 +41,11 @@ def fit_frame(frame, *, material="psm1", gap_px=None):
                          fringe_constant_N_per_m=record.fringe_constant_N_per_m, thickness_m=record.thickness_m)
 
 
-def two_sided_agreement(contacts, *, with_magnitude=False, with_parts=False):
+def two_sided_agreement(contacts, *, with_magnitude=False, with_parts=False, methods=("fit",)):
     """Per disk-disk pair fitted on both sides: |F_a + F_b| / mean(|F_a|, |F_b|).
+
+    A side counts as fitted when its row's ``method`` is one of ``methods``: by default
+    ``fit`` only, not ``fit-poor`` (a fit whose fringes miss the image, see the pipeline).
 
     With ``with_magnitude`` also each pair's mean(|F_a|, |F_b|), N. With ``with_parts`` also
     the two parts of the disagreement: the magnitudes' ``||F_a| - |F_b|| / mean`` and the
@@ -56,7 +59,7 @@ def two_sided_agreement(contacts, *, with_magnitude=False, with_parts=False):
     values, magnitudes, magnitude_parts, angles = [], [], [], []
     for k, (d, o) in enumerate(zip(disk, other)):
         mate = row.get((o, d))
-        if mate is None or mate < k or method[k] != "fit" or method[mate] != "fit":
+        if mate is None or mate < k or method[k] not in methods or method[mate] not in methods:
             continue
         a, b = raw[k], raw[mate]
         mean = 0.5 * (np.hypot(*a) + np.hypot(*b))
@@ -104,6 +107,7 @@ def main():
         elapsed = time.perf_counter() - start
         agreement, magnitude, magnitude_part, angle = two_sided_agreement(contacts, with_magnitude=True,
                                                                            with_parts=True)
+        with_poor = two_sided_agreement(contacts, methods=("fit", "fit-poor"))
         # The same agreement over the stronger pairs: the synthetic targets count contacts
         # carrying >= 5 % of the frame's mean force; the real-frame target counts every pair.
         by_strength = {}
@@ -120,6 +124,9 @@ def main():
                "pairs_fitted_both_sides": int(len(agreement)),
                "median_two_sided": round(float(np.median(agreement)), 3) if len(agreement) else None,
                "p75_two_sided": round(float(np.percentile(agreement, 75)), 3) if len(agreement) else None,
+               # With the sides of poor fits (method fit-poor) counted as fitted too.
+               "pairs_with_poor_sides": int(len(with_poor)),
+               "median_two_sided_with_poor": round(float(np.median(with_poor)), 3) if len(with_poor) else None,
                # The two parts of the disagreement, each as a median over the same pairs.
                "median_magnitude_difference": round(float(np.median(magnitude_part)), 3) if len(agreement) else None,
                "median_line_of_action_deg": round(float(np.median(angle)), 2) if len(agreement) else None,

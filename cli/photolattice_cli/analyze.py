@@ -30,8 +30,11 @@ def _refit_png(image, disks, contacts, *, field, thickness, fringe_constant):
     """The frame beside the image rendered (Michell) from the fitted per-disk forces."""
     from photolattice.render import render_packing
 
-    fitted = contacts["method"].astype(str) == "fit"
+    # Poor fits are drawn too: the picture is where a user sees what went wrong.
+    methods = contacts["method"].astype(str)
+    fitted = np.isin(methods, ("fit", "fit-poor"))
     failed = set(contacts["disk"][~fitted])
+    poor = len(set(contacts["disk"][methods == "fit-poor"]))
     keep_disk = np.array([d not in failed for d in disks["disk"]])
     rows = fitted & np.array([d not in failed for d in contacts["disk"]])
     scale = float(np.median(disks["x_px"] / disks["x_m"])) if len(disks["disk"]) else 1.0
@@ -46,7 +49,8 @@ def _refit_png(image, disks, contacts, *, field, thickness, fringe_constant):
     def draw(ax):
         ax.imshow(np.hstack([frame, rendered]), cmap="gray", interpolation="nearest")
         ax.set_axis_off()
-        ax.set_title(f"frame (left) and the fringes of the fitted forces (right): {int(keep_disk.sum())} disks")
+        note = f", {poor} of them poor fits" if poor else ""
+        ax.set_title(f"frame (left) and the fringes of the fitted forces (right): {int(keep_disk.sum())} disks{note}")
 
     height, width = image.shape[:2]
     return figure_png(draw, figsize=(12, 6 * height / width), dpi=110)
@@ -154,9 +158,10 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
         methods = contacts["method"].astype(str) if len(contacts["method"]) else np.array([])
         report = {"frame": index, "label": label, "disks": int(len(disks["disk"])),
                   "contact_rows": int(len(methods)),
-                  "forces": int(np.sum(np.isin(methods, ("roi", "fit")))),
+                  "forces": int(np.sum(np.isin(methods, ("roi", "fit", "fit-poor")))),
                   "unreadable": int(np.sum(np.isin(methods, ("roi-unreadable", "fit-failed")))),
-                  "unloaded": int(np.sum(methods == "unloaded"))}
+                  "unloaded": int(np.sum(methods == "unloaded")),
+                  "poor_fits": int(np.sum(methods == "fit-poor"))}
         if box_auto and len(disks["disk"]):
             report["box_px"] = list(packing_box(disks))
         if applied_load is not None:
@@ -165,7 +170,8 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
             report["applied_load_N"] = applied_load
         reports.append(report)
         if not quiet:
-            click.echo(f"frame {index} ({label}): {report['disks']} disks, {report['forces']} forces, "
+            poor = f", {report['poor_fits']} from poor fits (see fit_note)" if report["poor_fits"] else ""
+            click.echo(f"frame {index} ({label}): {report['disks']} disks, {report['forces']} forces{poor}, "
                        f"{report['unreadable']} unreadable, {report['unloaded']} unloaded", err=True)
         all_disks.append(disks)
         all_contacts.append(contacts)

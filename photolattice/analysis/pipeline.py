@@ -26,10 +26,17 @@ SCALE_FACTOR = 1.5
 SCALE_SLACK = 0.05
 #: Random force sets tried for a disk whose first fit stays poor (fit.fit_disk_forces ``search``).
 SEARCH_SETS = 1000
+#: A fit whose relative residual is above this is reported as ``fit-poor``: its fringes miss
+#: the image by more than their own contrast. A disk fitted with no fringes (all forces ~0)
+#: has the image's own scatter as its misfit, a residual of 1; the margin keeps such disks,
+#: which are right to be flat, out (held-out synthetic frames: 1.0 at most, PeGS Step09's
+#: worst fits 1.57 and 1.85, disks whose wall contacts the walls at the packing's box missed).
+POOR_RESIDUAL = 1.1
 
 #: Columns of the contacts table written by the analysis (ARCHITECTURE.md plus these).
 ANALYSIS_CONTACT_COLUMNS = CONTACT_COLUMNS + ("fringe_order", "roi_d_px", "order_counted", "ambiguous",
-                                               "residual", "evidence", "fx_raw_N", "fy_raw_N", "uncertainty_N")
+                                               "residual", "evidence", "fx_raw_N", "fy_raw_N", "uncertainty_N",
+                                               "fit_note")
 
 
 def pixel_scale(disks, *, px_per_m=None, disk_diameter_m=None):
@@ -86,7 +93,8 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         :data:`ANALYSIS_CONTACT_COLUMNS`, one row per contact per disk side; ``method`` is
         ``roi``, ``roi-unreadable`` (loaded, order too low to read: no force) or
         ``unloaded`` (touching, no photoelastic evidence: zero force); with ``fit``,
-        ``fit`` or ``fit-failed``.
+        ``fit``, ``fit-poor`` (forces given, relative residual above POOR_RESIDUAL) or
+        ``fit-failed``; ``fit_note`` says why a fit failed or is poor (empty otherwise).
     """
     method = choice(method, "method", ("roi", "fit"))
     if method == "fit" and (fringe_constant_N_per_m is None or thickness_m is None):
@@ -151,7 +159,9 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         out["fx_raw_N"].append(fx)
         out["fy_raw_N"].append(fy)
         out["uncertainty_N"].append(np.nan)
-    contacts = {c: np.array(v, dtype=object if c in ("other", "method") else None) for c, v in out.items()}
+        out["fit_note"].append("")
+    contacts = {c: np.array(v, dtype=object if c in ("other", "method", "fit_note") else None)
+                for c, v in out.items()}
     if method == "fit" and len(contacts["disk"]):
         _fit_all(contacts, disks, fringes, field=field, fringe_constant=fringe_constant_N_per_m,
                  thickness=thickness_m, px_per_m=scale, jobs=int(jobs))
@@ -304,7 +314,17 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
         contacts["fy_raw_N"][rows] = forces[:, 1]
         contacts["uncertainty_N"][rows] = result["uncertainty_N"]
         contacts["residual"][rows] = result["residual"]
-        contacts["method"][rows] = "fit" if ok else "fit-failed"
+        if not ok:
+            contacts["method"][rows] = "fit-failed"
+            contacts["fit_note"][rows] = (str(result["message"]) if not result["success"]
+                                          else "the fit gave forces that are not finite")
+        elif result["residual"] > POOR_RESIDUAL:
+            contacts["method"][rows] = "fit-poor"
+            contacts["fit_note"][rows] = (f"relative residual {result['residual']:.3g} > {POOR_RESIDUAL:g}: the "
+                                          "fitted fringes miss the image by more than their contrast (a contact "
+                                          "missing, a wall not given?)")
+        else:
+            contacts["method"][rows] = "fit"
     # Newton's third law: each disk pair's two fits become one force, opposite on the two
     # disks, the sides weighted by how well their disks' fringe patterns were matched
     # (inverse square of the relative residual): a side stuck in a wrong minimum hardly counts.

@@ -269,3 +269,44 @@ def test_the_fits_jacobian_is_the_derivative_of_its_residual(frame, monkeypatch,
     h = 1e-3 * np.linalg.norm(x)
     numeric = np.column_stack([(residual(x + h * e) - residual(x - h * e)) / (2 * h) for e in np.eye(len(x))])
     assert np.linalg.norm(analytic - numeric) <= 1e-3 * np.linalg.norm(numeric)
+
+
+def test_a_poor_fit_and_a_failed_one_are_flagged_with_their_reasons(monkeypatch):
+    """Planted: one disk's fit misses its image (relative residual 1.5, worse than a flat disk's
+    1) and another's runs out of evaluations. The first keeps its forces as ``fit-poor``, the
+    second is ``fit-failed``; ``fit_note`` says why for both, and is empty for the others."""
+    from photolattice.analysis import pipeline
+
+    spec = synthetic_scene(6, 70.0, mean_force_N=60.0, rng=29)
+    image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02, rng=29)
+    height, width = spec["shape"]
+    real_fit_one = pipeline._fit_one
+    fitted = []
+
+    def planted(task):
+        result = real_fit_one(task)
+        fitted.append(tuple(np.round(task[0], 6)))
+        if len(fitted) == 1:
+            return dict(result, residual=1.5)
+        if len(fitted) == 2:
+            return dict(result, success=False, message="the evaluation budget ran out")
+        return result
+
+    monkeypatch.setattr(pipeline, "_fit_one", planted)
+    disks, contacts = analyze_frame(image, image, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
+                                    px_per_m=spec["px_per_m"], box_px=(12.0, width - 12.0, 12.0, height - 12.0),
+                                    method="fit", fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
+                                    thickness_m=PSM1.thickness_m)
+    method = np.asarray(contacts["method"]).astype(str)
+    note = np.asarray(contacts["fit_note"]).astype(str)
+    centre_of = {d: (round(float(x), 6), round(float(y), 6))
+                 for d, x, y in zip(disks["disk"], disks["x_px"], disks["y_px"])}
+    row_centre = [centre_of[d] for d in contacts["disk"]]
+    poor = np.array([c == fitted[0] for c in row_centre])
+    failed = np.array([c == fitted[1] for c in row_centre])
+    assert poor.any() and failed.any()
+    assert set(method[poor]) == {"fit-poor"} and all("relative residual 1.5" in n for n in note[poor])
+    assert np.all(np.isfinite(np.asarray(contacts["fx_raw_N"], float)[poor]))
+    assert set(method[failed]) == {"fit-failed"} and set(note[failed]) == {"the evaluation budget ran out"}
+    rest = ~poor & ~failed
+    assert set(method[rest]) == {"fit"} and set(note[rest]) == {""}

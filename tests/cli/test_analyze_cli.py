@@ -110,7 +110,7 @@ def test_analyze_with_the_fit_method_writes_the_re_rendered_frame(frame, tmp_pat
     assert (out / "fit.png").exists()
     contacts = plio.read_table(out / "contacts.csv")
     methods = set(np.asarray(contacts["method"]).astype(str))
-    assert methods <= {"fit", "fit-failed", "unloaded"} and "fit" in methods
+    assert methods <= {"fit", "fit-poor", "fit-failed", "unloaded"} and "fit" in methods
     raw = np.column_stack([contacts["fx_raw_N"], contacts["fy_raw_N"]]).astype(float)
     assert np.isfinite(raw[np.asarray(contacts["method"]).astype(str) == "fit"]).all()
 
