@@ -40,9 +40,10 @@ def test_every_fitted_disk_balances_and_reports_its_residual(step09):
 
 @pytest.mark.xfail(strict=True, reason=(
     "short: the two sides of a disk-disk contact, fitted independently, disagree by a median "
-    "of 0.32 / 0.37 / 0.32 / 0.29 on Step09-0001..4 over 42-46 pairs (session 14, 2026-12-17; "
-    "0.89 / 0.51 / 0.47 / 0.36 over 7-17 pairs before session 5), target 0.15: orders mostly below "
-    "1, per-disk residual 0.10-0.12; over the pairs of at least the mean force 0.14-0.17"))
+    "of 0.31 / 0.37 / 0.30 / 0.29 on Step09-0001..4 over 40-46 pairs (session 20, 2026-12-18, the "
+    "sides of fit-poor disks left out; 0.89 / 0.51 / 0.47 / 0.36 over 7-17 pairs before session 5), "
+    "target 0.15: orders mostly below 1, per-disk residual 0.10-0.12; the magnitudes alone 0.14-0.18, "
+    "the lines of action 11-13 deg apart; over the pairs of at least the mean force 0.14-0.17"))
 def test_two_sides_of_each_contact_agree_within_15_percent(step09):
     _, contacts = step09
     agreement = two_sided_agreement(contacts)
