@@ -105,6 +105,7 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
         "dropped_floating_disks": dropped,
         "rounding_floor_solves": int(np.sum(steps_tab["rounding_floor_solves"])),
         "extended_precision_solves": int(np.sum(steps_tab["extended_precision_solves"])),
+        "friction_unsettled_solves": int(np.sum(steps_tab["friction_unsettled_solves"])),
     }
     if mechanism_steps:
         m = mechanism_steps[0].measures
@@ -139,6 +140,11 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
         click.echo(f"note: {results['extended_precision_solves']} solve(s) in {len(refined)} step(s) (first: step "
                    f"{int(steps_tab['step'][refined[0]])}) were over the float64 rounding floor and were refined "
                    "in extended precision (steps.csv: extended_precision_solves)", err=True)
+    if results["friction_unsettled_solves"]:
+        unsettled = np.flatnonzero(steps_tab["friction_unsettled_solves"] > 0)
+        click.echo(f"note: {results['friction_unsettled_solves']} solve(s) in {len(unsettled)} step(s) (first: step "
+                   f"{int(steps_tab['step'][unsettled[0]])}) kept friction passes that had not settled, with every "
+                   "shear ratio within 2 % of mu (steps.csv: friction_unsettled_solves)", err=True)
     if failure is not None:
         raise ComputationFailure(f"{failure}; the {len(steps)} steps before it are written to {out_dir}")
 

@@ -77,6 +77,10 @@ class DiskMaterial:
             raise InputError(f"poisson_ratio: must be in (-1, 0.5), got {self.poisson_ratio!r}")
 
 
+class FrictionUnsettledError(NumericalError):
+    """The friction redistribution (3.1.7) left contacts above mu after its pass limit."""
+
+
 @dataclass
 class LatticeState:
     """A solved lattice and the contact forces read from it.
@@ -337,7 +341,8 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
                         friction_rtol=1e-4, area_rtol=1e-6, tension_rtol=1e-9,
                         max_area_iterations=300, max_friction_iterations=5000, progress=None,
                         contacts=None, boundary_shear=0.0, start_areas=None, start_forces=None,
-                        open_rtol=OPEN_RTOL, area_mixing="areas", warn=True, tables=None):
+                        open_rtol=OPEN_RTOL, area_mixing="areas", warn=True, tables=None,
+                        friction_fallback_rtol=0.0):
     """Contact forces of ``packing`` under a vertical platen load (Part I 4.4-4.5).
 
     Parameters
@@ -382,6 +387,12 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     tables : LatticeTables, optional
         The lattice tables of ``packing`` on ``contacts`` for ``material`` (the same objects),
         kept from an earlier analysis of the same geometry; built here otherwise.
+    friction_fallback_rtol : float
+        Where the friction passes reach ``max_friction_iterations`` with every contact's shear
+        ratio within mu (1 + friction_fallback_rtol), the last pass's state is kept (an exact
+        equilibrium of its initial forces) instead of raising, and counted in
+        ``report["friction_unsettled_solves"]`` with the largest ratio over mu in
+        ``report["friction_unsettled_max_ratio"]``. 0 (the default): always raise.
 
     Returns
     -------
@@ -394,7 +405,8 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     FloatingDisksError
         Disks that no load path holds (remove them, e.g. with :func:`.contacts.remove_floating`).
     NumericalError
-        Iterations that do not converge, or a singular lattice.
+        Iterations that do not converge, or a singular lattice; :class:`FrictionUnsettledError`
+        for friction passes that reach their limit (beyond ``friction_fallback_rtol``).
     ValueError
         ``tables`` built for other packing, contacts or material objects.
     """
@@ -455,6 +467,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
 
     counts = {"area_iterations": 0, "tension_passes": 0, "friction_passes": 0, "friction_debonds": 0,
               "factorisations": 0, "low_rank_updates": 0, "rounding_floor_solves": 0,
+              "friction_unsettled_solves": 0, "friction_unsettled_max_ratio": 0.0,
               "extended_precision_solves": 0}
     residuals = []
     timings = {"factorise_s": 0.0, "solve_s": 0.0, "areas_s": 0.0}
@@ -523,8 +536,12 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         prestress = np.where(weak, 0.0, carried_forces)
         transfer = transfer_for = mixing = mixing_rows = None
         like = transfers[0]
+        last = None
         for _ in range(max_friction_iterations):
             u, bar_forces, normal, shear = state_of(solver, prestress)
+            # What the fallback below keeps: this pass's state, unless the pass changes the
+            # lattice (tension or debond) or its initial forces in place.
+            last = prestress.copy(), u, bar_forces, normal, shear
             scale = float(np.max(np.abs(bar_forces[disk_bar])))
             tension = disk_bar & ~weak & (bar_forces < -tension_rtol * scale)
             if np.any(tension):
@@ -532,6 +549,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
                 weak |= tension
                 prestress[tension] = 0.0
                 counts["tension_passes"] += 1
+                last = None
                 solver = factorise(solver)
                 continue
             excess = np.where(normal > 0, np.abs(shear) - mu * normal, -np.inf)
@@ -552,6 +570,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
                     weak |= stuck
                     prestress[stuck] = 0.0
                     counts["friction_debonds"] += 1
+                    last = None
                     solver = factorise(solver)
                     continue
             rows = np.flatnonzero(over)
@@ -573,9 +592,23 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
                 mixing, mixing_rows = _Anderson(FRICTION_ANDERSON), rows
                 mixing.step(prestress, step)
                 prestress = step
-        raise NumericalError(
+        ratio = 0.0
+        if last is not None:
+            # The last pass solved: its state is an exact equilibrium of its initial forces. Its
+            # friction test as the loop makes it, with the largest shear ratio over mu.
+            used, u, bar_forces, normal, shear = last
+            loaded = normal > open_rtol * float(np.max(normal))
+            tested = can_slide & loaded & held_contacts(weak) & (normal > 0)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratios = np.where(tested, np.abs(shear) / (mu * normal), 0.0)
+            ratio = float(np.max(ratios)) if len(ratios) else 0.0
+            if friction_fallback_rtol > 0 and ratio <= 1.0 + friction_fallback_rtol:
+                counts["friction_unsettled_solves"] += 1
+                counts["friction_unsettled_max_ratio"] = max(counts["friction_unsettled_max_ratio"], ratio)
+                return used, (u, bar_forces, slot_forces_of(bar_forces), normal, shear)
+        raise FrictionUnsettledError(
             f"the friction redistribution (Part I 3.1.7) left contacts above mu after "
-            f"{max_friction_iterations} passes; raise max_friction_iterations"
+            f"{max_friction_iterations} passes (shear ratios up to {ratio:.4g} mu); raise max_friction_iterations"
         )
 
     area_change = np.inf

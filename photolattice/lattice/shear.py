@@ -40,7 +40,7 @@ from scipy.spatial import cKDTree
 from .._shared.errors import InputError, NumericalError
 from .contacts import WALL_CODES, find_contacts, remove_floating, wall_clearance, wall_lines
 from .measures import assembly_measures, core_disks
-from .model import OPEN_RTOL, LatticeTables, disk_bar_keys, solve_vertical_load
+from .model import OPEN_RTOL, FrictionUnsettledError, LatticeTables, disk_bar_keys, solve_vertical_load
 from .solver import SingularLatticeError
 from .tables import constraint_ratio, contact_states, lattice_contact_table
 
@@ -70,6 +70,13 @@ WALL_TOLERANCE_M = 1e-7
 OPEN_RTOL_AT_CR1 = 2e-2
 #: "Reached mu" in the mechanism test: within 1 % (the seed's computations lose about 2 %, 3.3.2).
 AT_MU_RTOL = 1e-2
+#: A solve whose friction passes reach their limit with every shear ratio within 2 % of mu (the
+#: seed's own precision, 3.3.2) keeps its last pass (``solve_vertical_load``'s
+#: ``friction_fallback_rtol``), counted per step. The dense test with its load changed by 3e-12
+#: of itself stopped at 43.9 % on friction passes that cycle 0.1-1 % above mu; with this it
+#: reaches 50 % (bench/RESULTS.md, session 20). Beyond 2 % the solve fails, and the increment is
+#: halved or dropped as for a lost platen.
+FRICTION_FALLBACK_RTOL = 2e-2
 #: Times the platen may come down onto the held disks, per solve.
 PLATEN_DROPS = 5
 #: Largest drop of the platen onto the held disks, in mean radii (see ``solve``).
@@ -110,6 +117,10 @@ class ShearStepError(NumericalError):
 
 class PlatenLostError(ShearStepError):
     """No disk that a load path holds reaches the platen at this step (see ``simple_shear``)."""
+
+
+class FrictionUnsettledStepError(ShearStepError):
+    """A step's friction redistribution did not settle within its pass limit (see ``simple_shear``)."""
 
 
 class _NoDiskUnderPlaten(InputError):
@@ -319,7 +330,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                             held, material, vertical_load_N, contacts=contacts, boundary_shear=d_gamma,
                             start_areas=carried(areas, held), start_forces=carried(forces, held),
                             open_rtol=open_rtol, max_area_iterations=area_iterations,
-                            area_mixing=SHEAR_AREA_MIXING, warn=False, tables=tables)
+                            area_mixing=SHEAR_AREA_MIXING, warn=False, tables=tables,
+                            friction_fallback_rtol=FRICTION_FALLBACK_RTOL)
                     break
                 except SingularLatticeError as singular:
                     last_singular = singular
@@ -327,7 +339,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             else:
                 raise last_singular
         except (NumericalError, InputError) as exc:
-            kind = PlatenLostError if isinstance(exc, _NoDiskUnderPlaten) else ShearStepError
+            kind = (PlatenLostError if isinstance(exc, _NoDiskUnderPlaten) else
+                    FrictionUnsettledStepError if isinstance(exc, FrictionUnsettledError) else ShearStepError)
             raise kind(f"simple shear, step {step} (shear strain {gamma:.6g}): {exc}", step, gamma) from exc
         if not excluded.any():
             solved.update(current=current, keep=keep, held=held, contacts=contacts, tables=tables)
@@ -343,6 +356,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         # float64 rounding floor, or refined in extended precision. Kept here, as the state is not.
         measures["rounding_floor_solves"] = int(state.report.get("rounding_floor_solves", 0))
         measures["extended_precision_solves"] = int(state.report.get("extended_precision_solves", 0))
+        measures["friction_unsettled_solves"] = int(state.report.get("friction_unsettled_solves", 0))
         result = ShearStep(step, gamma, phase, bool(mechanism), current, state, table, measures, framework,
                            dropped)
         if progress is not None:
@@ -352,7 +366,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
     # Step 0: the vertical load (Part I 4.5), areas to convergence.
     try:
         state0 = solve_vertical_load(packing, material, vertical_load_N, gap_rtol=gap_rtol,
-                                     area_mixing=SHEAR_AREA_MIXING, warn=False)
+                                     area_mixing=SHEAR_AREA_MIXING, warn=False,
+                                     friction_fallback_rtol=FRICTION_FALLBACK_RTOL)
     except (NumericalError, InputError) as exc:
         raise ShearStepError(f"simple shear, step 0 (vertical load): {exc}", 0, 0.0) from exc
     remember(state0)
@@ -401,7 +416,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             load_before = shear_load(state)
             try:
                 state, dropped, current = solve(current, d_gamma, keep, open_rtol_for(cr), step, gamma)
-            except PlatenLostError:
+            except (PlatenLostError, FrictionUnsettledStepError):
                 if flow_load is None:
                     raise
                 # After a framework step (an elastic run on a re-formed lattice): the increment
@@ -445,7 +460,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                 continue
             try:
                 trial, dropped, placed = solve(moved, 0.0, keep, open_rtol_for(cr), step, gamma + d_gamma)
-            except PlatenLostError:
+            except (PlatenLostError, FrictionUnsettledStepError):
                 # The increment moved the disks under the platen out of every load path (the
                 # dense test at 33-34 % on two of three paths, bench/RESULTS.md): as for disks
                 # that cannot be placed, half the increment, from the same positions.
@@ -476,7 +491,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             try:
                 trial, trial_dropped, trial_current = solve(current, elastic_increment, _closed_keys(state),
                                                             open_rtol_for(cr), step, gamma + elastic_increment)
-            except PlatenLostError:
+            except (PlatenLostError, FrictionUnsettledStepError):
                 # The increment leaves no held disk under the platen: the state cannot carry
                 # it, a mechanism, as a collapse below is.
                 mechanism = True
@@ -910,7 +925,7 @@ STEP_COLUMNS = (
     "sxx_Pa", "syy_Pa", "txy_Pa", "s1_Pa", "s3_Pa", "psi_deg", "ratio_vertical", "ratio_horizontal",
     "sxx_core_Pa", "syy_core_Pa", "txy_core_Pa", "psi_deg_core", "ratio_vertical_core",
     "ratio_horizontal_core", "bottom_ratio", "bottom_ratio_middle", "max_contact_N", "shear_load_N",
-    "disks_left_out", "rounding_floor_solves", "extended_precision_solves",
+    "disks_left_out", "rounding_floor_solves", "extended_precision_solves", "friction_unsettled_solves",
 )
 
 

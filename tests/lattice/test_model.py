@@ -262,6 +262,28 @@ def test_unsettled_area_iteration_warns_and_reports_it():
     assert state.report["areas_converged"] is False
 
 
+def test_friction_passes_at_their_limit_raise_or_keep_the_last_pass_within_the_fallback():
+    """The dense packing's friction passes cut off after two: by default that is an error that
+    says how far over mu the ratios are. With a fallback wider than that, the last pass's state
+    is kept, counted, and still an exact equilibrium; with a narrower one it raises again."""
+    from photolattice.lattice.model import FrictionUnsettledError
+
+    kwargs = dict(max_friction_iterations=2, max_area_iterations=4, warn=False)
+    with pytest.raises(FrictionUnsettledError, match=r"after 2 passes \(shear ratios up to [0-9.]+ mu\)") as raised:
+        solve_vertical_load(dense_packing(), QUARTZ, LOAD, **kwargs)
+    over = float(str(raised.value).split("up to ")[1].split(" mu")[0])
+    assert over > 1.0
+    state = solve_vertical_load(dense_packing(), QUARTZ, LOAD, friction_fallback_rtol=2 * over, **kwargs)
+    report = state.report
+    assert report["friction_unsettled_solves"] >= 1 and 1.0 < report["friction_unsettled_max_ratio"] <= 1 + 2 * over
+    assert wall_force_sums(state)["bottom"] == pytest.approx(LOAD, rel=1e-6)
+    closed = state.held & np.isfinite(state.shear_ratio)
+    ratios = state.shear_ratio[closed] / QUARTZ.friction_coefficient
+    assert ratios.max() <= report["friction_unsettled_max_ratio"] * (1 + 1e-9)
+    with pytest.raises(FrictionUnsettledError):
+        solve_vertical_load(dense_packing(), QUARTZ, LOAD, friction_fallback_rtol=0.5 * (over - 1.0), **kwargs)
+
+
 def test_prescribed_support_displacement_moves_a_free_column_rigidly():
     # Part I 3.1.3, second load type. The platen is free vertically and unloaded, so lifting
     # the hinged bottom support by delta lifts everything by delta and stresses nothing.

@@ -383,6 +383,75 @@ def test_an_elastic_increment_that_loses_the_platen_is_dropped_and_the_state_is_
     assert all(st.phase == "mechanism" for st in steps[framework[0]:])
 
 
+def _friction_unsettled_after_advance(monkeypatch, unsettled):
+    """Plant friction passes that do not settle: after each framework increment, the solves
+    for which ``unsettled(increment_m, solve_index)`` holds (-1: the framework increment's own
+    solve, 0 the next) raise what the pass limit raises."""
+    from photolattice.lattice.model import FrictionUnsettledError
+
+    real_advance, real_solve = shear_module._advance, shear_module.solve_vertical_load
+    seen = {"dx": None, "solves": -1, "planted": 0}
+
+    def advance(packing, framework, platen_dx, **kwargs):
+        seen["dx"], seen["solves"] = platen_dx, -1
+        return real_advance(packing, framework, platen_dx, **kwargs)
+
+    def solve(*args, **kwargs):
+        planted = seen["dx"] is not None and unsettled(seen["dx"], seen["solves"])
+        seen["solves"] += 1
+        if planted:
+            seen["planted"] += 1
+            raise FrictionUnsettledError("the friction redistribution (Part I 3.1.7) left contacts above mu "
+                                         "after 5000 passes (planted)")
+        return real_solve(*args, **kwargs)
+
+    monkeypatch.setattr(shear_module, "_advance", advance)
+    monkeypatch.setattr(shear_module, "solve_vertical_load", solve)
+    return seen
+
+
+def test_a_framework_increment_whose_friction_does_not_settle_is_halved(monkeypatch):
+    # Planted: the framework increment's own solve cannot settle its friction passes above a
+    # quarter of the platen's 1e-3. Each framework step is retried at half, then a quarter.
+    height = loose_packing().height_m
+    tried = _advance_limited_to(monkeypatch)
+    seen = _friction_unsettled_after_advance(monkeypatch, lambda dx, solves: solves < 0 and dx > 0.3e-3 * height)
+    steps = list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.004))
+    gained, extra = _framework_gains(steps, 0.25e-3)
+    assert len(gained) >= 5 and seen["planted"] > 0
+    assert np.allclose(gained, 0.25e-3 + extra * 1e-5, atol=1e-12) and np.all(extra >= 0)
+    assert np.allclose(np.array(tried[:3]) / height, [1e-3, 0.5e-3, 0.25e-3])
+
+
+def test_an_elastic_increment_whose_friction_does_not_settle_is_dropped_and_the_state_is_a_mechanism(
+        monkeypatch):
+    # Planted: no solve after a framework increment's own settles. Each such increment is
+    # dropped, the state before it cannot carry more load: a mechanism, the framework runs on.
+    seen = _friction_unsettled_after_advance(monkeypatch, lambda dx, solves: solves >= 0)
+    steps = list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.004))
+    framework = [i for i, st in enumerate(steps) if st.phase == "mechanism"]
+    assert len(framework) >= 3 and seen["planted"] > 0
+    for i in framework[:-1]:
+        assert steps[i].mechanism
+        assert steps[i].shear_strain - steps[i - 1].shear_strain == pytest.approx(1e-3, abs=1e-12)
+    assert all(st.phase == "mechanism" for st in steps[framework[0]:])
+
+
+def test_friction_that_does_not_settle_before_any_mechanism_still_stops_the_test(monkeypatch):
+    from photolattice.lattice.model import FrictionUnsettledError
+
+    real_solve, calls = shear_module.solve_vertical_load, itertools.count()
+
+    def solve(*args, **kwargs):
+        if next(calls) >= 3:
+            raise FrictionUnsettledError("left contacts above mu after 5000 passes (planted)")
+        return real_solve(*args, **kwargs)
+
+    monkeypatch.setattr(shear_module, "solve_vertical_load", solve)
+    with pytest.raises(shear_module.FrictionUnsettledStepError, match=r"step 3 \(shear strain 3e-05\).*above mu"):
+        list(simple_shear(loose_packing(), QUARTZ, LOAD, 1e-3))
+
+
 def test_a_lost_platen_before_any_mechanism_still_stops_the_test(monkeypatch):
     # Before the first mechanism there is no state to fall back on: the error names the step.
     real_remove = shear_module.remove_floating
