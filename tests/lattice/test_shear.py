@@ -353,19 +353,6 @@ class _NeverEqual(set):
     __hash__ = None
 
 
-def test_a_framework_increment_that_loses_the_platen_is_halved(monkeypatch):
-    # Planted: framework increments above a quarter of the platen's 1e-3 leave no held disk
-    # under the platen. Each framework step is retried at half, then a quarter, and goes on.
-    height = loose_packing().height_m
-    tried = _advance_limited_to(monkeypatch)
-    seen = _platen_lost_after_advance(monkeypatch, lambda dx, solves: solves < 0 and dx > 0.3e-3 * height)
-    steps = list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.004))
-    gained, extra = _framework_gains(steps, 0.25e-3)
-    assert len(gained) >= 5 and seen["planted"] > 0
-    assert np.allclose(gained, 0.25e-3 + extra * 1e-5, atol=1e-12) and np.all(extra >= 0)
-    assert np.allclose(np.array(tried[:3]) / height, [1e-3, 0.5e-3, 0.25e-3])
-
-
 def test_an_elastic_increment_that_loses_the_platen_is_dropped_and_the_state_is_a_mechanism(monkeypatch):
     # Planted: every solve after a framework increment's own (the reload increments, and the
     # elastic steps of a framework step that ended as no mechanism) loses the platen. Each such
@@ -410,12 +397,15 @@ def _friction_unsettled_after_advance(monkeypatch, unsettled):
     return seen
 
 
-def test_a_framework_increment_whose_friction_does_not_settle_is_halved(monkeypatch):
-    # Planted: the framework increment's own solve cannot settle its friction passes above a
-    # quarter of the platen's 1e-3. Each framework step is retried at half, then a quarter.
+@pytest.mark.parametrize("plant", ["platen lost", "friction unsettled"])
+def test_a_framework_increment_whose_solve_fails_is_halved(monkeypatch, plant):
+    # Planted: above a quarter of the platen's 1e-3, the framework increment's own solve
+    # leaves no held disk under the platen, or cannot settle its friction passes. Each
+    # framework step is retried at half, then a quarter, and goes on.
     height = loose_packing().height_m
     tried = _advance_limited_to(monkeypatch)
-    seen = _friction_unsettled_after_advance(monkeypatch, lambda dx, solves: solves < 0 and dx > 0.3e-3 * height)
+    planter = _platen_lost_after_advance if plant == "platen lost" else _friction_unsettled_after_advance
+    seen = planter(monkeypatch, lambda dx, solves: solves < 0 and dx > 0.3e-3 * height)
     steps = list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.004))
     gained, extra = _framework_gains(steps, 0.25e-3)
     assert len(gained) >= 5 and seen["planted"] > 0
