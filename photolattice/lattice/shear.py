@@ -73,7 +73,7 @@ AT_MU_RTOL = 1e-2
 #: A solve whose friction passes reach their limit with every shear ratio within 2 % of mu (the
 #: seed's own precision, 3.3.2) keeps its last pass (``solve_vertical_load``'s
 #: ``friction_fallback_rtol``), counted per step. The dense test with its load changed by 3e-12
-#: of itself stopped at 43.9 % on friction passes that cycle 0.1-1 % above mu; with this it
+#: of itself stopped at 43.9 % on friction passes that cycle 0.02-1.4 % above mu; with this it
 #: reaches 50 % (bench/RESULTS.md, session 20). Beyond 2 % the solve fails, and the increment is
 #: halved or dropped as for a lost platen.
 FRICTION_FALLBACK_RTOL = 2e-2
