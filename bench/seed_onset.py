@@ -39,7 +39,8 @@ QUARTZ = L.DiskMaterial(50e9, 0.2, 0.5, 2.54e-3, "quartz")
 #: seed's early figures as (name, seed strain, test on a step's row).
 RUNS = {
     "loose": (4.5e-4, 65, [
-        ("vertical-plane obliquity >= atan 0.5", 2e-5, lambda r: r["obliquity_deg"] >= np.degrees(np.arctan(0.5)) - 0.05),
+        ("vertical-plane obliquity >= atan 0.5", 2e-5,
+         lambda r: r["obliquity_deg"] >= np.degrees(np.arctan(0.5)) - 0.05),
         ("max contact force >= 24.639 N", 2e-5, lambda r: r["max_contact_N"] >= 24.639),
         ("first mechanism", 2e-5, lambda r: r["mechanism"]),
     ]),
@@ -97,7 +98,8 @@ def disk_compliances(state, disk):
     for name, force in loads.items():
         elastic = float((rim(force[None], core)[0] * force).sum())
         truss = float(force.ravel() @ np.linalg.lstsq(stiffness, force.ravel(), rcond=None)[0])
-        out[name] = {"truss_m_per_N": truss, "elastic_m_per_N": elastic, "truss_over_elastic": round(truss / elastic, 3)}
+        out[name] = {"truss_m_per_N": truss, "elastic_m_per_N": elastic,
+                     "truss_over_elastic": round(truss / elastic, 3)}
     out["nodes"] = len(nodes)
     out["residual_force_of_pure_shear_N"] = float(np.abs(loads["pure shear cos(2 theta) t"].sum(axis=0)).max())
     return out

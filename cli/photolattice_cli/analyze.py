@@ -189,7 +189,9 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
          "thickness_m": record.thickness_m, "pnd_N_per_m": pnd, "pnd_source": pnd_source,
          "pnd_report": record.pnd_report(), "px_per_m": px_per_m, "disk_diameter_m": disk_diameter,
          "radius_range_px": list(radius_range), "field": field, "method": method, "disk_channel": disk_channel,
-         "fringe_channel": fringe_channel, "box_px": "auto" if box_auto else (list(box_px) if box_px else None), "contact_gap_px": contact_gap, "jobs": jobs,
+         "fringe_channel": fringe_channel,
+         "box_px": "auto" if box_auto else (list(box_px) if box_px else None),
+         "contact_gap_px": contact_gap, "jobs": jobs,
          "applied_load_N": applied_load},
         inputs=inputs, timings={"total": elapsed}, results={"frames": reports, "failed_frames": failures},
     )
