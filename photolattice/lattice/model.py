@@ -536,12 +536,9 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         prestress = np.where(weak, 0.0, carried_forces)
         transfer = transfer_for = mixing = mixing_rows = None
         like = transfers[0]
-        last = None
+        last = None     # the last friction pass's state, for the fallback after the loop
         for _ in range(max_friction_iterations):
             u, bar_forces, normal, shear = state_of(solver, prestress)
-            # What the fallback below keeps: this pass's state, unless the pass changes the
-            # lattice (tension or debond) or its initial forces in place.
-            last = prestress.copy(), u, bar_forces, normal, shear
             scale = float(np.max(np.abs(bar_forces[disk_bar])))
             tension = disk_bar & ~weak & (bar_forces < -tension_rtol * scale)
             if np.any(tension):
@@ -549,7 +546,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
                 weak |= tension
                 prestress[tension] = 0.0
                 counts["tension_passes"] += 1
-                last = None
+                last = None     # its initial forces changed in place, its lattice too
                 solver = factorise(solver)
                 continue
             excess = np.where(normal > 0, np.abs(shear) - mu * normal, -np.inf)
@@ -561,6 +558,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
             if not over.any():
                 return prestress, (u, bar_forces, slot_forces_of(bar_forces), normal, shear)
             counts["friction_passes"] += 1
+            last = None
             if counts["friction_passes"] % 25 == 0:
                 # A contact side held by a single strong bar can only push along that bar: if
                 # the bar leans further from the normal than friction allows, no redistribution
@@ -570,9 +568,11 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
                     weak |= stuck
                     prestress[stuck] = 0.0
                     counts["friction_debonds"] += 1
-                    last = None
                     solver = factorise(solver)
                     continue
+            # An exact equilibrium of its initial forces (a new array is bound to prestress
+            # below, never this one changed in place), with the contacts still over mu.
+            last = prestress, u, bar_forces, normal, shear, over
             rows = np.flatnonzero(over)
             if transfer is None or transfer_for is not solver:
                 if transfer is None:
@@ -592,16 +592,11 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
                 mixing, mixing_rows = _Anderson(FRICTION_ANDERSON), rows
                 mixing.step(prestress, step)
                 prestress = step
-        ratio = 0.0
+        ratio = np.inf
         if last is not None:
-            # The last pass solved: its state is an exact equilibrium of its initial forces. Its
-            # friction test as the loop makes it, with the largest shear ratio over mu.
-            used, u, bar_forces, normal, shear = last
-            loaded = normal > open_rtol * float(np.max(normal))
-            tested = can_slide & loaded & held_contacts(weak) & (normal > 0)
+            used, u, bar_forces, normal, shear, over = last
             with np.errstate(divide="ignore", invalid="ignore"):
-                ratios = np.where(tested, np.abs(shear) / (mu * normal), 0.0)
-            ratio = float(np.max(ratios)) if len(ratios) else 0.0
+                ratio = float(np.max(np.abs(shear[over]) / (mu * normal[over])))
             if friction_fallback_rtol > 0 and ratio <= 1.0 + friction_fallback_rtol:
                 counts["friction_unsettled_solves"] += 1
                 counts["friction_unsettled_max_ratio"] = max(counts["friction_unsettled_max_ratio"], ratio)
