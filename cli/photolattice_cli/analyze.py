@@ -159,7 +159,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
         report = {"frame": index, "label": label, "disks": int(len(disks["disk"])),
                   "contact_rows": int(len(methods)),
                   "forces": int(np.sum(np.isin(methods, ("roi", "fit", "fit-poor")))),
-                  "unreadable": int(np.sum(np.isin(methods, ("roi-unreadable", "fit-failed")))),
+                  "unreadable": int(np.sum(np.isin(methods, ("roi-unreadable", "fit-failed", "fit-skipped")))),
                   "unloaded": int(np.sum(methods == "unloaded")),
                   "poor_fits": int(np.sum(methods == "fit-poor"))}
         if box_auto and len(disks["disk"]):

@@ -93,8 +93,9 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         :data:`ANALYSIS_CONTACT_COLUMNS`, one row per contact per disk side; ``method`` is
         ``roi``, ``roi-unreadable`` (loaded, order too low to read: no force) or
         ``unloaded`` (touching, no photoelastic evidence: zero force); with ``fit``,
-        ``fit``, ``fit-poor`` (forces given, relative residual above POOR_RESIDUAL) or
-        ``fit-failed``; ``fit_note`` says why a fit failed or is poor (empty otherwise).
+        ``fit``, ``fit-poor`` (forces given, relative residual above POOR_RESIDUAL),
+        ``fit-failed``, or ``fit-skipped`` (a disk cut by the image border: not fitted, its
+        pairs take the other side's fit); ``fit_note`` says why (empty otherwise).
     """
     method = choice(method, "method", ("roi", "fit"))
     if method == "fit" and (fringe_constant_N_per_m is None or thickness_m is None):
@@ -279,10 +280,20 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
     index = {d: k for k, d in enumerate(disks["disk"])}
     row_of = {str(d): k for d, k in index.items()}
     tasks, task_rows = [], []
+    height, width = fringes.shape
     for disk in np.unique(contacts["disk"]):
         rows = np.flatnonzero(contacts["disk"] == disk)
         d = index[disk]
         centre = np.array([disks["x_px"][d], disks["y_px"][d]])
+        r = float(disks["r_px"][d])
+        if min(centre[0] - r, centre[1] - r) < -0.5 or centre[0] + r > width - 0.5 or centre[1] + r > height - 0.5:
+            # Cut by the image border: contacts beyond it are unknown, so no balanced set of
+            # the visible ones is its load. Not fitted; its pairs take their other sides' fits.
+            contacts["method"][rows] = "fit-skipped"
+            contacts["fit_note"][rows] = "cut by the image border: its contacts beyond the frame are unknown"
+            contacts["fx_raw_N"][rows] = contacts["fy_raw_N"][rows] = np.nan
+            contacts["residual"][rows] = np.nan
+            continue
         points = np.column_stack([contacts["x_px"][rows], contacts["y_px"][rows]]).astype(float)
         inward = centre - points
         inward /= np.hypot(inward[:, 0], inward[:, 1])[:, None]
@@ -328,17 +339,25 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
     # Newton's third law: each disk pair's two fits become one force, opposite on the two
     # disks, the sides weighted by how well their disks' fringe patterns were matched
     # (inverse square of the relative residual): a side stuck in a wrong minimum hardly counts.
+    # A side with no fitted force (skipped, or failed without one) counts for nothing.
     fx = contacts["fx_raw_N"].astype(float).copy()
     fy = contacts["fy_raw_N"].astype(float).copy()
-    weight = 1.0 / np.maximum(contacts["residual"].astype(float), 1e-3) ** 2
+    known = np.isfinite(fx) & np.isfinite(fy)
+    weight = np.where(known, 1.0 / np.maximum(np.nan_to_num(contacts["residual"].astype(float), nan=1.0), 1e-3) ** 2,
+                      0.0)
+    fx[~known], fy[~known] = 0.0, 0.0
     other = contacts["other"].astype(str)
     key = {(str(d), o): k for k, (d, o) in enumerate(zip(contacts["disk"], other))}
     for k, (d, o) in enumerate(zip(contacts["disk"], other)):
         mate = key.get((o, str(d)))
         if mate is not None and mate > k:
             wk, wm = weight[k], weight[mate]
+            if wk + wm == 0:
+                continue
             mx = (wk * fx[k] - wm * fx[mate]) / (wk + wm)
             my = (wk * fy[k] - wm * fy[mate]) / (wk + wm)
             fx[k], fy[k], fx[mate], fy[mate] = mx, my, -mx, -my
+            known[k] = known[mate] = True
+    fx[~known], fy[~known] = np.nan, np.nan
     contacts["fx_N"] = fx
     contacts["fy_N"] = fy

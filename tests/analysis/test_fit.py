@@ -310,3 +310,36 @@ def test_a_poor_fit_and_a_failed_one_are_flagged_with_their_reasons(monkeypatch)
     assert set(method[failed]) == {"fit-failed"} and set(note[failed]) == {"the evaluation budget ran out"}
     rest = ~poor & ~failed
     assert set(method[rest]) == {"fit"} and set(note[rest]) == {""}
+
+
+def test_a_disk_cut_by_the_image_border_is_skipped_and_its_pairs_take_the_other_side():
+    """The frame cut 40 px into the packing's left wall: the disks there are cut by the border.
+    They are not fitted (``fit-skipped``, with the reason), and each of their contacts with a
+    disk inside the frame takes that disk's fitted force."""
+    spec = synthetic_scene(6, 70.0, mean_force_N=60.0, rng=29)
+    image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02, rng=29)
+    height, width = spec["shape"]
+    cut = image[:, 40:]
+    disks, contacts = analyze_frame(cut, cut, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
+                                    px_per_m=spec["px_per_m"], box_px=(12.0 - 40, width - 52.0, 12.0, height - 12.0),
+                                    method="fit", fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
+                                    thickness_m=PSM1.thickness_m)
+    outside = {d for d, x, r in zip(disks["disk"], disks["x_px"], disks["r_px"]) if x - r < -0.5}
+    assert outside
+    method = np.asarray(contacts["method"]).astype(str)
+    note = np.asarray(contacts["fit_note"]).astype(str)
+    skipped = np.isin(contacts["disk"], list(outside))
+    assert set(method[skipped]) == {"fit-skipped"} and all("image border" in n for n in note[skipped])
+    assert np.all(np.isnan(np.asarray(contacts["fx_raw_N"], float)[skipped]))
+    assert "fit" in set(method[~skipped])
+    # Each pair of a skipped disk and a fitted one: the final force is the fitted side's.
+    other = np.asarray(contacts["other"]).astype(str)
+    row = {(str(d), o): k for k, (d, o) in enumerate(zip(contacts["disk"], other))}
+    pairs = 0
+    for k in np.flatnonzero(skipped):
+        mate = row.get((other[k], str(contacts["disk"][k])))
+        if mate is not None and method[mate] == "fit":
+            pairs += 1
+            np.testing.assert_allclose(float(contacts["fx_N"][k]), -float(contacts["fx_raw_N"][mate]))
+            np.testing.assert_allclose(float(contacts["fy_N"][k]), -float(contacts["fy_raw_N"][mate]))
+    assert pairs >= 1
