@@ -536,9 +536,12 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         prestress = np.where(weak, 0.0, carried_forces)
         transfer = transfer_for = mixing = mixing_rows = None
         like = transfers[0]
-        last = None     # the last friction pass's state, for the fallback after the loop
+        last = None
         for _ in range(max_friction_iterations):
             u, bar_forces, normal, shear = state_of(solver, prestress)
+            # The fallback after the loop keeps the last pass's state, if that pass was a
+            # friction pass (a tension pass or a debond changes the lattice and initial forces).
+            last = None
             scale = float(np.max(np.abs(bar_forces[disk_bar])))
             tension = disk_bar & ~weak & (bar_forces < -tension_rtol * scale)
             if np.any(tension):
@@ -546,7 +549,6 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
                 weak |= tension
                 prestress[tension] = 0.0
                 counts["tension_passes"] += 1
-                last = None     # its initial forces changed in place, its lattice too
                 solver = factorise(solver)
                 continue
             excess = np.where(normal > 0, np.abs(shear) - mu * normal, -np.inf)
@@ -558,7 +560,6 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
             if not over.any():
                 return prestress, (u, bar_forces, slot_forces_of(bar_forces), normal, shear)
             counts["friction_passes"] += 1
-            last = None
             if counts["friction_passes"] % 25 == 0:
                 # A contact side held by a single strong bar can only push along that bar: if
                 # the bar leans further from the normal than friction allows, no redistribution

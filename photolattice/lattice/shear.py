@@ -115,11 +115,16 @@ class ShearStepError(NumericalError):
         self.shear_strain = shear_strain
 
 
-class PlatenLostError(ShearStepError):
+class _RecoverableStepError(ShearStepError):
+    """An increment's solve that the test recovers from: a framework increment is halved, a
+    reload after one is dropped and the state before it counts as a mechanism."""
+
+
+class PlatenLostError(_RecoverableStepError):
     """No disk that a load path holds reaches the platen at this step (see ``simple_shear``)."""
 
 
-class FrictionUnsettledStepError(ShearStepError):
+class FrictionUnsettledStepError(_RecoverableStepError):
     """A step's friction redistribution did not settle within its pass limit (see ``simple_shear``)."""
 
 
@@ -416,7 +421,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             load_before = shear_load(state)
             try:
                 state, dropped, current = solve(current, d_gamma, keep, open_rtol_for(cr), step, gamma)
-            except (PlatenLostError, FrictionUnsettledStepError):
+            except _RecoverableStepError:
                 if flow_load is None:
                     raise
                 # After a framework step (an elastic run on a re-formed lattice): the increment
@@ -460,7 +465,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                 continue
             try:
                 trial, dropped, placed = solve(moved, 0.0, keep, open_rtol_for(cr), step, gamma + d_gamma)
-            except (PlatenLostError, FrictionUnsettledStepError):
+            except _RecoverableStepError:
                 # The increment moved the disks under the platen out of every load path (the
                 # dense test at 33-34 % on two of three paths, bench/RESULTS.md): as for disks
                 # that cannot be placed, half the increment, from the same positions.
@@ -491,7 +496,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             try:
                 trial, trial_dropped, trial_current = solve(current, elastic_increment, _closed_keys(state),
                                                             open_rtol_for(cr), step, gamma + elastic_increment)
-            except (PlatenLostError, FrictionUnsettledStepError):
+            except _RecoverableStepError:
                 # The increment leaves no held disk under the platen: the state cannot carry
                 # it, a mechanism, as a collapse below is.
                 mechanism = True
