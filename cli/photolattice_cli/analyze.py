@@ -9,20 +9,20 @@ import numpy as np
 
 from photolattice import InputError
 from photolattice import io as plio
-from photolattice.analysis import ANALYSIS_CONTACT_COLUMNS, analyze_frame, packing_box
+from photolattice.analysis import ANALYSIS_CONTACT_COLUMNS, analyze_frame, packing_box, wall_segments
 from photolattice.optics import load_material, material_from_dict, theoretical_pnd
 
 from ._errors import UsageFailure, user_errors
 from ._figures import figure_png
 
 
-def _overlay_png(image, contacts, title):
+def _overlay_png(image, contacts, title, walls_px=None):
     from photolattice.plot import plot_overlay
 
     height, width = image.shape[:2]
     shown = image.astype(np.float64)
     shown = shown / max(float(np.max(shown)), 1e-12)
-    return figure_png(lambda ax: plot_overlay(shown, contacts, ax=ax, title=title),
+    return figure_png(lambda ax: plot_overlay(shown, contacts, ax=ax, title=title, walls_px=walls_px),
                       figsize=(8, 8 * height / width), dpi=120)
 
 
@@ -83,7 +83,8 @@ def _concat(tables):
               help="Polariscope field of the frames.")
 @click.option("--method", type=click.Choice(["roi", "fit"]), default="roi", show_default=True,
               help="Force method: the seed's 0.1 d ROI, or a full-field fit of each disk's fringe pattern "
-                   "(started from the ROI forces; needs every contact of a disk, walls via --box or --box-auto).")
+                   "(started from the ROI forces; needs every contact of a disk, walls via --box, --box-auto "
+                   "or --wall).")
 @click.option("--disk-channel", type=click.Choice(plio.CHANNELS), default="gray", show_default=True,
               help="Channel to find disks in (PeGS frames: red).")
 @click.option("--fringe-channel", type=click.Choice(plio.CHANNELS), default="gray", show_default=True,
@@ -93,6 +94,10 @@ def _concat(tables):
 @click.option("--box-auto", is_flag=True,
               help="Walls along the detected disks' bounding box (a packing in a box whose walls the frame "
                    "does not show; each frame's own box). Not with --box.")
+@click.option("--wall", "walls_px", type=float, nargs=4, multiple=True, metavar="X1 Y1 X2 Y2",
+              help="A straight wall at any angle, from (X1, Y1) to (X2, Y2) px (an inclined plane, a hopper's "
+                   "side, an obstacle's face); repeat for each. Its contacts are named wall1, wall2, ... in "
+                   "the order given. With or without --box.")
 @click.option("--contact-gap", type=float, default=None,
               help="Rim gap (px) still counted as touching; default max(0.5, 0.002 (r1 + r2)), or, where "
                    "the touching disks' detected rims are systematically apart (real frames), that offset "
@@ -105,7 +110,7 @@ def _concat(tables):
 @user_errors
 def analyze_command(image_path, out_dir, material, material_file, fringe_constant, thickness, pnd,
                     disk_diameter, px_per_m, radius_range, field, method, disk_channel, fringe_channel,
-                    box_px, box_auto, contact_gap, applied_load, jobs, quiet):
+                    box_px, box_auto, walls_px, contact_gap, applied_load, jobs, quiet):
     """Measure contact forces in IMAGE (a file, a multi-page TIFF or a folder of frames)."""
     start = time.perf_counter()
     record = load_material(str(material_file) if material_file else material)
@@ -129,6 +134,12 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     if box_auto and box_px is not None:
         raise UsageFailure("--box-auto: puts the walls along the disks' bounding box; give it or --box, not both")
     walls = "auto" if box_auto else box_px
+    segments = [list(w) for w in walls_px] or None
+    if segments is not None:
+        try:
+            wall_segments(segments)
+        except InputError as exc:
+            raise UsageFailure(f"--wall: {exc}") from None
     frames = list(plio.iter_frames(image_path))
     all_disks, all_contacts, failures, reports = [], [], [], []
     first_image = first_contacts = first_disks = None
@@ -144,7 +155,8 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
                 warnings.simplefilter("always", RuntimeWarning)
                 disks, contacts = analyze_frame(
                     disk_image, fringe_image, radius_range=radius_range, pnd_N_per_m=pnd, field=field,
-                    px_per_m=px_per_m, disk_diameter_m=disk_diameter, box_px=walls, frame=index,
+                    px_per_m=px_per_m, disk_diameter_m=disk_diameter, box_px=walls, walls_px=segments,
+                    frame=index,
                     gap_px=contact_gap, method=method, fringe_constant_N_per_m=record.fringe_constant_N_per_m,
                     thickness_m=record.thickness_m, jobs=jobs)
             for w in caught:
@@ -191,6 +203,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
          "radius_range_px": list(radius_range), "field": field, "method": method, "disk_channel": disk_channel,
          "fringe_channel": fringe_channel,
          "box_px": "auto" if box_auto else (list(box_px) if box_px else None),
+         "walls_px": segments,
          "contact_gap_px": contact_gap, "jobs": jobs,
          "applied_load_N": applied_load},
         inputs=inputs, timings={"total": elapsed}, results={"frames": reports, "failed_frames": failures},
@@ -198,7 +211,8 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     outputs = plio.OutputSet()
     outputs.add(out_dir / "disks.csv", plio.encode_csv(disks).encode())
     outputs.add(out_dir / "contacts.csv", plio.encode_csv(contacts, ANALYSIS_CONTACT_COLUMNS).encode())
-    outputs.add(out_dir / "overlay.png", _overlay_png(first_image, first_contacts, f"{Path(image_path).name}: {'ROI' if method == 'roi' else 'full-field fit'} forces"))
+    outputs.add(out_dir / "overlay.png", _overlay_png(first_image, first_contacts, f"{Path(image_path).name}: {'ROI' if method == 'roi' else 'full-field fit'} forces",
+                                                      walls_px=segments))
     if method == "fit" and len(first_disks["disk"]):
         outputs.add(out_dir / "fit.png", _refit_png(first_image, first_disks, first_contacts, field=field,
                                                     thickness=record.thickness_m,

@@ -4,7 +4,7 @@ Shares physics with ``render`` through ``elastic`` and ``optics``, never code:
 the render -> analyze round trip is an honest test.
 """
 
-from .contacts import find_contacts, packing_box
+from .contacts import find_contacts, packing_box, wall_segments
 from .disks import detect_disks
 from .pipeline import ANALYSIS_CONTACT_COLUMNS, analyze_frame, pixel_scale
 from .preprocess import to_float_image
@@ -13,4 +13,5 @@ from .fit import fit_disk_forces
 from .fringes import count_fringe_order
 
 __all__ = ["ANALYSIS_CONTACT_COLUMNS", "analyze_frame", "count_fringe_order", "detect_disks", "find_contacts",
-           "fit_disk_forces", "packing_box", "pixel_scale", "roi_force", "to_float_image"]
+           "fit_disk_forces", "packing_box", "pixel_scale", "roi_force", "to_float_image",
+           "wall_segments"]

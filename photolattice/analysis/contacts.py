@@ -93,7 +93,48 @@ def packing_box(disks):
     return float(np.min(x - r)), float(np.max(x + r)), float(np.min(y - r)), float(np.max(y + r))
 
 
-def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0):
+def wall_segments(walls_px):
+    """Straight walls as a (k, 4) array of segments ``x1, y1, x2, y2``, px, checked.
+
+    Each is named ``wall1``, ``wall2``, ... in the order given (the contacts' ``other``).
+    """
+    if walls_px is None:
+        return np.zeros((0, 4))
+    try:
+        walls = np.asarray(walls_px, dtype=np.float64).reshape(-1, 4)
+    except (TypeError, ValueError):
+        raise InputError(f"walls_px: expected segments (x1, y1, x2, y2) in px, got {walls_px!r}") from None
+    if not np.all(np.isfinite(walls)):
+        raise InputError("walls_px: every wall end must be a finite position, px")
+    short = np.hypot(walls[:, 2] - walls[:, 0], walls[:, 3] - walls[:, 1]) < 1.0
+    if np.any(short):
+        k = int(np.flatnonzero(short)[0])
+        raise InputError(f"walls_px: wall{k + 1} ({', '.join(f'{v:g}' for v in walls[k])}) is shorter than a pixel; "
+                         "give its two ends, x1 y1 x2 y2")
+    return walls
+
+
+def _segment_contacts(x, y, r, walls, tolerance):
+    """(disk index, wall name, outward normal) of every disk within ``tolerance`` of a wall segment.
+
+    The contact is at the segment's point nearest the centre, so a disk beyond a segment's
+    end touches its corner (an obstacle's edge), along the line from its centre to that corner.
+    """
+    rows = []
+    centres = np.column_stack([x, y])
+    for w, (x1, y1, x2, y2) in enumerate(walls):
+        start, along = np.array([x1, y1]), np.array([x2 - x1, y2 - y1])
+        t = np.clip((centres - start) @ along / (along @ along), 0.0, 1.0)
+        nearest = start + t[:, None] * along
+        reach = nearest - centres
+        dist = np.hypot(reach[:, 0], reach[:, 1])
+        touching = (np.abs(dist - r) <= np.maximum(tolerance, 0.01 * r)) & (dist > 0)
+        for k in np.flatnonzero(touching):
+            rows.append((int(k), f"wall{w + 1}", reach[k] / dist[k]))
+    return rows
+
+
+def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evidence_ratio=3.0):
     """Contacts of detected disks, with a flag for photoelastic evidence of load.
 
     Parameters
@@ -111,6 +152,10 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0)
         to three times farther apart count only when both sides show strong fringes.
     box_px : (left, right, top, bottom), optional
         Wall positions in image coordinates; disks within ``gap_px`` of a wall touch it.
+    walls_px : sequence of (x1, y1, x2, y2), optional
+        Straight walls at any angle (an inclined plane, a hopper, an obstacle's faces), each
+        a segment between two points, px; named ``wall1``, ``wall2``, ... (:func:`wall_segments`).
+        A disk touches a wall when its rim is within the wall tolerance of the segment.
     evidence_ratio : float
         Patch energy over the rim baseline above which a contact counts as loaded.
 
@@ -169,10 +214,14 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, evidence_ratio=3.0)
         rows.append((i, int(j), nrm))
         rows.append((int(j), int(i), -nrm))
         geometric.extend([abs(g) <= tol] * 2)
+    # A disk and a wall: one rim, so half a pair's systematic offset.
+    wall_tolerance = max(2.0, 0.5 * systematic_tolerance) if gap_px is None else float(gap_px)
+    for k, name, nrm in _segment_contacts(x, y, r, wall_segments(walls_px), wall_tolerance):
+        rows.append((k, name, nrm))
+        geometric.append(True)
     if box_px is not None:
         left, right, top, bottom = (float(v) for v in box_px)
-        # A disk and a wall: one rim, so half a pair's systematic offset.
-        tol = max(2.0, 0.5 * systematic_tolerance) if gap_px is None else float(gap_px)
+        tol = wall_tolerance
         for k in range(n):
             for name, gap, nrm in (("left", x[k] - r[k] - left, (-1.0, 0.0)), ("right", right - x[k] - r[k], (1.0, 0.0)),
                                    ("top", y[k] - r[k] - top, (0.0, -1.0)), ("bottom", bottom - y[k] - r[k], (0.0, 1.0))):

@@ -8,7 +8,7 @@ from .._shared.errors import InputError
 from .._shared.tables import CONTACT_COLUMNS
 from .._shared.validation import choice, positive_number
 from ..elastic import normal_tangential
-from .contacts import find_contacts, packing_box
+from .contacts import find_contacts, packing_box, wall_segments
 from .disks import detect_disks
 from .fit import fit_disk_forces
 from .preprocess import to_float_image
@@ -55,8 +55,8 @@ def pixel_scale(disks, *, px_per_m=None, disk_diameter_m=None):
 
 
 def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field="light", px_per_m=None,
-                  disk_diameter_m=None, box_px=None, frame=0, evidence_ratio=3.0, gap_px=None, method="roi",
-                  fringe_constant_N_per_m=None, thickness_m=None, jobs=1):
+                  disk_diameter_m=None, box_px=None, walls_px=None, frame=0, evidence_ratio=3.0, gap_px=None,
+                  method="roi", fringe_constant_N_per_m=None, thickness_m=None, jobs=1):
     """Disks, contacts and ROI forces of one frame.
 
     Parameters
@@ -75,6 +75,10 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         along the detected disks' bounding box (:func:`.contacts.packing_box`): a packing in
         a box whose walls the frame does not show. ``method='fit'`` without walls warns: a disk
         that touches one is fitted without that contact, and its forces cannot balance.
+    walls_px : sequence of (x1, y1, x2, y2), optional
+        Straight walls at any angle, each a segment between two points, px (an inclined
+        plane, a hopper's sides, an obstacle's faces); with ``box_px`` or alone. Their
+        contacts are named ``wall1``, ``wall2``, ... (:func:`.contacts.wall_segments`).
     gap_px : float, optional
         Contact gap tolerance (:func:`.contacts.find_contacts`).
     method : {'roi', 'fit'}
@@ -103,6 +107,7 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     auto_box = isinstance(box_px, str)
     if auto_box and box_px != "auto":
         raise InputError(f"box_px: expected (left, right, top, bottom) in px or 'auto', got {box_px!r}")
+    walls_px = wall_segments(walls_px) if walls_px is not None else None
     found = detect_disks(disk_image, radius_range)
     scale = pixel_scale(found, px_per_m=px_per_m, disk_diameter_m=disk_diameter_m)
     n = len(found["disk"])
@@ -119,11 +124,12 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         raise InputError("fringe and disk channels differ in shape")
     if auto_box:
         box_px = packing_box(disks)
-    elif box_px is None and method == "fit":
+    elif box_px is None and walls_px is None and method == "fit":
         warnings.warn(f"frame {frame}: method fit without walls: a disk that touches a wall is fitted without "
                       "that contact, so its forces cannot balance; give the walls (box_px, --box) or put them "
                       "along the disks' bounding box (box_px='auto', --box-auto)", RuntimeWarning, stacklevel=2)
-    found_contacts = find_contacts(disks, fringes, gap_px=gap_px, box_px=box_px, evidence_ratio=evidence_ratio)
+    found_contacts = find_contacts(disks, fringes, gap_px=gap_px, box_px=box_px, walls_px=walls_px,
+                                   evidence_ratio=evidence_ratio)
     rows = len(found_contacts["disk"])
     index = {d: k for k, d in enumerate(disks["disk"])}
     out = {c: [] for c in ANALYSIS_CONTACT_COLUMNS}

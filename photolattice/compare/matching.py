@@ -132,6 +132,12 @@ def _key(disk, other):
     return (int(disk), str(other))
 
 
+def _is_wall(other):
+    """A contact's ``other`` names a wall: the box's four, or any other name (a measured
+    frame's straight walls, ``wall1``, ...), which no predicted contact has."""
+    return other in WALLS or not other.lstrip("-").isdigit()
+
+
 def _force_rows(table):
     return {_key(d, o): k for k, (d, o) in enumerate(zip(table["disk"], np.asarray(table["other"]).astype(str)))}
 
@@ -165,7 +171,7 @@ def compare_tables(measured_disks, measured_contacts, predicted_disks, predicted
                            "predicted_fx_N", "predicted_fy_N", "method")}
     unmatched_mc, seen_pred = [], set()
     for k, (d, o) in enumerate(zip(meas_disk, meas_other)):
-        is_wall = o in WALLS
+        is_wall = _is_wall(o)
         if not is_wall and int(o) < d:
             continue  # each disk-disk contact once, from its lower id's side
         if d not in pairs or (not is_wall and int(o) not in pairs):

@@ -89,11 +89,12 @@ def _one_side(contacts):
     return ~is_disk | (disk < other_id)
 
 
-def plot_overlay(image, contacts, *, ax=None, title=None, max_width=5.0, length_px=None):
+def plot_overlay(image, contacts, *, ax=None, title=None, max_width=5.0, length_px=None, walls_px=None):
     """The frame with a force vector from each contact, width proportional to magnitude (Part II Fig. 5.12a).
 
     ``contacts`` in image coordinates: ``x_px, y_px, fx_N, fy_N`` (and ``method``; rows
-    without a force are marked with a small open circle).
+    without a force are marked with a small open circle). ``walls_px``: straight walls
+    ``(x1, y1, x2, y2)`` to draw, labelled ``wall1``, ``wall2``, ... as the contacts name them.
     """
     from matplotlib.collections import LineCollection
 
@@ -116,6 +117,10 @@ def plot_overlay(image, contacts, *, ax=None, title=None, max_width=5.0, length_
     missing = ~np.isfinite(mag)
     if np.any(missing):
         ax.scatter(x[missing], y[missing], s=20, facecolors="none", edgecolors="tab:orange", linewidths=1.0)
+    for k, (x1, y1, x2, y2) in enumerate(walls_px if walls_px is not None else ()):
+        ax.plot([x1, x2], [y1, y2], color="tab:cyan", linewidth=1.2, scalex=False, scaley=False)
+        ax.annotate(f"wall{k + 1}", (0.5 * (x1 + x2), 0.5 * (y1 + y2)), color="tab:cyan", fontsize=7,
+                    ha="center", va="center")
     ax.set_axis_off()
     label = f"{int(ok.sum())} forces" + (f", largest {mag[ok].max():.3g} N" if np.any(ok) else "")
     ax.set_title((title + "\n" if title else "") + label)

@@ -249,3 +249,42 @@ def synthetic_scene(n_disks, radius_px, *, mean_force_N, material="psm1", disk_d
     shape = [int(np.ceil(height + 2 * margin_px)), int(np.ceil(width + 2 * margin_px))]
     return {"shape": shape, "px_per_m": radius_px / (d_m / 2), "material": material, "field": field,
             "disks": disks, "contacts": scene_contacts}
+
+
+def rotated_scene(spec, angle_deg, *, margin_px=12.0):
+    """A scene turned by ``angle_deg`` (counter-clockwise on the screen, image y down) about
+    its box's centre, in a frame large enough to hold it, and its box's four walls as
+    segments ``(x1, y1, x2, y2)``, px: a packing against inclined walls.
+
+    ``spec`` is a scene of :func:`synthetic_scene` (its box runs ``margin_px`` inside the
+    frame). Positions and force vectors turn together, so every disk stays balanced and
+    every pair opposite. The contacts keep their wall names; the walls come in the order top,
+    right, bottom, left.
+    """
+    height, width = spec["shape"]
+    corners = np.array([[margin_px, margin_px], [width - margin_px, margin_px],
+                        [width - margin_px, height - margin_px], [margin_px, height - margin_px]])
+    centre = corners.mean(axis=0)
+    a = np.radians(angle_deg)
+    # Image y points down, so a turn that looks counter-clockwise is clockwise in (x, y).
+    turn = np.array([[np.cos(a), np.sin(a)], [-np.sin(a), np.cos(a)]])
+    turned = (corners - centre) @ turn.T
+    half = np.abs(turned).max(axis=0) + margin_px
+    new_centre = half
+    out = dict(spec, shape=[int(np.ceil(2 * half[1])), int(np.ceil(2 * half[0]))])
+
+    def move(x, y):
+        return (np.array([x, y]) - centre) @ turn.T + new_centre
+
+    out["disks"] = []
+    for disk in spec["disks"]:
+        x, y = move(disk["x_px"], disk["y_px"])
+        out["disks"].append(dict(disk, x_px=float(x), y_px=float(y)))
+    out["contacts"] = []
+    for contact in spec["contacts"]:
+        x, y = move(contact["x_px"], contact["y_px"])
+        fx, fy = turn @ np.array([contact["fx_N"], contact["fy_N"]])
+        out["contacts"].append(dict(contact, x_px=float(x), y_px=float(y), fx_N=float(fx), fy_N=float(fy)))
+    ends = turned + new_centre
+    walls = [tuple(float(v) for v in (*ends[k], *ends[(k + 1) % 4])) for k in range(4)]
+    return out, walls

@@ -343,3 +343,28 @@ def test_a_disk_cut_by_the_image_border_is_skipped_and_its_pairs_take_the_other_
             np.testing.assert_allclose(float(contacts["fx_N"][k]), -float(contacts["fx_raw_N"][mate]))
             np.testing.assert_allclose(float(contacts["fy_N"][k]), -float(contacts["fy_raw_N"][mate]))
     assert pairs >= 1
+
+
+def test_a_packing_against_inclined_walls_is_fitted_as_well_as_one_in_a_box():
+    """A held-out scene turned by 25 deg: its box's walls become four inclined segments
+    (``walls_px``); every wall contact of the scene is found on them and the synthetic targets hold."""
+    from photolattice.render import rotated_scene
+
+    spec, walls = rotated_scene(synthetic_scene(20, 70.0, mean_force_N=60.0, rng=27), 25.0)
+    image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02,
+                         vignetting=0.3, rng=27)
+    _, contacts = analyze_frame(image, image, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
+                                px_per_m=spec["px_per_m"], walls_px=walls, method="fit",
+                                fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m, thickness_m=PSM1.thickness_m)
+    share, rel, angle = frame_errors(spec, contacts)
+    assert share >= 0.9
+    assert np.median(rel) <= 0.02 and np.percentile(rel, 90) <= 0.05
+    assert np.median(angle) <= 2.0
+    other = contacts["other"].astype(str)
+    on_wall = np.char.startswith(other, "wall")
+    assert not np.isin(other, WALLS).any()
+    found = np.column_stack([contacts["x_px"], contacts["y_px"]]).astype(float)[on_wall]
+    truth = [c for c in spec["contacts"] if c["other"] in WALLS]
+    assert len(truth) >= 4
+    for c in truth:
+        assert np.min(np.hypot(*(found - [c["x_px"], c["y_px"]]).T)) < 1.0

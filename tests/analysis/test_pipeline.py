@@ -223,3 +223,41 @@ def test_walls_must_be_a_box_or_auto_and_a_fit_without_walls_warns():
         analyze_frame(frame, frame, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
                       px_per_m=spec["px_per_m"], method="fit", fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
                       thickness_m=PSM1.thickness_m)
+
+
+def test_straight_walls_touch_disks_along_their_perpendicular_and_at_their_ends():
+    """A wall at 30 deg: a disk whose rim meets it touches it at the foot of the perpendicular
+    from its centre; one 5 px off does not; a disk past the wall's end touches its corner."""
+    a = np.radians(30.0)
+    along, normal = np.array([np.cos(a), np.sin(a)]), np.array([-np.sin(a), np.cos(a)])
+    start = np.array([100.0, 100.0])
+    wall = (*start, *(start + 400 * along))
+    r = 50.0
+    centres = np.array([start + 200 * along - r * normal,                 # on the wall
+                        start + 50 * along - (r + 5.0) * normal,          # 5 px off it
+                        start + 400 * along + r * np.array([np.cos(0.3), np.sin(0.3)])])   # at its end
+    disks = {"disk": np.array([0, 1, 2]), "x_px": centres[:, 0], "y_px": centres[:, 1], "r_px": np.full(3, r)}
+    found = find_contacts(disks, np.full((700, 800), 0.5), walls_px=[wall])
+    assert list(found["disk"]) == [0, 2] and list(found["other"]) == ["wall1", "wall1"]
+    np.testing.assert_allclose([found["x_px"][0], found["y_px"][0]], start + 200 * along, atol=1e-9)
+    np.testing.assert_allclose([found["nx"][0], found["ny"][0]], normal, atol=1e-12)
+    np.testing.assert_allclose([found["x_px"][1], found["y_px"][1]], start + 400 * along, atol=1e-9)
+    np.testing.assert_allclose([found["nx"][1], found["ny"][1]], -np.array([np.cos(0.3), np.sin(0.3)]), atol=1e-12)
+    # Straight walls and a box together: each names its own.
+    both = find_contacts(disks, np.full((700, 800), 0.5), walls_px=[wall], box_px=(0.0, 800.0, 0.0, centres[1, 1] + r))
+    assert {"wall1", "bottom"} <= set(both["other"].astype(str))
+
+
+@pytest.mark.parametrize("walls, message", [
+    ([(0.0, 0.0, 10.0)], "x1, y1, x2, y2"),
+    ([(0.0, 0.0, np.nan, 5.0)], "finite"),
+    ([(0.0, 0.0, 100.0, 0.0), (5.0, 5.0, 5.2, 5.0)], "wall2"),
+])
+def test_straight_walls_are_checked(walls, message):
+    from photolattice.analysis import wall_segments
+
+    with pytest.raises(InputError, match=message):
+        wall_segments(walls)
+    with pytest.raises(InputError, match=message):
+        analyze_frame(np.zeros((50, 50)), np.zeros((50, 50)), radius_range=(5, 10), pnd_N_per_m=1.0, px_per_m=1.0,
+                      walls_px=walls)

@@ -138,3 +138,25 @@ def test_analyze_fit_without_walls_says_so(frame, tmp_path):
     result = CliRunner().invoke(main, _args(path, tmp_path / "out", spec) + ["--method", "fit"])
     assert result.exit_code == 0, result.output
     assert "without walls" in result.output and "--box-auto" in result.output
+
+
+def test_analyze_with_straight_walls_names_their_contacts_and_draws_them(tmp_path):
+    from photolattice.render import rotated_scene
+
+    spec, walls = rotated_scene(synthetic_scene(6, 90.0, mean_force_N=60.0, rng=21), 30.0)
+    image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.01, rng=21)
+    path = tmp_path / "turned.tif"
+    plio.write_image(path, image)
+    out = tmp_path / "out"
+    wall_args = [v for wall in walls for v in ["--wall", *(f"{x:.3f}" for x in wall)]]
+    result = CliRunner().invoke(main, _args(path, out, spec) + ["--method", "fit"] + wall_args)
+    assert result.exit_code == 0, result.output
+    assert "without walls" not in result.output
+    contacts = plio.read_table(out / "contacts.csv")
+    other = set(np.asarray(contacts["other"]).astype(str))
+    assert other & {"wall1", "wall2", "wall3", "wall4"} and not other & {"left", "right", "top", "bottom"}
+    summary = json.loads((out / "summary.json").read_text())
+    assert np.allclose(summary["parameters"]["walls_px"], walls, atol=1e-3)
+    bad = CliRunner().invoke(main, _args(path, tmp_path / "bad", spec) + ["--wall", "10", "10", "10.5", "10"])
+    assert bad.exit_code == 2 and "--wall" in bad.output and "wall1" in bad.output
+    assert not (tmp_path / "bad").exists()

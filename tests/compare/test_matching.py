@@ -107,3 +107,13 @@ def test_a_measurement_without_forces_is_refused():
     m_contacts["fy_N"] = np.full(len(m_contacts["fy_N"]), np.nan)
     with pytest.raises(InputError, match="carry no force"):
         compare_tables(m_disks, m_contacts, p_disks, p_contacts)
+
+
+def test_a_measured_straight_wall_contact_is_listed_as_unmatched():
+    """A frame analysed with ``--wall`` names its wall contacts ``wall1``, ...; no prediction has them."""
+    p_disks, p_contacts = _predicted()
+    m_disks, m_contacts = _measured_from(p_disks, p_contacts, shuffle=False)
+    m_contacts["other"] = np.where(m_contacts["other"] == "bottom", "wall1", m_contacts["other"]).astype(object)
+    result = compare_tables(m_disks, m_contacts, p_disks, p_contacts)
+    assert result.metrics["matched_contacts"] == 16 * 2 - 12 - 4
+    assert sum(c.endswith("-wall1") for c in result.metrics["unmatched_measured_contacts"]) == 4

@@ -43,3 +43,33 @@ def test_synthetic_scene_is_reproducible():
     a = synthetic_scene(10, 30.0, mean_force_N=20.0, rng=5)
     b = synthetic_scene(10, 30.0, mean_force_N=20.0, rng=5)
     assert a == b
+
+
+def test_a_rotated_scene_keeps_every_disk_balanced_and_its_wall_contacts_on_its_walls():
+    from photolattice.render import rotated_scene
+
+    spec = synthetic_scene(12, 60.0, mean_force_N=50.0, rng=4)
+    same, _ = rotated_scene(spec, 0.0)
+    assert same["shape"] == spec["shape"]
+    for a, b in zip(same["disks"] + same["contacts"], spec["disks"] + spec["contacts"]):
+        for key in ("x_px", "y_px", "fx_N", "fy_N"):
+            if key in a:
+                assert a[key] == pytest.approx(b[key], abs=1e-9)
+    turned, walls = rotated_scene(spec, 37.0)
+    h, w = turned["shape"]
+    centre = {d["disk"]: np.array([d["x_px"], d["y_px"]]) for d in turned["disks"]}
+    for disk, c in centre.items():
+        assert 0 < c[0] < w and 0 < c[1] < h
+        rows = [k for k in turned["contacts"] if k["disk"] == disk]
+        force = np.array([[k["fx_N"], k["fy_N"]] for k in rows])
+        arm = np.array([[k["x_px"], k["y_px"]] for k in rows]) - c
+        scale = np.abs(force).sum() + 1e-12
+        assert np.abs(force.sum(axis=0)).max() <= 1e-9 * scale
+        assert abs(np.sum(arm[:, 0] * force[:, 1] - arm[:, 1] * force[:, 0])) <= 1e-9 * scale * 60.0
+    names = {"top": 0, "right": 1, "bottom": 2, "left": 3}
+    for k in turned["contacts"]:
+        if k["other"] in names:
+            x1, y1, x2, y2 = walls[names[k["other"]]]
+            # distance from the contact point to its wall's line
+            d = abs((x2 - x1) * (y1 - k["y_px"]) - (x1 - k["x_px"]) * (y2 - y1)) / np.hypot(x2 - x1, y2 - y1)
+            assert d < 0.6
