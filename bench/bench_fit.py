@@ -11,6 +11,7 @@ as that time less the same analysis with ``method="roi"``. Run from the reposito
 
     python bench/bench_fit.py                  # seeds 17-26, each timed best of 3
     python bench/bench_fit.py --seeds 17 18
+    python bench/bench_fit.py --rotate 25      # each scene turned by 25 deg: inclined walls (--wall)
 """
 
 import argparse
@@ -26,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bench.machine import machine_line  # noqa: E402
 from photolattice.analysis import analyze_frame  # noqa: E402
 from photolattice.optics import load_material  # noqa: E402
-from photolattice.render import render_scene, scene_from_dict, synthetic_scene  # noqa: E402
+from photolattice.render import render_scene, rotated_scene, scene_from_dict, synthetic_scene  # noqa: E402
 
 PSM1 = load_material("psm1")
 
@@ -51,27 +52,34 @@ def frame_errors(spec, contacts):
     return fitted[loaded].mean(), rel, angle
 
 
-def synthetic_frame(seed, n_disks=20):
-    """The held-out synthetic scene of ``seed`` and its rendered frame."""
+def synthetic_frame(seed, n_disks=20, rotate_deg=None):
+    """The held-out synthetic scene of ``seed`` and its rendered frame; with ``rotate_deg``,
+    the scene turned by that angle and its walls as segments (``spec["walls_px"]``)."""
     spec = synthetic_scene(n_disks, 70.0, mean_force_N=60.0, rng=seed)
+    if rotate_deg is not None:
+        spec, walls = rotated_scene(spec, rotate_deg)
     image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02,
                          vignetting=0.3, rng=seed)
+    if rotate_deg is not None:
+        spec = dict(spec, walls_px=walls)
     return spec, image
 
 
 def fit_frame(spec, image, method="fit"):
-    """``analyze_frame(..., method=method)`` on a synthetic frame, walls at the scene's box."""
+    """``analyze_frame(..., method=method)`` on a synthetic frame, walls at the scene's box
+    (or its turned walls, ``spec["walls_px"]``)."""
     height, width = spec["shape"]
+    walls = dict(walls_px=spec["walls_px"]) if "walls_px" in spec else dict(
+        box_px=(12.0, width - 12.0, 12.0, height - 12.0))
     return analyze_frame(image, image, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
-                         px_per_m=spec["px_per_m"], box_px=(12.0, width - 12.0, 12.0, height - 12.0),
-                         method=method, fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
-                         thickness_m=PSM1.thickness_m)
+                         px_per_m=spec["px_per_m"], method=method, fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
+                         thickness_m=PSM1.thickness_m, **walls)
 
 
-def run(seed, n_disks=20, repeat=1):
+def run(seed, n_disks=20, repeat=1, rotate_deg=None):
     """Errors and time of one frame; the time is the best of ``repeat`` identical analyses
     (the machine's timing scatters by +-30 % from run to run; the result does not change)."""
-    spec, image = synthetic_frame(seed, n_disks)
+    spec, image = synthetic_frame(seed, n_disks, rotate_deg)
     elapsed = roi_elapsed = np.inf
     for _ in range(max(int(repeat), 1)):
         start = time.perf_counter()
@@ -93,11 +101,13 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, nargs="+", default=list(range(17, 27)))
     parser.add_argument("--repeat", type=int, default=3, help="time each frame this many times, keep the best")
+    parser.add_argument("--rotate", type=float, default=None, metavar="DEG",
+                        help="turn each scene by DEG: its walls become inclined segments (analyze --wall)")
     args = parser.parse_args()
     print(machine_line(), flush=True)
     rows = []
     for seed in args.seeds:
-        row = run(seed, repeat=args.repeat)
+        row = run(seed, repeat=args.repeat, rotate_deg=args.rotate)
         rows.append(row)
         print(f"seed {seed}: {row['disks']} disks, forces for {row['share']:.2f} of loaded contacts, median "
               f"{100 * row['median']:.2f} %, p90 {100 * row['p90']:.2f} %, direction {row['angle']:.2f} deg; "
