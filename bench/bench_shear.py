@@ -10,6 +10,7 @@ strains, initial shear modulus). Run from the repository root:
     python bench/bench_shear.py --elastic-per-step 1   # one incremental load per framework step
     python bench/bench_shear.py --area-iterations 1    # one eq. 3.19 area update per step
     python bench/bench_shear.py --no-mechanism-at-flow-load   # reloading until 3.2.2's rules hold
+    python bench/bench_shear.py --packings dense --load-change 1e-12   # the load x (1 + 1e-12): another path
 """
 
 import argparse
@@ -31,14 +32,17 @@ SEED_MAX_FORCE = {"loose": {2e-5: 24.639, 0.1: 30.904, 0.3: 36.690},
                   "dense": {1e-4: 28.069, 4e-4: 50.248, 0.1: 53.608}}
 
 
-def run(kind, strain, elastic_per_step=10, area_iterations=None, mechanism_at_flow_load=True):
+def run(kind, strain, elastic_per_step=10, area_iterations=None, mechanism_at_flow_load=True, load_change=0.0):
     packing = L.loose_packing() if kind == "loose" else L.dense_packing()
     steps, failure = [], None
     start = time.perf_counter()
     try:
         extra = {} if area_iterations is None else {"area_iterations": area_iterations}
         extra["mechanism_at_flow_load"] = mechanism_at_flow_load
-        for step in L.simple_shear(packing, QUARTZ, 268.0, strain, elastic_per_step=elastic_per_step, **extra):
+        # The dense test's path is chaotic (bench/RESULTS.md): a load changed in its last digits
+        # takes another path through the same physics, as another packing would.
+        load = 268.0 * (1.0 + load_change)
+        for step in L.simple_shear(packing, QUARTZ, load, strain, elastic_per_step=elastic_per_step, **extra):
             steps.append(step)
     except L.ShearStepError as exc:
         failure = str(exc)
@@ -47,10 +51,12 @@ def run(kind, strain, elastic_per_step=10, area_iterations=None, mechanism_at_fl
     g = table["shear_strain"]
     first = next((s for s in steps if s.mechanism), None)
     row = {"packing": kind, "elastic_per_step": elastic_per_step, "area_iterations": area_iterations,
-           "mechanism_at_flow_load": mechanism_at_flow_load,
+           "mechanism_at_flow_load": mechanism_at_flow_load, "load_change": load_change,
            "seconds": round(elapsed, 1),
            "steps": len(steps),
            "reached_shear_strain": float(g[-1]), "failure": failure,
+           "wall_normal_placements": int(np.sum(table["wall_normal_placements"])),
+           "friction_unsettled_solves": int(np.sum(table["friction_unsettled_solves"])),
            "first_mechanism": None if first is None else first.shear_strain,
            "void_ratio_start": float(table["void_ratio"][0]), "void_ratio_end": float(table["void_ratio"][-1]),
            "initial_shear_modulus_MPa": L.initial_shear_modulus(steps) / 1e6,
@@ -103,11 +109,13 @@ def main():
                         help="simple_shear's eq. 3.19 area updates per step (default: its own)")
     parser.add_argument("--no-mechanism-at-flow-load", dest="mechanism_at_flow_load", action="store_false",
                         help="without simple_shear's mechanism_at_flow_load rule (on by default)")
+    parser.add_argument("--load-change", type=float, default=0.0, metavar="EPS",
+                        help="shear under 268 N x (1 + EPS): the same test on another path")
     args = parser.parse_args()
     print(machine_line(), flush=True)
     for kind in args.packings:
         print(json.dumps(run(kind, args.strain, args.elastic_per_step, args.area_iterations,
-                             args.mechanism_at_flow_load)), flush=True)
+                             args.mechanism_at_flow_load, args.load_change)), flush=True)
 
 
 if __name__ == "__main__":

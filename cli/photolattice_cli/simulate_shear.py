@@ -106,6 +106,7 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
         "rounding_floor_solves": int(np.sum(steps_tab["rounding_floor_solves"])),
         "extended_precision_solves": int(np.sum(steps_tab["extended_precision_solves"])),
         "friction_unsettled_solves": int(np.sum(steps_tab["friction_unsettled_solves"])),
+        "wall_normal_placements": int(np.sum(steps_tab["wall_normal_placements"])),
     }
     if mechanism_steps:
         m = mechanism_steps[0].measures
@@ -145,6 +146,11 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
         click.echo(f"note: {results['friction_unsettled_solves']} solve(s) in {len(unsettled)} step(s) (first: step "
                    f"{int(steps_tab['step'][unsettled[0]])}) kept friction passes that had not settled, with every "
                    "shear ratio within 2 % of mu (steps.csv: friction_unsettled_solves)", err=True)
+    if results["wall_normal_placements"]:
+        placed = np.flatnonzero(steps_tab["wall_normal_placements"] > 0)
+        click.echo(f"note: {results['wall_normal_placements']} framework increment(s) in {len(placed)} step(s) "
+                   f"(first: step {int(steps_tab['step'][placed[0]])}) could be placed only with the disks moved "
+                   "out of the turned side walls along their normals (steps.csv: wall_normal_placements)", err=True)
     if failure is not None:
         raise ComputationFailure(f"{failure}; the {len(steps)} steps before it are written to {out_dir}")
 

@@ -352,7 +352,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         dropped = sorted(set(current.disk_id.tolist()) - set(held.disk_id.tolist()))
         return state, dropped, current
 
-    def record(step, gamma, phase, mechanism, current, state, dropped, framework=None):
+    def record(step, gamma, phase, mechanism, current, state, dropped, framework=None, wall_normal_placements=0):
         table = lattice_contact_table(state, step=step, shear_strain=gamma)
         measures = assembly_measures(table, current, thickness, core_ids=core, initial_area_m2=area0)
         measures["constraint_ratio"] = constraint_ratio(state)
@@ -362,6 +362,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         measures["rounding_floor_solves"] = int(state.report.get("rounding_floor_solves", 0))
         measures["extended_precision_solves"] = int(state.report.get("extended_precision_solves", 0))
         measures["friction_unsettled_solves"] = int(state.report.get("friction_unsettled_solves", 0))
+        # Framework increments placed by the fallback (_advance's wall_normals), halvings included.
+        measures["wall_normal_placements"] = int(wall_normal_placements)
         result = ShearStep(step, gamma, phase, bool(mechanism), current, state, table, measures, framework,
                            dropped)
         if progress is not None:
@@ -450,10 +452,18 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         d_gamma = min(mechanism_increment, shear_strain - gamma)
         framework = mechanism_framework(current, state)
         closed_before = _closed_count(state)
+        wall_normal_placements = 0
         for halving in range(INCREMENT_HALVINGS + 1):
             last_try = halving == INCREMENT_HALVINGS
             try:
-                moved = _advance(current, framework, d_gamma * height0)
+                try:
+                    moved = _advance(current, framework, d_gamma * height0)
+                except NumericalError:
+                    # The fallback: the turned walls' misplaced disks moved along the walls'
+                    # normals (the dense test with its load changed by 1e-12 of itself,
+                    # from 22.5 %: bench/RESULTS.md, session 21).
+                    moved = _advance(current, framework, d_gamma * height0, wall_normals=True)
+                    wall_normal_placements += 1
             except NumericalError as exc:
                 # The framework's step is linear: where its bars turn fast, a whole increment
                 # pushes disks into each other. Half the increment, from the same positions.
@@ -524,7 +534,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         if not mechanism:
             in_mechanism = False
             elastic_run = 0
-        yield record(step, gamma, "mechanism", mechanism, current, state, dropped, framework)
+        yield record(step, gamma, "mechanism", mechanism, current, state, dropped, framework,
+                     wall_normal_placements=wall_normal_placements)
 
 
 def _closed_count(state):
@@ -758,7 +769,7 @@ def _lower_platen(packing, top):
     return _advance(lowered, empty, 0.0)
 
 
-def _advance(packing, framework, platen_dx, *, sweeps=300):
+def _advance(packing, framework, platen_dx, *, sweeps=300, wall_normals=False):
     """Move the disks by one framework increment and restore the contact geometry.
 
     The linear step changes the lengths of the stiff bars and opens small overlaps to
@@ -766,6 +777,13 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
     overlapping disks apart and keep every disk inside the walls and under the platen,
     which stays flat at the height of the disks it holds; the side walls have turned by the
     increment's triangular displacement.
+
+    A disk is put back inside a turned side wall along the horizontal rollers, or with
+    ``wall_normals`` along the wall's normal: the same change of its clearance, from the
+    nearest point outside the wall. That is the placement's fallback (``simple_shear``):
+    a disk squeezed into a bottom corner between the turned wall and a full row (the dense
+    packing's rows of 12 span the box) is pushed up the wall by horizontal moves and its
+    row's overlaps cannot close; along the normal it slides down the wall into the corner.
     """
     u, dv = _framework_increment(packing, framework, platen_dx)
     xy = np.column_stack([packing.x_m, packing.y_m]) + u
@@ -873,7 +891,17 @@ def _advance(packing, framework, platen_dx, *, sweeps=300):
             wall_x = origin_x + lean
             inside = (x - wall_x if sign < 0 else wall_x - x) - r
             fix = np.where((inside < 0) | held, inside, 0.0)
-            if sign < 0:
+            if wall_normals:
+                # Along the wall's normal (1, -slope) (left; its mirror on the right), scaled
+                # to change the horizontal clearance by the same amount.
+                fix /= 1.0 + slope * slope
+                if sign < 0:
+                    x -= fix
+                    y += slope * fix
+                else:
+                    x += fix
+                    y -= slope * fix
+            elif sign < 0:
                 x -= fix
             else:
                 x += fix
@@ -931,6 +959,7 @@ STEP_COLUMNS = (
     "sxx_core_Pa", "syy_core_Pa", "txy_core_Pa", "psi_deg_core", "ratio_vertical_core",
     "ratio_horizontal_core", "bottom_ratio", "bottom_ratio_middle", "max_contact_N", "shear_load_N",
     "disks_left_out", "rounding_floor_solves", "extended_precision_solves", "friction_unsettled_solves",
+    "wall_normal_placements",
 )
 
 

@@ -214,16 +214,20 @@ def test_a_step_that_fails_names_itself_and_keeps_the_steps_before(monkeypatch):
     assert info.value.step == 3
 
 
-def _advance_limited_to(monkeypatch, largest_dx_m=np.inf):
-    """Make framework increments larger than ``largest_dx_m`` fail as overlaps do; count the tries."""
+def _advance_limited_to(monkeypatch, largest_dx_m=np.inf, *, fallback_places=False):
+    """Make framework increments larger than ``largest_dx_m`` fail as overlaps do; count the
+    tries (the first placements, not their fallbacks along the walls' normals, which fail too
+    unless ``fallback_places``)."""
     from photolattice._shared.errors import NumericalError
 
     real = shear_module._advance
     tried = []
 
     def limited(packing, framework, platen_dx, **kwargs):
-        tried.append(platen_dx)
-        if platen_dx > largest_dx_m:
+        fallback = kwargs.get("wall_normals", False)
+        if not fallback:
+            tried.append(platen_dx)
+        if platen_dx > largest_dx_m and not (fallback and fallback_places):
             raise NumericalError("the disks could not be placed consistently (planted)")
         return real(packing, framework, platen_dx, **kwargs)
 
@@ -247,6 +251,59 @@ def test_a_framework_increment_that_cannot_place_the_disks_is_halved(loose_steps
     assert np.allclose(np.array(tried[:3]) / height, [1e-3, 0.5e-3, 0.25e-3])
     # The steps before the first framework increment are those of the unhalved test.
     assert [st.shear_strain for st in steps[:first]] == [st.shear_strain for st in loose_steps[:first]]
+
+
+def test_steps_count_no_fallback_placements_where_every_first_placement_succeeds(loose_steps):
+    assert all(st.measures["wall_normal_placements"] == 0 for st in loose_steps)
+
+
+def test_a_framework_increment_placed_only_along_the_walls_normals_is_counted_and_not_halved(loose_steps,
+                                                                                             monkeypatch):
+    # Planted: no framework increment can be placed with the walls' horizontal moves; every one
+    # can with the fallback. Each framework step keeps its whole 1e-3 and counts one fallback.
+    _advance_limited_to(monkeypatch, 0.0, fallback_places=True)
+    steps = list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.004))
+    framework = [i for i, st in enumerate(steps) if st.phase == "mechanism"]
+    assert len(framework) >= 3
+    assert all(steps[i].measures["wall_normal_placements"] == 1 for i in framework)
+    assert all(st.measures["wall_normal_placements"] == 0 for st in steps if st.phase != "mechanism")
+    for i in framework[:-1]:
+        assert steps[i].shear_strain - steps[i - 1].shear_strain >= 1e-3 - 1e-12
+    assert steps_table(steps)["wall_normal_placements"].sum() == len(framework)
+
+
+def test_a_disk_squeezed_into_a_corner_by_a_turned_wall_slides_down_it_along_the_walls_normal():
+    """A bottom row of 12 disks spans the box (as the dense packing's rows do); the corner disk
+    sits 0.22 r up the left wall, which has turned to a slope of 0.2, and each pair of the row
+    overlaps by 0.0029 r. Moved out of the wall horizontally, the corner disk is pushed up the
+    wall and the row's overlaps stay; along the wall's normal it slides down into the corner."""
+    from photolattice._shared.errors import NumericalError
+    from photolattice.lattice.packings import Packing
+    from scipy.optimize import brentq
+
+    r, slope, lift = 1.27e-3, 0.2, 0.22
+    first_x = slope * (1 + lift) * r + r                 # touching the turned wall at its height
+    span = (24 + slope) * r - r - first_x                  # to the last disk, touching the right wall
+    overlap = brentq(lambda o: np.sqrt((2 - o) ** 2 - lift ** 2) + 10 * (2 - o) - span / r, 0, 0.1)
+    x = [first_x, first_x + np.sqrt((2 - overlap) ** 2 - lift ** 2) * r]
+    x += [x[1] + k * (2 - overlap) * r for k in range(1, 11)]
+    y = [(1 + lift) * r] + [r] * 11
+    # and a disk resting on the corner disk, as in the state where the dense test stopped
+    x, y = np.array(x + [x[0] + 0.3 * r]), np.array(y + [y[0] + 1.95 * r])
+    packing = Packing(x, y, np.full(len(x), r), (0.0, 24 * r, 0.0, 8 * r), wall_slope=slope)
+    empty = {"a": np.zeros(0, dtype=np.int64), "b": np.zeros(0, dtype=np.int64), "normal": np.zeros((0, 2)),
+             "stiff": np.zeros(0, dtype=bool)}
+    with pytest.raises(NumericalError, match="could not be placed"):
+        shear_module._advance(packing, empty, 0.0)
+    placed = shear_module._advance(packing, empty, 0.0, wall_normals=True)
+    assert placed.y_m[0] < packing.y_m[0] - 0.03 * r
+    assert np.hypot(placed.x_m - packing.x_m, placed.y_m - packing.y_m).max() < 0.15 * r
+    # No overlap and no disk through a wall is left beyond the placement's tolerance.
+    xy = np.column_stack([placed.x_m, placed.y_m])
+    gaps = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1)) - 2 * r + np.eye(len(x)) * 10 * r
+    assert gaps.min() > -3e-3 * r
+    lean = slope * placed.y_m
+    assert np.min(placed.x_m - lean - r) > -3e-3 * r and np.min(24 * r + lean - placed.x_m - r) > -3e-3 * r
 
 
 def test_a_framework_increment_that_opens_too_many_contacts_is_halved(monkeypatch):
