@@ -238,3 +238,30 @@ def test_simulate_shear_counts_the_solves_refined_in_extended_precision(runner, 
     total = json.loads((out / "summary.json").read_text())["results"]["extended_precision_solves"]
     assert total == int(np.sum(counts))
     assert f"note: {total} solve(s) in {int(np.sum(counts > 0))} step(s) (first: step 0)" in result.output
+
+
+def test_simulate_shear_says_when_increments_were_placed_along_the_walls_normals(runner, tmp_path, monkeypatch):
+    # Planted: no framework increment can be placed by the first projection; the fallback
+    # (disks moved out of the turned walls along their normals) places each one.
+    from photolattice._shared.errors import NumericalError
+    from photolattice.lattice import shear as shear_module
+
+    real = shear_module._advance
+
+    def first_fails(packing, framework, platen_dx, **kwargs):
+        if platen_dx > 0 and not kwargs.get("wall_normals", False):
+            raise NumericalError("the disks could not be placed consistently (planted)")
+        return real(packing, framework, platen_dx, **kwargs)
+
+    monkeypatch.setattr(shear_module, "_advance", first_fails)
+    out = tmp_path / "fallback"
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.0025", "--no-plots",
+                                  "--out", str(out), "-q"])
+    assert result.exit_code == 0, result.output
+    steps = plio.read_table(out / "steps.csv")
+    counts = np.asarray(steps["wall_normal_placements"], dtype=int)
+    phases = np.asarray(steps["phase"]).astype(str)
+    assert np.all(counts[phases == "mechanism"] == 1) and np.all(counts[phases != "mechanism"] == 0)
+    total = json.loads((out / "summary.json").read_text())["results"]["wall_normal_placements"]
+    assert total == int(counts.sum()) >= 1
+    assert f"note: {total} framework increment(s) in {total} step(s)" in result.output
