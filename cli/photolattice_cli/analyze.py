@@ -156,8 +156,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
                 disks, contacts = analyze_frame(
                     disk_image, fringe_image, radius_range=radius_range, pnd_N_per_m=pnd, field=field,
                     px_per_m=px_per_m, disk_diameter_m=disk_diameter, box_px=walls, walls_px=segments,
-                    frame=index,
-                    gap_px=contact_gap, method=method, fringe_constant_N_per_m=record.fringe_constant_N_per_m,
+                    frame=index, gap_px=contact_gap, method=method, fringe_constant_N_per_m=record.fringe_constant_N_per_m,
                     thickness_m=record.thickness_m, jobs=jobs)
             for w in caught:
                 click.echo(f"warning: {w.message}", err=True)

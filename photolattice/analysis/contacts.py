@@ -221,11 +221,10 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evid
         geometric.append(True)
     if box_px is not None:
         left, right, top, bottom = (float(v) for v in box_px)
-        tol = wall_tolerance
         for k in range(n):
             for name, gap, nrm in (("left", x[k] - r[k] - left, (-1.0, 0.0)), ("right", right - x[k] - r[k], (1.0, 0.0)),
                                    ("top", y[k] - r[k] - top, (0.0, -1.0)), ("bottom", bottom - y[k] - r[k], (0.0, 1.0))):
-                if abs(gap) <= max(tol, 0.01 * r[k]):
+                if abs(gap) <= max(wall_tolerance, 0.01 * r[k]):
                     rows.append((k, name, np.array(nrm)))
                     geometric.append(True)
     if not rows:

@@ -126,8 +126,9 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         box_px = packing_box(disks)
     elif box_px is None and walls_px is None and method == "fit":
         warnings.warn(f"frame {frame}: method fit without walls: a disk that touches a wall is fitted without "
-                      "that contact, so its forces cannot balance; give the walls (box_px, --box) or put them "
-                      "along the disks' bounding box (box_px='auto', --box-auto)", RuntimeWarning, stacklevel=2)
+                      "that contact, so its forces cannot balance; give the walls (box_px, --box; walls_px, --wall) "
+                      "or put them along the disks' bounding box (box_px='auto', --box-auto)", RuntimeWarning,
+                      stacklevel=2)
     found_contacts = find_contacts(disks, fringes, gap_px=gap_px, box_px=box_px, walls_px=walls_px,
                                    evidence_ratio=evidence_ratio)
     rows = len(found_contacts["disk"])
