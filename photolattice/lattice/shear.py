@@ -272,6 +272,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
     # a framework increment solve the same positions again (Fig. 3.13), and the same inputs
     # give the same held disks, contacts and tables, so they are reused, not rebuilt.
     solved = {"current": None, "keep": None, "held": None, "contacts": None, "tables": None}
+    # Placements that took _place's fallback since the last recorded step.
+    fallbacks = {"wall_normal": 0}
 
     def solve(current, d_gamma, keep, open_rtol, step, gamma):
         """The lattice at ``current`` positions, on the disks a load path holds, continuing
@@ -322,7 +324,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                             f"no disk held by a load path reaches the platen: the highest held disk is "
                             f"{drop:.2g} radii below it, under disks {under} that no load path holds (left "
                             "out as floating or singular); the platen cannot come down through them")
-                    current = _lower_platen(current, top)
+                    current, fallback = _lower_platen(current, top)
+                    fallbacks["wall_normal"] += fallback
                     lowered += 1
                 try:
                     if solved["held"] is held and solved["contacts"] is contacts:
@@ -352,7 +355,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         dropped = sorted(set(current.disk_id.tolist()) - set(held.disk_id.tolist()))
         return state, dropped, current
 
-    def record(step, gamma, phase, mechanism, current, state, dropped, framework=None, wall_normal_placements=0):
+    def record(step, gamma, phase, mechanism, current, state, dropped, framework=None):
         table = lattice_contact_table(state, step=step, shear_strain=gamma)
         measures = assembly_measures(table, current, thickness, core_ids=core, initial_area_m2=area0)
         measures["constraint_ratio"] = constraint_ratio(state)
@@ -362,8 +365,10 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         measures["rounding_floor_solves"] = int(state.report.get("rounding_floor_solves", 0))
         measures["extended_precision_solves"] = int(state.report.get("extended_precision_solves", 0))
         measures["friction_unsettled_solves"] = int(state.report.get("friction_unsettled_solves", 0))
-        # Framework increments placed by the fallback (_advance's wall_normals), halvings included.
-        measures["wall_normal_placements"] = int(wall_normal_placements)
+        # Placements of the step that took the fallback (_place), tries that were halved or
+        # dropped included; counted from the step before's record on.
+        measures["wall_normal_placements"] = fallbacks["wall_normal"]
+        fallbacks["wall_normal"] = 0
         result = ShearStep(step, gamma, phase, bool(mechanism), current, state, table, measures, framework,
                            dropped)
         if progress is not None:
@@ -452,18 +457,11 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         d_gamma = min(mechanism_increment, shear_strain - gamma)
         framework = mechanism_framework(current, state)
         closed_before = _closed_count(state)
-        wall_normal_placements = 0
         for halving in range(INCREMENT_HALVINGS + 1):
             last_try = halving == INCREMENT_HALVINGS
             try:
-                try:
-                    moved = _advance(current, framework, d_gamma * height0)
-                except NumericalError:
-                    # The fallback: the turned walls' misplaced disks moved along the walls'
-                    # normals (the dense test with its load changed by 1e-12 of itself,
-                    # from 22.5 %: bench/RESULTS.md, session 21).
-                    moved = _advance(current, framework, d_gamma * height0, wall_normals=True)
-                    wall_normal_placements += 1
+                moved, fallback = _place(current, framework, d_gamma * height0)
+                fallbacks["wall_normal"] += fallback
             except NumericalError as exc:
                 # The framework's step is linear: where its bars turn fast, a whole increment
                 # pushes disks into each other. Half the increment, from the same positions.
@@ -534,8 +532,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         if not mechanism:
             in_mechanism = False
             elastic_run = 0
-        yield record(step, gamma, "mechanism", mechanism, current, state, dropped, framework,
-                     wall_normal_placements=wall_normal_placements)
+        yield record(step, gamma, "mechanism", mechanism, current, state, dropped, framework)
 
 
 def _closed_count(state):
@@ -761,12 +758,24 @@ def _disks_under_platen(packing, held):
 
 
 def _lower_platen(packing, top):
-    """The platen brought down to ``top``; disks above it pushed down with it and settled."""
+    """The platen brought down to ``top``; disks above it pushed down with it and settled
+    (:func:`_place`: the packing, and whether the placement took the fallback)."""
     y = np.minimum(packing.y_m, top - packing.r_m)
     lowered = packing.moved(packing.x_m, y, top=top)
     empty = {"a": np.zeros(0, dtype=np.int64), "b": np.zeros(0, dtype=np.int64),
              "normal": np.zeros((0, 2)), "stiff": np.zeros(0, dtype=bool)}
-    return _advance(lowered, empty, 0.0)
+    return _place(lowered, empty, 0.0)
+
+
+def _place(packing, framework, platen_dx):
+    """:func:`_advance`, and where it cannot place the disks, again with them moved out of the
+    turned side walls along the walls' normals (the dense test with its load changed by 1e-12
+    of itself, from 22.5 %: bench/RESULTS.md, session 21). Returns the placed packing and
+    whether it took that fallback; raises NumericalError when neither places the disks."""
+    try:
+        return _advance(packing, framework, platen_dx), False
+    except NumericalError:
+        return _advance(packing, framework, platen_dx, wall_normals=True), True
 
 
 def _advance(packing, framework, platen_dx, *, sweeps=300, wall_normals=False):

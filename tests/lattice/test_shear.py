@@ -272,12 +272,10 @@ def test_a_framework_increment_placed_only_along_the_walls_normals_is_counted_an
     assert steps_table(steps)["wall_normal_placements"].sum() == len(framework)
 
 
-def test_a_disk_squeezed_into_a_corner_by_a_turned_wall_slides_down_it_along_the_walls_normal():
-    """A bottom row of 12 disks spans the box (as the dense packing's rows do); the corner disk
-    sits 0.22 r up the left wall, which has turned to a slope of 0.2, and each pair of the row
-    overlaps by 0.0029 r. Moved out of the wall horizontally, the corner disk is pushed up the
-    wall and the row's overlaps stay; along the wall's normal it slides down into the corner."""
-    from photolattice._shared.errors import NumericalError
+def _corner_jam():
+    """A bottom row of 12 disks spanning the box (as the dense packing's rows do); the corner disk
+    0.22 r up the left wall, which has turned to a slope of 0.2; each pair of the row 0.0029 r
+    into the next; and a disk resting on the corner disk, as where the dense test stopped."""
     from photolattice.lattice.packings import Packing
     from scipy.optimize import brentq
 
@@ -288,9 +286,17 @@ def test_a_disk_squeezed_into_a_corner_by_a_turned_wall_slides_down_it_along_the
     x = [first_x, first_x + np.sqrt((2 - overlap) ** 2 - lift ** 2) * r]
     x += [x[1] + k * (2 - overlap) * r for k in range(1, 11)]
     y = [(1 + lift) * r] + [r] * 11
-    # and a disk resting on the corner disk, as in the state where the dense test stopped
     x, y = np.array(x + [x[0] + 0.3 * r]), np.array(y + [y[0] + 1.95 * r])
-    packing = Packing(x, y, np.full(len(x), r), (0.0, 24 * r, 0.0, 8 * r), wall_slope=slope)
+    return Packing(x, y, np.full(len(x), r), (0.0, 24 * r, 0.0, 8 * r), wall_slope=slope)
+
+
+def test_a_disk_squeezed_into_a_corner_by_a_turned_wall_slides_down_it_along_the_walls_normal():
+    """Moved out of the turned wall horizontally, the corner disk of ``_corner_jam`` is pushed
+    up the wall and its row's overlaps stay; along the wall's normal it slides down into the corner."""
+    from photolattice._shared.errors import NumericalError
+
+    packing = _corner_jam()
+    r, slope, x = packing.r_m[0], packing.wall_slope, packing.x_m
     empty = {"a": np.zeros(0, dtype=np.int64), "b": np.zeros(0, dtype=np.int64), "normal": np.zeros((0, 2)),
              "stiff": np.zeros(0, dtype=bool)}
     with pytest.raises(NumericalError, match="could not be placed"):
@@ -304,6 +310,14 @@ def test_a_disk_squeezed_into_a_corner_by_a_turned_wall_slides_down_it_along_the
     assert gaps.min() > -3e-3 * r
     lean = slope * placed.y_m
     assert np.min(placed.x_m - lean - r) > -3e-3 * r and np.min(24 * r + lean - placed.x_m - r) > -3e-3 * r
+
+
+def test_the_platen_lowered_onto_a_corner_jam_is_placed_by_the_fallback_and_says_so():
+    packing = _corner_jam()
+    placed, fallback = shear_module._lower_platen(packing, packing.box[3])
+    assert fallback and placed.y_m[0] < packing.y_m[0]
+    # Once placed, the first placement places it again: no fallback.
+    assert shear_module._lower_platen(placed, placed.box[3])[1] is False
 
 
 def test_a_framework_increment_that_opens_too_many_contacts_is_halved(monkeypatch):
