@@ -365,8 +365,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         measures["rounding_floor_solves"] = int(state.report.get("rounding_floor_solves", 0))
         measures["extended_precision_solves"] = int(state.report.get("extended_precision_solves", 0))
         measures["friction_unsettled_solves"] = int(state.report.get("friction_unsettled_solves", 0))
-        # Placements of the step that took the fallback (_place), tries that were halved or
-        # dropped included; counted from the step before's record on.
+        # Placements that took _place's fallback since the last step was recorded (tries that
+        # were halved or dropped included).
         measures["wall_normal_placements"] = fallbacks["wall_normal"]
         fallbacks["wall_normal"] = 0
         result = ShearStep(step, gamma, phase, bool(mechanism), current, state, table, measures, framework,
@@ -789,7 +789,7 @@ def _advance(packing, framework, platen_dx, *, sweeps=300, wall_normals=False):
 
     A disk is put back inside a turned side wall along the horizontal rollers, or with
     ``wall_normals`` along the wall's normal: the same change of its clearance, from the
-    nearest point outside the wall. That is the placement's fallback (``simple_shear``):
+    nearest point outside the wall. That is the placement's fallback (:func:`_place`):
     a disk squeezed into a bottom corner between the turned wall and a full row (the dense
     packing's rows of 12 span the box) is pushed up the wall by horizontal moves and its
     row's overlaps cannot close; along the normal it slides down the wall into the corner.
