@@ -58,10 +58,9 @@ def synthetic_frame(seed, n_disks=20, rotate_deg=None):
     spec = synthetic_scene(n_disks, 70.0, mean_force_N=60.0, rng=seed)
     if rotate_deg is not None:
         spec, walls = rotated_scene(spec, rotate_deg)
+        spec["walls_px"] = walls          # the scene reader ignores keys it does not know
     image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02,
                          vignetting=0.3, rng=seed)
-    if rotate_deg is not None:
-        spec = dict(spec, walls_px=walls)
     return spec, image
 
 
