@@ -16,13 +16,24 @@ from ._errors import UsageFailure, user_errors
 from ._figures import figure_png
 
 
-def _overlay_png(image, contacts, title, walls_px=None):
+def _overlay_png(image, contacts, title, box_px=None, walls_px=None):
+    """The frame with its forces, and the walls the contacts were found against: the box's four
+    sides (named as their contacts are) and the straight walls (``wall1``, ...)."""
     from photolattice.plot import plot_overlay
 
     height, width = image.shape[:2]
     shown = image.astype(np.float64)
     shown = shown / max(float(np.max(shown)), 1e-12)
-    return figure_png(lambda ax: plot_overlay(shown, contacts, ax=ax, title=title, walls_px=walls_px),
+    lines, names = [], []
+    if box_px is not None:
+        left, right, top, bottom = box_px
+        lines += [(left, top, left, bottom), (right, top, right, bottom), (left, top, right, top),
+                  (left, bottom, right, bottom)]
+        names += ["left", "right", "top", "bottom"]
+    for k, wall in enumerate(walls_px or []):
+        lines.append(tuple(wall))
+        names.append(f"wall{k + 1}")
+    return figure_png(lambda ax: plot_overlay(shown, contacts, ax=ax, title=title, walls_px=lines, wall_names=names),
                       figsize=(8, 8 * height / width), dpi=120)
 
 
@@ -210,8 +221,9 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     outputs = plio.OutputSet()
     outputs.add(out_dir / "disks.csv", plio.encode_csv(disks).encode())
     outputs.add(out_dir / "contacts.csv", plio.encode_csv(contacts, ANALYSIS_CONTACT_COLUMNS).encode())
+    first_box = reports[0].get("box_px") if box_auto else box_px
     outputs.add(out_dir / "overlay.png", _overlay_png(first_image, first_contacts, f"{Path(image_path).name}: {'ROI' if method == 'roi' else 'full-field fit'} forces",
-                                                      walls_px=segments))
+                                                      box_px=first_box, walls_px=segments))
     if method == "fit" and len(first_disks["disk"]):
         outputs.add(out_dir / "fit.png", _refit_png(first_image, first_disks, first_contacts, field=field,
                                                     thickness=record.thickness_m,

@@ -89,12 +89,14 @@ def _one_side(contacts):
     return ~is_disk | (disk < other_id)
 
 
-def plot_overlay(image, contacts, *, ax=None, title=None, max_width=5.0, length_px=None, walls_px=None):
+def plot_overlay(image, contacts, *, ax=None, title=None, max_width=5.0, length_px=None, walls_px=None,
+                 wall_names=None):
     """The frame with a force vector from each contact, width proportional to magnitude (Part II Fig. 5.12a).
 
     ``contacts`` in image coordinates: ``x_px, y_px, fx_N, fy_N`` (and ``method``; rows
-    without a force are marked with a small open circle). ``walls_px``: straight walls
-    ``(x1, y1, x2, y2)`` to draw, labelled ``wall1``, ``wall2``, ... as the contacts name them.
+    without a force are marked with a small open circle). ``walls_px``: walls ``(x1, y1, x2,
+    y2)`` to draw, labelled with ``wall_names`` (default ``wall1``, ``wall2``, ..., as the
+    contacts name straight walls).
     """
     from matplotlib.collections import LineCollection
 
@@ -117,9 +119,11 @@ def plot_overlay(image, contacts, *, ax=None, title=None, max_width=5.0, length_
     missing = ~np.isfinite(mag)
     if np.any(missing):
         ax.scatter(x[missing], y[missing], s=20, facecolors="none", edgecolors="tab:orange", linewidths=1.0)
-    for k, (x1, y1, x2, y2) in enumerate(walls_px if walls_px is not None else ()):
+    walls_px = [] if walls_px is None else list(walls_px)
+    names = wall_names if wall_names is not None else [f"wall{k + 1}" for k in range(len(walls_px))]
+    for name, (x1, y1, x2, y2) in zip(names, walls_px):
         ax.plot([x1, x2], [y1, y2], color="tab:cyan", linewidth=1.2, scalex=False, scaley=False)
-        ax.annotate(f"wall{k + 1}", (0.5 * (x1 + x2), 0.5 * (y1 + y2)), color="tab:cyan", fontsize=7,
+        ax.annotate(name, (0.5 * (x1 + x2), 0.5 * (y1 + y2)), color="tab:cyan", fontsize=7,
                     ha="center", va="center")
     ax.set_axis_off()
     label = f"{int(ok.sum())} forces" + (f", largest {mag[ok].max():.3g} N" if np.any(ok) else "")
