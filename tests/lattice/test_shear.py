@@ -257,8 +257,7 @@ def test_steps_count_no_fallback_placements_where_every_first_placement_succeeds
     assert all(st.measures["wall_normal_placements"] == 0 for st in loose_steps)
 
 
-def test_a_framework_increment_placed_only_along_the_walls_normals_is_counted_and_not_halved(loose_steps,
-                                                                                             monkeypatch):
+def test_a_framework_increment_placed_only_along_the_walls_normals_is_counted_and_not_halved(monkeypatch):
     # Planted: no framework increment can be placed with the walls' horizontal moves; every one
     # can with the fallback. Each framework step keeps its whole 1e-3 and counts one fallback.
     _advance_limited_to(monkeypatch, 0.0, fallback_places=True)
@@ -296,7 +295,7 @@ def test_a_disk_squeezed_into_a_corner_by_a_turned_wall_slides_down_it_along_the
     from photolattice._shared.errors import NumericalError
 
     packing = _corner_jam()
-    r, slope, x = packing.r_m[0], packing.wall_slope, packing.x_m
+    r, slope = packing.r_m[0], packing.wall_slope
     empty = {"a": np.zeros(0, dtype=np.int64), "b": np.zeros(0, dtype=np.int64), "normal": np.zeros((0, 2)),
              "stiff": np.zeros(0, dtype=bool)}
     with pytest.raises(NumericalError, match="could not be placed"):
@@ -306,7 +305,7 @@ def test_a_disk_squeezed_into_a_corner_by_a_turned_wall_slides_down_it_along_the
     assert np.hypot(placed.x_m - packing.x_m, placed.y_m - packing.y_m).max() < 0.15 * r
     # No overlap and no disk through a wall is left beyond the placement's tolerance.
     xy = np.column_stack([placed.x_m, placed.y_m])
-    gaps = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1)) - 2 * r + np.eye(len(x)) * 10 * r
+    gaps = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1)) - 2 * r + np.eye(len(xy)) * 10 * r
     assert gaps.min() > -3e-3 * r
     lean = slope * placed.y_m
     assert np.min(placed.x_m - lean - r) > -3e-3 * r and np.min(24 * r + lean - placed.x_m - r) > -3e-3 * r
