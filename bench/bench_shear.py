@@ -56,6 +56,7 @@ def run(kind, strain, elastic_per_step=10, area_iterations=None, mechanism_at_fl
            "steps": len(steps),
            "reached_shear_strain": float(g[-1]), "failure": failure,
            "wall_normal_placements": int(np.sum(table["wall_normal_placements"])),
+           "newton_placements": int(np.sum(table["newton_placements"])),
            "friction_unsettled_solves": int(np.sum(table["friction_unsettled_solves"])),
            "first_mechanism": None if first is None else first.shear_strain,
            "void_ratio_start": float(table["void_ratio"][0]), "void_ratio_end": float(table["void_ratio"][-1]),

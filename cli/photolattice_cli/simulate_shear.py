@@ -107,6 +107,7 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
         "extended_precision_solves": int(np.sum(steps_tab["extended_precision_solves"])),
         "friction_unsettled_solves": int(np.sum(steps_tab["friction_unsettled_solves"])),
         "wall_normal_placements": int(np.sum(steps_tab["wall_normal_placements"])),
+        "newton_placements": int(np.sum(steps_tab["newton_placements"])),
     }
     if mechanism_steps:
         m = mechanism_steps[0].measures

@@ -33,7 +33,7 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import sparse
+from scipy import linalg, sparse
 from scipy.sparse import linalg as splinalg
 from scipy.spatial import cKDTree
 
@@ -83,9 +83,40 @@ PLATEN_DROPS = 5
 PLATEN_DROP_LIMIT = 0.05
 #: Rounds of leaving out the disks a singular lattice names, per solve.
 SINGULAR_RETRIES = 12
-#: The projection after a framework increment stops when no disk moves by more than this
-#: fraction of a radius (or after its 2 x 300 sweeps).
+#: The sweeps of projection after a framework increment stop when no disk moves by more than
+#: this fraction of a radius (or after their 2 x 300 sweeps).
 PLACE_RTOL = 1e-7
+#: Newton placement (:func:`_newton_placement`): the penalties on the squared violations of
+#: the linearised hard and soft constraints, against the squared displacements in mean radii
+#: (a hard violation left is the force of the soft ones over PLACE_PENALTY: about 1e-10 of a
+#: radius where the stiff bars are 1e-4 of a radius from being a mechanism);
+PLACE_PENALTY = 1e8
+PLACE_SOFT_PENALTY = 1e4
+#: at most this many linearisations, each reducing the largest violation at least by
+#: NEWTON_CONVERGENCE (the loose test's placements need one or two);
+NEWTON_OUTER = 4
+NEWTON_CONVERGENCE = 0.1
+#: done, after at least one linearisation, when no hard constraint is violated by more than
+#: this many mean radii: the second order of a step of 1e-3 radii, and 1/4000 of the contact
+#: tolerance (the sweeps accept 3e-3);
+NEWTON_ACCEPT_RADII = 1e-6
+#: at most this many Newton steps per stage of a linearisation (the loose test's placements
+#: take 7-17 in all, median, and up to 37; bench/RESULTS.md, session 22);
+NEWTON_INNER = 30
+#: the hard penalty's stages, as fractions of PLACE_PENALTY, on the first linearisation (the
+#: later ones start from its active set, at the full penalty). At the full penalty at once,
+#: the loose test's placements from 10 % on needed 23-65 steps; through these, 14-59;
+NEWTON_CONTINUATION = (1e-4, 1e-2, 1.0)
+#: no solution when the hard violations left after two Newton steps add up (in squares) to
+#: more than this many mean radii, squared;
+NEWTON_INFEASIBLE_RADII = 1e-4
+#: a step moving a disk further than this many mean radii is refused (the corner jam of the
+#: dense test at 22.5 %, bench/RESULTS.md session 21, moves one disk by 0.13);
+NEWTON_STEP_RADII = 0.2
+#: dense Cholesky factorisation up to this many unknowns, sparse LU beyond.
+NEWTON_DENSE_UNKNOWNS = 1500
+#: After Newton placements that failed in a row, at most this many placements skip it (NewtonBackoff).
+NEWTON_BACKOFF_LIMIT = 64
 #: Times a framework increment that cannot place the disks is halved before the test stops
 #: (or, one that opens too many contacts, before it is taken as it is).
 INCREMENT_HALVINGS = 4
@@ -273,7 +304,9 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
     # give the same held disks, contacts and tables, so they are reused, not rebuilt.
     solved = {"current": None, "keep": None, "held": None, "contacts": None, "tables": None}
     # Placements that took _place's fallback since the last recorded step.
-    fallbacks = {"wall_normal": 0}
+    fallbacks = {"wall_normal": 0, "newton_before": 0}
+    # Whether to try the Newton placement first (the dense packing's increments have none).
+    newton = NewtonBackoff()
 
     def solve(current, d_gamma, keep, open_rtol, step, gamma):
         """The lattice at ``current`` positions, on the disks a load path holds, continuing
@@ -324,7 +357,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                             f"no disk held by a load path reaches the platen: the highest held disk is "
                             f"{drop:.2g} radii below it, under disks {under} that no load path holds (left "
                             "out as floating or singular); the platen cannot come down through them")
-                    current, fallback = _lower_platen(current, top)
+                    current, fallback = _lower_platen(current, top, newton)
                     fallbacks["wall_normal"] += fallback
                     lowered += 1
                 try:
@@ -369,6 +402,9 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         # were halved or dropped included).
         measures["wall_normal_placements"] = fallbacks["wall_normal"]
         fallbacks["wall_normal"] = 0
+        # Placements found by Newton's method since then (the others were the sweeps').
+        measures["newton_placements"] = newton.placed - fallbacks["newton_before"]
+        fallbacks["newton_before"] = newton.placed
         result = ShearStep(step, gamma, phase, bool(mechanism), current, state, table, measures, framework,
                            dropped)
         if progress is not None:
@@ -460,7 +496,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         for halving in range(INCREMENT_HALVINGS + 1):
             last_try = halving == INCREMENT_HALVINGS
             try:
-                moved, fallback = _place(current, framework, d_gamma * height0)
+                moved, fallback = _place(current, framework, d_gamma * height0, newton)
                 fallbacks["wall_normal"] += fallback
             except NumericalError as exc:
                 # The framework's step is linear: where its bars turn fast, a whole increment
@@ -757,35 +793,331 @@ def _disks_under_platen(packing, held):
     return packing.disk_id[out].tolist()
 
 
-def _lower_platen(packing, top):
+class NewtonBackoff:
+    """When to try the Newton placement first, in one shear test.
+
+    Where a packing's framework increments have no placement that keeps every stiff bar at
+    length (the dense packing's, throughout), each Newton try fails and costs as much as a
+    third of the sweeps that follow it. After a failure the next ``2^k`` placements (``k``
+    failures in a row, at most NEWTON_BACKOFF_LIMIT) go straight to the sweeps; a success
+    tries Newton every time again. ``tried``, ``placed``: counts, for the benchmarks.
+    """
+
+    def __init__(self):
+        self.failures, self.skip, self.tried, self.placed = 0, 0, 0, 0
+
+    def ready(self):
+        if self.skip:
+            self.skip -= 1
+            return False
+        return True
+
+    def record(self, placed):
+        self.tried += 1
+        if placed:
+            self.placed += 1
+            self.failures = 0
+        else:
+            self.failures += 1
+            self.skip = min(2 ** self.failures, NEWTON_BACKOFF_LIMIT)
+
+
+def _lower_platen(packing, top, newton=None):
     """The platen brought down to ``top``; disks above it pushed down with it and settled
     (:func:`_place`: the packing, and whether the placement took the fallback)."""
     y = np.minimum(packing.y_m, top - packing.r_m)
     lowered = packing.moved(packing.x_m, y, top=top)
     empty = {"a": np.zeros(0, dtype=np.int64), "b": np.zeros(0, dtype=np.int64),
              "normal": np.zeros((0, 2)), "stiff": np.zeros(0, dtype=bool)}
-    return _place(lowered, empty, 0.0)
+    return _place(lowered, empty, 0.0, newton)
 
 
-def _place(packing, framework, platen_dx):
+def _place(packing, framework, platen_dx, newton=None):
     """:func:`_advance`, and where it cannot place the disks, again with them moved out of the
     turned side walls along the walls' normals (the dense test with its load changed by 1e-12
     of itself, from 22.5 %: bench/RESULTS.md, session 21). Returns the placed packing and
     whether it took that fallback; raises NumericalError when neither places the disks."""
     try:
-        return _advance(packing, framework, platen_dx), False
+        return _advance(packing, framework, platen_dx, newton=newton), False
     except NumericalError:
         return _advance(packing, framework, platen_dx, wall_normals=True), True
 
 
-def _advance(packing, framework, platen_dx, *, sweeps=300, wall_normals=False):
+def _advance(packing, framework, platen_dx, *, sweeps=300, wall_normals=False, newton=None):
     """Move the disks by one framework increment and restore the contact geometry.
 
     The linear step changes the lengths of the stiff bars and opens small overlaps to
-    second order; a few sweeps of projection put the stiff bars back to length, push
-    overlapping disks apart and keep every disk inside the walls and under the platen,
-    which stays flat at the height of the disks it holds; the side walls have turned by the
-    increment's triangular displacement.
+    second order. Newton's method (:func:`_newton_placement`) finds the nearest positions
+    that leave no two disks overlapping and every disk inside the walls and under the
+    platen, with the stiff bars at their lengths and the platen flat on the disks it holds
+    (in the least-squares sense where these cannot all hold exactly); the side walls have
+    turned by the increment's triangular displacement. Where Newton finds none, as after
+    the dense packing's framework increments, sweeps of projection
+    (:func:`_sweep_placement`) place the disks within the contact tolerance, as every
+    placement did before session 22. With ``wall_normals`` the sweeps alone are used (the
+    fallback of :func:`_place`).
+
+    ``newton`` (a :class:`NewtonBackoff`, kept by the shear test) says whether to try Newton
+    first and is told how it went; without one, Newton is always tried first.
+    """
+    u, dv = _framework_increment(packing, framework, platen_dx)
+    if not wall_normals and (newton is None or newton.ready()):
+        placed = _newton_placement(packing, framework, platen_dx, u, dv)
+        if newton is not None:
+            newton.record(placed is not None)
+        if placed is not None:
+            return placed
+    return _sweep_placement(packing, framework, platen_dx, u, dv, sweeps=sweeps, wall_normals=wall_normals)
+
+
+def _framework_held(framework, n):
+    """Per wall code, which of the ``n`` disks a stiff framework link holds at that wall."""
+    a, b, stiff = framework["a"], framework["b"], framework["stiff"]
+    held = {}
+    for code in WALL_CODES.values():
+        held[code] = np.zeros(n, dtype=bool)
+        held[code][a[stiff & (b == code)]] = True
+    return held
+
+
+def _newton_placement(packing, framework, platen_dx, u, dv):
+    """The positions nearest to the framework's linear step ``u`` (platen rise ``dv``) that
+    satisfy the placement's hard constraints and keep its soft ones as well as they allow,
+    by Newton's method; None where the hard constraints cannot be met.
+
+    Unknowns: the centres, in mean radii, and the platen's height (free where the platen
+    holds disks, and then nearly weightless: it follows them). Hard constraints: no two
+    disks overlapping; no disk outside the turned side walls (clearance along the rollers,
+    :func:`.contacts.wall_clearance`), the bottom or the platen; the disks a stiff link
+    holds at a side wall or the bottom on it. Soft ones: the stiff bars at their lengths
+    before the increment, and the disks the platen holds at its height (the rigid platen
+    is flat). After the dense packing's framework increments, and the loose packing's from
+    about 10 % shear, the soft ones cannot all be kept exactly (the stiff bars and the
+    disks around them are not quite a mechanism); the sweeps then let them go altogether
+    (:func:`_sweep_placement`), here they are kept in the least-squares sense.
+
+    Each outer iteration linearises the constraints at the current positions and minimises
+    ``|dz|^2 / 2 + sum(penalty v^2) / 2`` over the step ``dz``, ``v`` the violations
+    (inequalities count only where violated): PLACE_PENALTY on the hard constraints,
+    PLACE_SOFT_PENALTY on the soft ones. The positions are accepted, after at least one
+    linearisation, once no hard constraint is violated by more than NEWTON_ACCEPT_RADII of a
+    mean radius. None is returned (and the sweeps take over) when the hard constraints' linearisation
+    has no solution, when a step would move a disk by more than NEWTON_STEP_RADII, or when the
+    iterations do not settle.
+    """
+    r_mean = float(packing.r_m.mean())
+    n = len(packing)
+    n_var = 2 * n + 1
+    scale = 1.0 / r_mean
+    before = np.column_stack([packing.x_m, packing.y_m]) * scale
+    start = before + u * scale
+    r = packing.r_m * scale
+    left, right, bottom, top = (v * scale for v in packing.box)
+    a, b, stiff = framework["a"], framework["b"], framework["stiff"]
+    pair_stiff = stiff & (b >= 0)
+    sa, sb = a[pair_stiff], b[pair_stiff]
+    length0 = np.hypot(*(before[sb] - before[sa]).T)
+    slope = packing.wall_slope + platen_dx / (packing.box[3] - packing.box[2])
+    held = _framework_held(framework, n)
+    at_top = held[WALL_CODES["top"]]
+    level_free = bool(at_top.any())
+    pa, pb = cKDTree(start).query_pairs(2.1 * r.max(), output_type="ndarray").reshape(-1, 2).T
+    r_pair = r[pa] + r[pb]
+    n_top = int(at_top.sum())
+    top_rows = np.flatnonzero(at_top)
+    # Rows: pairs, left, right, bottom, platen (hard), then stiff bars and the platen's held
+    # disks (soft, equalities).
+    no = np.zeros(n, dtype=bool)
+    equality = np.concatenate([np.zeros(len(pa), dtype=bool), held[WALL_CODES["left"]], held[WALL_CODES["right"]],
+                               held[WALL_CODES["bottom"]], no, np.ones(len(sa) + n_top, dtype=bool)])
+    n_hard = len(pa) + 4 * n
+    penalty = np.full(n_hard + len(sa) + n_top, PLACE_SOFT_PENALTY)
+    penalty[:n_hard] = PLACE_PENALTY
+    # Each row's (up to) four unknowns; unused ones carry a zero coefficient. The platen's
+    # height is the last unknown.
+    idx = np.arange(n)
+    level_col = np.full(n, 2 * n)
+    cols = np.concatenate([np.column_stack([pa, pa + n, pb, pb + n]),
+                           np.column_stack([idx, idx + n, idx, idx]), np.column_stack([idx, idx + n, idx, idx]),
+                           np.column_stack([idx + n, idx, idx, idx]), np.column_stack([idx + n, level_col, idx, idx]),
+                           np.column_stack([sa, sa + n, sb, sb + n]),
+                           np.column_stack([top_rows + n, level_col[:n_top], top_rows, top_rows])])
+    one, zero = np.ones(n), np.zeros(n)
+    wall_vals = np.concatenate([np.column_stack([one, -slope * one, zero, zero]),
+                                np.column_stack([-one, slope * one, zero, zero]),
+                                np.column_stack([one, zero, zero, zero]),
+                                np.column_stack([-one, one if level_free else zero, zero, zero])])
+    top_vals = np.column_stack([-np.ones(n_top), np.ones(n_top), np.zeros(n_top), np.zeros(n_top)])
+    weight = np.ones(n_var)
+    # The platen's height costs (nearly) nothing to move: it follows the disks it holds.
+    weight[2 * n] = 1e-6 if level_free else 1.0
+    z = np.concatenate([start[:, 0], start[:, 1], [top + dv * scale]])
+    dense_solve = n_var <= NEWTON_DENSE_UNKNOWNS
+    worst_before = np.inf
+    active = None
+    for outer in range(NEWTON_OUTER + 1):
+        x, y, level = z[:n], z[n:2 * n], z[2 * n]
+        d_pair = np.stack([x[pb] - x[pa], y[pb] - y[pa]])
+        dist = np.hypot(d_pair[0], d_pair[1])
+        d_bar = np.stack([x[sb] - x[sa], y[sb] - y[sa]])
+        length = np.hypot(d_bar[0], d_bar[1])
+        lean = slope * (y - bottom)
+        c = np.concatenate([dist - r_pair, x - left - lean - r, right + lean - x - r, y - bottom - r,
+                            level - y - r, length - length0, level - y[at_top] - r[at_top]])
+        hard = np.where(equality[:n_hard], np.abs(c[:n_hard]), np.maximum(-c[:n_hard], 0.0))
+        worst = float(hard.max())
+        if outer >= 1 and worst < NEWTON_ACCEPT_RADII:
+            x, y = x / scale, y / scale
+            new_top = z[2 * n] / scale if level_free else float(np.max(y + packing.r_m))
+            return packing.moved(x, y, top=new_top, wall_slope=slope)
+        if outer == NEWTON_OUTER or worst > NEWTON_CONVERGENCE * worst_before:
+            return None
+        worst_before = worst
+        e_pair, e_bar = d_pair / dist, d_bar / length
+        vals = np.concatenate([np.column_stack([-e_pair[0], -e_pair[1], e_pair[0], e_pair[1]]), wall_vals,
+                               np.column_stack([-e_bar[0], -e_bar[1], e_bar[0], e_bar[1]]), top_vals])
+        # Constraints far from active cannot become so within a step (at most
+        # NEWTON_STEP_RADII): left out of this linearisation.
+        near = equality | (c < NEWTON_STEP_RADII)
+        # The first linearisation finds the active set through the penalty's stages; later
+        # ones start from the set the last one ended with, at the full penalty.
+        solved = _penalty_newton(c[near], cols[near], vals[near], equality[near], penalty[near],
+                                 near[:n_hard].sum(), weight, dense_solve,
+                                 stages=None if active is None else NEWTON_CONTINUATION[-1:],
+                                 active_start=None if active is None else active[near])
+        if solved is None:
+            return None
+        step, active_near = solved
+        active = np.zeros(len(c), dtype=bool)
+        active[near] = active_near
+        if float(np.abs(step[:2 * n]).max()) > NEWTON_STEP_RADII:
+            return None
+        z = z + step
+    return None
+
+
+def _penalty_newton(c, cols, vals, equality, penalty, n_hard, weight, dense_solve, stages=None, active_start=None):
+    """Minimise ``dz W dz / 2 + sum(penalty v^2) / 2``, ``v`` the violations of the linear
+    constraints ``c + J dz`` (= 0 for equalities, >= 0 otherwise; J's row ``i`` has
+    ``vals[i]`` at ``cols[i]``; the first ``n_hard`` rows are the hard ones): a convex
+    piecewise quadratic, by semismooth Newton steps (the active rows' quadratic minimised)
+    with an exact line search (:func:`_exact_line_search`), the hard penalty raised through
+    ``stages`` (fractions of it; default NEWTON_CONTINUATION). ``active_start``: the rows
+    to take as active in the first step. Returns the step and the rows active at it, or None
+    when the hard rows' violations cannot be made small (no solution) or a stage does not
+    settle in NEWTON_INNER steps."""
+    n_var = len(weight)
+    m = len(c)
+    # M = W + J_A^T diag(penalty) J_A from each row's 4 x 4 outer product, summed by bincount.
+    pair_index = (cols[:, :, None] * n_var + cols[:, None, :]).reshape(m, 16)
+    products = (vals[:, :, None] * vals[:, None, :]).reshape(m, 16)
+    diagonal = np.arange(n_var) * (n_var + 1)
+
+    def times(d):        # J d
+        return np.einsum("ij,ij->i", vals, d[cols])
+
+    def violations(linear):
+        return np.where(equality, linear, np.minimum(linear, 0.0))
+
+    dz = np.zeros(n_var)
+    linear = c.copy()
+    hard_row = np.arange(m) < n_hard
+    stages = NEWTON_CONTINUATION if stages is None else stages
+    # Continuation in the hard penalty: each stage starts from the last one's minimiser, whose
+    # active set is nearly the next one's (with the full penalty at once, the Newton steps of
+    # the dense packing's near-touching pairs cross so many kinks that the line search takes
+    # tiny steps for dozens of iterations).
+    for stage, factor in enumerate(stages):
+        penalty_now = np.where(hard_row, penalty * factor, penalty)
+        last_stage = stage == len(stages) - 1
+        for inner in range(NEWTON_INNER):
+            active = equality | (linear < 0)
+            if active_start is not None:
+                # The active set the last linearisation ended with: nearly this one's.
+                active, active_start = active_start | equality, None
+            k = np.where(active, penalty_now, 0.0)
+            gradient = weight * dz + np.bincount(cols.ravel(), (vals * (k * linear)[:, None]).ravel(),
+                                                 minlength=n_var)
+            weights = (products * k[:, None]).ravel()
+            if dense_solve:
+                matrix = np.bincount(pair_index.ravel(), weights, minlength=n_var * n_var)
+                matrix[diagonal] += weight
+                try:
+                    factor_ = linalg.cho_factor(matrix.reshape(n_var, n_var), check_finite=False)
+                except linalg.LinAlgError:
+                    return None
+                d = -linalg.cho_solve(factor_, gradient, check_finite=False)
+            else:
+                rows, columns = np.divmod(pair_index.ravel(), n_var)
+                matrix = sparse.csc_matrix((weights, (rows, columns)), shape=(n_var, n_var)) + sparse.diags(weight)
+                d = -splinalg.spsolve(matrix.tocsc(), gradient)
+            t = _exact_line_search(linear, times(d), equality, penalty_now, float(np.dot(weight * dz, d)),
+                                   float(np.dot(weight * d, d)))
+            dz = dz + t * d
+            linear_new = c + times(dz)
+            # Settled: the full step, whose active set holds after it (or a step too small to count).
+            settled = ((t == 1.0 and np.array_equal(equality | (linear_new < 0), active))
+                       or t * float(np.abs(d).max()) < 1e-14)
+            linear = linear_new
+            # The squared violations of the hard rows left by the step. Where their linearisation
+            # has a solution, they fall to rounding within two steps (bench/RESULTS.md,
+            # session 22); where it has none, they stay.
+            if last_stage:
+                hard = violations(linear)[:n_hard]
+                if inner >= 1 and np.dot(hard, hard) > NEWTON_INFEASIBLE_RADII ** 2:
+                    return None
+            if settled:
+                break
+        else:
+            return None
+    return dz, equality | (linear < 0)
+
+
+def _exact_line_search(linear, slope, equality, penalty, q0, q1):
+    """The minimiser ``t`` of the convex piecewise quadratic
+    ``phi(t) = q0 t + q1 t^2 / 2 + sum(penalty v(t)^2) / 2``, ``v`` the violations of the rows
+    ``linear + t slope`` (equalities always, inequalities where negative), with 1 where
+    the Newton step's own active set holds at 1. Its derivative is piecewise linear and
+    increasing, with breaks where an inequality row crosses zero."""
+    base_a = q0 + float(np.sum((penalty * slope * linear)[equality]))
+    base_b = q1 + float(np.sum((penalty * slope * slope)[equality]))
+    rows = ~equality & (slope != 0)
+    lin, sl, pen = linear[rows], slope[rows], penalty[rows]
+    # Active just after t = 0, and where each row changes.
+    active0 = (lin < 0) | ((lin == 0) & (sl < 0))
+    a = base_a + float(np.sum((pen * sl * lin)[active0]))
+    b = base_b + float(np.sum((pen * sl * sl)[active0]))
+    crossing = -lin / sl
+    ahead = crossing > 0
+    order = np.argsort(crossing[ahead])
+    t_break = crossing[ahead][order]
+    # A row with slope > 0 leaves the active set at its crossing; one with slope < 0 enters.
+    sign = np.where(sl[ahead][order] > 0, -1.0, 1.0)
+    da = sign * (pen * sl * lin)[ahead][order]
+    db = sign * (pen * sl * sl)[ahead][order]
+    # phi' on the interval before break k: a_k + b_k t; a_0, b_0 are a, b.
+    a_k = a + np.concatenate([[0.0], np.cumsum(da)])
+    b_k = b + np.concatenate([[0.0], np.cumsum(db)])
+    ends = np.concatenate([t_break, [np.inf]])
+    # The first interval whose end has phi' >= 0 holds the root.
+    at_end = a_k[:-1] + b_k[:-1] * t_break
+    k = int(np.argmax(np.concatenate([at_end >= 0, [True]])))
+    t = -a_k[k] / b_k[k] if b_k[k] > 0 else ends[k]
+    start = t_break[k - 1] if k > 0 else 0.0
+    t = float(min(max(t, start), ends[k]))
+    # Within rounding of the Newton step's own minimiser: that step.
+    return 1.0 if abs(t - 1.0) <= 1e-6 else t
+
+
+def _sweep_placement(packing, framework, platen_dx, u, dv, *, sweeps=300, wall_normals=False):
+    """Sweeps of projection from the framework's linear step ``u`` (platen rise ``dv``):
+    where :func:`_newton_placement` finds no positions that satisfy every constraint.
+
+    Each sweep pushes overlapping disks apart, puts the stiff bars back to length and the
+    disks inside the walls and under the platen (Jacobi steps, averaged per disk). After
+    ``sweeps`` sweeps the stiff lengths are let go and only overlaps and walls are fixed;
+    what is left after as many again must be under 3e-3 of a radius (the contact tolerance
+    takes it).
 
     A disk is put back inside a turned side wall along the horizontal rollers, or with
     ``wall_normals`` along the wall's normal: the same change of its clearance, from the
@@ -794,7 +1126,6 @@ def _advance(packing, framework, platen_dx, *, sweeps=300, wall_normals=False):
     packing's rows of 12 span the box) is pushed up the wall by horizontal moves and its
     row's overlaps cannot close; along the normal it slides down the wall into the corner.
     """
-    u, dv = _framework_increment(packing, framework, platen_dx)
     xy = np.column_stack([packing.x_m, packing.y_m]) + u
     r = packing.r_m
     left, right, bottom, top = packing.box
@@ -806,10 +1137,7 @@ def _advance(packing, framework, platen_dx, *, sweeps=300, wall_normals=False):
     # The side walls turn about their bottom ends by the triangular displacement of the
     # increment (Fig. 4.1): their slope grows by platen_dx / H.
     slope = packing.wall_slope + platen_dx / (top - bottom)
-    held_by = {}
-    for code in WALL_CODES.values():
-        held_by[code] = np.zeros(len(r), dtype=bool)
-        held_by[code][a[stiff & (b == code)]] = True
+    held_by = _framework_held(framework, len(r))
     n = len(r)
     at_top = held_by[WALL_CODES["top"]]
     level = top + dv
@@ -968,7 +1296,7 @@ STEP_COLUMNS = (
     "sxx_core_Pa", "syy_core_Pa", "txy_core_Pa", "psi_deg_core", "ratio_vertical_core",
     "ratio_horizontal_core", "bottom_ratio", "bottom_ratio_middle", "max_contact_N", "shear_load_N",
     "disks_left_out", "rounding_floor_solves", "extended_precision_solves", "friction_unsettled_solves",
-    "wall_normal_placements",
+    "wall_normal_placements", "newton_placements",
 )
 
 

@@ -289,34 +289,86 @@ def _corner_jam():
     return Packing(x, y, np.full(len(x), r), (0.0, 24 * r, 0.0, 8 * r), wall_slope=slope)
 
 
-def test_a_disk_squeezed_into_a_corner_by_a_turned_wall_slides_down_it_along_the_walls_normal():
+_EMPTY_FRAMEWORK = {"a": np.zeros(0, dtype=np.int64), "b": np.zeros(0, dtype=np.int64),
+                    "normal": np.zeros((0, 2)), "stiff": np.zeros(0, dtype=bool)}
+
+
+def _assert_placed(placed, tolerance_radii):
+    """No two disks of ``placed`` (the corner jam's equal disks) overlap and none is outside a
+    turned side wall by more than ``tolerance_radii``."""
+    r, slope, width = placed.r_m[0], placed.wall_slope, placed.box[1]
+    xy = np.column_stack([placed.x_m, placed.y_m])
+    gaps = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1)) - 2 * r + np.eye(len(xy)) * 10 * r
+    assert gaps.min() > -tolerance_radii * r
+    lean = slope * placed.y_m
+    assert np.min(placed.x_m - lean - r) > -tolerance_radii * r
+    assert np.min(width + lean - placed.x_m - r) > -tolerance_radii * r
+
+
+def test_a_disk_squeezed_into_a_corner_by_a_turned_wall_slides_down_it():
     """Moved out of the turned wall horizontally, the corner disk of ``_corner_jam`` is pushed
-    up the wall and its row's overlaps stay; along the wall's normal it slides down into the corner."""
+    up the wall by the sweeps and its row's overlaps stay; along the wall's normal the sweeps
+    slide it down into the corner, and so does the Newton placement (the nearest positions)."""
     from photolattice._shared.errors import NumericalError
 
     packing = _corner_jam()
-    r, slope = packing.r_m[0], packing.wall_slope
-    empty = {"a": np.zeros(0, dtype=np.int64), "b": np.zeros(0, dtype=np.int64), "normal": np.zeros((0, 2)),
-             "stiff": np.zeros(0, dtype=bool)}
+    r = packing.r_m[0]
+    u, dv = np.zeros((len(packing), 2)), 0.0
     with pytest.raises(NumericalError, match="could not be placed"):
-        shear_module._advance(packing, empty, 0.0)
-    placed = shear_module._advance(packing, empty, 0.0, wall_normals=True)
-    assert placed.y_m[0] < packing.y_m[0] - 0.03 * r
-    assert np.hypot(placed.x_m - packing.x_m, placed.y_m - packing.y_m).max() < 0.15 * r
-    # No overlap and no disk through a wall is left beyond the placement's tolerance.
-    xy = np.column_stack([placed.x_m, placed.y_m])
-    gaps = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1)) - 2 * r + np.eye(len(xy)) * 10 * r
-    assert gaps.min() > -3e-3 * r
-    lean = slope * placed.y_m
-    assert np.min(placed.x_m - lean - r) > -3e-3 * r and np.min(24 * r + lean - placed.x_m - r) > -3e-3 * r
+        shear_module._sweep_placement(packing, _EMPTY_FRAMEWORK, 0.0, u, dv)
+    along_normals = shear_module._sweep_placement(packing, _EMPTY_FRAMEWORK, 0.0, u, dv, wall_normals=True)
+    newton = shear_module._newton_placement(packing, _EMPTY_FRAMEWORK, 0.0, u, dv)
+    assert newton is not None
+    for placed, tolerance in ((along_normals, 3e-3), (newton, 1e-6)):
+        assert placed.y_m[0] < packing.y_m[0] - 0.03 * r
+        assert np.hypot(placed.x_m - packing.x_m, placed.y_m - packing.y_m).max() < 0.15 * r
+        _assert_placed(placed, tolerance)
+    # _advance takes the Newton placement where it has one.
+    advanced = shear_module._advance(packing, _EMPTY_FRAMEWORK, 0.0)
+    assert np.array_equal(advanced.x_m, newton.x_m) and np.array_equal(advanced.y_m, newton.y_m)
 
 
-def test_the_platen_lowered_onto_a_corner_jam_is_placed_by_the_fallback_and_says_so():
+def test_the_newton_placement_is_the_nearest_one_to_first_order():
+    """One disk pressed 1e-3 r into another on the floor, nothing else near: the nearest
+    placement moves each by half the overlap along the line of centres, and no further."""
+    from photolattice.lattice.packings import Packing
+
+    r = 1.27e-3
+    packing = Packing(np.array([5 * r, 7 * r - 1e-3 * r]), np.array([r, r]), np.full(2, r),
+                      (0.0, 12 * r, 0.0, 8 * r))
+    placed = shear_module._newton_placement(packing, _EMPTY_FRAMEWORK, 0.0, np.zeros((2, 2)), 0.0)
+    assert placed is not None
+    assert placed.x_m[0] == pytest.approx(5 * r - 0.5e-3 * r, abs=1e-9 * r)
+    assert placed.x_m[1] == pytest.approx(7 * r - 0.5e-3 * r, abs=1e-9 * r)
+    assert np.allclose(placed.y_m, r, atol=1e-9 * r)
+
+
+def test_the_newton_placement_refuses_what_has_no_solution():
+    """Three disks in a row between upright walls 5.9 r apart, on the floor and under a platen
+    at 2 r: they cannot fit, so there is no placement; the sweeps are left to place what they can."""
+    from photolattice.lattice.packings import Packing
+
+    r = 1.27e-3
+    packing = Packing(np.array([r, 2.95 * r, 4.9 * r]), np.full(3, r), np.full(3, r), (0.0, 5.9 * r, 0.0, 2 * r))
+    assert shear_module._newton_placement(packing, _EMPTY_FRAMEWORK, 0.0, np.zeros((3, 2)), 0.0) is None
+
+
+def test_the_platen_lowered_onto_a_corner_jam_is_placed_by_the_fallback_and_says_so(monkeypatch):
+    # The Newton placement planted to fail: the sweeps along the rollers fail on the corner
+    # jam, and those along the walls' normals place it.
+    monkeypatch.setattr(shear_module, "_newton_placement", lambda *args: None)
     packing = _corner_jam()
     placed, fallback = shear_module._lower_platen(packing, packing.box[3])
     assert fallback and placed.y_m[0] < packing.y_m[0]
     # Once placed, the first placement places it again: no fallback.
     assert shear_module._lower_platen(placed, placed.box[3])[1] is False
+
+
+def test_the_platen_lowered_onto_a_corner_jam_is_placed_by_newton_without_the_fallback():
+    packing = _corner_jam()
+    placed, fallback = shear_module._lower_platen(packing, packing.box[3])
+    assert fallback is False and placed.y_m[0] < packing.y_m[0]
+    _assert_placed(placed, 1e-6)
 
 
 def test_a_framework_increment_that_opens_too_many_contacts_is_halved(monkeypatch):
@@ -672,3 +724,61 @@ def test_solves_of_the_same_positions_reuse_what_they_found_and_change_nothing(m
     assert len(reused) == len(anew)
     for a, b in zip(reused, anew):
         assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_exact_line_search_finds_the_minimiser_of_the_piecewise_quadratic(seed):
+    """Against a fine grid: phi(t) = q0 t + q1 t^2 / 2 + sum(p v(t)^2) / 2, v the violations of
+    rows l + t s (equalities always; inequalities where negative)."""
+    rng = np.random.default_rng(seed)
+    m = 40
+    linear, slope = rng.normal(size=m), rng.normal(size=m)
+    equality = rng.random(m) < 0.2
+    penalty = 10.0 ** rng.uniform(0, 3, m)
+    q1 = rng.uniform(0.1, 2.0)
+    # A descent direction at 0 (as a Newton step is): phi'(0) < 0.
+    phi_prime0 = np.sum((penalty * slope * np.where(equality | (linear < 0), linear, 0.0)))
+    q0 = -abs(phi_prime0) - 1.0 - phi_prime0
+
+    def phi(t):
+        v = linear + t * slope
+        v = np.where(equality, v, np.minimum(v, 0.0))
+        return q0 * t + 0.5 * q1 * t * t + 0.5 * np.dot(penalty * v, v)
+
+    t = shear_module._exact_line_search(linear, slope, equality, penalty, q0, q1)
+    grid = np.linspace(0.0, 20.0, 200001)
+    values = np.array([phi(x) for x in grid])
+    assert t > 0
+    assert phi(t) <= values.min() + 1e-9 * max(1.0, abs(values.min()))
+    assert t == pytest.approx(grid[np.argmin(values)], abs=2e-4)
+
+
+def test_the_newton_backoff_skips_twice_as_many_placements_after_each_failure_and_resets_on_success():
+    backoff = shear_module.NewtonBackoff()
+    pattern = []
+    outcomes = iter([False, False, False, True, False])
+    for _ in range(20):
+        ready = backoff.ready()
+        pattern.append(ready)
+        if ready:
+            backoff.record(next(outcomes, True))
+    # fail, skip 2, fail, skip 4, fail, skip 8, succeed, fail, skip 2, ...
+    assert pattern[:18] == [True, False, False, True, False, False, False, False, True] + [False] * 8 + [True]
+    assert backoff.tried == 5 and backoff.placed == 1
+
+
+def test_the_loose_tests_framework_increments_are_placed_by_newton_within_its_tolerance(loose_steps):
+    framework = [st for st in loose_steps if st.phase == "mechanism"]
+    assert framework and all(st.measures["newton_placements"] >= 1 for st in framework)
+    assert all(st.measures["newton_placements"] == 0 for st in loose_steps if st.phase != "mechanism")
+    assert steps_table(loose_steps)["newton_placements"].sum() == sum(st.measures["newton_placements"]
+                                                                       for st in loose_steps)
+    for st in framework:
+        p = st.packing
+        xy = np.column_stack([p.x_m, p.y_m])
+        gaps = np.hypot(*(xy[:, None] - xy[None]).transpose(2, 0, 1)) - p.r_m[:, None] - p.r_m[None]
+        np.fill_diagonal(gaps, np.inf)
+        assert gaps.min() > -shear_module.NEWTON_ACCEPT_RADII * p.r_m.mean() * 1.0001
+        lean = p.wall_slope * (p.y_m - p.box[2])
+        assert np.min(p.x_m - p.box[0] - lean - p.r_m) > -1e-6 * p.r_m.mean()
+        assert np.min(p.box[1] + lean - p.x_m - p.r_m) > -1e-6 * p.r_m.mean()
