@@ -11,6 +11,10 @@ strains, initial shear modulus). Run from the repository root:
     python bench/bench_shear.py --area-iterations 1    # one eq. 3.19 area update per step
     python bench/bench_shear.py --no-mechanism-at-flow-load   # reloading until 3.2.2's rules hold
     python bench/bench_shear.py --packings dense --load-change 1e-12   # the load x (1 + 1e-12): another path
+    python bench/bench_shear.py --packings loose --root ../other-checkout  # another checkout's code (A/B)
+
+Each row also gives ``placement_s``: the time spent placing the disks after the framework
+increments (``shear._advance``, timed from outside).
 """
 
 import argparse
@@ -23,10 +27,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import photolattice.lattice as L  # noqa: E402
 from bench.machine import machine_line  # noqa: E402
 
-QUARTZ = L.DiskMaterial(50e9, 0.2, 0.5, 2.54e-3, "quartz")
+#: photolattice.lattice of the checkout under test (``--root``), imported by main().
+L = None
+#: Quartz disks (PHYSICS.md section 5): E, nu, mu, thickness.
+QUARTZ = (50e9, 0.2, 0.5, 2.54e-3, "quartz")
 #: The seed's maximum contact forces (Figs. 4.9 and 4.14), N, at shear strains.
 SEED_MAX_FORCE = {"loose": {2e-5: 24.639, 0.1: 30.904, 0.3: 36.690},
                   "dense": {1e-4: 28.069, 4e-4: 50.248, 0.1: 53.608}}
@@ -35,6 +41,18 @@ SEED_MAX_FORCE = {"loose": {2e-5: 24.639, 0.1: 30.904, 0.3: 36.690},
 def run(kind, strain, elastic_per_step=10, area_iterations=None, mechanism_at_flow_load=True, load_change=0.0):
     packing = L.loose_packing() if kind == "loose" else L.dense_packing()
     steps, failure = [], None
+    shear = sys.modules[L.simple_shear.__module__]
+    placing = {"s": 0.0}
+    advance = shear._advance
+
+    def timed_advance(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return advance(*args, **kwargs)
+        finally:
+            placing["s"] += time.perf_counter() - t0
+
+    shear._advance = timed_advance
     start = time.perf_counter()
     try:
         extra = {} if area_iterations is None else {"area_iterations": area_iterations}
@@ -42,21 +60,25 @@ def run(kind, strain, elastic_per_step=10, area_iterations=None, mechanism_at_fl
         # The dense test's path is chaotic (bench/RESULTS.md): a load changed in its last digits
         # takes another path through the same physics, as another packing would.
         load = 268.0 * (1.0 + load_change)
-        for step in L.simple_shear(packing, QUARTZ, load, strain, elastic_per_step=elastic_per_step, **extra):
+        for step in L.simple_shear(packing, L.DiskMaterial(*QUARTZ), load, strain,
+                                   elastic_per_step=elastic_per_step, **extra):
             steps.append(step)
     except L.ShearStepError as exc:
         failure = str(exc)
+    finally:
+        shear._advance = advance
     elapsed = time.perf_counter() - start
     table = L.steps_table(steps)
     g = table["shear_strain"]
     first = next((s for s in steps if s.mechanism), None)
     row = {"packing": kind, "elastic_per_step": elastic_per_step, "area_iterations": area_iterations,
            "mechanism_at_flow_load": mechanism_at_flow_load, "load_change": load_change,
-           "seconds": round(elapsed, 1),
+           "seconds": round(elapsed, 1), "placement_s": round(placing["s"], 1),
            "steps": len(steps),
            "reached_shear_strain": float(g[-1]), "failure": failure,
            "wall_normal_placements": int(np.sum(table["wall_normal_placements"])),
-           "newton_placements": int(np.sum(table["newton_placements"])),
+           # (columns an older checkout's steps table does not have count as 0)
+           "newton_placements": int(np.sum(table.get("newton_placements", 0))),
            "friction_unsettled_solves": int(np.sum(table["friction_unsettled_solves"])),
            "first_mechanism": None if first is None else first.shear_strain,
            "void_ratio_start": float(table["void_ratio"][0]), "void_ratio_end": float(table["void_ratio"][-1]),
@@ -112,7 +134,13 @@ def main():
                         help="without simple_shear's mechanism_at_flow_load rule (on by default)")
     parser.add_argument("--load-change", type=float, default=0.0, metavar="EPS",
                         help="shear under 268 N x (1 + EPS): the same test on another path")
+    parser.add_argument("--root", default=str(Path(__file__).resolve().parents[1]),
+                        help="the checkout whose photolattice to run (default: this one)")
     args = parser.parse_args()
+    global L
+    sys.path.insert(0, str(Path(args.root).resolve()))
+    import photolattice.lattice as lattice
+    L = lattice
     print(machine_line(), flush=True)
     for kind in args.packings:
         print(json.dumps(run(kind, args.strain, args.elastic_per_step, args.area_iterations,

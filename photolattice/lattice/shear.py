@@ -110,9 +110,12 @@ NEWTON_CONTINUATION = (1e-4, 1e-2, 1.0)
 #: no solution when the hard violations left after two Newton steps add up (in squares) to
 #: more than this many mean radii, squared;
 NEWTON_INFEASIBLE_RADII = 1e-4
-#: a step moving a disk further than this many mean radii is refused (the corner jam of the
-#: dense test at 22.5 %, bench/RESULTS.md session 21, moves one disk by 0.13);
-NEWTON_STEP_RADII = 0.2
+#: no disk may end further than this many mean radii from where the framework's linear step
+#: put it: a correction of second order is 1e-3 of a radius (the loose test's), and a Newton
+#: step of the dense test with its load changed by 2e-12 of itself, at 11 %, moved 88 disks by
+#: up to 0.155 r (bench/RESULTS.md, session 22). Within it, only the pairs within
+#: 2 x NEWTON_MOVE_RADII of touching at the start can come to overlap: those are the ones checked;
+NEWTON_MOVE_RADII = 0.05
 #: dense Cholesky factorisation up to this many unknowns, sparse LU beyond.
 NEWTON_DENSE_UNKNOWNS = 1500
 #: After Newton placements that failed in a row, at most this many placements skip it (NewtonBackoff).
@@ -796,9 +799,9 @@ def _disks_under_platen(packing, held):
 class NewtonBackoff:
     """When to try the Newton placement first, in one shear test.
 
-    Where a packing's framework increments have no placement that keeps every stiff bar at
-    length (the dense packing's, throughout), each Newton try fails and costs as much as a
-    third of the sweeps that follow it. After a failure the next ``2^k`` placements (``k``
+    Where a packing's framework increments have no placement that Newton can find (the dense
+    packing's in its first percents of shear), each Newton try fails and costs more than half
+    as much as the sweeps that follow it (60-70 ms against 100 ms, bench/RESULTS.md, session 22). After a failure the next ``2^k`` placements (``k``
     failures in a row, at most NEWTON_BACKOFF_LIMIT) go straight to the sweeps; a success
     tries Newton every time again. ``tried``, ``placed``: counts, for the benchmarks.
     """
@@ -852,7 +855,7 @@ def _advance(packing, framework, platen_dx, *, sweeps=300, wall_normals=False, n
     platen, with the stiff bars at their lengths and the platen flat on the disks it holds
     (in the least-squares sense where these cannot all hold exactly); the side walls have
     turned by the increment's triangular displacement. Where Newton finds none, as after
-    the dense packing's framework increments, sweeps of projection
+    the dense packing's framework increments in its first percents of shear, sweeps of projection
     (:func:`_sweep_placement`) place the disks within the contact tolerance, as every
     placement did before session 22. With ``wall_normals`` the sweeps alone are used (the
     fallback of :func:`_place`).
@@ -861,13 +864,25 @@ def _advance(packing, framework, platen_dx, *, sweeps=300, wall_normals=False, n
     first and is told how it went; without one, Newton is always tried first.
     """
     u, dv = _framework_increment(packing, framework, platen_dx)
+    tried = False
     if not wall_normals and (newton is None or newton.ready()):
+        tried = True
         placed = _newton_placement(packing, framework, platen_dx, u, dv)
         if newton is not None:
             newton.record(placed is not None)
         if placed is not None:
             return placed
-    return _sweep_placement(packing, framework, platen_dx, u, dv, sweeps=sweeps, wall_normals=wall_normals)
+    try:
+        return _sweep_placement(packing, framework, platen_dx, u, dv, sweeps=sweeps, wall_normals=wall_normals)
+    except NumericalError:
+        if tried or wall_normals:
+            raise
+        # The sweeps cannot place the disks, and the backoff had skipped Newton: it may.
+        placed = _newton_placement(packing, framework, platen_dx, u, dv)
+        newton.record(placed is not None)
+        if placed is None:
+            raise
+        return placed
 
 
 def _framework_held(framework, n):
@@ -893,8 +908,8 @@ def _newton_placement(packing, framework, platen_dx, u, dv):
     before the increment, and the disks the platen holds at its height (the rigid platen
     is flat). After the dense packing's framework increments, and the loose packing's from
     about 10 % shear, the soft ones cannot all be kept exactly (the stiff bars and the
-    disks around them are not quite a mechanism); the sweeps then let them go altogether
-    (:func:`_sweep_placement`), here they are kept in the least-squares sense.
+    disks around them are not quite a mechanism); the sweeps let them go after half their
+    sweeps (:func:`_sweep_placement`), here they are kept in the least-squares sense.
 
     Each outer iteration linearises the constraints at the current positions and minimises
     ``|dz|^2 / 2 + sum(penalty v^2) / 2`` over the step ``dz``, ``v`` the violations
@@ -902,7 +917,7 @@ def _newton_placement(packing, framework, platen_dx, u, dv):
     PLACE_SOFT_PENALTY on the soft ones. The positions are accepted, after at least one
     linearisation, once no hard constraint is violated by more than NEWTON_ACCEPT_RADII of a
     mean radius. None is returned (and the sweeps take over) when the hard constraints' linearisation
-    has no solution, when a step would move a disk by more than NEWTON_STEP_RADII, or when the
+    has no solution, when a disk would end further than NEWTON_MOVE_RADII from the linear step, or when the
     iterations do not settle.
     """
     r_mean = float(packing.r_m.mean())
@@ -921,7 +936,8 @@ def _newton_placement(packing, framework, platen_dx, u, dv):
     held = _framework_held(framework, n)
     at_top = held[WALL_CODES["top"]]
     level_free = bool(at_top.any())
-    pa, pb = cKDTree(start).query_pairs(2.1 * r.max(), output_type="ndarray").reshape(-1, 2).T
+    pa, pb = cKDTree(start).query_pairs(2 * r.max() + 2 * NEWTON_MOVE_RADII,
+                                        output_type="ndarray").reshape(-1, 2).T
     r_pair = r[pa] + r[pb]
     n_top = int(at_top.sum())
     top_rows = np.flatnonzero(at_top)
@@ -976,9 +992,9 @@ def _newton_placement(packing, framework, platen_dx, u, dv):
         e_pair, e_bar = d_pair / dist, d_bar / length
         vals = np.concatenate([np.column_stack([-e_pair[0], -e_pair[1], e_pair[0], e_pair[1]]), wall_vals,
                                np.column_stack([-e_bar[0], -e_bar[1], e_bar[0], e_bar[1]]), top_vals])
-        # Constraints far from active cannot become so within a step (at most
-        # NEWTON_STEP_RADII): left out of this linearisation.
-        near = equality | (c < NEWTON_STEP_RADII)
+        # Constraints far from active cannot become so within the moves allowed (at most
+        # NEWTON_MOVE_RADII per disk): left out of this linearisation.
+        near = equality | (c < 2 * NEWTON_MOVE_RADII)
         # The first linearisation finds the active set through the penalty's stages; later
         # ones start from the set the last one ended with, at the full penalty.
         solved = _penalty_newton(c[near], cols[near], vals[near], equality[near], penalty[near],
@@ -990,9 +1006,9 @@ def _newton_placement(packing, framework, platen_dx, u, dv):
         step, active_near = solved
         active = np.zeros(len(c), dtype=bool)
         active[near] = active_near
-        if float(np.abs(step[:2 * n]).max()) > NEWTON_STEP_RADII:
-            return None
         z = z + step
+        if float(np.max(np.hypot(z[:n] - start[:, 0], z[n:2 * n] - start[:, 1]))) > NEWTON_MOVE_RADII:
+            return None
     return None
 
 

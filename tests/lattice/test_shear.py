@@ -305,27 +305,37 @@ def _assert_placed(placed, tolerance_radii):
     assert np.min(width + lean - placed.x_m - r) > -tolerance_radii * r
 
 
-def test_a_disk_squeezed_into_a_corner_by_a_turned_wall_slides_down_it():
+def test_a_disk_squeezed_into_a_corner_by_a_turned_wall_slides_down_it_along_the_walls_normal():
     """Moved out of the turned wall horizontally, the corner disk of ``_corner_jam`` is pushed
     up the wall by the sweeps and its row's overlaps stay; along the wall's normal the sweeps
-    slide it down into the corner, and so does the Newton placement (the nearest positions)."""
+    slide it down into the corner."""
     from photolattice._shared.errors import NumericalError
 
     packing = _corner_jam()
     r = packing.r_m[0]
-    u, dv = np.zeros((len(packing), 2)), 0.0
     with pytest.raises(NumericalError, match="could not be placed"):
-        shear_module._sweep_placement(packing, _EMPTY_FRAMEWORK, 0.0, u, dv)
-    along_normals = shear_module._sweep_placement(packing, _EMPTY_FRAMEWORK, 0.0, u, dv, wall_normals=True)
-    newton = shear_module._newton_placement(packing, _EMPTY_FRAMEWORK, 0.0, u, dv)
-    assert newton is not None
-    for placed, tolerance in ((along_normals, 3e-3), (newton, 1e-6)):
-        assert placed.y_m[0] < packing.y_m[0] - 0.03 * r
-        assert np.hypot(placed.x_m - packing.x_m, placed.y_m - packing.y_m).max() < 0.15 * r
-        _assert_placed(placed, tolerance)
-    # _advance takes the Newton placement where it has one.
-    advanced = shear_module._advance(packing, _EMPTY_FRAMEWORK, 0.0)
-    assert np.array_equal(advanced.x_m, newton.x_m) and np.array_equal(advanced.y_m, newton.y_m)
+        shear_module._advance(packing, _EMPTY_FRAMEWORK, 0.0)
+    placed = shear_module._advance(packing, _EMPTY_FRAMEWORK, 0.0, wall_normals=True)
+    assert placed.y_m[0] < packing.y_m[0] - 0.03 * r
+    assert np.hypot(placed.x_m - packing.x_m, placed.y_m - packing.y_m).max() < 0.15 * r
+    _assert_placed(placed, 3e-3)
+
+
+def test_the_newton_placement_moves_no_disk_further_than_its_limit(monkeypatch):
+    """The corner jam's nearest placement slides the corner disk down too, but moves another
+    disk by 0.13 r: beyond NEWTON_MOVE_RADII, so Newton refuses it (and the sweeps above place
+    it); with the limit raised it is the placement."""
+    packing = _corner_jam()
+    r = packing.r_m[0]
+    u, dv = np.zeros((len(packing), 2)), 0.0
+    assert shear_module._newton_placement(packing, _EMPTY_FRAMEWORK, 0.0, u, dv) is None
+    monkeypatch.setattr(shear_module, "NEWTON_MOVE_RADII", 0.2)
+    placed = shear_module._newton_placement(packing, _EMPTY_FRAMEWORK, 0.0, u, dv)
+    assert placed is not None
+    moved = np.hypot(placed.x_m - packing.x_m, placed.y_m - packing.y_m)
+    assert 0.05 * r < moved.max() < 0.2 * r
+    assert placed.y_m[0] < packing.y_m[0] - 0.03 * r
+    _assert_placed(placed, 1e-6)
 
 
 def test_the_newton_placement_is_the_nearest_one_to_first_order():
@@ -353,22 +363,12 @@ def test_the_newton_placement_refuses_what_has_no_solution():
     assert shear_module._newton_placement(packing, _EMPTY_FRAMEWORK, 0.0, np.zeros((3, 2)), 0.0) is None
 
 
-def test_the_platen_lowered_onto_a_corner_jam_is_placed_by_the_fallback_and_says_so(monkeypatch):
-    # The Newton placement planted to fail: the sweeps along the rollers fail on the corner
-    # jam, and those along the walls' normals place it.
-    monkeypatch.setattr(shear_module, "_newton_placement", lambda *args: None)
+def test_the_platen_lowered_onto_a_corner_jam_is_placed_by_the_fallback_and_says_so():
     packing = _corner_jam()
     placed, fallback = shear_module._lower_platen(packing, packing.box[3])
     assert fallback and placed.y_m[0] < packing.y_m[0]
     # Once placed, the first placement places it again: no fallback.
     assert shear_module._lower_platen(placed, placed.box[3])[1] is False
-
-
-def test_the_platen_lowered_onto_a_corner_jam_is_placed_by_newton_without_the_fallback():
-    packing = _corner_jam()
-    placed, fallback = shear_module._lower_platen(packing, packing.box[3])
-    assert fallback is False and placed.y_m[0] < packing.y_m[0]
-    _assert_placed(placed, 1e-6)
 
 
 def test_a_framework_increment_that_opens_too_many_contacts_is_halved(monkeypatch):
@@ -782,3 +782,26 @@ def test_the_loose_tests_framework_increments_are_placed_by_newton_within_its_to
         lean = p.wall_slope * (p.y_m - p.box[2])
         assert np.min(p.x_m - p.box[0] - lean - p.r_m) > -1e-6 * p.r_m.mean()
         assert np.min(p.box[1] + lean - p.x_m - p.r_m) > -1e-6 * p.r_m.mean()
+
+
+def test_where_the_sweeps_fail_newton_is_tried_even_when_the_backoff_skipped_it(monkeypatch):
+    from photolattice._shared.errors import NumericalError
+    from photolattice.lattice.packings import Packing
+
+    r = 1.27e-3
+    packing = Packing(np.array([5 * r, 7 * r - 1e-3 * r]), np.array([r, r]), np.full(2, r),
+                      (0.0, 12 * r, 0.0, 8 * r))
+
+    def sweeps_fail(*args, **kwargs):
+        raise NumericalError("the disks could not be placed consistently (planted)")
+
+    monkeypatch.setattr(shear_module, "_sweep_placement", sweeps_fail)
+    backoff = shear_module.NewtonBackoff()
+    backoff.record(False)                  # a failure: the next two placements skip Newton
+    placed = shear_module._advance(packing, _EMPTY_FRAMEWORK, 0.0, newton=backoff)
+    assert placed.x_m[1] - placed.x_m[0] == pytest.approx(2 * r, abs=1e-6 * r)
+    assert (backoff.tried, backoff.placed) == (2, 1)
+    # Where Newton was tried first and failed, the sweeps' failure stands.
+    monkeypatch.setattr(shear_module, "_newton_placement", lambda *args: None)
+    with pytest.raises(NumericalError, match="planted"):
+        shear_module._advance(packing, _EMPTY_FRAMEWORK, 0.0, newton=shear_module.NewtonBackoff())
