@@ -118,8 +118,6 @@ NEWTON_INFEASIBLE_RADII = 1e-4
 NEWTON_MOVE_RADII = 0.05
 #: dense Cholesky factorisation up to this many unknowns, sparse LU beyond.
 NEWTON_DENSE_UNKNOWNS = 1500
-#: After Newton placements that failed in a row, at most this many placements skip it (NewtonBackoff).
-NEWTON_BACKOFF_LIMIT = 64
 #: Times a framework increment that cannot place the disks is halved before the test stops
 #: (or, one that opens too many contacts, before it is taken as it is).
 INCREMENT_HALVINGS = 4
@@ -308,8 +306,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
     solved = {"current": None, "keep": None, "held": None, "contacts": None, "tables": None}
     # Placements that took _place's fallback since the last recorded step.
     fallbacks = {"wall_normal": 0, "newton_before": 0}
-    # Whether to try the Newton placement first (the dense packing's increments have none).
-    newton = NewtonBackoff()
+    # Whether the Newton placement is still tried first (until it first fails).
+    newton = NewtonSwitch()
 
     def solve(current, d_gamma, keep, open_rtol, step, gamma):
         """The lattice at ``current`` positions, on the disks a load path holds, continuing
@@ -796,33 +794,28 @@ def _disks_under_platen(packing, held):
     return packing.disk_id[out].tolist()
 
 
-class NewtonBackoff:
-    """When to try the Newton placement first, in one shear test.
+class NewtonSwitch:
+    """Whether the shear test still places the disks by Newton's method.
 
-    Where a packing's framework increments have no placement that Newton can find (the dense
-    packing's in its first percents of shear), each Newton try fails and costs more than half
-    as much as the sweeps that follow it (60-70 ms against 100 ms, bench/RESULTS.md, session 22). After a failure the next ``2^k`` placements (``k``
-    failures in a row, at most NEWTON_BACKOFF_LIMIT) go straight to the sweeps; a success
-    tries Newton every time again. ``tried``, ``placed``: counts, for the benchmarks.
+    Newton places every framework increment of the loose test (489 of 489 to 50 %), and the
+    test takes 0.78-0.81 of its time with the sweeps. The dense packing's increments it cannot
+    place in the first percents of shear, where the sweeps do. Where it was let try again
+    later (it placed up to 785 increments a path), 2 of 5 perturbed dense paths stopped short of
+    50 % (at 1.9 and 48.2 %; with the sweeps alone 7 of 7 reach it) and none ran faster
+    (319-397 s against 279-460 s; bench/RESULTS.md, session 22). So after its first failure
+    in a test the sweeps place every increment. ``tried``, ``placed``: counts.
     """
 
     def __init__(self):
-        self.failures, self.skip, self.tried, self.placed = 0, 0, 0, 0
+        self.failed, self.tried, self.placed = False, 0, 0
 
     def ready(self):
-        if self.skip:
-            self.skip -= 1
-            return False
-        return True
+        return not self.failed
 
     def record(self, placed):
         self.tried += 1
-        if placed:
-            self.placed += 1
-            self.failures = 0
-        else:
-            self.failures += 1
-            self.skip = min(2 ** self.failures, NEWTON_BACKOFF_LIMIT)
+        self.placed += int(placed)
+        self.failed = self.failed or not placed
 
 
 def _lower_platen(packing, top, newton=None):
@@ -855,34 +848,22 @@ def _advance(packing, framework, platen_dx, *, sweeps=300, wall_normals=False, n
     platen, with the stiff bars at their lengths and the platen flat on the disks it holds
     (in the least-squares sense where these cannot all hold exactly); the side walls have
     turned by the increment's triangular displacement. Where Newton finds none, as after
-    the dense packing's framework increments in its first percents of shear, sweeps of projection
-    (:func:`_sweep_placement`) place the disks within the contact tolerance, as every
-    placement did before session 22. With ``wall_normals`` the sweeps alone are used (the
+    the dense packing's framework increments in its first percents of shear, and after that
+    in the same test (:class:`NewtonSwitch`), sweeps of projection (:func:`_sweep_placement`)
+    place the disks within the contact tolerance, as every placement did before session 22. With ``wall_normals`` the sweeps alone are used (the
     fallback of :func:`_place`).
 
-    ``newton`` (a :class:`NewtonBackoff`, kept by the shear test) says whether to try Newton
-    first and is told how it went; without one, Newton is always tried first.
+    ``newton`` (a :class:`NewtonSwitch`, kept by the shear test) says whether to try Newton
+    first and is told how each try went; without one, Newton is always tried first.
     """
     u, dv = _framework_increment(packing, framework, platen_dx)
-    tried = False
     if not wall_normals and (newton is None or newton.ready()):
-        tried = True
         placed = _newton_placement(packing, framework, platen_dx, u, dv)
         if newton is not None:
             newton.record(placed is not None)
         if placed is not None:
             return placed
-    try:
-        return _sweep_placement(packing, framework, platen_dx, u, dv, sweeps=sweeps, wall_normals=wall_normals)
-    except NumericalError:
-        if tried or wall_normals:
-            raise
-        # The sweeps cannot place the disks, and the backoff had skipped Newton: it may.
-        placed = _newton_placement(packing, framework, platen_dx, u, dv)
-        newton.record(placed is not None)
-        if placed is None:
-            raise
-        return placed
+    return _sweep_placement(packing, framework, platen_dx, u, dv, sweeps=sweeps, wall_normals=wall_normals)
 
 
 def _framework_held(framework, n):
@@ -909,16 +890,18 @@ def _newton_placement(packing, framework, platen_dx, u, dv):
     is flat). After the dense packing's framework increments, and the loose packing's from
     about 10 % shear, the soft ones cannot all be kept exactly (the stiff bars and the
     disks around them are not quite a mechanism); the sweeps let them go after half their
-    sweeps (:func:`_sweep_placement`), here they are kept in the least-squares sense.
+    sweeps (:func:`_sweep_placement`), here they are kept in the least-squares sense (the
+    loose test's stiff bars end within 5e-9 to 5e-6 of a radius of their lengths, the
+    dense test's within 2e-6, median, and 4e-4: bench/RESULTS.md, session 22).
 
     Each outer iteration linearises the constraints at the current positions and minimises
     ``|dz|^2 / 2 + sum(penalty v^2) / 2`` over the step ``dz``, ``v`` the violations
     (inequalities count only where violated): PLACE_PENALTY on the hard constraints,
     PLACE_SOFT_PENALTY on the soft ones. The positions are accepted, after at least one
     linearisation, once no hard constraint is violated by more than NEWTON_ACCEPT_RADII of a
-    mean radius. None is returned (and the sweeps take over) when the hard constraints' linearisation
-    has no solution, when a disk would end further than NEWTON_MOVE_RADII from the linear step, or when the
-    iterations do not settle.
+    mean radius. None is returned (and the sweeps take over) when the hard constraints'
+    linearisation has no solution, when a disk would end further than NEWTON_MOVE_RADII from
+    the linear step, or when the iterations do not settle.
     """
     r_mean = float(packing.r_m.mean())
     n = len(packing)

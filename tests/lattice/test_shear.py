@@ -753,18 +753,43 @@ def test_the_exact_line_search_finds_the_minimiser_of_the_piecewise_quadratic(se
     assert t == pytest.approx(grid[np.argmin(values)], abs=2e-4)
 
 
-def test_the_newton_backoff_skips_twice_as_many_placements_after_each_failure_and_resets_on_success():
-    backoff = shear_module.NewtonBackoff()
+def test_the_newton_switch_stays_on_until_the_first_failure_and_counts():
+    switch = shear_module.NewtonSwitch()
     pattern = []
-    outcomes = iter([False, False, False, True, False])
-    for _ in range(20):
-        ready = backoff.ready()
+    for placed in (True, True, False, True):
+        ready = switch.ready()
         pattern.append(ready)
         if ready:
-            backoff.record(next(outcomes, True))
-    # fail, skip 2, fail, skip 4, fail, skip 8, succeed, fail, skip 2, ...
-    assert pattern[:18] == [True, False, False, True, False, False, False, False, True] + [False] * 8 + [True]
-    assert backoff.tried == 5 and backoff.placed == 1
+            switch.record(placed)
+    assert pattern == [True, True, True, False]
+    assert (switch.tried, switch.placed, switch.failed) == (3, 2, True)
+
+
+def test_after_newton_first_fails_the_sweeps_place_every_increment(monkeypatch):
+    """Planted: Newton fails once; from then on _advance does not call it, and the sweeps place."""
+    calls = {"newton": 0, "sweeps": 0}
+    real_sweeps = shear_module._sweep_placement
+
+    def failing_newton(*args):
+        calls["newton"] += 1
+        return None
+
+    def counted_sweeps(*args, **kwargs):
+        calls["sweeps"] += 1
+        return real_sweeps(*args, **kwargs)
+
+    monkeypatch.setattr(shear_module, "_newton_placement", failing_newton)
+    monkeypatch.setattr(shear_module, "_sweep_placement", counted_sweeps)
+    from photolattice.lattice.packings import Packing
+
+    r = 1.27e-3
+    packing = Packing(np.array([5 * r, 7 * r - 1e-3 * r]), np.array([r, r]), np.full(2, r),
+                      (0.0, 12 * r, 0.0, 8 * r))
+    switch = shear_module.NewtonSwitch()
+    for _ in range(3):
+        placed = shear_module._advance(packing, _EMPTY_FRAMEWORK, 0.0, newton=switch)
+        assert placed.x_m[1] - placed.x_m[0] > 2 * r - 3e-3 * r
+    assert calls == {"newton": 1, "sweeps": 3}
 
 
 def test_the_loose_tests_framework_increments_are_placed_by_newton_within_its_tolerance(loose_steps):
@@ -782,26 +807,3 @@ def test_the_loose_tests_framework_increments_are_placed_by_newton_within_its_to
         lean = p.wall_slope * (p.y_m - p.box[2])
         assert np.min(p.x_m - p.box[0] - lean - p.r_m) > -1e-6 * p.r_m.mean()
         assert np.min(p.box[1] + lean - p.x_m - p.r_m) > -1e-6 * p.r_m.mean()
-
-
-def test_where_the_sweeps_fail_newton_is_tried_even_when_the_backoff_skipped_it(monkeypatch):
-    from photolattice._shared.errors import NumericalError
-    from photolattice.lattice.packings import Packing
-
-    r = 1.27e-3
-    packing = Packing(np.array([5 * r, 7 * r - 1e-3 * r]), np.array([r, r]), np.full(2, r),
-                      (0.0, 12 * r, 0.0, 8 * r))
-
-    def sweeps_fail(*args, **kwargs):
-        raise NumericalError("the disks could not be placed consistently (planted)")
-
-    monkeypatch.setattr(shear_module, "_sweep_placement", sweeps_fail)
-    backoff = shear_module.NewtonBackoff()
-    backoff.record(False)                  # a failure: the next two placements skip Newton
-    placed = shear_module._advance(packing, _EMPTY_FRAMEWORK, 0.0, newton=backoff)
-    assert placed.x_m[1] - placed.x_m[0] == pytest.approx(2 * r, abs=1e-6 * r)
-    assert (backoff.tried, backoff.placed) == (2, 1)
-    # Where Newton was tried first and failed, the sweeps' failure stands.
-    monkeypatch.setattr(shear_module, "_newton_placement", lambda *args: None)
-    with pytest.raises(NumericalError, match="planted"):
-        shear_module._advance(packing, _EMPTY_FRAMEWORK, 0.0, newton=shear_module.NewtonBackoff())
