@@ -88,7 +88,7 @@ SINGULAR_RETRIES = 12
 PLACE_RTOL = 1e-7
 #: Newton placement (:func:`_newton_placement`): the penalties on the squared violations of
 #: the linearised hard and soft constraints, against the squared displacements in mean radii
-#: (a hard violation left is the force of the soft ones over PLACE_PENALTY: about 1e-10 of a
+#: (a hard violation left is the force of the soft ones over PLACE_PENALTY: about 1e-8 of a
 #: radius where the stiff bars are 1e-4 of a radius from being a mechanism);
 PLACE_PENALTY = 1e8
 PLACE_SOFT_PENALTY = 1e4
@@ -850,8 +850,8 @@ def _advance(packing, framework, platen_dx, *, sweeps=300, wall_normals=False, n
     turned by the increment's triangular displacement. Where Newton finds none, as after
     the dense packing's framework increments in its first percents of shear, and after that
     in the same test (:class:`NewtonSwitch`), sweeps of projection (:func:`_sweep_placement`)
-    place the disks within the contact tolerance, as every placement did before session 22. With ``wall_normals`` the sweeps alone are used (the
-    fallback of :func:`_place`).
+    place the disks within the contact tolerance, as every placement did before session 22.
+    With ``wall_normals`` the sweeps alone are used (the fallback of :func:`_place`).
 
     ``newton`` (a :class:`NewtonSwitch`, kept by the shear test) says whether to try Newton
     first and is told how each try went; without one, Newton is always tried first.
@@ -1024,8 +1024,8 @@ def _penalty_newton(c, cols, vals, equality, penalty, n_hard, weight, dense_solv
     stages = NEWTON_CONTINUATION if stages is None else stages
     # Continuation in the hard penalty: each stage starts from the last one's minimiser, whose
     # active set is nearly the next one's (with the full penalty at once, the Newton steps of
-    # the dense packing's near-touching pairs cross so many kinks that the line search takes
-    # tiny steps for dozens of iterations).
+    # the loose test's placements past 10 % crossed so many kinks that the line search took
+    # tiny steps for dozens of iterations: NEWTON_CONTINUATION).
     for stage, factor in enumerate(stages):
         penalty_now = np.where(hard_row, penalty * factor, penalty)
         last_stage = stage == len(stages) - 1

@@ -338,14 +338,19 @@ def test_the_newton_placement_moves_no_disk_further_than_its_limit(monkeypatch):
     _assert_placed(placed, 1e-6)
 
 
-def test_the_newton_placement_is_the_nearest_one_to_first_order():
-    """One disk pressed 1e-3 r into another on the floor, nothing else near: the nearest
-    placement moves each by half the overlap along the line of centres, and no further."""
+def _two_pressed_disks():
+    """Two disks of radius 1.27 mm on the floor of a 12 r x 8 r box, one pressed 1e-3 r into the other."""
     from photolattice.lattice.packings import Packing
 
     r = 1.27e-3
-    packing = Packing(np.array([5 * r, 7 * r - 1e-3 * r]), np.array([r, r]), np.full(2, r),
-                      (0.0, 12 * r, 0.0, 8 * r))
+    return Packing(np.array([5 * r, 7 * r - 1e-3 * r]), np.array([r, r]), np.full(2, r), (0.0, 12 * r, 0.0, 8 * r))
+
+
+def test_the_newton_placement_is_the_nearest_one_to_first_order():
+    """One disk pressed 1e-3 r into another on the floor, nothing else near: the nearest
+    placement moves each by half the overlap along the line of centres, and no further."""
+    packing = _two_pressed_disks()
+    r = packing.r_m[0]
     placed = shear_module._newton_placement(packing, _EMPTY_FRAMEWORK, 0.0, np.zeros((2, 2)), 0.0)
     assert placed is not None
     assert placed.x_m[0] == pytest.approx(5 * r - 0.5e-3 * r, abs=1e-9 * r)
@@ -780,11 +785,8 @@ def test_after_newton_first_fails_the_sweeps_place_every_increment(monkeypatch):
 
     monkeypatch.setattr(shear_module, "_newton_placement", failing_newton)
     monkeypatch.setattr(shear_module, "_sweep_placement", counted_sweeps)
-    from photolattice.lattice.packings import Packing
-
-    r = 1.27e-3
-    packing = Packing(np.array([5 * r, 7 * r - 1e-3 * r]), np.array([r, r]), np.full(2, r),
-                      (0.0, 12 * r, 0.0, 8 * r))
+    packing = _two_pressed_disks()
+    r = packing.r_m[0]
     switch = shear_module.NewtonSwitch()
     for _ in range(3):
         placed = shear_module._advance(packing, _EMPTY_FRAMEWORK, 0.0, newton=switch)
