@@ -798,11 +798,12 @@ class NewtonSwitch:
     """Whether the shear test still places the disks by Newton's method.
 
     Newton places every framework increment of the loose test (489 of 489 to 50 %), and the
-    test takes 0.78-0.81 of its time with the sweeps. The dense packing's increments it cannot
+    test takes 0.75-0.81 of its time with the sweeps. The dense packing's increments it cannot
     place in the first percents of shear, where the sweeps do. Where it was let try again
-    later (it placed up to 785 increments a path), 2 of 5 perturbed dense paths stopped short of
-    50 % (at 1.9 and 48.2 %; with the sweeps alone 7 of 7 reach it) and none ran faster
-    (319-397 s against 279-460 s; bench/RESULTS.md, session 22). So after its first failure
+    later (it placed up to 785 increments a path), 2 of 5 dense paths (the load as given, and
+    changed by 1e-12 to 5e-12 of itself) stopped short of 50 % (at 1.9 and 48.2 %; with the
+    sweeps alone 7 of 7 reach it) and none ran faster (319-397 s against 279-460 s;
+    bench/RESULTS.md, session 22). So after its first failure
     in a test the sweeps place every increment. ``tried``, ``placed``: counts.
     """
 
