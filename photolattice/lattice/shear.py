@@ -305,7 +305,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
     # give the same held disks, contacts and tables, so they are reused, not rebuilt.
     solved = {"current": None, "keep": None, "held": None, "contacts": None, "tables": None}
     # Placements that took _place's fallback since the last recorded step.
-    fallbacks = {"wall_normal": 0, "newton_before": 0}
+    fallbacks = {"wall_normal": 0}
     # Whether the Newton placement is still tried first (until it first fails).
     newton = NewtonSwitch()
 
@@ -404,8 +404,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         measures["wall_normal_placements"] = fallbacks["wall_normal"]
         fallbacks["wall_normal"] = 0
         # Placements found by Newton's method since then (the others were the sweeps').
-        measures["newton_placements"] = newton.placed - fallbacks["newton_before"]
-        fallbacks["newton_before"] = newton.placed
+        measures["newton_placements"] = newton.placed_since_asked()
         result = ShearStep(step, gamma, phase, bool(mechanism), current, state, table, measures, framework,
                            dropped)
         if progress is not None:
@@ -803,12 +802,13 @@ class NewtonSwitch:
     later (it placed up to 785 increments a path), 2 of 5 dense paths (the load as given, and
     changed by 1e-12 to 5e-12 of itself) stopped short of 50 % (at 1.9 and 48.2 %; with the
     sweeps alone 7 of 7 reach it) and none ran faster (319-397 s against 279-460 s;
-    bench/RESULTS.md, session 22). So after its first failure
-    in a test the sweeps place every increment. ``tried``, ``placed``: counts.
+    bench/RESULTS.md, session 22). So after its first failure in a test the sweeps place
+    every increment. ``tried``, ``placed``: counts.
     """
 
     def __init__(self):
         self.failed, self.tried, self.placed = False, 0, 0
+        self._placed_asked = 0
 
     def ready(self):
         return not self.failed
@@ -817,6 +817,11 @@ class NewtonSwitch:
         self.tried += 1
         self.placed += int(placed)
         self.failed = self.failed or not placed
+
+    def placed_since_asked(self):
+        """Placements by Newton since this was last asked (per step of the shear test)."""
+        since, self._placed_asked = self.placed - self._placed_asked, self.placed
+        return since
 
 
 def _lower_platen(packing, top, newton=None):
@@ -1012,6 +1017,8 @@ def _penalty_newton(c, cols, vals, equality, penalty, n_hard, weight, dense_solv
     pair_index = (cols[:, :, None] * n_var + cols[:, None, :]).reshape(m, 16)
     products = (vals[:, :, None] * vals[:, None, :]).reshape(m, 16)
     diagonal = np.arange(n_var) * (n_var + 1)
+    if not dense_solve:
+        matrix_rows, matrix_columns = np.divmod(pair_index.ravel(), n_var)
 
     def times(d):        # J d
         return np.einsum("ij,ij->i", vals, d[cols])
@@ -1048,8 +1055,8 @@ def _penalty_newton(c, cols, vals, equality, penalty, n_hard, weight, dense_solv
                     return None
                 d = -linalg.cho_solve(factor_, gradient, check_finite=False)
             else:
-                rows, columns = np.divmod(pair_index.ravel(), n_var)
-                matrix = sparse.csc_matrix((weights, (rows, columns)), shape=(n_var, n_var)) + sparse.diags(weight)
+                matrix = (sparse.csc_matrix((weights, (matrix_rows, matrix_columns)), shape=(n_var, n_var))
+                          + sparse.diags(weight))
                 d = -splinalg.spsolve(matrix.tocsc(), gradient)
             t = _exact_line_search(linear, times(d), equality, penalty_now, float(np.dot(weight * dz, d)),
                                    float(np.dot(weight * d, d)))
