@@ -63,6 +63,16 @@ EXTRA_REFINEMENTS = 3
 #: (medians over every solve): loose 2.6e-9 / 2.5e-9, dense 1.4e-9 / 1.4e-9, 1,000 disks
 #: 6.0e-9 / 2.3e-8. The step cost a second back-substitution in every solve (bench/RESULTS.md).
 REFINE_ABOVE = 1e-8
+#: Largest float64 relative residual that the extended-precision refinement is tried on (up
+#: to session 22, ROUNDING_RESIDUAL). A lattice whose condition number nears 1 / eps leaves
+#: float64 residuals of 1e-4 to 1e-2 that refinement still wins back: the loose lattice with
+#: platen bars 1e5 to 1e6 times stiffer, 2.5e-4 to 1.5e-3, refined to 5e-8 to 7e-7. The dense
+#: shear test met such solves (2e-4 to 1.3e-3) at 18 % and 46 % strain; taken for free parts,
+#: the disks they named were left out, round after round, until the top rows were out of the
+#: lattice and the platen was lost (bench/RESULTS.md, session 23). A free part does not refine
+#: (its residuals are of order one and more) and is reported as before, as is every solve the
+#: refinement leaves over the limit.
+EXTENDED_MAX_RESIDUAL = 1e-2
 #: Steps of the extended-precision refinement (TrussSolver._refine_extended) at most: each
 #: wins back about as many digits as the float64 factors keep (8 or more at 30,000 disks).
 EXTENDED_REFINEMENTS = 4
@@ -452,10 +462,11 @@ class TrussSolver:
             # Accepted and flagged (FLOOR_MIN_UNKNOWNS); ``last_residual`` keeps the 2-norm
             # figure. (Only solves that would fail otherwise reach this.)
             self.at_rounding_floor = True
-        elif finite and RESIDUAL_RTOL < rel < ROUNDING_RESIDUAL:
-            # The float64 rounding floor is over the equilibrium target (30,000 disks, or stiffer
-            # platens): refined in extended precision, which only solves that would fail reach,
-            # so every solve that passes above is unchanged bit for bit.
+        elif finite and RESIDUAL_RTOL < rel < EXTENDED_MAX_RESIDUAL:
+            # The float64 rounding floor is over the equilibrium target (30,000 disks, stiffer
+            # platens, a part held by weak bars alone): refined in extended precision, which only
+            # solves that would fail reach, so every solve that passes above is unchanged bit
+            # for bit.
             extended = self._refine_extended(q, loads, f0, offsets, norm, load_total)
             if extended is not None:
                 self.extended_precision = True

@@ -572,6 +572,38 @@ def test_a_solve_over_the_float64_floor_is_refined_in_extended_precision(loose, 
     assert not plain.extended_precision
 
 
+@pytest.mark.parametrize("stiffer", [1e5, 1e6])
+def test_a_nearly_singular_solve_is_refined_in_extended_precision(loose, stiffer):
+    # Platen bars 1e5 and 1e6 times stiffer than PLATEN_RATIO makes them leave float64 residuals
+    # of 2.5e-4 and 1.5e-3 (measured), over ROUNDING_RESIDUAL: the condition number nears 1 / eps,
+    # as on the dense shear test's lattices at 18 % and 46 % (bench/RESULTS.md, session 23).
+    # Such solves were reported singular until session 22; refinement wins them back.
+    lattice = loose.lattice
+    areas = loose.areas.copy()
+    areas[lattice.is_platen_bar] *= stiffer
+    loads = _platen_loads(lattice, 1.0)
+    solver = TrussSolver(lattice, areas, E)
+    q = solver.lu.solve(solver.T_t @ loads)
+    first = np.linalg.norm(solver.K_red @ q - solver.T_t @ loads) / np.linalg.norm(solver.T_t @ loads)
+    assert solver_module.ROUNDING_RESIDUAL < first < solver_module.EXTENDED_MAX_RESIDUAL
+    u, forces = solver.solve(loads)
+    assert solver.extended_precision and solver.last_residual <= solver_module.RESIDUAL_RTOL
+    # From the returned float64 bar forces alone: every unknown balanced within 1e-6 of the load.
+    unbalanced = solver.T_t @ (loads + solver.G.T @ forces)
+    assert np.max(np.abs(unbalanced)) <= solver_module.RESIDUAL_RTOL * np.sum(np.abs(loads))
+    assert np.isfinite(u).all() and u.dtype == np.float64
+
+
+def test_a_solve_past_the_extended_limit_is_still_reported_singular(loose):
+    # 1e7 times stiffer: a float64 residual of 1.6e-2 (measured), over EXTENDED_MAX_RESIDUAL.
+    from photolattice.lattice import SingularLatticeError
+
+    areas = loose.areas.copy()
+    areas[loose.lattice.is_platen_bar] *= 1e7
+    with pytest.raises(SingularLatticeError, match="singular or nearly so"):
+        TrussSolver(loose.lattice, areas, E).solve(_platen_loads(loose.lattice, 1.0))
+
+
 def test_a_first_solve_at_the_rounding_floor_is_not_refined_and_one_over_it_is(loose):
     # Refinement cannot go below the rounding floor: a first solve within REFINE_ABOVE is kept
     # (one back-substitution), one off by 1e-7 relative is refined (the second one).
