@@ -108,6 +108,7 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
         "friction_unsettled_solves": int(np.sum(steps_tab["friction_unsettled_solves"])),
         "wall_normal_placements": int(np.sum(steps_tab["wall_normal_placements"])),
         "newton_placements": int(np.sum(steps_tab["newton_placements"])),
+        "force_limit_refusals": int(np.sum(steps_tab["force_limit_refusals"])),
     }
     if mechanism_steps:
         m = mechanism_steps[0].measures
@@ -152,6 +153,12 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
         click.echo(f"note: {results['wall_normal_placements']} framework increment(s) in {len(placed)} step(s) "
                    f"(first: step {int(steps_tab['step'][placed[0]])}) could be placed only with the disks moved "
                    "out of the turned side walls along their normals (steps.csv: wall_normal_placements)", err=True)
+    if results["force_limit_refusals"]:
+        refused = np.flatnonzero(steps_tab["force_limit_refusals"] > 0)
+        click.echo(f"note: {results['force_limit_refusals']} solve(s) in {len(refused)} step(s) (first: step "
+                   f"{int(steps_tab['step'][refused[0]])}) carried a contact force over "
+                   f"{lattice.shear.FORCE_LIMIT_LOADS:g} times the platen load and were refused (the increment "
+                   "halved or dropped; steps.csv: force_limit_refusals)", err=True)
     if failure is not None:
         raise ComputationFailure(f"{failure}; the {len(steps)} steps before it are written to {out_dir}")
 

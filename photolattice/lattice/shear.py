@@ -81,6 +81,14 @@ FRICTION_FALLBACK_RTOL = 2e-2
 PLATEN_DROPS = 5
 #: Largest drop of the platen onto the held disks, in mean radii (see ``solve``).
 PLATEN_DROP_LIMIT = 0.05
+#: Largest contact force a step's solve may carry, in platen loads. Along the seed packings'
+#: paths measured on two machines (13 dense, 5 loose) the largest force stays within 1.32 of the
+#: load (bench/RESULTS.md). A lattice near a mechanism can hold its carried bar forces as a
+#: self-stress far beyond that: the dense test with its load changed by 4e-12 of itself
+#: (session 23) reached 3.6e4 N at 30 % and 1e19 N at 40 %, an equilibrium of the truss but not
+#: of the disks; with a limit of 10 it went on at up to 7.4 loads. Such a solve is refused as a
+#: lost platen is (the increment halved, or dropped as a mechanism).
+FORCE_LIMIT_LOADS = 3.0
 #: Rounds of leaving out the disks a singular lattice names, per solve.
 SINGULAR_RETRIES = 12
 #: The sweeps of projection after a framework increment stop when no disk moves by more than
@@ -160,8 +168,16 @@ class FrictionUnsettledStepError(_RecoverableStepError):
     """A step's friction redistribution did not settle within its pass limit (see ``simple_shear``)."""
 
 
+class ForcesUnboundedStepError(_RecoverableStepError):
+    """A step's solve carries a contact force over FORCE_LIMIT_LOADS platen loads (see ``simple_shear``)."""
+
+
 class _NoDiskUnderPlaten(InputError):
     """Raised inside a step's solve; the step turns it into :class:`PlatenLostError`."""
+
+
+class _ForcesUnbounded(NumericalError):
+    """Raised inside a step's solve; the step turns it into :class:`ForcesUnboundedStepError`."""
 
 
 @dataclass
@@ -305,7 +321,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
     # give the same held disks, contacts and tables, so they are reused, not rebuilt.
     solved = {"current": None, "keep": None, "held": None, "contacts": None, "tables": None}
     # Placements that took _place's fallback since the last recorded step.
-    fallbacks = {"wall_normal": 0}
+    fallbacks = {"wall_normal": 0, "force_limit": 0}
     # Whether the Newton placement is still tried first (until it first fails).
     newton = NewtonSwitch()
 
@@ -380,9 +396,18 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                     excluded |= np.isin(current.disk_id, held.disk_id[singular.disks])
             else:
                 raise last_singular
+            magnitude = np.hypot(state.normal_N, state.shear_N)   # NaN on a wall contact's wall side
+            largest = float(np.max(magnitude[np.isfinite(magnitude)], initial=0.0))
+            if largest > FORCE_LIMIT_LOADS * vertical_load_N:
+                fallbacks["force_limit"] += 1
+                raise _ForcesUnbounded(
+                    f"the largest contact force is {largest:.3g} N, {largest / vertical_load_N:.3g} times the "
+                    f"platen load (limit {FORCE_LIMIT_LOADS:g}): the lattice is near a mechanism and holds its "
+                    "carried bar forces as a self-stress the disks cannot carry")
         except (NumericalError, InputError) as exc:
             kind = (PlatenLostError if isinstance(exc, _NoDiskUnderPlaten) else
-                    FrictionUnsettledStepError if isinstance(exc, FrictionUnsettledError) else ShearStepError)
+                    FrictionUnsettledStepError if isinstance(exc, FrictionUnsettledError) else
+                    ForcesUnboundedStepError if isinstance(exc, _ForcesUnbounded) else ShearStepError)
             raise kind(f"simple shear, step {step} (shear strain {gamma:.6g}): {exc}", step, gamma) from exc
         if not excluded.any():
             solved.update(current=current, keep=keep, held=held, contacts=contacts, tables=tables)
@@ -402,7 +427,9 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         # Placements that took _place's fallback since the last step was recorded (tries that
         # were halved or dropped included).
         measures["wall_normal_placements"] = fallbacks["wall_normal"]
-        fallbacks["wall_normal"] = 0
+        # Solves refused for a contact force over FORCE_LIMIT_LOADS platen loads since then.
+        measures["force_limit_refusals"] = fallbacks["force_limit"]
+        fallbacks["wall_normal"] = fallbacks["force_limit"] = 0
         # Placements found by Newton's method since then (the others were the sweeps').
         measures["newton_placements"] = newton.placed_since_asked()
         result = ShearStep(step, gamma, phase, bool(mechanism), current, state, table, measures, framework,
@@ -1303,7 +1330,7 @@ STEP_COLUMNS = (
     "sxx_core_Pa", "syy_core_Pa", "txy_core_Pa", "psi_deg_core", "ratio_vertical_core",
     "ratio_horizontal_core", "bottom_ratio", "bottom_ratio_middle", "max_contact_N", "shear_load_N",
     "disks_left_out", "rounding_floor_solves", "extended_precision_solves", "friction_unsettled_solves",
-    "wall_normal_placements", "newton_placements",
+    "wall_normal_placements", "newton_placements", "force_limit_refusals",
 )
 
 

@@ -1,5 +1,6 @@
 """Simple shear (Part I 3.1.8, 3.2.2, 4.4-4.8): closed forms, equilibrium, bad input."""
 
+import dataclasses
 import itertools
 
 import numpy as np
@@ -497,12 +498,10 @@ def test_an_elastic_increment_that_loses_the_platen_is_dropped_and_the_state_is_
     assert all(st.phase == "mechanism" for st in steps[framework[0]:])
 
 
-def _friction_unsettled_after_advance(monkeypatch, unsettled):
-    """Plant friction passes that do not settle: after each framework increment, the solves
-    for which ``unsettled(increment_m, solve_index)`` holds (-1: the framework increment's own
-    solve, 0 the next) raise what the pass limit raises."""
-    from photolattice.lattice.model import FrictionUnsettledError
-
+def _planted_after_advance(monkeypatch, when, plant):
+    """After each framework increment, the solves for which ``when(increment_m, solve_index)``
+    holds (-1: the framework increment's own solve, 0 the next) return ``plant(real_solve,
+    args, kwargs)`` instead of solving (``seen["planted"]`` counts them)."""
     real_advance, real_solve = shear_module._advance, shear_module.solve_vertical_load
     seen = {"dx": None, "solves": -1, "planted": 0}
 
@@ -511,17 +510,38 @@ def _friction_unsettled_after_advance(monkeypatch, unsettled):
         return real_advance(packing, framework, platen_dx, **kwargs)
 
     def solve(*args, **kwargs):
-        planted = seen["dx"] is not None and unsettled(seen["dx"], seen["solves"])
+        planted = seen["dx"] is not None and when(seen["dx"], seen["solves"])
         seen["solves"] += 1
-        if planted:
-            seen["planted"] += 1
-            raise FrictionUnsettledError("the friction redistribution (Part I 3.1.7) left contacts above mu "
-                                         "after 5000 passes (planted)")
-        return real_solve(*args, **kwargs)
+        if not planted:
+            return real_solve(*args, **kwargs)
+        seen["planted"] += 1
+        return plant(real_solve, args, kwargs)
 
     monkeypatch.setattr(shear_module, "_advance", advance)
     monkeypatch.setattr(shear_module, "solve_vertical_load", solve)
     return seen
+
+
+def _friction_unsettled_after_advance(monkeypatch, unsettled):
+    """Plant friction passes that do not settle (what the pass limit raises), after framework
+    increments as :func:`_planted_after_advance` says."""
+    from photolattice.lattice.model import FrictionUnsettledError
+
+    def plant(real_solve, args, kwargs):
+        raise FrictionUnsettledError("the friction redistribution (Part I 3.1.7) left contacts above mu "
+                                     "after 5000 passes (planted)")
+
+    return _planted_after_advance(monkeypatch, unsettled, plant)
+
+
+def _self_stress_after_advance(monkeypatch, stressed, factor=1e3):
+    """Plant a near-mechanism's self-stress (every contact force ``factor`` times larger), after
+    framework increments as :func:`_planted_after_advance` says."""
+    def plant(real_solve, args, kwargs):
+        state = real_solve(*args, **kwargs)
+        return dataclasses.replace(state, normal_N=state.normal_N * factor, shear_N=state.shear_N * factor)
+
+    return _planted_after_advance(monkeypatch, stressed, plant)
 
 
 @pytest.mark.parametrize("plant", ["platen lost", "friction unsettled"])
@@ -552,6 +572,36 @@ def test_an_elastic_increment_whose_friction_does_not_settle_is_dropped_and_the_
         assert steps[i].mechanism
         assert steps[i].shear_strain - steps[i - 1].shear_strain == pytest.approx(1e-3, abs=1e-12)
     assert all(st.phase == "mechanism" for st in steps[framework[0]:])
+
+
+def test_a_framework_increment_whose_forces_pass_the_limit_is_halved_and_counted(monkeypatch):
+    # Planted: above a quarter of the platen's 1e-3, the framework increment's own solve
+    # carries contact forces 1e3 times the real ones (over FORCE_LIMIT_LOADS platen loads).
+    # Each framework step is retried at half, then a quarter, and goes on; each refusal counts.
+    height = loose_packing().height_m
+    seen = _self_stress_after_advance(monkeypatch, lambda dx, solves: solves < 0 and dx > 0.3e-3 * height)
+    steps = list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.004))
+    gained, extra = _framework_gains(steps, 0.25e-3)
+    assert len(gained) >= 5 and seen["planted"] > 0
+    assert np.allclose(gained, 0.25e-3 + extra * 1e-5, atol=1e-12) and np.all(extra >= 0)
+    refusals = steps_table(steps)["force_limit_refusals"]
+    assert refusals.sum() == seen["planted"] and refusals[0] == 0
+    assert max(st.measures["max_contact_N"] for st in steps) < shear_module.FORCE_LIMIT_LOADS * LOAD
+
+
+def test_forces_over_the_limit_before_any_mechanism_stop_the_test(monkeypatch):
+    real_solve, calls = shear_module.solve_vertical_load, itertools.count()
+
+    def solve(*args, **kwargs):
+        state = real_solve(*args, **kwargs)
+        if next(calls) >= 3:
+            return dataclasses.replace(state, normal_N=state.normal_N * 1e3)
+        return state
+
+    monkeypatch.setattr(shear_module, "solve_vertical_load", solve)
+    with pytest.raises(shear_module.ForcesUnboundedStepError,
+                       match=r"step 3 \(shear strain 3e-05\).*times the platen load"):
+        list(simple_shear(loose_packing(), QUARTZ, LOAD, 1e-3))
 
 
 def test_friction_that_does_not_settle_before_any_mechanism_still_stops_the_test(monkeypatch):
