@@ -80,6 +80,11 @@ def run(kind, strain, elastic_per_step=10, area_iterations=None, mechanism_at_fl
            # (columns an older checkout's steps table does not have count as 0)
            "newton_placements": int(np.sum(table.get("newton_placements", 0))),
            "friction_unsettled_solves": int(np.sum(table["friction_unsettled_solves"])),
+           "extended_precision_solves": int(np.sum(table["extended_precision_solves"])),
+           "force_limit_refusals": int(np.sum(table.get("force_limit_refusals", 0))),
+           "max_contact_N_end": round(float(table["max_contact_N"][-1]), 1),
+           "max_contact_N_largest": round(float(np.max(table["max_contact_N"])), 1),
+           "constraint_ratio_end": round(float(table["constraint_ratio"][-1]), 3),
            "first_mechanism": None if first is None else first.shear_strain,
            "void_ratio_start": float(table["void_ratio"][0]), "void_ratio_end": float(table["void_ratio"][-1]),
            "initial_shear_modulus_MPa": L.initial_shear_modulus(steps) / 1e6,
