@@ -81,13 +81,14 @@ FRICTION_FALLBACK_RTOL = 2e-2
 PLATEN_DROPS = 5
 #: Largest drop of the platen onto the held disks, in mean radii (see ``solve``).
 PLATEN_DROP_LIMIT = 0.05
-#: Largest contact force a step's solve may carry, in platen loads. Along the seed packings'
-#: paths measured on two machines (13 dense, 5 loose) the largest force stays within 1.32 of the
-#: load (bench/RESULTS.md). A lattice near a mechanism can hold its carried bar forces as a
-#: self-stress far beyond that: the dense test with its load changed by 4e-12 of itself
-#: (session 23) reached 3.6e4 N at 30 % and 1e19 N at 40 %, an equilibrium of the truss but not
-#: of the disks; with a limit of 10 it went on at up to 7.4 loads. Such a solve is refused as a
-#: lost platen is (the increment halved, or dropped as a mechanism).
+#: Largest contact force a step's solve may carry, in platen loads. On the five dense paths that
+#: reach 50 % on the AMD machine the largest force over every step is at most 1.13 loads (303 N),
+#: on the loose test 0.19 (bench/RESULTS.md, session 23); on the Intel machine's seven dense
+#: paths the largest force per 5 % of strain stayed within 1.32. A lattice near a mechanism can
+#: hold its carried bar forces as a self-stress far beyond that: the dense test with its load
+#: changed by 4e-12 of itself reached 3.6e4 N at 30 % and 1e19 N at 40 %, an equilibrium of the
+#: truss but not of the disks; with a limit of 10 it went on at up to 7.4 loads. Such a solve is
+#: refused as a lost platen is (the increment halved, or dropped as a mechanism).
 FORCE_LIMIT_LOADS = 3.0
 #: Rounds of leaving out the disks a singular lattice names, per solve.
 SINGULAR_RETRIES = 12

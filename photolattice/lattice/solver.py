@@ -464,7 +464,7 @@ class TrussSolver:
             self.at_rounding_floor = True
         elif finite and RESIDUAL_RTOL < rel < EXTENDED_MAX_RESIDUAL:
             # The float64 rounding floor is over the equilibrium target (30,000 disks, stiffer
-            # platens, a part held by weak bars alone): refined in extended precision, which only
+            # platens, a lattice near singular): refined in extended precision, which only
             # solves that would fail reach, so every solve that passes above is unchanged bit
             # for bit.
             extended = self._refine_extended(q, loads, f0, offsets, norm, load_total)
