@@ -321,7 +321,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
     # a framework increment solve the same positions again (Fig. 3.13), and the same inputs
     # give the same held disks, contacts and tables, so they are reused, not rebuilt.
     solved = {"current": None, "keep": None, "held": None, "contacts": None, "tables": None}
-    # Placements that took _place's fallback since the last recorded step.
+    # Since the last recorded step: placements that took _place's fallback, and solves refused
+    # for a contact force over FORCE_LIMIT_LOADS platen loads.
     fallbacks = {"wall_normal": 0, "force_limit": 0}
     # Whether the Newton placement is still tried first (until it first fails).
     newton = NewtonSwitch()
