@@ -890,6 +890,11 @@ class _ShearTransfer:
             self._indices, self._indptr, self._shape = where.indices, where.indptr, where.shape
         self.to_bars = self._bar_map(k, e)
         self.n_slots = n_slots
+        # Per contact: its tangent t = (-n_y, n_x) on the first side, and whether it has a
+        # second (a disk-disk contact).
+        first = slot_normal[slot_of[:, 0]]
+        self._tangent = np.column_stack([-first[:, 1], first[:, 0]])
+        self._has_two = slot_of[:, 1] >= 0
 
     @staticmethod
     def _inverses(local):
@@ -931,18 +936,18 @@ class _ShearTransfer:
 
     def initial_forces(self, rows, signed_amount):
         """Initial bar forces moving ``signed_amount`` (N, along +t) off contacts ``rows``."""
-        change = np.zeros((self.n_slots, 2))
-        n = self.slot_normal[self.slot_of[rows, 0]]
-        t = np.column_stack([-n[:, 1], n[:, 0]]) * signed_amount[:, None]
-        change[self.slot_of[rows, 0]] = -t
-        two = self.slot_of[rows, 1] >= 0
-        change[self.slot_of[rows[two], 1]] = t[two]
+        t = self._tangent[rows] * signed_amount[:, None]
+        two = self._has_two[rows]
         if len(rows) * 8 < self.n_slots:
-            # Each slot holds one side of one contact: these are distinct (no np.unique needed).
+            # Each slot holds one side of one contact: these are distinct (no np.unique
+            # needed), and each takes its own change: -t on the first side, +t on the second.
             touched = np.concatenate([self.slot_of[rows, 0], self.slot_of[rows[two], 1]])
             w = np.zeros((self.n_slots, 2))
-            w[touched] = np.einsum("nij,nj->ni", self.inverse[touched], change[touched])
+            w[touched] = np.einsum("nij,nj->ni", self.inverse[touched], np.concatenate([-t, t[two]]))
         else:   # many rows: every slot at once costs less than finding the touched ones
+            change = np.zeros((self.n_slots, 2))
+            change[self.slot_of[rows, 0]] = -t
+            change[self.slot_of[rows[two], 1]] = t[two]
             w = np.einsum("nij,nj->ni", self.inverse, change)
         return matvec(self.to_bars, w.ravel())
 

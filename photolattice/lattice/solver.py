@@ -439,19 +439,24 @@ class TrussSolver:
         """
         f0 = np.zeros(self.lattice.n_bars) if initial_forces is None else initial_forces
         # T^T (R + G^T F0 - K u0), with K u0 = G^T k (G u0).
-        bar_load = f0.copy()
         if offsets is not None:
             u0 = np.asarray(offsets, dtype=np.float64)
-            bar_load -= self._cached("_offset_part", u0, lambda: self.stiffness * matvec(self.G, u0))
+            bar_load = f0 - self._cached("_offset_part", u0, lambda: self.stiffness * matvec(self.G, u0))
+        else:
+            bar_load = f0
         loads = np.asarray(nodal_loads, dtype=np.float64)
         loads_part, load_total = self._cached("_loads_part", loads,
                                               lambda: (matvec(self.T_t, loads), _total_load(loads)))
         rhs = loads_part + matvec(self.G_red_t, bar_load)
-        q, residual = self._solve_reduced(rhs)
         norm = _norm(rhs)
-        rel = float(_norm(residual) / norm) if norm > 0 else 0.0
-        finite = bool(np.all(np.isfinite(q)))
-        imbalance = _imbalance_over_load(residual, load_total)
+        q, residual, residual_norm = self._solve_reduced(rhs, norm)
+        rel = float(residual_norm / norm) if norm > 0 else 0.0
+        # A non-finite entry of q makes its row of the residual non-finite (K_red's diagonal
+        # is positive), and so the residual's norm: only then is q itself looked at.
+        finite = bool(np.isfinite(residual_norm)) or bool(np.all(np.isfinite(q)))
+        # Only the checks of a solve over the limit read the largest imbalance.
+        imbalance = (_imbalance_over_load(residual, load_total) if not finite or rel > RESIDUAL_RTOL
+                     else 0.0)
         self.at_rounding_floor = False
         self.extended_precision = False
         if (self.n_unknowns >= FLOOR_MIN_UNKNOWNS and finite and RESIDUAL_RTOL < rel < ROUNDING_RESIDUAL
@@ -550,12 +555,14 @@ class TrussSolver:
         self.last_residual = rel
         return u.astype(np.float64), forces.astype(np.float64)
 
-    def _solve_reduced(self, rhs):
-        """``q`` with ``K_red q = rhs``, and its residual ``K_red q - rhs``."""
+    def _solve_reduced(self, rhs, rhs_norm):
+        """``q`` with ``K_red q = rhs``, its residual ``K_red q - rhs`` and the residual's 2-norm
+        (``rhs_norm``: the 2-norm of ``rhs``)."""
         q = self.lu.solve(rhs)
         residual = matvec(self.K_red, q) - rhs
-        if _at_most(residual, rhs, REFINE_ABOVE):
-            return q, residual
+        residual_norm = _norm(residual)
+        if _norm_at_most(residual_norm, rhs_norm, REFINE_ABOVE):
+            return q, residual, residual_norm
         # One step of iterative refinement: the areas span 14 decades, and it costs one
         # back-substitution to win back the digits the pivoting lost.
         q -= self.lu.solve(residual)
@@ -651,7 +658,13 @@ def _imbalance_over_load(residual, total_load):
 
 def _at_most(residual, rhs, rtol):
     """Whether a solve's residual is finite and at most ``rtol`` relative (2-norms)."""
-    return bool(np.all(np.isfinite(residual)) and _norm(residual) <= rtol * _norm(rhs))
+    return _norm_at_most(_norm(residual), _norm(rhs), rtol)
+
+
+def _norm_at_most(residual_norm, rhs_norm, rtol):
+    """:func:`_at_most` from the two 2-norms. A residual with a non-finite entry has a
+    non-finite norm (as has one whose squares overflow, which is over any limit too)."""
+    return bool(np.isfinite(residual_norm) and residual_norm <= rtol * rhs_norm)
 
 
 def _within_limit(residual, rhs):
@@ -675,7 +688,7 @@ def _refined_further(q, residual, rhs, inverse, product):
         if not trial_norm < 0.5 * norm:   # not converging: a free part, not rounding
             break
         q, residual, norm = trial, trial_residual, trial_norm
-    return q, residual
+    return q, residual, norm
 
 
 class _LowRankUpdate(TrussSolver):
@@ -715,19 +728,20 @@ class _LowRankUpdate(TrussSolver):
     def _product(self, q):
         return matvec(self.G_red_t, self.stiffness * matvec(self.G_red, q))
 
-    def _solve_reduced(self, rhs):
+    def _solve_reduced(self, rhs, rhs_norm):
         if not self.low_rank:   # factorised anew below
-            return TrussSolver._solve_reduced(self.factorised, rhs)
+            return TrussSolver._solve_reduced(self.factorised, rhs, rhs_norm)
         # As the direct solve: one step of iterative refinement against K itself, unless the
         # first solve is already within REFINE_ABOVE.
         q = self._inverse(rhs)
         residual = self._product(q) - rhs
-        if _at_most(residual, rhs, REFINE_ABOVE):
-            return q, residual
+        residual_norm = _norm(residual)
+        if _norm_at_most(residual_norm, rhs_norm, REFINE_ABOVE):
+            return q, residual, residual_norm
         q -= self._inverse(residual)
-        q, residual = _refined_further(q, self._product(q) - rhs, rhs, self._inverse, self._product)
+        q, residual, residual_norm = _refined_further(q, self._product(q) - rhs, rhs, self._inverse, self._product)
         if _within_limit(residual, rhs):
-            return q, residual
+            return q, residual, residual_norm
         fresh = TrussSolver._from_stiffness(self.lattice, self.geometry, self.stiffness)
         self._base, self.low_rank = fresh, False
-        return TrussSolver._solve_reduced(fresh, rhs)
+        return TrussSolver._solve_reduced(fresh, rhs, rhs_norm)
