@@ -188,8 +188,7 @@ def _pictures(outputs, out_dir, steps, steps_tab, contacts, disks, packing, want
         box = st.packing.box + (st.packing.wall_slope,)
         when = f"shear strain {100 * st.shear_strain:.4g} %"
         outputs.add(out_dir / f"force_vectors_{tag}.png", figure_png(
-            lambda ax: plot_force_vectors(d, c, ax=ax, title=f"Contact forces, {when} (max "
-                                          f"{st.measures['max_contact_N']:.2f} N)")))
+            lambda ax: plot_force_vectors(d, c, ax=ax, title=f"Contact forces, {when} (Figs. 4.9, 4.14)")))
         outputs.add(out_dir / f"boundaries_{tag}.png", figure_png(
             lambda ax: plot_boundary_forces(c, ax=ax, title=f"Boundary forces, {when} (Figs. 4.15-4.16)")))
         if st.step > 0:
