@@ -631,6 +631,20 @@ def test_a_solve_that_does_not_refine_is_still_reported_singular(loose):
     assert solver.lu.calls == 3   # the solve, its refinement, one further trial
 
 
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_a_solve_with_non_finite_displacements_is_reported_never_returned(loose, bad):
+    # The solve tells a non-finite q from its residual's norm: one bad entry makes it
+    # non-finite. Planted: factors whose every solve has one NaN or inf entry.
+    from photolattice.lattice import SingularLatticeError
+
+    solver = TrussSolver(loose.lattice, loose.areas, E)
+    mode = np.zeros(solver.n_unknowns)
+    mode[solver.n_unknowns // 2] = bad
+    solver.lu = _PlantedFactors(solver.lu, mode=mode)
+    with pytest.raises(SingularLatticeError, match="singular or nearly so"):
+        solver.solve(_platen_loads(loose.lattice, 1.0))
+
+
 def test_an_exactly_singular_stiffness_names_the_disk_that_is_free(deposited):
     # A factorisation that fails outright says nothing of where; the probe of a shifted
     # stiffness finds it. Here one disk's bars all lose their stiffness: its bondless nodes
