@@ -127,9 +127,14 @@ NEWTON_INFEASIBLE_RADII = 1e-4
 NEWTON_MOVE_RADII = 0.05
 #: dense Cholesky factorisation up to this many unknowns, sparse LU beyond.
 NEWTON_DENSE_UNKNOWNS = 1500
-#: Times a framework increment that cannot place the disks is halved before the test stops
-#: (or, one that opens too many contacts, before it is taken as it is).
+#: Times a framework increment that opens too many contacts is halved before it is taken as
+#: it is.
 INCREMENT_HALVINGS = 4
+#: Times a framework increment that cannot be taken at all (the disks cannot be placed, no
+#: held disk reaches the platen, the friction passes do not settle, a force over the limit) is
+#: halved before the test stops: INCREMENT_HALVINGS and two more, down to 1/64 of it (1.6e-5
+#: of strain, near the elastic increment).
+FAILED_INCREMENT_HALVINGS = INCREMENT_HALVINGS + 2
 #: A framework increment whose re-formed lattice has this fraction fewer closed contacts than
 #: before it is halved (steps that keep their contacts change the count by up to 5 %).
 COLLAPSE_FRACTION = 0.1
@@ -522,8 +527,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         d_gamma = min(mechanism_increment, shear_strain - gamma)
         framework = mechanism_framework(current, state)
         closed_before = _closed_count(state)
-        for halving in range(INCREMENT_HALVINGS + 1):
-            last_try = halving == INCREMENT_HALVINGS
+        for halving in range(FAILED_INCREMENT_HALVINGS + 1):
+            last_try = halving == FAILED_INCREMENT_HALVINGS
             try:
                 moved, fallback = _place(current, framework, d_gamma * height0, newton)
                 fallbacks["wall_normal"] += fallback
@@ -533,7 +538,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                 if last_try:
                     raise ShearStepError(
                         f"simple shear, step {step} (shear strain {gamma + d_gamma:.6g}, the increment halved "
-                        f"{INCREMENT_HALVINGS} times): {exc}", step, gamma + d_gamma) from exc
+                        f"{FAILED_INCREMENT_HALVINGS} times): {exc}", step, gamma + d_gamma) from exc
                 d_gamma /= 2
                 continue
             try:
@@ -551,8 +556,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             # shortening of 4e-4, in a state saved from the dense test at 19.7 %), the
             # re-formed lattice pulls apart in a tension cascade: a fifth of its contacts open
             # at once. A quarter of that increment kept them; so such an increment is halved,
-            # from the same positions.
-            if last_try or not _contacts_collapsed(closed_before, trial):
+            # from the same positions, up to INCREMENT_HALVINGS times (then taken as it is).
+            if halving >= INCREMENT_HALVINGS or not _contacts_collapsed(closed_before, trial):
                 break
             d_gamma /= 2
         gamma += d_gamma

@@ -254,6 +254,42 @@ def test_a_framework_increment_that_cannot_place_the_disks_is_halved(loose_steps
     assert [st.shear_strain for st in steps[:first]] == [st.shear_strain for st in loose_steps[:first]]
 
 
+def _until_framework_steps(test, count):
+    """The steps of a shear test (a generator) up to its ``count``-th framework step."""
+    steps = []
+    for st in test:
+        steps.append(st)
+        if sum(s.phase == "mechanism" for s in steps) == count:
+            break
+    return steps
+
+
+def test_an_increment_that_fails_until_a_64th_of_it_is_taken_there(monkeypatch):
+    # A framework increment that cannot be taken at all is halved up to
+    # FAILED_INCREMENT_HALVINGS times before the test stops: planted, only 1/64 of 1e-3 places.
+    height = loose_packing().height_m
+    tried = _advance_limited_to(monkeypatch, 1.2e-3 / 64 * height)
+    steps = _until_framework_steps(simple_shear(loose_packing(), QUARTZ, LOAD, 0.01), 3)
+    strains = np.array([st.shear_strain for st in steps])
+    framework = np.flatnonzero([st.phase == "mechanism" for st in steps])
+    gained = strains[framework] - strains[framework - 1]
+    extra = np.round((gained - 1e-3 / 64) / 1e-5)
+    # Each gains a 64th of the increment plus its elastic increments (1e-5 each).
+    assert np.allclose(gained, 1e-3 / 64 + extra * 1e-5, atol=1e-12) and np.all(extra >= 0)
+    assert np.allclose(np.array(tried[:7]) / height, 1e-3 / 2.0 ** np.arange(7))
+
+
+def test_an_increment_that_keeps_opening_contacts_is_taken_at_a_16th(monkeypatch):
+    # The collapse rule halves at most INCREMENT_HALVINGS times, then takes the increment as
+    # it is (planted: every framework increment "opens" the lattice).
+    height = loose_packing().height_m
+    tried = _advance_limited_to(monkeypatch)
+    monkeypatch.setattr(shear_module, "_contacts_collapsed", lambda before, state: True)
+    steps = _until_framework_steps(simple_shear(loose_packing(), QUARTZ, LOAD, 0.01, elastic_per_step=0), 1)
+    assert steps[-1].shear_strain - steps[-2].shear_strain == pytest.approx(1e-3 / 16, abs=1e-12)
+    assert np.allclose(np.array(tried) / height, 1e-3 / 2.0 ** np.arange(5))
+
+
 def test_steps_count_no_fallback_placements_where_every_first_placement_succeeds(loose_steps):
     assert all(st.measures["wall_normal_placements"] == 0 for st in loose_steps)
 
@@ -645,7 +681,7 @@ def test_the_collapse_test_counts_closed_contacts(loose_steps):
 def test_a_framework_increment_that_stays_unplaceable_stops_the_test_naming_the_step(monkeypatch):
     _advance_limited_to(monkeypatch, 0.0)
     done = []
-    with pytest.raises(ShearStepError, match=r"halved 4 times\): the disks could not be placed") as info:
+    with pytest.raises(ShearStepError, match=r"halved 6 times\): the disks could not be placed") as info:
         for st in simple_shear(loose_packing(), QUARTZ, LOAD, 0.004):
             done.append(st)
     assert info.value.step == len(done)
