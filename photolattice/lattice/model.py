@@ -864,7 +864,6 @@ class _ShearTransfer:
         n_slots = lattice.disk_nodes.size
         self.lattice, self.direction = lattice, direction
         self.slot_of = slot_of
-        self.slot_normal = slot_normal
         disk_bar = np.flatnonzero(~lattice.is_platen_bar)
         self.disk_bar = disk_bar
         self.stiffness = stiffness
@@ -875,6 +874,7 @@ class _ShearTransfer:
             # Another transfer of the same lattice (an earlier area iteration): the same structure.
             self._entry, self._indices, self._indptr, self._shape = (like._entry, like._indices, like._indptr,
                                                                      like._shape)
+            self._tangent, self._has_two = like._tangent, like._has_two
         else:
             # A bar pushes its disk with F e at the back node and -F e at the fore node
             # (_slot_forces), so F_b = k_b e_b . w(back) - k_b e_b . w(fore) changes the sum over a
@@ -888,13 +888,13 @@ class _ShearTransfer:
                                       shape=(lattice.n_bars, 2 * n_slots))
             self._entry = where.data.astype(np.int64) - 1
             self._indices, self._indptr, self._shape = where.indices, where.indptr, where.shape
+            # Per contact: its tangent t = (-n_y, n_x) on the first side, and whether it has
+            # a second (a disk-disk contact).
+            first = slot_normal[slot_of[:, 0]]
+            self._tangent = np.column_stack([-first[:, 1], first[:, 0]])
+            self._has_two = slot_of[:, 1] >= 0
         self.to_bars = self._bar_map(k, e)
         self.n_slots = n_slots
-        # Per contact: its tangent t = (-n_y, n_x) on the first side, and whether it has a
-        # second (a disk-disk contact).
-        first = slot_normal[slot_of[:, 0]]
-        self._tangent = np.column_stack([-first[:, 1], first[:, 0]])
-        self._has_two = slot_of[:, 1] >= 0
 
     @staticmethod
     def _inverses(local):
