@@ -567,7 +567,7 @@ class TrussSolver:
         # back-substitution to win back the digits the pivoting lost.
         q -= self.lu.solve(residual)
         residual = matvec(self.K_red, q) - rhs
-        return _refined_further(q, residual, rhs, self.lu.solve, lambda x: matvec(self.K_red, x))
+        return _refined_further(q, residual, rhs, rhs_norm, self.lu.solve, lambda x: matvec(self.K_red, x))
 
     def _cached(self, name, key, compute):
         """``compute()``, reused while ``key`` (an input vector) is unchanged."""
@@ -656,23 +656,14 @@ def _imbalance_over_load(residual, total_load):
     return largest / total_load
 
 
-def _at_most(residual, rhs, rtol):
-    """Whether a solve's residual is finite and at most ``rtol`` relative (2-norms)."""
-    return _norm_at_most(_norm(residual), _norm(rhs), rtol)
-
-
 def _norm_at_most(residual_norm, rhs_norm, rtol):
-    """:func:`_at_most` from the two 2-norms. A residual with a non-finite entry has a
-    non-finite norm (as has one whose squares overflow, which is over any limit too)."""
+    """Whether a solve's residual is finite and at most ``rtol`` relative, from the 2-norms of
+    the residual and the right-hand side. A residual with a non-finite entry has a non-finite
+    norm (as has one whose squares overflow, which is over any limit too)."""
     return bool(np.isfinite(residual_norm) and residual_norm <= rtol * rhs_norm)
 
 
-def _within_limit(residual, rhs):
-    """Whether a solve's residual meets RESIDUAL_RTOL (finite, 2-norms)."""
-    return _at_most(residual, rhs, RESIDUAL_RTOL)
-
-
-def _refined_further(q, residual, rhs, inverse, product):
+def _refined_further(q, residual, rhs, rhs_norm, inverse, product):
     """More steps of iterative refinement while the residual is over the limit and falling.
 
     The seed-sized lattices never take one (their residuals are near 1e-11 after the first
@@ -680,7 +671,7 @@ def _refined_further(q, residual, rhs, inverse, product):
     """
     norm = _norm(residual)
     for _ in range(EXTRA_REFINEMENTS):
-        if not np.isfinite(norm) or _within_limit(residual, rhs):
+        if not np.isfinite(norm) or _norm_at_most(norm, rhs_norm, RESIDUAL_RTOL):
             break
         trial = q - inverse(residual)
         trial_residual = product(trial) - rhs
@@ -739,8 +730,9 @@ class _LowRankUpdate(TrussSolver):
         if _norm_at_most(residual_norm, rhs_norm, REFINE_ABOVE):
             return q, residual, residual_norm
         q -= self._inverse(residual)
-        q, residual, residual_norm = _refined_further(q, self._product(q) - rhs, rhs, self._inverse, self._product)
-        if _within_limit(residual, rhs):
+        q, residual, residual_norm = _refined_further(q, self._product(q) - rhs, rhs, rhs_norm, self._inverse,
+                                                      self._product)
+        if _norm_at_most(residual_norm, rhs_norm, RESIDUAL_RTOL):
             return q, residual, residual_norm
         fresh = TrussSolver._from_stiffness(self.lattice, self.geometry, self.stiffness)
         self._base, self.low_rank = fresh, False
