@@ -607,7 +607,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
             f"{max_friction_iterations} passes (shear ratios up to {ratio:.4g} mu); raise max_friction_iterations"
         )
 
-    area_change = np.inf
+    area_change = largest_change = force_change = np.inf
     previous_force = None
     history = _Anderson(ANDERSON_DEPTH)
     weak_before = weak.copy()
@@ -673,9 +673,13 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         # Reported, not fatal: the state is still an exact equilibrium of the lattice with
         # these areas; only its closeness to the elastic disks is short of area_rtol.
         if warn:
+            # Both parts of the criterion: where only the largest area wanders (a bar whose
+            # elastic chord barely shortens, eq. 3.19's F L / (E delta)), the forces may have
+            # settled far better than the criterion says.
             warnings.warn(
-                f"bar areas (eq. 3.19) did not settle in {max_area_iterations} iterations: last "
-                f"change {area_change:.2g} (limit {area_rtol:g}); results use the last areas",
+                f"bar areas (eq. 3.19) did not settle in {max_area_iterations} iterations: in the last, "
+                f"the largest area changed by {largest_change:.2g} and the contact forces by up to "
+                f"{force_change:.2g} of the largest (limit {area_rtol:g} for both); results use the last areas",
                 RuntimeWarning, stacklevel=2)
     # The reported state is the last analysis: its areas changed by less than area_rtol after it.
     normal_both = np.full((len(contacts), 2), np.nan)
@@ -688,6 +692,8 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     report.update(
         areas_converged=bool(area_change < area_rtol),
         area_iteration_change=area_change,
+        largest_area_change=largest_change,
+        contact_force_change=force_change,
         max_shear_ratio=float(np.max(np.abs(shear[closed]) / normal[closed])) if closed.any() else 0.0,
         debonded_contacts=int(np.sum(~closed)),
         max_relative_residual=float(max(residuals)),

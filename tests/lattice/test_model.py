@@ -258,8 +258,15 @@ def test_unsettled_area_iteration_warns_and_reports_it():
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         state = solve_vertical_load(loose_packing(), QUARTZ, LOAD, max_area_iterations=3)
-    assert any("did not settle" in str(w.message) for w in caught)
-    assert state.report["areas_converged"] is False
+    messages = [str(w.message) for w in caught if "did not settle" in str(w.message)]
+    assert len(messages) == 1
+    report = state.report
+    assert report["areas_converged"] is False
+    # The criterion is the larger of its two parts, and the warning gives each as reported.
+    assert report["area_iteration_change"] == max(report["largest_area_change"], report["contact_force_change"])
+    assert report["area_iteration_change"] > 1e-6
+    assert f"largest area changed by {report['largest_area_change']:.2g}" in messages[0]
+    assert f"contact forces by up to {report['contact_force_change']:.2g} of the largest" in messages[0]
 
 
 def test_friction_passes_at_their_limit_raise_or_keep_the_last_pass_within_the_fallback():
