@@ -9,10 +9,15 @@ peak memory (max RSS) is its own. Run from the repository root:
     python bench/bench_lattice.py --max-disks 100000
     python bench/bench_lattice.py --kinds deposited   # only the random packings
     python bench/bench_lattice.py --direct-only       # without the low-rank updates
+    python bench/bench_lattice.py --kinds deposited --seeds 0-5   # six random packings a size
+
+The random packings' times are a lottery of paths (bench/RESULTS.md): one packing's figure
+says little, so ``--seeds`` runs several and prints their median and range.
 """
 
 import argparse
 import json
+import statistics
 import subprocess
 import sys
 from pathlib import Path
@@ -28,7 +33,7 @@ import numpy as np
 sys.path.insert(0, {root!r})
 import photolattice.lattice as L
 from photolattice.lattice import solver
-kind, size = {kind!r}, {size!r}
+kind, size, seed = {kind!r}, {size!r}, {seed!r}
 if {direct_only!r}:
     solver.UPDATE_MIN_UNKNOWNS = 1 << 62   # every tension pass factorises anew
 material = L.DiskMaterial(50e9, 0.2, 0.5, 2.54e-3, "quartz")
@@ -40,9 +45,9 @@ elif kind == "hexagonal":
     side = int(round(np.sqrt(size)))
     packing, load = L.dense_packing(columns=side, rows=side), 268.0 * side / 12
 else:
-    packing, load = L.deposited_packing(size, rng=0), 268.0 * np.sqrt(size) / 12
+    packing, load = L.deposited_packing(size, rng=seed), 268.0 * np.sqrt(size) / 12
 start = time.perf_counter()
-row = dict(kind=kind, disks=len(packing))
+row = dict(kind=kind, disks=len(packing), seed=seed)
 try:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -88,14 +93,27 @@ print(json.dumps(row))
 """
 
 
-def run(kind, size=None, timeout=900, direct_only=False):
-    code = CASE.format(root=str(ROOT), kind=kind, size=size, direct_only=direct_only)
+def run(kind, size=None, timeout=900, direct_only=False, seed=0):
+    code = CASE.format(root=str(ROOT), kind=kind, size=size, direct_only=direct_only, seed=seed)
     try:
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=timeout)
     except subprocess.TimeoutExpired:
-        return dict(kind=kind, disks=size, ok=False, error=f"timed out after {timeout} s")
+        return dict(kind=kind, disks=size, seed=seed, ok=False, error=f"timed out after {timeout} s")
     lines = [line for line in out.stdout.splitlines() if line.startswith("{")]
-    return json.loads(lines[-1]) if lines else dict(kind=kind, disks=size, ok=False, error=out.stderr[-300:])
+    return (json.loads(lines[-1]) if lines
+            else dict(kind=kind, disks=size, seed=seed, ok=False, error=out.stderr[-300:]))
+
+
+def parse_seeds(text):
+    """``"0-5"`` or ``"0,2,7"`` (or both, ``"0-2,7"``) as a list of packing seeds."""
+    seeds = []
+    for part in text.split(","):
+        first, _, last = part.strip().partition("-")
+        try:
+            seeds += list(range(int(first), int(last) + 1)) if last else [int(first)]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"--seeds: {text!r} is not like 0-5 or 0,2,7") from None
+    return seeds
 
 
 def main():
@@ -107,6 +125,8 @@ def main():
                         help="comma-separated cases to run")
     parser.add_argument("--direct-only", action="store_true",
                         help="no low-rank updates: a new factorisation after every tension pass")
+    parser.add_argument("--seeds", type=parse_seeds, default=[0],
+                        help="random (deposited) packings to run at each size, e.g. 0-5 (default 0)")
     args = parser.parse_args()
     print(machine_line(), flush=True)
     kinds = set(args.kinds.split(","))
@@ -120,15 +140,26 @@ def main():
         if size > args.max_disks:
             break
         for kind in [k for k in ("hexagonal", "deposited") if k in kinds]:
-            row = run(kind, size, args.timeout, args.direct_only)
-            rows.append(row)
-            print(json.dumps(row), flush=True)
-    print(f"\n{'case':<12}{'disks':>8}{'time s':>10}{'RSS MB':>9}{'areas':>7}{'friction':>10}  result")
+            for seed in (args.seeds if kind == "deposited" else [0]):
+                row = run(kind, size, args.timeout, args.direct_only, seed)
+                rows.append(row)
+                print(json.dumps(row), flush=True)
+    print(f"\n{'case':<12}{'disks':>8}{'seed':>6}{'time s':>10}{'RSS MB':>9}{'areas':>7}{'friction':>10}  result")
     for r in rows:
-        result = "ok" if r.get("ok") else r.get("error", "")[:70]
-        print(f"{r['kind']:<12}{r['disks']:>8}{r.get('seconds', float('nan')):>10.2f}"
+        result = ("ok" if r.get("areas_converged", True) else "ok, areas not settled") if r.get("ok") \
+            else r.get("error", "")[:70]
+        print(f"{r['kind']:<12}{r['disks']:>8}{r.get('seed', 0):>6}{r.get('seconds', float('nan')):>10.2f}"
               f"{r.get('max_rss_MB', float('nan')):>9.0f}{r.get('area_iterations', ''):>7}"
               f"{r.get('friction_passes', ''):>10}  {result}")
+    if len(args.seeds) > 1:
+        print(f"\nover seeds {', '.join(map(str, args.seeds))}:")
+        for size in sorted({r["disks"] for r in rows if r["kind"] == "deposited"}):
+            times = [r["seconds"] for r in rows if r["kind"] == "deposited" and r["disks"] == size and r.get("ok")]
+            unsettled = sum(1 for r in rows if r["kind"] == "deposited" and r["disks"] == size
+                            and r.get("ok") and not r.get("areas_converged", True))
+            if times:
+                print(f"  {size:>7} disks: median {statistics.median(times):.2f} s, {min(times):.2f}-{max(times):.2f} s, "
+                      f"{len(times)} solved, areas not settled in {unsettled}")
 
 
 if __name__ == "__main__":
