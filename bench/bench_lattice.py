@@ -154,9 +154,9 @@ def main():
     if len(args.seeds) > 1:
         print(f"\nover seeds {', '.join(map(str, args.seeds))}:")
         for size in sorted({r["disks"] for r in rows if r["kind"] == "deposited"}):
-            times = [r["seconds"] for r in rows if r["kind"] == "deposited" and r["disks"] == size and r.get("ok")]
-            unsettled = sum(1 for r in rows if r["kind"] == "deposited" and r["disks"] == size
-                            and r.get("ok") and not r.get("areas_converged", True))
+            solved = [r for r in rows if r["kind"] == "deposited" and r["disks"] == size and r.get("ok")]
+            times = [r["seconds"] for r in solved]
+            unsettled = sum(not r.get("areas_converged", True) for r in solved)
             if times:
                 print(f"  {size:>7} disks: median {statistics.median(times):.2f} s, {min(times):.2f}-{max(times):.2f} s, "
                       f"{len(times)} solved, areas not settled in {unsettled}")
