@@ -148,7 +148,8 @@ def main():
     for r in rows:
         result = ("ok" if r.get("areas_converged", True) else "ok, areas not settled") if r.get("ok") \
             else r.get("error", "")[:70]
-        print(f"{r['kind']:<12}{r['disks']:>8}{r.get('seed', 0):>6}{r.get('seconds', float('nan')):>10.2f}"
+        seed = r.get("seed", "") if r["kind"] == "deposited" else ""   # the seed packings have none
+        print(f"{r['kind']:<12}{r['disks']:>8}{seed:>6}{r.get('seconds', float('nan')):>10.2f}"
               f"{r.get('max_rss_MB', float('nan')):>9.0f}{r.get('area_iterations', ''):>7}"
               f"{r.get('friction_passes', ''):>10}  {result}")
     if len(args.seeds) > 1:
