@@ -14,8 +14,9 @@ One analysis, in the seed's order, repeated until the bar areas settle:
 4. new areas from eq. 3.19, ``A = F L / (E delta)``, with ``delta`` the chord
    shortening of the elastic disk under its current contact forces (the
    superposition of 3.1.6, done exactly: :func:`photolattice.elastic.rim_displacements`),
-   accelerated by Anderson mixing; back to 2 until the largest area and every contact
-   force change by less than ``area_rtol``.
+   accelerated by Anderson mixing, and capped at ``MAX_AREA_RATIO`` times the disk's
+   diametral section d t (where the chord barely shortens, eq. 3.19 has no bound); back to
+   2 until the largest area and every contact force change by less than ``area_rtol``.
 
 Contacts whose normal force is below 0.1 % of the largest are debonded (the seed's
 critical value, 3.3.2) and exempt from the friction test.
@@ -57,6 +58,16 @@ THIN_EVERY = 10
 FRICTION_ANDERSON = 5
 #: Platen-bar area relative to the largest disk-bar area (Part I 3.3.2).
 PLATEN_RATIO = 1e6
+#: Largest area of a disk bar, relative to its disk's diametral section d t. Eq. 3.19's
+#: F L / (E delta) has no bound where the elastic disk barely shortens a chord that the truss
+#: loads (the superposed displacements of 3.1.6 nearly cancel along it): such bars came out at
+#: up to 1e6 d t in the dense shear test and 13 d t in a 10,000-disk packing. The largest area
+#: also sets the platen's (x PLATEN_RATIO) and the weak bars' (x AWBAR_RATIO), so one such bar
+#: swung the whole lattice from iteration to iteration and the areas never settled. A chord bar of
+#: 2 d t is stiffer, 2 E t d / L >= 2 E t, than the disk itself between two opposite contacts
+#: (about E t / 5, PHYSICS.md section 4); the converged bars of the seed's packings stay under
+#: 0.15 d t, and those of 1,000-disk random packings (seeds 0-5) under 1.2 d t.
+MAX_AREA_RATIO = 2.0
 
 
 @dataclass(frozen=True)
@@ -446,6 +457,8 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         given = np.asarray(start_forces(lattice), dtype=np.float64)
         carried_forces[disk_bar] = np.where(np.isfinite(given), given, 0.0)
     weak = np.zeros(lattice.n_bars, dtype=bool)
+    area_cap = MAX_AREA_RATIO * 2 * packing.r_m[lattice.bar_disk[disk_bar]] * material.thickness_m
+    disk_area = np.minimum(disk_area, area_cap)
 
     floppy_slots = _FloppySlots(lattice, direction)
     slot_forces_of = tables.slot_forces_of
@@ -468,7 +481,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     counts = {"area_iterations": 0, "tension_passes": 0, "friction_passes": 0, "friction_debonds": 0,
               "factorisations": 0, "low_rank_updates": 0, "rounding_floor_solves": 0,
               "friction_unsettled_solves": 0, "friction_unsettled_max_ratio": 0.0,
-              "extended_precision_solves": 0}
+              "extended_precision_solves": 0, "capped_area_updates": 0}
     residuals = []
     timings = {"factorise_s": 0.0, "solve_s": 0.0, "areas_s": 0.0}
     contact_forces_of = tables.contact_forces_of
@@ -628,6 +641,9 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         # Bars eq. 3.19 has no use for come back as 0; floor them at AWBAR (positive, for the
         # mixing below) until the thinning rule makes them weak.
         target[update] = np.maximum(new_area[update], AWBAR_RATIO * reference)
+        capped = update & (target > area_cap)
+        target[capped] = area_cap[capped]
+        counts["capped_area_updates"] += int(capped.sum())
         # Convergence: the seed's (the largest area settles, 3.1.6) and the contact forces'.
         largest_change = abs(float(np.max(target[strong])) - reference) / reference
         contact_force = np.column_stack([normal, shear])
@@ -660,11 +676,12 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
             # Keep each accelerated step within a factor e of the plain one (and so > 0).
             if area_mixing == "areas":
                 mixed = history.step(disk_area_before[strong], target[strong])
-                disk_area[strong] = np.clip(mixed, target[strong] / np.e, target[strong] * np.e)
+                disk_area[strong] = np.minimum(np.clip(mixed, target[strong] / np.e, target[strong] * np.e),
+                                               area_cap[strong])
             else:
                 mixed = history.step(np.log(disk_area_before[strong]), np.log(target[strong]))
                 plain = np.log(target[strong])
-                disk_area[strong] = np.exp(np.clip(mixed, plain - 1.0, plain + 1.0))
+                disk_area[strong] = np.minimum(np.exp(np.clip(mixed, plain - 1.0, plain + 1.0)), area_cap[strong])
         if progress is not None:
             progress("areas", area_iteration, area_change)
         if area_change < area_rtol:

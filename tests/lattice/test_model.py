@@ -23,6 +23,7 @@ from photolattice.lattice import (
     solve_vertical_load,
     wall_force_sums,
 )
+from photolattice.lattice import model as model_module
 from photolattice.lattice import solver as solver_module
 from photolattice.lattice.solver import TrussGeometry, matvec
 
@@ -267,6 +268,33 @@ def test_unsettled_area_iteration_warns_and_reports_it():
     assert report["area_iteration_change"] > 1e-6
     assert f"largest area changed by {report['largest_area_change']:.2g}" in messages[0]
     assert f"contact forces by up to {report['contact_force_change']:.2g} of the largest" in messages[0]
+
+
+def test_eq_3_19_areas_stay_under_the_cap_where_the_chord_barely_shortens():
+    # In this 60-disk packing eq. 3.19 asks more than MAX_AREA_RATIO d t of a few bars (chords
+    # that the elastic disk barely shortens) on the way: the cap holds them there.
+    packing = deposited_packing(60, rng=5)
+    load = LOAD * np.sqrt(60) / 12
+    state = solve_vertical_load(packing, QUARTZ, load)
+    assert state.report["capped_area_updates"] >= 1
+    assert state.report["areas_converged"]
+    disk_bar = ~state.lattice.is_platen_bar
+    cap = model_module.MAX_AREA_RATIO * 2 * packing.r_m[state.lattice.bar_disk[disk_bar]] * T
+    assert np.all(state.areas[disk_bar] <= cap)
+    # The platen, 1e6 x the largest disk bar, is bounded with it.
+    assert np.max(state.areas[~disk_bar]) <= model_module.PLATEN_RATIO * np.max(cap)
+    assert wall_force_sums(state)["bottom"] == pytest.approx(load, rel=1e-3)
+
+
+def test_a_cap_no_bar_reaches_changes_nothing(monkeypatch):
+    # The seed's packings converge with every bar under 0.15 d t: the cap is never met, and
+    # the analysis is the same to the bit with it raised out of reach.
+    capped = solve_vertical_load(dense_packing(), QUARTZ, LOAD)
+    monkeypatch.setattr(model_module, "MAX_AREA_RATIO", np.inf)
+    free = solve_vertical_load(dense_packing(), QUARTZ, LOAD)
+    assert capped.report["capped_area_updates"] == 0
+    assert np.array_equal(capped.bar_forces, free.bar_forces)
+    assert np.array_equal(capped.areas, free.areas)
 
 
 def test_friction_passes_at_their_limit_raise_or_keep_the_last_pass_within_the_fallback():
