@@ -676,12 +676,13 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
             # Keep each accelerated step within a factor e of the plain one (and so > 0).
             if area_mixing == "areas":
                 mixed = history.step(disk_area_before[strong], target[strong])
-                disk_area[strong] = np.minimum(np.clip(mixed, target[strong] / np.e, target[strong] * np.e),
-                                               area_cap[strong])
+                disk_area[strong] = np.clip(mixed, target[strong] / np.e, target[strong] * np.e)
             else:
                 mixed = history.step(np.log(disk_area_before[strong]), np.log(target[strong]))
                 plain = np.log(target[strong])
-                disk_area[strong] = np.minimum(np.exp(np.clip(mixed, plain - 1.0, plain + 1.0)), area_cap[strong])
+                disk_area[strong] = np.exp(np.clip(mixed, plain - 1.0, plain + 1.0))
+            # The mixing may extrapolate past the cap that the plain step keeps.
+            np.minimum(disk_area, area_cap, out=disk_area)
         if progress is not None:
             progress("areas", area_iteration, area_change)
         if area_change < area_rtol:
