@@ -106,6 +106,7 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
         "rounding_floor_solves": int(np.sum(steps_tab["rounding_floor_solves"])),
         "extended_precision_solves": int(np.sum(steps_tab["extended_precision_solves"])),
         "friction_unsettled_solves": int(np.sum(steps_tab["friction_unsettled_solves"])),
+        "capped_area_updates": int(np.sum(steps_tab["capped_area_updates"])),
         "wall_normal_placements": int(np.sum(steps_tab["wall_normal_placements"])),
         "newton_placements": int(np.sum(steps_tab["newton_placements"])),
         "force_limit_refusals": int(np.sum(steps_tab["force_limit_refusals"])),

@@ -431,6 +431,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         measures["rounding_floor_solves"] = int(state.report.get("rounding_floor_solves", 0))
         measures["extended_precision_solves"] = int(state.report.get("extended_precision_solves", 0))
         measures["friction_unsettled_solves"] = int(state.report.get("friction_unsettled_solves", 0))
+        # Bar areas that eq. 3.19 asked beyond model.MAX_AREA_RATIO d t, held at the cap.
+        measures["capped_area_updates"] = int(state.report.get("capped_area_updates", 0))
         # Placements that took _place's fallback since the last step was recorded (tries that
         # were halved or dropped included).
         measures["wall_normal_placements"] = fallbacks["wall_normal"]
@@ -1337,6 +1339,7 @@ STEP_COLUMNS = (
     "sxx_core_Pa", "syy_core_Pa", "txy_core_Pa", "psi_deg_core", "ratio_vertical_core",
     "ratio_horizontal_core", "bottom_ratio", "bottom_ratio_middle", "max_contact_N", "shear_load_N",
     "disks_left_out", "rounding_floor_solves", "extended_precision_solves", "friction_unsettled_solves",
+    "capped_area_updates",
     "wall_normal_placements", "newton_placements", "force_limit_refusals",
 )
 
