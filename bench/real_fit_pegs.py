@@ -11,11 +11,18 @@ fringes in the green channel, disks in the red; PSM-1 constants assumed; walls a
 bounding box. Needs ../shared/data. Run from the repository root:
 
     python bench/real_fit_pegs.py            # the four Step09 frames
+    python bench/real_fit_pegs.py --large    # the large frame (no target; no walls traced)
+
+The large PeGS2 frame (186 disks, r ~ 117-148 px, fringes and disks both in the red channel,
+dark field, seen obliquely) has no target of its own. Its walls (a hopper's sides and a
+triangular obstacle) are not traced, so the disks against them are fitted without those
+contacts; the pairs between disks are what its row measures.
 """
 
 import json
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +46,25 @@ def fit_frame(frame, *, material="psm1", gap_px=None):
     return analyze_frame(red, green, radius_range=(40, 85), pnd_N_per_m=record.pnd_N_per_m, field="dark",
                          px_per_m=PX_PER_M, gap_px=gap_px, box_px="auto", method="fit",
                          fringe_constant_N_per_m=record.fringe_constant_N_per_m, thickness_m=record.thickness_m)
+
+
+#: The large frame's disks: r ~ 117-148 px by the reference circles. Its scale is not given
+#: (the data README); r = 7.7 mm at the median 124 px is assumed, which scales every force
+#: alike and leaves the two-sided agreement as it is.
+LARGE_RADIUS_RANGE = (105, 160)
+LARGE_PX_PER_M = 124 / 0.0077
+
+
+def fit_large_frame(frame, *, material="psm1", gap_px=None):
+    """Disks and contacts of the large frame by the full-field fit (red channel for both)."""
+    record = load_material(material)
+    red = frame[..., 0]
+    with warnings.catch_warnings():
+        # No walls given: the pipeline warns that disks at walls are fitted without them.
+        warnings.filterwarnings("ignore", message=".*method fit without walls", category=RuntimeWarning)
+        return analyze_frame(red, red, radius_range=LARGE_RADIUS_RANGE, pnd_N_per_m=record.pnd_N_per_m,
+                             field="dark", px_per_m=LARGE_PX_PER_M, gap_px=gap_px, method="fit",
+                             fringe_constant_N_per_m=record.fringe_constant_N_per_m, thickness_m=record.thickness_m)
 
 
 def two_sided_agreement(contacts, *, with_magnitude=False, with_parts=False, methods=("fit",)):
@@ -95,15 +121,19 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--gap-px", type=float, default=None,
                         help="contact gap tolerance, px (default: the analysis's own, from the rim offset)")
+    parser.add_argument("--large", action="store_true",
+                        help="the large frame (large_188disks.jpg) instead of the four Step09 frames")
     args = parser.parse_args()
     rows = []
-    for k in (1, 2, 3, 4):
-        path = DATA / f"Step09-000{k}.jpg"
+    names = ["large_188disks.jpg"] if args.large else [f"Step09-000{k}.jpg" for k in (1, 2, 3, 4)]
+    for name in names:
+        path = DATA / name
         if not path.exists():
             sys.exit(f"no frame at {path}: this benchmark needs ../shared/data")
         frame = plio.read_image(path)
         start = time.perf_counter()
-        disks, contacts = fit_frame(frame, gap_px=args.gap_px)
+        fit = fit_large_frame if args.large else fit_frame
+        disks, contacts = fit(frame, gap_px=args.gap_px)
         elapsed = time.perf_counter() - start
         agreement, magnitude, magnitude_part, angle = two_sided_agreement(contacts, with_magnitude=True,
                                                                            with_parts=True)

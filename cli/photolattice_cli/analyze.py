@@ -112,7 +112,8 @@ def _concat(tables):
 @click.option("--contact-gap", type=float, default=None,
               help="Rim gap (px) still counted as touching; default max(0.5, 0.002 (r1 + r2)), or, where "
                    "the touching disks' detected rims are systematically apart (real frames), that offset "
-                   "plus three times its scatter, read off the packing.")
+                   "plus three times its scatter, read off the packing; where they systematically overlap "
+                   "(an oblique view), overlaps up to that overlap plus three times its scatter.")
 @click.option("--applied-load", type=float, default=None,
               help="Known load on the top wall, N: reported beside the sum of the top-wall forces.")
 @click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True,

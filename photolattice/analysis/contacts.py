@@ -58,6 +58,12 @@ OVERLAP_FRACTION = 0.03
 #: disks do not touch as a packing (a dilute frame) and the default tolerance stands.
 RIM_OFFSET_LIMIT = 0.1
 RIM_SCATTER_LIMIT = 0.02
+#: Where touching disks' detected rims overlap (a negative offset: an oblique view, whose disks'
+#: side walls widen each detected circle, as on the large PeGS2 frame: -7.9 +- 4.8 px at
+#: r = 124 px), overlaps up to that offset plus three times its scatter touch, while the scatter
+#: stays below this fraction of the median radius. Disks cannot interpenetrate, so an apparent
+#: overlap is a misread rim, never a dilute frame: the scatter may be wider than for a gap.
+OVERLAP_SCATTER_LIMIT = 0.05
 
 
 def rim_offset(x, y, r):
@@ -148,8 +154,10 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evid
         ``max(0.5, 0.002 * (r_i + r_j))`` px, twice that for an overlap (detection scatters
         radii by ~0.2 px on clean frames), or, where the packing shows a systematic rim
         offset (:func:`rim_offset`: detected rims inside the physical ones, as on real
-        frames), that offset plus three times its scatter (at least the default). Pairs up
-        to three times farther apart count only when both sides show strong fringes.
+        frames), that offset plus three times its scatter (at least the default); where the
+        touching disks' detected rims overlap instead (an oblique view), overlaps up to that
+        overlap plus three times its scatter. Pairs up to three times farther apart count only
+        when both sides show strong fringes.
     box_px : (left, right, top, bottom), optional
         Wall positions in image coordinates; disks within ``gap_px`` of a wall touch it.
     walls_px : sequence of (x1, y1, x2, y2), optional
@@ -182,7 +190,7 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evid
     a, b = pairs[:, 0], pairs[:, 1]
     delta = centres[b] - centres[a]
     dist = np.hypot(delta[:, 0], delta[:, 1])
-    systematic_tolerance = 0.0
+    systematic_tolerance = overlap_tolerance = 0.0
     if gap_px is None:
         default = np.maximum(0.5, 0.002 * (r[a] + r[b]))
         offset, scatter = rim_offset(x, y, r)
@@ -191,6 +199,10 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evid
             systematic_tolerance = offset + max(3 * scatter, 0.5, 0.004 * median_r)
             log.info("contacts: rims %.2f +- %.2f px apart where disks touch; gap tolerance %.2f px",
                      offset, scatter, systematic_tolerance)
+        elif -RIM_OFFSET_LIMIT * median_r <= offset < 0 and scatter <= OVERLAP_SCATTER_LIMIT * median_r:
+            overlap_tolerance = -offset + max(3 * scatter, 0.5, 0.004 * median_r)
+            log.info("contacts: rims overlap by %.2f +- %.2f px where disks touch; overlap tolerance %.2f px",
+                     -offset, scatter, overlap_tolerance)
         tolerance = np.maximum(default, systematic_tolerance)
     else:
         tolerance = np.full(len(a), float(gap_px))
@@ -202,6 +214,9 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evid
     # shows as about 1 px of overlap, so an overlap counts up to OVERLAP_FRACTION of the
     # smaller radius as well.
     tolerance = np.where(gap < 0, np.maximum(2 * tolerance, OVERLAP_FRACTION * np.minimum(r[a], r[b])), tolerance)
+    # Detected rims that overlap where disks touch (OVERLAP_SCATTER_LIMIT): overlaps as deep as
+    # the packing's own touch; gaps keep the default (they are wider than the touching pairs').
+    tolerance = np.where(gap < 0, np.maximum(tolerance, overlap_tolerance), tolerance)
     # Pairs a little farther apart stay candidates: a radius misread by a few pixels must not
     # hide a loaded contact, which its fringes on both sides then confirm (below).
     near = np.abs(gap) <= np.maximum(3 * tolerance, 4.0)

@@ -178,6 +178,37 @@ def test_a_systematic_rim_offset_widens_the_gap_tolerance_and_a_dilute_frame_doe
     assert len(find_contacts(sparse, image)["disk"]) == 0
 
 
+def test_rims_that_overlap_where_disks_touch_widen_the_overlap_tolerance_only():
+    # Radii read 4 +- 1.5 px large at r = 120 px (an oblique view: each disk's side wall widens
+    # its circle, as on the large PeGS2 frame): touching neighbours overlap by about 8 px, past
+    # the 3 % of r (3.6 px) that an overlap otherwise gets. Every touching pair is found; a
+    # disk 20 px clear of its neighbours is not.
+    from photolattice.analysis.contacts import rim_offset
+
+    r = 120.0
+    image = np.full((1100, 1600), 0.9)
+    disks = _hexagonal(5, 6, r, 0.0)
+    misread = np.random.default_rng(4).normal(4.0, 1.5, len(disks["disk"]))
+    disks["r_px"] = disks["r_px"] + misread
+    offset, scatter = rim_offset(disks["x_px"], disks["y_px"], disks["r_px"])
+    assert -10 < offset < -6 and scatter < 0.05 * r
+    found = find_contacts(disks, image)
+    pairs = {(int(a), str(b)) for a, b in zip(found["disk"], found["other"])}
+    assert len(pairs) == 2 * (5 * 5 + 4 * 11)     # every touching pair, none other
+    # The fixed tolerance (overlaps up to 3 % of r) misses most of them.
+    assert len(find_contacts(disks, image, gap_px=0.5)["disk"]) < len(pairs) / 2
+    # A disk 20 px (by its detected rim) right of the first row's last disk stays apart: gaps
+    # keep the default tolerance.
+    apart = {k: v.copy() for k, v in disks.items()}
+    apart["x_px"] = np.append(apart["x_px"], apart["x_px"][5] + apart["r_px"][5] + 20.0 + r + 4.0)
+    apart["y_px"] = np.append(apart["y_px"], apart["y_px"][5])
+    apart["r_px"] = np.append(apart["r_px"], r + 4.0)
+    apart["disk"] = np.append(apart["disk"], 99)
+    assert 99 not in set(find_contacts(apart, image)["disk"].tolist())
+    # With the rims read true, the same packing touches as before.
+    assert len(find_contacts(_hexagonal(5, 6, r, 0.0), image)["disk"]) == 2 * (5 * 5 + 4 * 11)
+
+
 def test_packing_box_runs_along_the_outermost_rims():
     from photolattice.analysis import packing_box
 

@@ -59,3 +59,38 @@ def test_pegs2_forces_are_read_or_declared_unreadable(real_data, k):
     assert np.all(np.isfinite(force[methods == "roi"]))
     assert np.all(np.isnan(force[methods == "roi-unreadable"]))
     assert np.all(contacts["normal_N"][methods == "roi"].astype(float) >= 0)
+
+
+def test_large_frame_interior_disks_touch_as_a_jammed_packing_does(real_data):
+    """The large PeGS2 frame (186 disks, r ~ 117-148 px) is seen obliquely: each detected circle
+    takes in some of the disk's side wall, and touching disks' rims overlap by 7.9 +- 4.8 px.
+    The default tolerance follows that overlap (contacts.OVERLAP_SCATTER_LIMIT). A jammed
+    frictional packing has at least three contacts per disk on average (isostatic: z = 3), so
+    the disks away from the packing's edge must reach it: measured 2026-12-23 mean 3.44, median
+    4 over 102 interior disks (1.68 and 2 before, with 26 of them given no contact at all). Every
+    pair joins disks that touch by the reference circles too (their rims -18 to +6 px apart;
+    the reference's own near-pair gaps run on to +35 px)."""
+    from scipy.spatial import ConvexHull
+
+    frame = plio.read_image(real_data / "pegs2" / "large_188disks.jpg")
+    reference = np.loadtxt(real_data / "pegs2" / "large_188disks_centers.txt", delimiter=",")
+    reference[:, :2] -= 1.0
+    disks, contacts = analyze_frame(frame[..., 0], frame[..., 0], radius_range=(105, 160), pnd_N_per_m=25000.0,
+                                    field="dark", px_per_m=124 / 0.0077)
+    xy = np.column_stack([disks["x_px"], disks["y_px"]])
+    _, match = cKDTree(reference[:, :2]).query(xy)
+    index = {d: i for i, d in enumerate(disks["disk"])}
+    pairs = {(min(index[a], index[int(b)]), max(index[a], index[int(b)]))
+             for a, b in zip(contacts["disk"], contacts["other"]) if str(b).isdigit()}
+    z = np.zeros(len(xy), dtype=int)
+    for i, j in pairs:
+        z[i] += 1
+        z[j] += 1
+        a, b = match[i], match[j]
+        gap = np.hypot(*(reference[a, :2] - reference[b, :2])) - reference[a, 2] - reference[b, 2]
+        assert -25 < gap < NEIGHBOUR_GAP_PX, f"disks {a} and {b} are {gap:.1f} px apart by the reference"
+    hull = ConvexHull(xy)
+    depth = np.min(-(xy @ hull.equations[:, :2].T + hull.equations[:, 2]), axis=1)
+    interior = depth > 3 * np.median(disks["r_px"])
+    assert interior.sum() >= 90
+    assert np.mean(z[interior]) >= 3.0 and np.median(z[interior]) >= 3
