@@ -11,18 +11,17 @@ fringes in the green channel, disks in the red; PSM-1 constants assumed; walls a
 bounding box. Needs ../shared/data. Run from the repository root:
 
     python bench/real_fit_pegs.py            # the four Step09 frames
-    python bench/real_fit_pegs.py --large    # the large frame (no target; no walls traced)
+    python bench/real_fit_pegs.py --large    # the large frame (no target)
 
 The large PeGS2 frame (186 disks, r ~ 117-148 px, fringes and disks both in the red channel,
-dark field, seen obliquely) has no target of its own. Its walls (a hopper's sides and a
-triangular obstacle) are not traced, so the disks against them are fitted without those
-contacts; the pairs between disks are what its row measures.
+dark field, seen obliquely) has no target of its own. Its hopper's two sides are given as
+walls (LARGE_WALLS_PX); the block at the outlet is not, so the few disks on it are fitted
+without that contact. The pairs between disks are what its row measures.
 """
 
 import json
 import sys
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -53,18 +52,21 @@ def fit_frame(frame, *, material="psm1", gap_px=None):
 #: alike and leaves the two-sided agreement as it is.
 LARGE_RADIUS_RANGE = (105, 160)
 LARGE_PX_PER_M = 124 / 0.0077
+#: The hopper's two sides on the large frame, px: the inner edges of the walls' bands (the
+#: edge nearer the disks of each pair of parallel lines that cv2.HoughLinesP finds in the red
+#: channel's Canny edges at a quarter of the size), each extended by a quarter of its length
+#: both ways. Traced 2026-12-23.
+LARGE_WALLS_PX = [(-194.0, 1418.0, 2602.0, 3806.0), (3245.0, 3735.0, 5639.0, 1029.0)]
 
 
 def fit_large_frame(frame, *, material="psm1", gap_px=None):
     """Disks and contacts of the large frame by the full-field fit (red channel for both)."""
     record = load_material(material)
     red = frame[..., 0]
-    with warnings.catch_warnings():
-        # No walls given: the pipeline warns that disks at walls are fitted without them.
-        warnings.filterwarnings("ignore", message=".*method fit without walls", category=RuntimeWarning)
-        return analyze_frame(red, red, radius_range=LARGE_RADIUS_RANGE, pnd_N_per_m=record.pnd_N_per_m,
-                             field="dark", px_per_m=LARGE_PX_PER_M, gap_px=gap_px, method="fit",
-                             fringe_constant_N_per_m=record.fringe_constant_N_per_m, thickness_m=record.thickness_m)
+    return analyze_frame(red, red, radius_range=LARGE_RADIUS_RANGE, pnd_N_per_m=record.pnd_N_per_m,
+                         field="dark", px_per_m=LARGE_PX_PER_M, gap_px=gap_px, walls_px=LARGE_WALLS_PX,
+                         method="fit", fringe_constant_N_per_m=record.fringe_constant_N_per_m,
+                         thickness_m=record.thickness_m)
 
 
 def two_sided_agreement(contacts, *, with_magnitude=False, with_parts=False, methods=("fit",)):

@@ -120,8 +120,9 @@ def wall_segments(walls_px):
     return walls
 
 
-def _segment_contacts(x, y, r, walls, tolerance):
-    """(disk index, wall name, outward normal) of every disk within ``tolerance`` of a wall segment.
+def _segment_contacts(x, y, r, walls, tolerance, overlap_tolerance=0.0):
+    """(disk index, wall name, outward normal) of every disk within ``tolerance`` of a wall
+    segment, or overlapping it by up to ``overlap_tolerance`` (if that is larger).
 
     The contact is at the segment's point nearest the centre, so a disk beyond a segment's
     end touches its corner (an obstacle's edge), along the line from its centre to that corner.
@@ -134,7 +135,9 @@ def _segment_contacts(x, y, r, walls, tolerance):
         nearest = start + t[:, None] * along
         reach = nearest - centres
         dist = np.hypot(reach[:, 0], reach[:, 1])
-        touching = (np.abs(dist - r) <= np.maximum(tolerance, 0.01 * r)) & (dist > 0)
+        tol = np.maximum(tolerance, 0.01 * r)
+        clearance = dist - r
+        touching = (clearance <= tol) & (clearance >= -np.maximum(tol, overlap_tolerance)) & (dist > 0)
         for k in np.flatnonzero(touching):
             rows.append((int(k), f"wall{w + 1}", reach[k] / dist[k]))
     return rows
@@ -229,9 +232,10 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evid
         rows.append((i, int(j), nrm))
         rows.append((int(j), int(i), -nrm))
         geometric.extend([abs(g) <= tol] * 2)
-    # A disk and a wall: one rim, so half a pair's systematic offset.
+    # A disk and a wall: one rim, so half a pair's systematic offset (or overlap).
     wall_tolerance = max(2.0, 0.5 * systematic_tolerance) if gap_px is None else float(gap_px)
-    for k, name, nrm in _segment_contacts(x, y, r, wall_segments(walls_px), wall_tolerance):
+    wall_overlap = max(wall_tolerance, 0.5 * overlap_tolerance)
+    for k, name, nrm in _segment_contacts(x, y, r, wall_segments(walls_px), wall_tolerance, wall_overlap):
         rows.append((k, name, nrm))
         geometric.append(True)
     if box_px is not None:
@@ -239,7 +243,7 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evid
         for k in range(n):
             for name, gap, nrm in (("left", x[k] - r[k] - left, (-1.0, 0.0)), ("right", right - x[k] - r[k], (1.0, 0.0)),
                                    ("top", y[k] - r[k] - top, (0.0, -1.0)), ("bottom", bottom - y[k] - r[k], (0.0, 1.0))):
-                if abs(gap) <= max(wall_tolerance, 0.01 * r[k]):
+                if -max(wall_overlap, 0.01 * r[k]) <= gap <= max(wall_tolerance, 0.01 * r[k]):
                     rows.append((k, name, np.array(nrm)))
                     geometric.append(True)
     if not rows:

@@ -207,6 +207,17 @@ def test_rims_that_overlap_where_disks_touch_widen_the_overlap_tolerance_only():
     assert 99 not in set(find_contacts(apart, image)["disk"].tolist())
     # With the rims read true, the same packing touches as before.
     assert len(find_contacts(_hexagonal(5, 6, r, 0.0), image)["disk"]) == 2 * (5 * 5 + 4 * 11)
+    # A wall is one rim: the bottom row's detected rims overlap a wall along the physical one
+    # (y = 100 - r) by their misread, 4 +- 1.5 px, half a pair's; each bottom disk touches it,
+    # in a segment and in a box alike, and a wall 8 px clear of the rims touches none.
+    wall_y = 100.0 - r
+    segment = find_contacts(disks, image, walls_px=[(0.0, wall_y, 1600.0, wall_y)])
+    on_wall = segment["disk"][segment["other"].astype(str) == "wall1"]
+    assert sorted(on_wall.tolist()) == list(range(6))
+    box = find_contacts(disks, image, box_px=(-1e4, 1e4, wall_y, 1e4))
+    assert sorted(box["disk"][box["other"].astype(str) == "top"].tolist()) == list(range(6))
+    clear = min(disks["y_px"][:6] - disks["r_px"][:6]) - 8.0
+    assert "wall1" not in set(find_contacts(disks, image, walls_px=[(0.0, clear, 1600.0, clear)])["other"].astype(str))
 
 
 def test_packing_box_runs_along_the_outermost_rims():
