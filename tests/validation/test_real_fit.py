@@ -3,7 +3,8 @@
 What must hold on Step09 (dark field, fringes in the green channel): every fitted disk's
 forces balance by construction, and every fitted disk reports its re-rendered residual.
 The target on the two sides of each disk-disk contact (median disagreement <= 15 %) is
-not met: the strict xfail carries the measured figure (bench/real_fit_pegs.py).
+not met: the strict xfail carries the measured figure (bench/real_fit_pegs.py). On the large
+PeGS2 frame (fringes reaching several orders) the stronger pairs meet it; all pairs do not.
 """
 
 import sys
@@ -17,7 +18,7 @@ from photolattice import io as plio
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "bench"))
 
-from real_fit_pegs import balance, fit_frame, two_sided_agreement  # noqa: E402
+from real_fit_pegs import balance, fit_frame, fit_large_frame, two_sided_agreement  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -49,3 +50,17 @@ def test_two_sides_of_each_contact_agree_within_15_percent(step09):
     agreement = two_sided_agreement(contacts)
     assert len(agreement) >= 5
     assert np.median(agreement) <= 0.15
+
+
+def test_large_frame_stronger_pairs_agree_within_15_percent(real_data):
+    """The large PeGS2 frame (186 disks at r ~ 124 px, orders up to several fringes, the hopper's
+    sides as walls): the pairs carrying at least the frame's mean pair force agree within the
+    issue's 15 % (measured 2026-12-23: 0.069 over 78 pairs; 1.83 over 18 before the contacts
+    followed the rims' overlap). Over every pair the median is 0.341 (242 pairs): as on Step09,
+    the weak pairs are short of the target, and that is not asserted here."""
+    disks, contacts = fit_large_frame(plio.read_image(real_data / "pegs2" / "large_188disks.jpg"))
+    agreement, magnitude = two_sided_agreement(contacts, with_magnitude=True)
+    strong = magnitude >= magnitude.mean()
+    assert len(agreement) >= 200 and strong.sum() >= 60
+    assert np.median(agreement[strong]) <= 0.15
+    assert balance(disks, contacts) < 1e-9
