@@ -120,9 +120,16 @@ def wall_segments(walls_px):
     return walls
 
 
-def _segment_contacts(x, y, r, walls, tolerance, overlap_tolerance=0.0):
-    """(disk index, wall name, outward normal) of every disk within ``tolerance`` of a wall
-    segment, or overlapping it by up to ``overlap_tolerance`` (if that is larger).
+def _touches_wall(clearance, r, tolerance, overlap_tolerance):
+    """Whether a rim ``clearance`` px from a wall (negative: overlapping it) touches it: a gap up
+    to ``tolerance``, an overlap up to ``overlap_tolerance``, either at least 1 % of ``r``."""
+    floor = 0.01 * r
+    return (clearance <= np.maximum(tolerance, floor)) & (clearance >= -np.maximum(overlap_tolerance, floor))
+
+
+def _segment_contacts(x, y, r, walls, tolerance, overlap_tolerance):
+    """(disk index, wall name, outward normal) of every disk that touches a wall segment
+    (:func:`_touches_wall`).
 
     The contact is at the segment's point nearest the centre, so a disk beyond a segment's
     end touches its corner (an obstacle's edge), along the line from its centre to that corner.
@@ -135,9 +142,7 @@ def _segment_contacts(x, y, r, walls, tolerance, overlap_tolerance=0.0):
         nearest = start + t[:, None] * along
         reach = nearest - centres
         dist = np.hypot(reach[:, 0], reach[:, 1])
-        tol = np.maximum(tolerance, 0.01 * r)
-        clearance = dist - r
-        touching = (clearance <= tol) & (clearance >= -np.maximum(tol, overlap_tolerance)) & (dist > 0)
+        touching = _touches_wall(dist - r, r, tolerance, overlap_tolerance) & (dist > 0)
         for k in np.flatnonzero(touching):
             rows.append((int(k), f"wall{w + 1}", reach[k] / dist[k]))
     return rows
@@ -243,7 +248,7 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evid
         for k in range(n):
             for name, gap, nrm in (("left", x[k] - r[k] - left, (-1.0, 0.0)), ("right", right - x[k] - r[k], (1.0, 0.0)),
                                    ("top", y[k] - r[k] - top, (0.0, -1.0)), ("bottom", bottom - y[k] - r[k], (0.0, 1.0))):
-                if -max(wall_overlap, 0.01 * r[k]) <= gap <= max(wall_tolerance, 0.01 * r[k]):
+                if _touches_wall(gap, r[k], wall_tolerance, wall_overlap):
                     rows.append((k, name, np.array(nrm)))
                     geometric.append(True)
     if not rows:
