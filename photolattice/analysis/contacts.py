@@ -220,11 +220,11 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evid
     # can wash out the fringes the evidence test looks for, so geometry must carry it.
     # A radius read half a pixel large on both disks of a low-fringe pair (dark rims, blur)
     # shows as about 1 px of overlap, so an overlap counts up to OVERLAP_FRACTION of the
-    # smaller radius as well.
-    tolerance = np.where(gap < 0, np.maximum(2 * tolerance, OVERLAP_FRACTION * np.minimum(r[a], r[b])), tolerance)
-    # Detected rims that overlap where disks touch (OVERLAP_SCATTER_LIMIT): overlaps as deep as
-    # the packing's own touch; gaps keep the default (they are wider than the touching pairs').
-    tolerance = np.where(gap < 0, np.maximum(tolerance, overlap_tolerance), tolerance)
+    # smaller radius as well; and where detected rims overlap wherever disks touch
+    # (OVERLAP_SCATTER_LIMIT), as deep as the packing's own touch (gaps keep their tolerance).
+    overlap_limit = np.maximum.reduce([2 * tolerance, OVERLAP_FRACTION * np.minimum(r[a], r[b]),
+                                       np.full(len(a), overlap_tolerance)])
+    tolerance = np.where(gap < 0, overlap_limit, tolerance)
     # Pairs a little farther apart stay candidates: a radius misread by a few pixels must not
     # hide a loaded contact, which its fringes on both sides then confirm (below).
     near = np.abs(gap) <= np.maximum(3 * tolerance, 4.0)

@@ -25,6 +25,18 @@ PX_PER_M = 74 / 0.0077     # the large disks: r = 7.7 mm spans 74 px (data READM
 NEIGHBOUR_GAP_PX = 10.0
 
 
+def _disk_pairs(disks, contacts):
+    """The disk-disk contacts as pairs of row indices into ``disks`` (lower first)."""
+    index = {d: i for i, d in enumerate(disks["disk"])}
+    return {(min(index[a], index[int(b)]), max(index[a], index[int(b)]))
+            for a, b in zip(contacts["disk"], contacts["other"]) if str(b).isdigit()}
+
+
+def _reference_gap(reference, a, b):
+    """Rim-to-rim gap of reference circles a and b, px."""
+    return np.hypot(*(reference[a, :2] - reference[b, :2])) - reference[a, 2] - reference[b, 2]
+
+
 def _analyse(real_data, k, gap_px=3.0):
     frame = plio.read_image(real_data / "pegs2" / f"Step09-000{k}.jpg")
     reference = np.loadtxt(real_data / "pegs2" / f"Step09-000{k}_centers.txt", delimiter=",")
@@ -41,13 +53,11 @@ def test_pegs2_contacts_join_disks_that_touch_in_the_reference(real_data, k, gap
     reference, disks, contacts = _analyse(real_data, k, gap_px)
     centres = reference[:, :2] - 1.0          # 1-based reference (see test_real_disks)
     _, match = cKDTree(centres).query(np.column_stack([disks["x_px"], disks["y_px"]]))
-    index = {d: i for i, d in enumerate(disks["disk"])}
-    pairs = {(min(index[a], index[int(b)]), max(index[a], index[int(b)]))
-             for a, b in zip(contacts["disk"], contacts["other"]) if str(b).isdigit()}
+    pairs = _disk_pairs(disks, contacts)
     assert len(pairs) >= least_pairs
     for i, j in pairs:
         a, b = match[i], match[j]
-        gap = np.hypot(*(centres[a] - centres[b])) - reference[a, 2] - reference[b, 2]
+        gap = _reference_gap(np.column_stack([centres, reference[:, 2]]), a, b)
         assert abs(gap) < NEIGHBOUR_GAP_PX, f"disks {a} and {b} are {gap:.1f} px apart by the reference"
 
 
@@ -79,15 +89,12 @@ def test_large_frame_interior_disks_touch_as_a_jammed_packing_does(real_data):
                                     field="dark", px_per_m=124 / 0.0077)
     xy = np.column_stack([disks["x_px"], disks["y_px"]])
     _, match = cKDTree(reference[:, :2]).query(xy)
-    index = {d: i for i, d in enumerate(disks["disk"])}
-    pairs = {(min(index[a], index[int(b)]), max(index[a], index[int(b)]))
-             for a, b in zip(contacts["disk"], contacts["other"]) if str(b).isdigit()}
     z = np.zeros(len(xy), dtype=int)
-    for i, j in pairs:
+    for i, j in _disk_pairs(disks, contacts):
         z[i] += 1
         z[j] += 1
         a, b = match[i], match[j]
-        gap = np.hypot(*(reference[a, :2] - reference[b, :2])) - reference[a, 2] - reference[b, 2]
+        gap = _reference_gap(reference, a, b)
         assert -25 < gap < NEIGHBOUR_GAP_PX, f"disks {a} and {b} are {gap:.1f} px apart by the reference"
     hull = ConvexHull(xy)
     depth = np.min(-(xy @ hull.equations[:, :2].T + hull.equations[:, 2]), axis=1)
