@@ -85,6 +85,32 @@ def rim_offset(x, y, r):
     return offset, float(1.4826 * np.median(np.abs(smallest - offset)))
 
 
+def _complete_lonely_disks(keep, disk_idx, pair_rows, pair_gap, n, gap_limit):
+    """``keep`` with one more contact for each disk left with fewer than two.
+
+    A disk with one contact (or none) cannot balance its load, and a rattler carries none
+    (its fit then finds no forces). Where the view spreads the readings of touching pairs
+    (detected rims that overlap where disks touch, by a scatter of several pixels: an
+    oblique view), a touching pair can read as a gap of a few pixels. Such a disk takes the
+    candidate neighbour with the smallest gap within ``gap_limit``, the touching pairs' own
+    largest reading; disks in index order, each pair's two rows together.
+    """
+    keep = keep.copy()
+    count = np.bincount(disk_idx[keep], minlength=n)
+    for k in np.flatnonzero(count < 2):
+        if count[k] >= 2:     # completed already as an earlier disk's neighbour
+            continue
+        nearest = None
+        for pair, members in pair_rows.items():
+            if k in pair and not keep[members[0]] and pair_gap[pair] <= gap_limit:
+                if nearest is None or pair_gap[pair] < pair_gap[nearest[0]]:
+                    nearest = (pair, members)
+        if nearest is not None:
+            keep[nearest[1]] = True
+            count[list(nearest[0])] += 1
+    return keep
+
+
 def packing_box(disks):
     """Walls along the detected disks' bounding box: ``(left, right, top, bottom)``, px.
 
@@ -164,7 +190,9 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evid
         offset (:func:`rim_offset`: detected rims inside the physical ones, as on real
         frames), that offset plus three times its scatter (at least the default); where the
         touching disks' detected rims overlap instead (an oblique view), overlaps up to that
-        overlap plus three times its scatter. Pairs up to three times farther apart count only
+        overlap plus three times its scatter, and a disk left with fewer than two contacts
+        takes its nearest candidate neighbour whose gap is within that spread on the other
+        side (:func:`_complete_lonely_disks`). Pairs up to three times farther apart count only
         when both sides show strong fringes.
     box_px : (left, right, top, bottom), optional
         Wall positions in image coordinates; disks within ``gap_px`` of a wall touch it.
@@ -199,6 +227,10 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evid
     delta = centres[b] - centres[a]
     dist = np.hypot(delta[:, 0], delta[:, 1])
     systematic_tolerance = overlap_tolerance = 0.0
+    # Where detected rims overlap wherever disks touch, the largest gap a touching pair still
+    # reads (its offset plus three times its scatter), for disks left with fewer than two
+    # contacts (_complete_lonely_disks); None elsewhere.
+    touching_gap_limit = None
     if gap_px is None:
         default = np.maximum(0.5, 0.002 * (r[a] + r[b]))
         offset, scatter = rim_offset(x, y, r)
@@ -209,6 +241,7 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evid
                      offset, scatter, systematic_tolerance)
         elif -RIM_OFFSET_LIMIT * median_r <= offset < 0 and scatter <= OVERLAP_SCATTER_LIMIT * median_r:
             overlap_tolerance = -offset + max(3 * scatter, 0.5, 0.004 * median_r)
+            touching_gap_limit = offset + 3 * scatter
             log.info("contacts: rims overlap by %.2f +- %.2f px where disks touch; overlap tolerance %.2f px",
                      -offset, scatter, overlap_tolerance)
         tolerance = np.maximum(default, systematic_tolerance)
@@ -233,10 +266,12 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evid
 
     rows = []   # (disk index, other index or wall name, normal)
     geometric = []
+    pair_gap = {}
     for i, j, nrm, g, tol in zip(a, b, normal, gap, tolerance):
         rows.append((i, int(j), nrm))
         rows.append((int(j), int(i), -nrm))
         geometric.extend([abs(g) <= tol] * 2)
+        pair_gap[(min(int(i), int(j)), max(int(i), int(j)))] = float(g)
     # A disk and a wall: one rim, so half a pair's systematic offset (or overlap).
     wall_tolerance = max(2.0, 0.5 * systematic_tolerance) if gap_px is None else float(gap_px)
     wall_overlap = max(wall_tolerance, 0.5 * overlap_tolerance)
@@ -296,6 +331,8 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evid
             keep[members] = True
         evidence[members] = np.max(evidence[members])
         washed[members] = np.any(washed[members])
+    if touching_gap_limit is not None and touching_gap_limit > 0:
+        keep = _complete_lonely_disks(keep, disk_idx, key, pair_gap, n, touching_gap_limit)
     other = np.array([row[1] if isinstance(row[1], str) else ids[row[1]] for row in rows], dtype=object)
     return {
         "disk": ids[disk_idx][keep],

@@ -220,6 +220,44 @@ def test_rims_that_overlap_where_disks_touch_widen_the_overlap_tolerance_only():
     assert "wall1" not in set(find_contacts(disks, image, walls_px=[(0.0, clear, 1600.0, clear)])["other"].astype(str))
 
 
+def test_a_disk_left_with_one_contact_takes_its_nearest_neighbour_within_the_touching_spread(monkeypatch):
+    # Radii misread by 4 +- 3.5 px at r = 120 px: touching pairs read from deep overlaps to
+    # gaps of a few px (rim_offset's scatter ~5 px, as on the large PeGS2 frame's oblique
+    # view). A disk resting on one disk of the top row, its rim read 2 px clear, has no
+    # contact by the gap tolerance; it takes that one. A disk 20 px clear stays apart, and in
+    # the packing itself only disks left with fewer than two contacts gain one.
+    from photolattice.analysis import contacts as contacts_module
+    from photolattice.analysis.contacts import rim_offset
+
+    r = 120.0
+    image = np.full((1500, 1700), 0.9)
+    disks = _hexagonal(5, 6, r, 0.0)
+    disks["r_px"] = disks["r_px"] + np.random.default_rng(5).normal(4.0, 3.5, len(disks["disk"]))
+    top = int(np.argmax(disks["y_px"]))
+    resting = dict(x=disks["x_px"][top], y=disks["y_px"][top] + disks["r_px"][top] + 2.0 + r)
+    clear = dict(x=disks["x_px"][0] - disks["r_px"][0] - 20.0 - r, y=disks["y_px"][0])
+    extra = {k: v.copy() for k, v in disks.items()}
+    for disk_id, where in ((98, resting), (99, clear)):
+        extra["x_px"] = np.append(extra["x_px"], where["x"])
+        extra["y_px"] = np.append(extra["y_px"], where["y"])
+        extra["r_px"] = np.append(extra["r_px"], r)
+        extra["disk"] = np.append(extra["disk"], disk_id)
+    offset, scatter = rim_offset(extra["x_px"], extra["y_px"], extra["r_px"])
+    assert -0.1 * r <= offset < 0 and scatter <= 0.05 * r and offset + 3 * scatter > 2.0
+    found = find_contacts(extra, image)
+    pairs = {(int(a), str(b)) for a, b in zip(found["disk"], found["other"])}
+    assert {b for a, b in pairs if a == 98} == {str(disks["disk"][top])}
+    assert not any(a == 99 or b == "99" for a, b in pairs)
+    # Without the completion: 98 has no contact, and every pair the completion adds in the
+    # packing is one of a disk that had fewer than two.
+    monkeypatch.setattr(contacts_module, "_complete_lonely_disks", lambda keep, *args: keep)
+    plain = find_contacts(extra, image)
+    before = {(int(a), str(b)) for a, b in zip(plain["disk"], plain["other"])}
+    assert not any(a == 98 for a, b in before) and before < pairs
+    count = {d: sum(1 for a, _ in before if a == d) for d in extra["disk"].tolist()}
+    assert all(count[a] < 2 or count[int(b)] < 2 for a, b in pairs - before)
+
+
 def test_packing_box_runs_along_the_outermost_rims():
     from photolattice.analysis import packing_box
 

@@ -76,10 +76,11 @@ def test_large_frame_interior_disks_touch_as_a_jammed_packing_does(real_data):
     takes in some of the disk's side wall, and touching disks' rims overlap by 7.9 +- 4.8 px.
     The default tolerance follows that overlap (contacts.OVERLAP_SCATTER_LIMIT). A jammed
     frictional packing has at least three contacts per disk on average (isostatic: z = 3), so
-    the disks away from the packing's edge must reach it: measured 2026-12-23 mean 3.44, median
-    4 over 102 interior disks (1.68 and 2 before, with 26 of them given no contact at all). Every
-    pair joins disks that touch by the reference circles too (their rims -18 to +6 px apart;
-    the reference's own near-pair gaps run on to +35 px)."""
+    the disks away from the packing's edge must reach it: measured 2026-12-23 mean 3.53, median
+    4 over 102 interior disks (3.44 before disks left with one contact took their nearest
+    neighbour; 1.68 and 2 before the overlap rule, with 26 of them given no contact at all).
+    Every pair joins disks that touch by the reference circles too (their rims -18 to +7 px
+    apart; the reference's own near-pair gaps run on to +35 px)."""
     from scipy.spatial import ConvexHull
 
     frame = plio.read_image(real_data / "pegs2" / "large_188disks.jpg")

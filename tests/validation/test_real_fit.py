@@ -55,9 +55,11 @@ def test_two_sides_of_each_contact_agree_within_15_percent(step09):
 def test_large_frame_stronger_pairs_agree_within_15_percent(real_data):
     """The large PeGS2 frame (186 disks at r ~ 124 px, orders up to several fringes, the hopper's
     sides as walls): the pairs carrying at least the frame's mean pair force agree within the
-    issue's 15 % (measured 2026-12-23: 0.069 over 78 pairs; 1.83 over 18 before the contacts
-    followed the rims' overlap). Over every pair the median is 0.341 (242 pairs): as on Step09,
-    the weak pairs are short of the target, and that is not asserted here."""
+    issue's 15 % (measured 2026-12-23: 0.077 over 88 pairs; 0.069 over 78 before disks left with
+    one contact took their nearest neighbour, 1.83 over 18 before the contacts followed the
+    rims' overlap). Over every pair the median is 0.371 (265 pairs; 0.341 over 242 before, and
+    0.313 now over those same 242): as on Step09, the weak pairs are short of the target, and
+    that is not asserted here."""
     disks, contacts = fit_large_frame(plio.read_image(real_data / "pegs2" / "large_188disks.jpg"))
     agreement, magnitude = two_sided_agreement(contacts, with_magnitude=True)
     strong = magnitude >= magnitude.mean()
