@@ -85,7 +85,7 @@ def rim_offset(x, y, r):
     return offset, float(1.4826 * np.median(np.abs(smallest - offset)))
 
 
-def _complete_lonely_disks(keep, disk_idx, pair_rows, pair_gap, n, gap_limit):
+def _complete_lonely_disks(keep, disk_idx, pair_rows, row_gap, n, gap_limit):
     """``keep`` with one more contact for each disk left with fewer than two.
 
     A disk with one contact (or none) cannot balance its load, and a rattler carries none
@@ -93,7 +93,8 @@ def _complete_lonely_disks(keep, disk_idx, pair_rows, pair_gap, n, gap_limit):
     (detected rims that overlap where disks touch, by a scatter of several pixels: an
     oblique view), a touching pair can read as a gap of a few pixels. Such a disk takes the
     candidate neighbour with the smallest gap within ``gap_limit``, the touching pairs' own
-    largest reading; disks in index order, each pair's two rows together.
+    largest reading; disks in index order, each pair's two rows together (``pair_rows``:
+    pair -> its row indices; ``row_gap``: each row's rim gap, px).
     """
     keep = keep.copy()
     count = np.bincount(disk_idx[keep], minlength=n)
@@ -102,8 +103,9 @@ def _complete_lonely_disks(keep, disk_idx, pair_rows, pair_gap, n, gap_limit):
             continue
         nearest = None
         for pair, members in pair_rows.items():
-            if k in pair and not keep[members[0]] and pair_gap[pair] <= gap_limit:
-                if nearest is None or pair_gap[pair] < pair_gap[nearest[0]]:
+            gap = row_gap[members[0]]
+            if k in pair and not keep[members[0]] and gap <= gap_limit:
+                if nearest is None or gap < row_gap[nearest[1][0]]:
                     nearest = (pair, members)
         if nearest is not None:
             keep[nearest[1]] = True
@@ -266,12 +268,12 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evid
 
     rows = []   # (disk index, other index or wall name, normal)
     geometric = []
-    pair_gap = {}
     for i, j, nrm, g, tol in zip(a, b, normal, gap, tolerance):
         rows.append((i, int(j), nrm))
         rows.append((int(j), int(i), -nrm))
         geometric.extend([abs(g) <= tol] * 2)
-        pair_gap[(min(int(i), int(j)), max(int(i), int(j)))] = float(g)
+    # The disk pairs' rows come first, two per pair: row 2 p and 2 p + 1 have pair p's gap.
+    row_gap = np.repeat(gap, 2)
     # A disk and a wall: one rim, so half a pair's systematic offset (or overlap).
     wall_tolerance = max(2.0, 0.5 * systematic_tolerance) if gap_px is None else float(gap_px)
     wall_overlap = max(wall_tolerance, 0.5 * overlap_tolerance)
@@ -332,7 +334,7 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evid
         evidence[members] = np.max(evidence[members])
         washed[members] = np.any(washed[members])
     if touching_gap_limit is not None and touching_gap_limit > 0:
-        keep = _complete_lonely_disks(keep, disk_idx, key, pair_gap, n, touching_gap_limit)
+        keep = _complete_lonely_disks(keep, disk_idx, key, row_gap, n, touching_gap_limit)
     other = np.array([row[1] if isinstance(row[1], str) else ids[row[1]] for row in rows], dtype=object)
     return {
         "disk": ids[disk_idx][keep],
