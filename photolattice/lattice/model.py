@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._shared.blas import with_single_blas_thread
 from .._shared.errors import InputError, NumericalError
 from .._shared.validation import positive_number
 from ..elastic import RimDisplacements, diametral_shortening, hertz_core_radius, hertz_half_width
@@ -348,6 +349,8 @@ class LatticeTables:
         return self.packing is packing and self.contacts is contacts and self.material is material
 
 
+# One BLAS thread: the path must not depend on how many cores the machine has (_shared.blas).
+@with_single_blas_thread
 def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_GAP_RTOL,
                         friction_rtol=1e-4, area_rtol=1e-6, tension_rtol=1e-9,
                         max_area_iterations=300, max_friction_iterations=5000, progress=None,

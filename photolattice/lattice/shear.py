@@ -37,6 +37,7 @@ from scipy import linalg, sparse
 from scipy.sparse import linalg as splinalg
 from scipy.spatial import cKDTree
 
+from .._shared.blas import generator_with_single_blas_thread
 from .._shared.errors import InputError, NumericalError
 from .contacts import WALL_CODES, find_contacts, remove_floating, wall_clearance, wall_lines
 from .measures import assembly_measures, core_disks
@@ -232,6 +233,8 @@ def _check_inputs(shear_strain, elastic_increment, mechanism_increment):
             "ask for at least one increment, or lower --elastic-increment")
 
 
+# One BLAS thread while a step is computed, as in solve_vertical_load (_shared.blas).
+@generator_with_single_blas_thread
 def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                  elastic_increment=ELASTIC_INCREMENT, mechanism_increment=MECHANISM_INCREMENT,
                  max_elastic_increments=1000, elastic_per_step=10, area_iterations=5, gap_rtol=2e-3,

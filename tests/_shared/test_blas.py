@@ -1,0 +1,57 @@
+"""One BLAS thread while the lattice solves (photolattice._shared.blas)."""
+
+import pytest
+
+from photolattice._shared import blas
+
+pytestmark = pytest.mark.skipif(not blas.openblas_libraries(),
+                                reason="no OpenBLAS library found in this process (not Linux, or another BLAS)")
+
+
+@pytest.fixture
+def two_threads():
+    """Every OpenBLAS library at two threads for the test (as on a two-core machine), then as before."""
+    before = blas.blas_thread_counts()
+    for _, _, put in blas._state["libraries"]:
+        put(2)
+    yield
+    for (_, _, put), count in zip(blas._state["libraries"], before):
+        put(count)
+
+
+def test_one_thread_inside_and_the_counts_restored_after(two_threads):
+    assert blas.blas_thread_counts() == [2] * len(blas.openblas_libraries())
+    with blas.single_blas_thread():
+        assert set(blas.blas_thread_counts()) == {1}
+        with blas.single_blas_thread():          # nested: the inner exit restores nothing
+            pass
+        assert set(blas.blas_thread_counts()) == {1}
+    assert set(blas.blas_thread_counts()) == {2}
+
+
+def test_the_counts_are_restored_when_the_block_raises(two_threads):
+    with pytest.raises(ZeroDivisionError):
+        with blas.single_blas_thread():
+            1 / 0
+    assert set(blas.blas_thread_counts()) == {2}
+
+
+def test_a_generator_runs_its_work_with_one_thread_and_its_caller_with_the_rest(two_threads):
+    seen = []
+
+    @blas.generator_with_single_blas_thread
+    def items():
+        for k in range(3):
+            seen.append(set(blas.blas_thread_counts()))
+            yield k
+
+    got = []
+    for k in items():
+        got.append((k, set(blas.blas_thread_counts())))
+    assert seen == [{1}] * 3
+    assert got == [(0, {2}), (1, {2}), (2, {2})]
+    # Abandoned half-way: the counts come back at once.
+    stream = items()
+    next(stream)
+    stream.close()
+    assert set(blas.blas_thread_counts()) == {2}
