@@ -4,7 +4,10 @@ The dense shear test's path depends on the last digits of its arithmetic (bench/
 "Simple shear"), so a speed change is checked bit for bit: the SHA-256 of every step's
 bar forces, disk positions, constraint ratio and largest force (shear), or of the bar forces,
 contact forces and areas (a deposited packing under the vertical load). Run the same command
-on two checkouts, side by side, one per core, for a fair time. From the repository root:
+on two checkouts, side by side, one per core, for a fair time. Since session 29 the lattice
+solves with one BLAS thread (``photolattice._shared.blas``), so a run pinned or not takes the
+same path; a checkout from before that gives its pinned path only when pinned (``taskset -c N``).
+From the repository root:
 
     python bench/path_hash.py dense 0.05          # simple shear of the dense packing to 5 %
     python bench/path_hash.py loose 0.1
