@@ -35,8 +35,13 @@ _lock = threading.Lock()
 _state = {"depth": 0, "saved": [], "libraries": None}
 
 
-def _loaded_openblas():
-    """(get, set) functions of each OpenBLAS library mapped into this process."""
+#: Their kernel names (the CPU type OpenBLAS chose at load: Haswell, SkylakeX, ...).
+_CORE_NAMES = ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename", "openblas_get_corename64_",
+               "openblas_get_corename")
+
+
+def _mapped_openblas():
+    """(path, library) of each OpenBLAS library mapped into this process (Linux)."""
     try:
         with open("/proc/self/maps") as maps:
             paths = sorted({line.split()[-1] for line in maps
@@ -46,9 +51,16 @@ def _loaded_openblas():
     found = []
     for path in paths:
         try:
-            library = ctypes.CDLL(path)
+            found.append((path, ctypes.CDLL(path)))
         except OSError:
             continue
+    return found
+
+
+def _loaded_openblas():
+    """(path, get, set) thread-count functions of each OpenBLAS library mapped into this process."""
+    found = []
+    for path, library in _mapped_openblas():
         for get_name, set_name in _SYMBOLS:
             get, put = getattr(library, get_name, None), getattr(library, set_name, None)
             if get is not None and put is not None:
@@ -56,6 +68,20 @@ def _loaded_openblas():
                 found.append((path, get, put))
                 break
     return found
+
+
+def openblas_kernels():
+    """``{library file name: kernel}`` of the OpenBLAS libraries mapped into this process: the
+    lattice's last digits, and so its paths, depend on the kernel (bench/RESULTS.md)."""
+    kernels = {}
+    for path, library in _mapped_openblas():
+        for name in _CORE_NAMES:
+            function = getattr(library, name, None)
+            if function is not None:
+                function.restype = ctypes.c_char_p
+                kernels[path.rsplit("/", 1)[-1]] = function().decode(errors="replace")
+                break
+    return kernels
 
 
 def openblas_libraries():

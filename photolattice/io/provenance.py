@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import scipy
 
+from .._shared.blas import openblas_kernels
 from .._version import __version__
 
 
@@ -43,6 +44,8 @@ def provenance(command, parameters, *, inputs=(), timings=None, results=None):
         "python": platform.python_version(),
         "numpy": np.__version__,
         "scipy": scipy.__version__,
+        # The BLAS kernels set the last digits, which the lattice's iterations follow.
+        "openblas_kernels": openblas_kernels(),
         "parameters": parameters,
         "inputs": {str(p): file_sha256(p) for p in inputs if Path(p).is_file()},
         "timings_s": timings or {},

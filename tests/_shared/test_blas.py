@@ -1,8 +1,13 @@
 """One BLAS thread while the lattice solves (photolattice._shared.blas)."""
 
+import numpy
 import pytest
+import scipy.linalg
 
 from photolattice._shared import blas
+
+# Imported for their OpenBLAS libraries, which the tests below look for in the process.
+_LOADED = (numpy, scipy.linalg)
 
 pytestmark = pytest.mark.skipif(not blas.openblas_libraries(),
                                 reason="no OpenBLAS library found in this process (not Linux, or another BLAS)")
@@ -55,3 +60,9 @@ def test_a_generator_runs_its_work_with_one_thread_and_its_caller_with_the_rest(
     next(stream)
     stream.close()
     assert set(blas.blas_thread_counts()) == {2}
+
+
+def test_each_mapped_library_names_its_kernel():
+    kernels = blas.openblas_kernels()
+    assert kernels and all(isinstance(v, str) and v for v in kernels.values())
+    assert {path.rsplit("/", 1)[-1] for path in blas.openblas_libraries()} <= set(kernels)
