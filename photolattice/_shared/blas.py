@@ -11,7 +11,10 @@ gets one thread (OpenBLAS counts the cores it may use), a user's run got two.
 
 :func:`single_blas_thread` sets every OpenBLAS library loaded in the process to one thread
 and restores the counts on leaving. It finds the libraries in ``/proc/self/maps`` (Linux);
-elsewhere, or with another BLAS, it does nothing, and the paths are then the BLAS's own.
+elsewhere, or with another BLAS, it does nothing, and the paths are then the BLAS's own. The
+count is the process's: while a lattice solves, other threads of the same program get one
+BLAS thread too. Nothing is lost on this machine: two threads did not make a factorisation
+faster (bench/RESULTS.md, session 24).
 """
 
 import contextlib
