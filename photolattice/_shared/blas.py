@@ -21,6 +21,7 @@ import contextlib
 import ctypes
 import functools
 import logging
+import sys
 import threading
 
 log = logging.getLogger(__name__)
@@ -35,7 +36,7 @@ _SYMBOLS = (
 )
 
 _lock = threading.Lock()
-_state = {"depth": 0, "saved": [], "libraries": None}
+_state = {"depth": 0, "saved": [], "libraries": None, "modules": -1}
 
 
 #: Their kernel names (the CPU type OpenBLAS chose at load: Haswell, SkylakeX, ...).
@@ -43,16 +44,20 @@ _CORE_NAMES = ("scipy_openblas_get_corename64_", "scipy_openblas_get_corename", 
                "openblas_get_corename")
 
 
-def _mapped_openblas():
-    """(path, library) of each OpenBLAS library mapped into this process (Linux)."""
+def _mapped_paths():
+    """Paths of the OpenBLAS libraries mapped into this process (Linux; none elsewhere)."""
     try:
         with open("/proc/self/maps") as maps:
-            paths = sorted({line.split()[-1] for line in maps
-                            if "openblas" in line.lower() and line.split()[-1].startswith("/")})
+            return sorted({line.split()[-1] for line in maps
+                           if "openblas" in line.lower() and line.split()[-1].startswith("/")})
     except OSError:        # not Linux: no map to read
         return []
+
+
+def _mapped_openblas():
+    """(path, library) of each OpenBLAS library mapped into this process."""
     found = []
-    for path in paths:
+    for path in _mapped_paths():
         try:
             found.append((path, ctypes.CDLL(path)))
         except OSError:
@@ -60,17 +65,14 @@ def _mapped_openblas():
     return found
 
 
-def _loaded_openblas():
-    """(path, get, set) thread-count functions of each OpenBLAS library mapped into this process."""
-    found = []
-    for path, library in _mapped_openblas():
-        for get_name, set_name in _SYMBOLS:
-            get, put = getattr(library, get_name, None), getattr(library, set_name, None)
-            if get is not None and put is not None:
-                get.restype, put.argtypes = ctypes.c_int, [ctypes.c_int]
-                found.append((path, get, put))
-                break
-    return found
+def _thread_functions(library):
+    """The (get, set) thread-count functions of an OpenBLAS library, or None."""
+    for get_name, set_name in _SYMBOLS:
+        get, put = getattr(library, get_name, None), getattr(library, set_name, None)
+        if get is not None and put is not None:
+            get.restype, put.argtypes = ctypes.c_int, [ctypes.c_int]
+            return get, put
+    return None
 
 
 def openblas_kernels():
@@ -87,12 +89,29 @@ def openblas_kernels():
     return kernels
 
 
-def openblas_libraries():
-    """Paths of the OpenBLAS libraries :func:`single_blas_thread` sets (found once, when first
-    asked with one loaded)."""
-    if not _state["libraries"]:
-        _state["libraries"] = _loaded_openblas()
-        if not _state["libraries"]:
+def openblas_libraries(*, refresh=False):
+    """Paths of the OpenBLAS libraries :func:`single_blas_thread` sets.
+
+    Found when first asked, and again with ``refresh`` once a module has been imported since
+    (each outermost :func:`single_blas_thread` asks so: a library loaded since, SciPy's when
+    ``scipy.linalg`` is first imported say, is set too; reading the process's map costs about
+    1 ms, and a shear test enters a thousand times).
+    """
+    if not _state["libraries"] or (refresh and len(sys.modules) != _state["modules"]):
+        _state["modules"] = len(sys.modules)
+        known = {path: (get, put) for path, get, put in _state["libraries"] or ()}
+        libraries = []
+        for path in _mapped_paths():
+            functions = known.get(path)
+            if functions is None:
+                try:
+                    functions = _thread_functions(ctypes.CDLL(path))
+                except OSError:
+                    continue
+            if functions is not None:
+                libraries.append((path, *functions))
+        _state["libraries"] = libraries
+        if not libraries:
             log.debug("single_blas_thread: no OpenBLAS library found; BLAS threads left as they are")
     return [path for path, _, _ in _state["libraries"]]
 
@@ -112,7 +131,7 @@ def single_blas_thread():
     """
     with _lock:
         if _state["depth"] == 0:
-            openblas_libraries()
+            openblas_libraries(refresh=True)
             _state["saved"] = [(get(), put) for _, get, put in _state["libraries"] or ()]
             for _, put in _state["saved"]:
                 put(1)

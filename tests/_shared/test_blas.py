@@ -16,6 +16,7 @@ pytestmark = pytest.mark.skipif(not blas.openblas_libraries(),
 @pytest.fixture
 def two_threads():
     """Every OpenBLAS library at two threads for the test (as on a two-core machine), then as before."""
+    blas.openblas_libraries(refresh=True)     # any library loaded since (cv2's, say)
     before = blas.blas_thread_counts()
     for _, _, put in blas._state["libraries"]:
         put(2)
@@ -66,3 +67,23 @@ def test_each_mapped_library_names_its_kernel():
     kernels = blas.openblas_kernels()
     assert kernels and all(isinstance(v, str) and v for v in kernels.values())
     assert {path.rsplit("/", 1)[-1] for path in blas.openblas_libraries()} <= set(kernels)
+
+
+def test_a_library_loaded_after_the_first_look_is_set_too():
+    # In a fresh process: NumPy's OpenBLAS first, SciPy's loaded later (its first linalg import).
+    import subprocess
+    import sys
+
+    code = """
+import numpy
+from photolattice._shared import blas
+first = blas.openblas_libraries()
+import scipy.linalg
+with blas.single_blas_thread():
+    inside = blas.blas_thread_counts()
+    later = blas.openblas_libraries()
+print(len(first), len(later), sorted(set(inside)))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    first, later = int(out[0]), int(out[1])
+    assert later > first and out[2:] == ["[1]"]

@@ -797,6 +797,7 @@ def _with_blas_threads(count, run):
     """``run()`` with every OpenBLAS library of the process set to ``count`` threads, then as before."""
     from photolattice._shared import blas
 
+    blas.openblas_libraries(refresh=True)
     libraries = blas._state["libraries"] or []
     before = blas.blas_thread_counts()
     for _, _, put in libraries:

@@ -904,6 +904,7 @@ def test_the_steps_run_with_one_blas_thread_and_the_caller_between_them_with_its
 
     if not blas.openblas_libraries():
         pytest.skip("no OpenBLAS library found in this process")
+    blas.openblas_libraries(refresh=True)
     libraries = blas._state["libraries"]
     before = blas.blas_thread_counts()
     for _, _, put in libraries:
