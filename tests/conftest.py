@@ -10,3 +10,20 @@ SHARED_DATA = REPO.parent / "shared" / "data"
 @pytest.fixture
 def fixtures_dir():
     return FIXTURES
+
+
+@pytest.fixture
+def two_blas_threads():
+    """Every OpenBLAS library in the process at two threads for the test (as a user's run on a
+    two-core machine), then as before; skips where none is found (photolattice._shared.blas)."""
+    from photolattice._shared import blas
+
+    if not blas.openblas_libraries(refresh=True):
+        pytest.skip("no OpenBLAS library found in this process (not Linux, or another BLAS)")
+    libraries = list(blas._state["libraries"])
+    before = blas.blas_thread_counts()
+    for _, _, put in libraries:
+        put(2)
+    yield
+    for (_, _, put), count in zip(libraries, before):
+        put(count)

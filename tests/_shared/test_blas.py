@@ -13,19 +13,7 @@ pytestmark = pytest.mark.skipif(not blas.openblas_libraries(),
                                 reason="no OpenBLAS library found in this process (not Linux, or another BLAS)")
 
 
-@pytest.fixture
-def two_threads():
-    """Every OpenBLAS library at two threads for the test (as on a two-core machine), then as before."""
-    blas.openblas_libraries(refresh=True)     # any library loaded since (cv2's, say)
-    before = blas.blas_thread_counts()
-    for _, _, put in blas._state["libraries"]:
-        put(2)
-    yield
-    for (_, _, put), count in zip(blas._state["libraries"], before):
-        put(count)
-
-
-def test_one_thread_inside_and_the_counts_restored_after(two_threads):
+def test_one_thread_inside_and_the_counts_restored_after(two_blas_threads):
     assert blas.blas_thread_counts() == [2] * len(blas.openblas_libraries())
     with blas.single_blas_thread():
         assert set(blas.blas_thread_counts()) == {1}
@@ -35,14 +23,14 @@ def test_one_thread_inside_and_the_counts_restored_after(two_threads):
     assert set(blas.blas_thread_counts()) == {2}
 
 
-def test_the_counts_are_restored_when_the_block_raises(two_threads):
+def test_the_counts_are_restored_when_the_block_raises(two_blas_threads):
     with pytest.raises(ZeroDivisionError):
         with blas.single_blas_thread():
             1 / 0
     assert set(blas.blas_thread_counts()) == {2}
 
 
-def test_a_generator_runs_its_work_with_one_thread_and_its_caller_with_the_rest(two_threads):
+def test_a_generator_runs_its_work_with_one_thread_and_its_caller_with_the_rest(two_blas_threads):
     seen = []
 
     @blas.generator_with_single_blas_thread

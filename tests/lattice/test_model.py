@@ -793,52 +793,27 @@ def test_lattice_tables_of_other_objects_are_refused():
         solve_vertical_load(packing, QUARTZ, LOAD, contacts=find_contacts(packing), tables=tables)
 
 
-def _with_blas_threads(count, run):
-    """``run()`` with every OpenBLAS library of the process set to ``count`` threads, then as before."""
-    from photolattice._shared import blas
-
-    blas.openblas_libraries(refresh=True)
-    libraries = blas._state["libraries"] or []
-    before = blas.blas_thread_counts()
-    for _, _, put in libraries:
-        put(count)
-    try:
-        return run()
-    finally:
-        for (_, _, put), kept in zip(libraries, before):
-            put(kept)
-
-
-def test_the_same_forces_with_one_or_two_blas_threads():
+def test_the_same_forces_with_one_or_two_blas_threads(two_blas_threads):
     # OpenBLAS's split of its work over threads changes the last digits, and the area and
     # friction iterations follow them: before the analysis ran with one thread, this packing
     # took 10 area iterations either way to other forces (bench/RESULTS.md, session 29).
     from photolattice._shared import blas
 
-    if not blas.openblas_libraries():
-        pytest.skip("no OpenBLAS library found in this process")
     packing = deposited_packing(100, rng=1)
     load = LOAD * np.sqrt(100) / 12
-    one = _with_blas_threads(1, lambda: solve_vertical_load(packing, QUARTZ, load))
-    two = _with_blas_threads(2, lambda: solve_vertical_load(packing, QUARTZ, load))
+    with blas.single_blas_thread():      # the caller at one thread
+        one = solve_vertical_load(packing, QUARTZ, load)
+    two = solve_vertical_load(packing, QUARTZ, load)
     for name in ("bar_forces", "areas", "normal_N", "shear_N", "u"):
         assert np.array_equal(getattr(one, name), getattr(two, name), equal_nan=True), name
     # The analysis restores the caller's thread count.
-    assert _with_blas_threads(2, blas.blas_thread_counts) == [2] * len(blas.openblas_libraries())
+    assert set(blas.blas_thread_counts()) == {2}
 
 
-def test_an_analysis_runs_with_one_blas_thread_and_gives_the_caller_back_its_own():
+def test_an_analysis_runs_with_one_blas_thread_and_gives_the_caller_back_its_own(two_blas_threads):
     from photolattice._shared import blas
 
-    if not blas.openblas_libraries():
-        pytest.skip("no OpenBLAS library found in this process")
     seen = []
-
-    def run():
-        solve_vertical_load(loose_packing(), QUARTZ, LOAD,
-                            progress=lambda *_: seen.append(set(blas.blas_thread_counts())))
-        return blas.blas_thread_counts()
-
-    after = _with_blas_threads(2, run)
+    solve_vertical_load(loose_packing(), QUARTZ, LOAD, progress=lambda *_: seen.append(set(blas.blas_thread_counts())))
     assert seen and all(s == {1} for s in seen)
-    assert after == [2] * len(blas.openblas_libraries())
+    assert set(blas.blas_thread_counts()) == {2}

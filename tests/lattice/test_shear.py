@@ -897,25 +897,14 @@ def test_the_loose_tests_framework_increments_are_placed_by_newton_within_its_to
         assert np.min(p.box[1] + lean - p.x_m - p.r_m) > -1e-6 * p.r_m.mean()
 
 
-def test_the_steps_run_with_one_blas_thread_and_the_caller_between_them_with_its_own():
+def test_the_steps_run_with_one_blas_thread_and_the_caller_between_them_with_its_own(two_blas_threads):
     # The path must not depend on the cores (photolattice._shared.blas): the dense test took
     # 793 steps to 50 % with OpenBLAS's two threads on a two-core machine and 1,021 with one.
     from photolattice._shared import blas
 
-    if not blas.openblas_libraries():
-        pytest.skip("no OpenBLAS library found in this process")
-    blas.openblas_libraries(refresh=True)
-    libraries = blas._state["libraries"]
-    before = blas.blas_thread_counts()
-    for _, _, put in libraries:
-        put(2)
     inside, between = [], []
-    try:
-        for _ in simple_shear(loose_packing(), QUARTZ, LOAD, 3e-5,
-                              progress=lambda *_: inside.append(set(blas.blas_thread_counts()))):
-            between.append(set(blas.blas_thread_counts()))
-    finally:
-        for (_, _, put), kept in zip(libraries, before):
-            put(kept)
+    for _ in simple_shear(loose_packing(), QUARTZ, LOAD, 3e-5,
+                          progress=lambda *_: inside.append(set(blas.blas_thread_counts()))):
+        between.append(set(blas.blas_thread_counts()))
     assert len(inside) == len(between) == 4     # step 0 and three elastic increments
     assert all(s == {1} for s in inside) and all(s == {2} for s in between)
