@@ -1,5 +1,6 @@
 """``photolattice simulate``: a packing -> lattice type model contact forces under the vertical load."""
 
+import functools
 import time
 import warnings
 from pathlib import Path
@@ -68,11 +69,16 @@ def _packing(spec, n_disks, seed, px_per_m, disk_diameter):
 @click.option("--no-plots", is_flag=True, help="Skip the pictures.")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Folder for contacts.csv, disks.csv, bars.csv, summary.json and the pictures.")
+@click.option("--checkpoint", "checkpoint_path", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="Vertical load only: save the analysis's state to this .npz after every area iteration, and "
+                   "if the file is there, continue from it (a run interrupted after hours loses one iteration); "
+                   "removed once the outputs are written.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress messages.")
 @user_errors
 def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_per_m, disk_diameter,
                      contact_tolerance, drop_floating, shear_strain, elastic_increment, mechanism_increment,
-                     elastic_per_step, mechanism_at_flow_load, picture_strains, no_plots, out_dir, quiet):
+                     elastic_per_step, mechanism_at_flow_load, picture_strains, no_plots, out_dir, checkpoint_path,
+                     quiet):
     """Contact forces of a packing under a vertical load (and simple shear) by the lattice type model
     (seed Part I)."""
     start = time.perf_counter()
@@ -91,6 +97,8 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
         click.echo(f"{packing.name}: {len(packing)} disks, load {vertical_load:g} N, material {record.name}"
                    + (f" ({len(dropped)} floating disks dropped)" if dropped else ""), err=True)
 
+    if shear_strain is not None and checkpoint_path is not None:
+        raise UsageFailure("--checkpoint: only for the vertical-load analysis (without --shear-strain)")
     if shear_strain is not None:
         from .simulate_shear import run_shear
 
@@ -115,10 +123,22 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
         if not quiet and (iteration % 10 == 0 or iteration == 1):
             click.echo(f"  bar areas (eq. 3.19), iteration {iteration}: change {change:.2g}", err=True)
 
+    resume = save = None
+    if checkpoint_path is not None:
+        if checkpoint_path.exists():
+            resume = plio.read_checkpoint(checkpoint_path)
+            if not quiet and "area_iteration" in resume:
+                click.echo(f"  continuing from {checkpoint_path} (after area iteration "
+                           f"{int(resume['area_iteration'])})", err=True)
+        save = functools.partial(plio.write_checkpoint, checkpoint_path)
+
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", RuntimeWarning)
-        state = lattice.solve_vertical_load(packing, disk_material, vertical_load,
-                                            gap_rtol=contact_tolerance, progress=progress)
+        try:
+            state = lattice.solve_vertical_load(packing, disk_material, vertical_load, gap_rtol=contact_tolerance,
+                                                progress=progress, checkpoint=save, resume=resume)
+        except lattice.CheckpointMismatchError as exc:
+            raise UsageFailure(f"--checkpoint {checkpoint_path}: {exc}") from None
     for w in caught:
         click.echo(f"warning: {w.message}", err=True)
     contacts = lattice.lattice_contact_table(state)
@@ -174,6 +194,9 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
                                            vmax=record.friction_coefficient)))
     outputs.add(out_dir / "summary.json", plio.encode_json(summary))
     outputs.commit()
+    if checkpoint_path is not None:
+        # The outputs are in place: the analysis needs no continuing.
+        checkpoint_path.unlink(missing_ok=True)
     click.echo(f"wrote {out_dir}: {len(packing)} disks, {len(state.lattice.contacts)} contacts, max contact force "
                f"{results['max_contact_force_N']:.3f} N, CR {results['constraint_ratio']:.2f}, "
                f"bottom/applied {results['bottom_over_applied']:.6f}, in {elapsed:.2f} s")

@@ -1,6 +1,7 @@
 """Files: images, tables (CSV), JSON, provenance; every write is atomic."""
 
 from .atomic import OutputSet, atomic_write_bytes
+from .checkpoint import read_checkpoint, write_checkpoint
 from .images import IMAGE_SUFFIXES, encode_image, read_image, write_image
 from .frames import CHANNELS, iter_frames, select_channel
 from .tables import encode_csv, read_table, write_table
@@ -18,10 +19,12 @@ __all__ = [
     "iter_frames",
     "OutputSet",
     "provenance",
+    "read_checkpoint",
     "read_image",
     "read_json",
     "read_table",
     "select_channel",
+    "write_checkpoint",
     "write_image",
     "write_json",
     "write_table",

@@ -17,8 +17,8 @@ from .contacts import (
     floating_disks,
     remove_floating,
 )
-from .model import (AWBAR_RATIO, PLATEN_RATIO, DiskMaterial, LatticeState, LatticeTables, solve_held_disks,
-                    solve_vertical_load)
+from .model import (AWBAR_RATIO, PLATEN_RATIO, CheckpointMismatchError, DiskMaterial, LatticeState, LatticeTables,
+                    solve_held_disks, solve_vertical_load)
 from .packings import (
     SEED_DIAMETER_M,
     Packing,
@@ -52,7 +52,7 @@ from .truss import Lattice, build_lattice
 
 __all__ = [
     "AWBAR_RATIO", "PLATEN_RATIO", "DEFAULT_GAP_RTOL", "SEED_DIAMETER_M", "WALL_CODES",
-    "Contacts", "DiskMaterial", "FloatingDisksError", "Lattice", "LatticeState", "LatticeTables", "Packing",
+    "CheckpointMismatchError", "Contacts", "DiskMaterial", "FloatingDisksError", "Lattice", "LatticeState", "LatticeTables", "Packing",
     "STEP_COLUMNS", "ShearStep", "ShearStepError", "SingularLatticeError", "TrussSolver",
     "assembly_measures", "boundary_distribution", "framework_table", "hill_stress",
     "initial_shear_modulus", "mechanism_framework", "principal_stresses", "simple_shear",

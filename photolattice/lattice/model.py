@@ -89,6 +89,73 @@ class DiskMaterial:
             raise InputError(f"poisson_ratio: must be in (-1, 0.5), got {self.poisson_ratio!r}")
 
 
+class CheckpointMismatchError(InputError):
+    """A checkpoint to resume from was written by an analysis of other inputs."""
+
+
+#: What a checkpoint of solve_vertical_load holds (besides the counts and timings, by name).
+CHECKPOINT_VERSION = 1
+
+
+def _analysis_fingerprint(packing, contacts, material, vertical_load_N, **settings):
+    """SHA-256 of everything an analysis's iterations depend on: the packing, its contacts,
+    the material, the load and the settings (a checkpoint resumes only the same analysis)."""
+    import hashlib
+
+    digest = hashlib.sha256(f"photolattice solve_vertical_load checkpoint {CHECKPOINT_VERSION}".encode())
+    for values in (packing.x_m, packing.y_m, packing.r_m, np.asarray(packing.box, dtype=np.float64),
+                   np.asarray(contacts.disk, dtype=np.int64), np.asarray(contacts.other, dtype=np.int64)):
+        array = np.ascontiguousarray(values)
+        digest.update(str(array.shape).encode())
+        digest.update(array.tobytes())
+    fields = [material.youngs_modulus_Pa, material.poisson_ratio, material.friction_coefficient,
+              material.thickness_m, float(vertical_load_N)]
+    digest.update(repr([float(v) for v in fields]).encode())
+    digest.update(repr(sorted(settings.items())).encode())
+    return digest.hexdigest()
+
+
+def _checkpoint_data(fingerprint, area_iteration, *, weak, weak_before, disk_area, history, previous_force,
+                     area_change, largest_change, force_change, counts, timings, residuals, elapsed_s):
+    def rows(arrays):   # the mixing's history, one row per step (none just after a restart)
+        return np.array(arrays, dtype=np.float64) if arrays else np.zeros((0, 0))
+
+    data = {
+        "version": np.int64(CHECKPOINT_VERSION),
+        "fingerprint": np.str_(fingerprint),
+        "area_iteration": np.int64(area_iteration),
+        "weak": weak.copy(), "weak_before": weak_before.copy(), "disk_area": disk_area.copy(),
+        "history_x": rows(history.x), "history_f": rows(history.f),
+        "previous_force": (np.zeros((0, 2)) if previous_force is None else previous_force.copy()),
+        "area_change": np.float64(area_change), "largest_change": np.float64(largest_change),
+        "force_change": np.float64(force_change),
+        "residuals": np.array(residuals, dtype=np.float64),
+        "elapsed_s": np.float64(elapsed_s),
+    }
+    data.update({"count_" + k: np.asarray(v) for k, v in counts.items()})
+    data.update({"timing_" + k: np.float64(v) for k, v in timings.items()})
+    return data
+
+
+def _checked_resume(resume, fingerprint, weak_shape, area_shape):
+    """``resume`` if it is a checkpoint of this analysis; CheckpointMismatchError otherwise."""
+    try:
+        version = int(resume["version"])
+        written_for = str(resume["fingerprint"])
+    except (KeyError, TypeError, ValueError):
+        raise CheckpointMismatchError("resume: not a checkpoint of solve_vertical_load (no version and "
+                                      "fingerprint in it)") from None
+    if version != CHECKPOINT_VERSION:
+        raise CheckpointMismatchError(f"resume: a checkpoint of version {version}; this photolattice writes and "
+                                      f"reads version {CHECKPOINT_VERSION}: start the analysis again")
+    if written_for != fingerprint:
+        raise CheckpointMismatchError("resume: the checkpoint was written by an analysis of another packing, load, "
+                                      "material or setting; start without it (or delete the file)")
+    if resume["weak"].shape != weak_shape or resume["disk_area"].shape != area_shape:
+        raise CheckpointMismatchError("resume: the checkpoint's arrays do not fit this lattice")
+    return resume
+
+
 class FrictionUnsettledError(NumericalError):
     """The friction redistribution (3.1.7) left contacts above mu after its pass limit."""
 
@@ -356,7 +423,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
                         max_area_iterations=300, max_friction_iterations=5000, progress=None,
                         contacts=None, boundary_shear=0.0, start_areas=None, start_forces=None,
                         open_rtol=OPEN_RTOL, area_mixing="areas", warn=True, tables=None,
-                        friction_fallback_rtol=0.0):
+                        friction_fallback_rtol=0.0, checkpoint=None, resume=None):
     """Contact forces of ``packing`` under a vertical platen load (Part I 4.4-4.5).
 
     Parameters
@@ -407,6 +474,16 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         equilibrium of its initial forces) instead of raising, and counted in
         ``report["friction_unsettled_solves"]`` with the largest ratio over mu in
         ``report["friction_unsettled_max_ratio"]``. 0 (the default): always raise.
+    checkpoint : callable, optional
+        Called as ``checkpoint(data)`` after every area iteration that the analysis goes on
+        from, ``data`` a dict of arrays and numbers: everything the next iteration starts from
+        (the areas, the weak bars, the mixing's history, the counts). A long analysis (1e5
+        disks: hours) written to disk this way (``photolattice.io.write_checkpoint``) can be
+        continued after an interruption with ``resume``.
+    resume : dict, optional
+        The ``data`` of an earlier ``checkpoint`` call of an analysis with the same inputs: the
+        analysis continues from the iteration after it, to the same result, bit for bit, as
+        without the interruption. Not with ``start_areas`` or ``start_forces``.
 
     Returns
     -------
@@ -423,6 +500,9 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         for friction passes that reach their limit (beyond ``friction_fallback_rtol``).
     ValueError
         ``tables`` built for other packing, contacts or material objects.
+    CheckpointMismatchError
+        ``resume`` written by an analysis of other inputs (another packing, load, material or
+        setting).
     """
     started = time.perf_counter()
     if area_mixing not in AREA_MIXINGS:
@@ -432,6 +512,9 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     vertical_load_N = float(vertical_load_N)
     if contacts is None:
         contacts = find_contacts(packing, gap_rtol=gap_rtol)
+    if (checkpoint is not None or resume is not None) and (start_areas is not None or start_forces is not None):
+        raise InputError("checkpoint, resume: not with start_areas or start_forces (a shear step is short; "
+                         "its state is the step before it)")
     if tables is None:
         tables = LatticeTables(packing, contacts, material)
     elif not tables.fits(packing, contacts, material):
@@ -627,7 +710,30 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     previous_force = None
     history = _Anderson(ANDERSON_DEPTH)
     weak_before = weak.copy()
-    for area_iteration in range(1, max_area_iterations + 1):
+    first_iteration = 1
+    seconds_before = 0.0
+    fingerprint = None
+    if checkpoint is not None or resume is not None:
+        fingerprint = _analysis_fingerprint(
+            packing, contacts, material, vertical_load_N, gap_rtol=gap_rtol, friction_rtol=friction_rtol,
+            area_rtol=area_rtol, tension_rtol=tension_rtol, max_friction_iterations=max_friction_iterations,
+            boundary_shear=boundary_shear, open_rtol=open_rtol, area_mixing=area_mixing,
+            friction_fallback_rtol=friction_fallback_rtol)
+    if resume is not None:
+        saved = _checked_resume(resume, fingerprint, weak.shape, disk_area.shape)
+        weak, weak_before = saved["weak"].copy(), saved["weak_before"].copy()
+        disk_area = saved["disk_area"].copy()
+        history.x = [row.copy() for row in saved["history_x"]]
+        history.f = [row.copy() for row in saved["history_f"]]
+        previous_force = saved["previous_force"].copy() if saved["previous_force"].size else None
+        area_change, largest_change, force_change = (float(saved[k]) for k in (
+            "area_change", "largest_change", "force_change"))
+        counts.update({k: type(counts[k])(saved["count_" + k]) for k in counts})
+        timings.update({k: float(saved["timing_" + k]) for k in timings})
+        residuals.extend(float(v) for v in saved["residuals"])
+        first_iteration = int(saved["area_iteration"]) + 1
+        seconds_before = float(saved["elapsed_s"])
+    for area_iteration in range(first_iteration, max_area_iterations + 1):
         counts["area_iterations"] = area_iteration
         # The areas follow the contact forces after the tension and friction redistributions
         # of this step (the flow chart of Fig. 3.13 repeats the whole analysis).
@@ -690,6 +796,12 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
             progress("areas", area_iteration, area_change)
         if area_change < area_rtol:
             break
+        if checkpoint is not None and area_iteration < max_area_iterations:
+            checkpoint(_checkpoint_data(
+                fingerprint, area_iteration, weak=weak, weak_before=weak_before, disk_area=disk_area,
+                history=history, previous_force=previous_force, area_change=area_change,
+                largest_change=largest_change, force_change=force_change, counts=counts, timings=timings,
+                residuals=residuals, elapsed_s=seconds_before + time.perf_counter() - started))
     else:
         # Reported, not fatal: the state is still an exact equilibrium of the lattice with
         # these areas; only its closeness to the elastic disks is short of area_rtol.
@@ -725,6 +837,10 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         unknowns=int(unknowns[0]),
         timings_s={k: round(v, 4) for k, v in timings.items()},
         total_s=round(time.perf_counter() - started, 4),
+        # A resumed analysis: the iteration it continued after, and the seconds of the analysis
+        # before the interruption (total_s is this run's own).
+        resumed_after_area_iteration=first_iteration - 1,
+        seconds_before_resume=round(seconds_before, 4),
         open_rtol=float(open_rtol),
         boundary_shear=float(boundary_shear),
     )

@@ -265,3 +265,64 @@ def test_simulate_shear_says_when_increments_were_placed_along_the_walls_normals
     total = json.loads((out / "summary.json").read_text())["results"]["wall_normal_placements"]
     assert total == int(counts.sum()) >= 1
     assert f"note: {total} framework increment(s) in {total} step(s)" in result.output
+
+
+class _Interrupted(Exception):
+    pass
+
+
+def test_simulate_checkpoint_continues_an_interrupted_run(runner, tmp_path, monkeypatch):
+    from photolattice import lattice
+
+    whole = tmp_path / "whole"
+    args = ["simulate", "--packing", "random", "--n-disks", "200", "--seed", "3", "--no-plots", "-q"]
+    assert runner.invoke(main, [*args, "--out", str(whole)]).exit_code == 0
+    # The same run stopped after its third area iteration, as an interruption would: the
+    # checkpoint holds the state after it, and nothing else is written.
+    checkpoint = tmp_path / "run.npz"
+    solve = lattice.solve_vertical_load
+
+    def stopped(*a, **kw):
+        save = kw["checkpoint"]
+
+        def save_then_stop(data):
+            save(data)
+            if int(data["area_iteration"]) == 3:
+                raise _Interrupted
+
+        return solve(*a, **dict(kw, checkpoint=save_then_stop))
+
+    monkeypatch.setattr(lattice, "solve_vertical_load", stopped)
+    part = tmp_path / "part"
+    result = runner.invoke(main, [*args, "--checkpoint", str(checkpoint), "--out", str(part)])
+    assert isinstance(result.exception, _Interrupted)
+    assert checkpoint.is_file() and not part.exists()
+    monkeypatch.setattr(lattice, "solve_vertical_load", solve)
+    result = runner.invoke(main, [*args[:-1], "--checkpoint", str(checkpoint), "--out", str(part)])
+    assert result.exit_code == 0, result.output
+    assert "continuing from" in result.output and "after area iteration 3" in result.output
+    assert not checkpoint.exists()   # the outputs are written: nothing to continue
+    a, b = plio.read_table(whole / "contacts.csv"), plio.read_table(part / "contacts.csv")
+    for column in ("normal_N", "shear_N"):
+        assert np.array_equal(a[column], b[column])
+    summary = json.loads((part / "summary.json").read_text())["results"]
+    assert summary["resumed_after_area_iteration"] == 3
+
+
+def test_simulate_checkpoint_of_another_run_exits_2(runner, tmp_path):
+    checkpoint = tmp_path / "other.npz"
+    plio.write_checkpoint(checkpoint, {"version": np.int64(1), "fingerprint": np.str_("0" * 64),
+                                       "weak": np.zeros(3, dtype=bool), "disk_area": np.zeros(3)})
+    out = tmp_path / "o"
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--checkpoint", str(checkpoint), "--out",
+                                  str(out), "-q"])
+    assert result.exit_code == 2, result.output
+    assert "another packing" in result.output
+    assert not out.exists() and checkpoint.exists()   # the user's file is not touched
+
+
+def test_simulate_checkpoint_not_with_shear(runner, tmp_path):
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.001", "--checkpoint",
+                                  str(tmp_path / "c.npz"), "--out", str(tmp_path / "o"), "-q"])
+    assert result.exit_code == 2
+    assert "--checkpoint" in result.output
