@@ -733,6 +733,9 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         residuals.extend(float(v) for v in saved["residuals"])
         first_iteration = int(saved["area_iteration"]) + 1
         seconds_before = float(saved["elapsed_s"])
+        if first_iteration > max_area_iterations:
+            raise InputError(f"resume: the checkpoint is after area iteration {first_iteration - 1}, and "
+                             f"max_area_iterations is {max_area_iterations}: allow more iterations to continue")
     for area_iteration in range(first_iteration, max_area_iterations + 1):
         counts["area_iterations"] = area_iteration
         # The areas follow the contact forces after the tension and friction redistributions

@@ -97,3 +97,9 @@ def test_no_checkpoint_for_a_continued_step():
     with pytest.raises(InputError, match="not with start_areas"):
         L.solve_vertical_load(L.loose_packing(), QUARTZ, 268.0, checkpoint=lambda data: None,
                               start_areas=lambda lattice: np.full(lattice.n_bars, np.nan))
+
+
+def test_resume_past_the_iteration_limit_says_so(case):
+    packing, load, _, saved = case
+    with pytest.raises(InputError, match="after area iteration 5, and max_area_iterations is 5"):
+        L.solve_vertical_load(packing, QUARTZ, load, resume=saved[5], max_area_iterations=5)
