@@ -18,6 +18,33 @@ from ._figures import figure_png
 PACKINGS = ("loose", "dense", "random")
 
 
+class AreaProgress:
+    """Progress lines of the area iterations: the first, every ``every``-th, and any that ends
+    ``seconds`` or more after the last line (a 1e5-disk packing's iterations take minutes each,
+    its first most of an hour), each with the time since the analysis began."""
+
+    def __init__(self, echo, *, every=10, seconds=30.0, clock=time.monotonic):
+        self.echo, self.every, self.seconds, self.clock = echo, every, seconds, clock
+        self.started = self.last = clock()
+
+    def __call__(self, stage, iteration, change):
+        now = self.clock()
+        if iteration == 1 or iteration % self.every == 0 or now - self.last >= self.seconds:
+            self.last = now
+            self.echo(f"  bar areas (eq. 3.19), iteration {iteration}: change {change:.2g} "
+                      f"({_duration(now - self.started)})")
+
+
+def _duration(seconds):
+    """``42 s``, ``3 min 20 s``, ``1 h 05 min``."""
+    seconds = int(round(seconds))
+    if seconds < 60:
+        return f"{seconds} s"
+    if seconds < 3600:
+        return f"{seconds // 60} min {seconds % 60:02d} s"
+    return f"{seconds // 3600} h {seconds % 3600 // 60:02d} min"
+
+
 def _packing(spec, n_disks, seed, px_per_m, disk_diameter):
     if spec == "loose":
         return lattice.loose_packing(), None
@@ -119,9 +146,7 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
                                      "contact_tolerance": contact_tolerance, "drop_floating": drop_floating},
                          started=start)
 
-    def progress(stage, iteration, change):
-        if not quiet and (iteration % 10 == 0 or iteration == 1):
-            click.echo(f"  bar areas (eq. 3.19), iteration {iteration}: change {change:.2g}", err=True)
+    progress = None if quiet else AreaProgress(lambda line: click.echo(line, err=True))
 
     resume = save = None
     if checkpoint_path is not None:

@@ -326,3 +326,24 @@ def test_simulate_checkpoint_not_with_shear(runner, tmp_path):
                                   str(tmp_path / "c.npz"), "--out", str(tmp_path / "o"), "-q"])
     assert result.exit_code == 2
     assert "--checkpoint" in result.output
+
+
+def test_area_progress_speaks_at_least_every_half_minute():
+    from photolattice_cli.simulate import AreaProgress
+
+    now = [0.0]
+    lines = []
+    progress = AreaProgress(lines.append, every=10, seconds=30.0, clock=lambda: now[0])
+    # Iterations 1-25 at 5 s each, then two slow ones (4 and 65 minutes).
+    for iteration in range(1, 26):
+        now[0] += 5.0
+        progress("areas", iteration, 0.1)
+    now[0] += 240.0
+    progress("areas", 26, 0.01)
+    now[0] += 3900.0
+    progress("areas", 27, 0.001)
+    said = [int(line.split("iteration ")[1].split(":")[0]) for line in lines]
+    # The first, every 10th, and any 30 s or more after the last line.
+    assert said == [1, 7, 10, 16, 20, 26, 27]
+    assert lines[0].endswith("(5 s)")
+    assert lines[-2].endswith("(6 min 05 s)") and lines[-1].endswith("(1 h 11 min)")
