@@ -23,6 +23,7 @@ critical value, 3.3.2) and exempt from the friction test.
 """
 
 import copy
+import hashlib
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -100,8 +101,6 @@ CHECKPOINT_VERSION = 1
 def _analysis_fingerprint(packing, contacts, material, vertical_load_N, **settings):
     """SHA-256 of everything an analysis's iterations depend on: the packing, its contacts,
     the material, the load and the settings (a checkpoint resumes only the same analysis)."""
-    import hashlib
-
     digest = hashlib.sha256(f"photolattice solve_vertical_load checkpoint {CHECKPOINT_VERSION}".encode())
     for values in (packing.x_m, packing.y_m, packing.r_m, np.asarray(packing.box, dtype=np.float64),
                    np.asarray(contacts.disk, dtype=np.int64), np.asarray(contacts.other, dtype=np.int64)):
