@@ -4,7 +4,7 @@ One deposited packing (seed 0, the curve's) under the curve's load, 268 N sqrt(n
 solved with a checkpoint after every area iteration (``solve_vertical_load(checkpoint=)``,
 written by ``photolattice.io.write_checkpoint``). Run it again after an interruption and
 it continues from the last checkpoint to the result an uninterrupted run gives, bit for
-bit (tests/lattice/test_checkpoint.py). Each sitting appends JSON lines to ``LOG``: the
+bit (tests/lattice/test_checkpoint.py). Each sitting appends JSON lines to ``log.jsonl``: the
 packing's time, one line per area iteration (this sitting's seconds, the analysis's
 seconds over every sitting, max RSS), and at the end the whole analysis's figures. Run
 from the repository root, pinned to one core as the curve's other points were:
