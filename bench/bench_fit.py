@@ -12,6 +12,11 @@ as that time less the same analysis with ``method="roi"``. Run from the reposito
     python bench/bench_fit.py                  # seeds 17-26, each timed best of 3
     python bench/bench_fit.py --seeds 17 18
     python bench/bench_fit.py --rotate 25      # each scene turned by 25 deg: inclined walls (--wall)
+    python bench/bench_fit.py --leak -0.2 0.15 # rendered through a polariscope with that leak
+    python bench/bench_fit.py --no-leak        # analysed as an ideal polariscope (no leak estimate)
+
+Each frame's polariscope leak is estimated and, when not negligible, applied (the pipeline's
+``leak="auto"``); the line ends with what was estimated.
 """
 
 import argparse
@@ -52,19 +57,20 @@ def frame_errors(spec, contacts):
     return fitted[loaded].mean(), rel, angle
 
 
-def synthetic_frame(seed, n_disks=20, rotate_deg=None):
+def synthetic_frame(seed, n_disks=20, rotate_deg=None, leak=None):
     """The held-out synthetic scene of ``seed`` and its rendered frame; with ``rotate_deg``,
-    the scene turned by that angle and its walls as segments (``spec["walls_px"]``)."""
+    the scene turned by that angle and its walls as segments (``spec["walls_px"]``); with
+    ``leak``, rendered through a polariscope with that first-order leak (render_packing)."""
     spec = synthetic_scene(n_disks, 70.0, mean_force_N=60.0, rng=seed)
     if rotate_deg is not None:
         spec, walls = rotated_scene(spec, rotate_deg)
         spec["walls_px"] = walls          # the scene reader ignores keys it does not know
     image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02,
-                         vignetting=0.3, rng=seed)
+                         vignetting=0.3, rng=seed, leak=leak)
     return spec, image
 
 
-def fit_frame(spec, image, method="fit"):
+def fit_frame(spec, image, method="fit", info=None, leak="auto"):
     """``analyze_frame(..., method=method)`` on a synthetic frame, walls at the scene's box
     (or its turned walls, ``spec["walls_px"]``)."""
     height, width = spec["shape"]
@@ -72,17 +78,18 @@ def fit_frame(spec, image, method="fit"):
         box_px=(12.0, width - 12.0, 12.0, height - 12.0))
     return analyze_frame(image, image, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
                          px_per_m=spec["px_per_m"], method=method, fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
-                         thickness_m=PSM1.thickness_m, **walls)
+                         thickness_m=PSM1.thickness_m, info=info, leak=leak, **walls)
 
 
-def run(seed, n_disks=20, repeat=1, rotate_deg=None):
+def run(seed, n_disks=20, repeat=1, rotate_deg=None, leak=None, analysis_leak="auto"):
     """Errors and time of one frame; the time is the best of ``repeat`` identical analyses
     (the machine's timing scatters by +-30 % from run to run; the result does not change)."""
-    spec, image = synthetic_frame(seed, n_disks, rotate_deg)
+    spec, image = synthetic_frame(seed, n_disks, rotate_deg, leak)
     elapsed = roi_elapsed = np.inf
     for _ in range(max(int(repeat), 1)):
         start = time.perf_counter()
-        disks, contacts = fit_frame(spec, image)
+        info = {}
+        disks, contacts = fit_frame(spec, image, info=info, leak=analysis_leak)
         elapsed = min(elapsed, time.perf_counter() - start)
         # The same analysis up to the fit's start (detection, contacts, ROI readings): the
         # difference is the fit stage, the part that pepe and PeGS time per particle.
@@ -93,7 +100,14 @@ def run(seed, n_disks=20, repeat=1, rotate_deg=None):
     n = max(len(disks["disk"]), 1)
     return dict(seed=seed, disks=len(disks["disk"]), share=share, median=np.median(rel),
                 p90=np.percentile(rel, 90), angle=np.nanmedian(angle), seconds=elapsed,
-                per_disk=elapsed / n, fit_per_disk=max(elapsed - roi_elapsed, 0.0) / n)
+                per_disk=elapsed / n, fit_per_disk=max(elapsed - roi_elapsed, 0.0) / n,
+                leak=info.get("polariscope_leak"), leak_source=info.get("polariscope_leak_source"))
+
+
+def _leak_text(row):
+    if row["leak"] is None:
+        return f"none ({row['leak_source']})"
+    return f"{row['leak'][0]:+.4f} {row['leak'][1]:+.4f} ({row['leak_source']})"
 
 
 def main():
@@ -102,16 +116,21 @@ def main():
     parser.add_argument("--repeat", type=int, default=3, help="time each frame this many times, keep the best")
     parser.add_argument("--rotate", type=float, default=None, metavar="DEG",
                         help="turn each scene by DEG: its walls become inclined segments (analyze --wall)")
+    parser.add_argument("--leak", type=float, nargs=2, default=None, metavar=("K1", "K2"),
+                        help="render the frames through a polariscope with this first-order leak")
+    parser.add_argument("--no-leak", action="store_true",
+                        help="analyse with the polariscope taken as ideal (no leak estimated)")
     args = parser.parse_args()
     print(machine_line(), flush=True)
     rows = []
     for seed in args.seeds:
-        row = run(seed, repeat=args.repeat, rotate_deg=args.rotate)
+        row = run(seed, repeat=args.repeat, rotate_deg=args.rotate, leak=args.leak,
+                  analysis_leak=None if args.no_leak else "auto")
         rows.append(row)
         print(f"seed {seed}: {row['disks']} disks, forces for {row['share']:.2f} of loaded contacts, median "
               f"{100 * row['median']:.2f} %, p90 {100 * row['p90']:.2f} %, direction {row['angle']:.2f} deg; "
               f"{row['seconds']:.2f} s ({1000 * row['per_disk']:.0f} ms per disk, of which the fit stage "
-              f"{1000 * row['fit_per_disk']:.0f})", flush=True)
+              f"{1000 * row['fit_per_disk']:.0f}); leak {_leak_text(row)}", flush=True)
     keys = ("share", "median", "p90", "angle", "per_disk", "fit_per_disk")
     lo = {k: min(r[k] for r in rows) for k in keys}
     hi = {k: max(r[k] for r in rows) for k in keys}

@@ -38,13 +38,14 @@ DATA = ROOT.parent / "shared" / "data" / "real" / "pegs2"
 PX_PER_M = 74 / 0.0077
 
 
-def fit_frame(frame, *, material="psm1", gap_px=None):
+def fit_frame(frame, *, material="psm1", gap_px=None, leak="auto", info=None):
     """Disks and contacts of one frame by the full-field fit (walls at the disks' bounding box)."""
     record = load_material(material)
     red, green = frame[..., 0], frame[..., 1]
     return analyze_frame(red, green, radius_range=(40, 85), pnd_N_per_m=record.pnd_N_per_m, field="dark",
                          px_per_m=PX_PER_M, gap_px=gap_px, box_px="auto", method="fit",
-                         fringe_constant_N_per_m=record.fringe_constant_N_per_m, thickness_m=record.thickness_m)
+                         fringe_constant_N_per_m=record.fringe_constant_N_per_m, thickness_m=record.thickness_m,
+                         leak=leak, info=info)
 
 
 #: The large frame's disks: r ~ 117-148 px by the reference circles. Its scale is not given
@@ -59,14 +60,14 @@ LARGE_PX_PER_M = 124 / 0.0077
 LARGE_WALLS_PX = [(-194.0, 1418.0, 2602.0, 3806.0), (3245.0, 3735.0, 5639.0, 1029.0)]
 
 
-def fit_large_frame(frame, *, material="psm1", gap_px=None):
+def fit_large_frame(frame, *, material="psm1", gap_px=None, leak="auto", info=None):
     """Disks and contacts of the large frame by the full-field fit (red channel for both)."""
     record = load_material(material)
     red = frame[..., 0]
     return analyze_frame(red, red, radius_range=LARGE_RADIUS_RANGE, pnd_N_per_m=record.pnd_N_per_m,
                          field="dark", px_per_m=LARGE_PX_PER_M, gap_px=gap_px, walls_px=LARGE_WALLS_PX,
                          method="fit", fringe_constant_N_per_m=record.fringe_constant_N_per_m,
-                         thickness_m=record.thickness_m)
+                         thickness_m=record.thickness_m, leak=leak, info=info)
 
 
 def two_sided_agreement(contacts, *, with_magnitude=False, with_parts=False, methods=("fit",)):
@@ -125,6 +126,9 @@ def main():
                         help="contact gap tolerance, px (default: the analysis's own, from the rim offset)")
     parser.add_argument("--large", action="store_true",
                         help="the large frame (large_188disks.jpg) instead of the four Step09 frames")
+    parser.add_argument("--no-leak", action="store_true",
+                        help="take the polariscope as ideal (the analysis before session 31) instead of "
+                             "estimating its leak per frame")
     args = parser.parse_args()
     rows = []
     names = ["large_188disks.jpg"] if args.large else [f"Step09-000{k}.jpg" for k in (1, 2, 3, 4)]
@@ -135,7 +139,8 @@ def main():
         frame = plio.read_image(path)
         start = time.perf_counter()
         fit = fit_large_frame if args.large else fit_frame
-        disks, contacts = fit(frame, gap_px=args.gap_px)
+        info = {}
+        disks, contacts = fit(frame, gap_px=args.gap_px, leak=None if args.no_leak else "auto", info=info)
         elapsed = time.perf_counter() - start
         agreement, magnitude, magnitude_part, angle = two_sided_agreement(contacts, with_magnitude=True,
                                                                            with_parts=True)
@@ -165,7 +170,10 @@ def main():
                **by_strength,
                "worst_disk_balance": balance(disks, contacts),
                "median_disk_residual": round(float(np.median(finite)), 3) if len(finite) else None,
-               "max_disk_residual": round(float(np.max(finite)), 3) if len(finite) else None}
+               "max_disk_residual": round(float(np.max(finite)), 3) if len(finite) else None,
+               "polariscope_leak": ([round(v, 4) for v in info["polariscope_leak"]]
+                                    if info.get("polariscope_leak") is not None else None),
+               "polariscope_leak_source": info.get("polariscope_leak_source")}
         rows.append(row)
         print(json.dumps(row), flush=True)
 

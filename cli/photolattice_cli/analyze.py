@@ -10,7 +10,7 @@ import numpy as np
 from photolattice import InputError
 from photolattice import io as plio
 from photolattice.analysis import ANALYSIS_CONTACT_COLUMNS, analyze_frame, packing_box, wall_segments
-from photolattice.optics import load_material, material_from_dict, theoretical_pnd
+from photolattice.optics import leak_coefficients, load_material, material_from_dict, theoretical_pnd
 
 from ._errors import UsageFailure, user_errors
 from ._figures import figure_png
@@ -37,8 +37,22 @@ def _overlay_png(image, contacts, title, box_px=None, walls_px=None):
                       figsize=(8, 8 * height / width), dpi=120)
 
 
-def _refit_png(image, disks, contacts, *, field, thickness, fringe_constant):
-    """The frame beside the image rendered (Michell) from the fitted per-disk forces."""
+def _parse_leak(text):
+    """--polariscope-leak: 'auto', 'none' or 'K1,K2' -> what analyze_frame's ``leak`` takes."""
+    value = str(text).strip().lower()
+    if value in ("auto", "none"):
+        return None if value == "none" else "auto"
+    try:
+        k1, k2 = (float(part) for part in value.split(","))
+        return leak_coefficients((k1, k2))
+    except (ValueError, InputError):
+        raise UsageFailure(f"--polariscope-leak: expected auto, none or two numbers K1,K2 (each |k| < 1), "
+                           f"got {text!r}") from None
+
+
+def _refit_png(image, disks, contacts, *, field, thickness, fringe_constant, leak=None):
+    """The frame beside the image rendered (Michell) from the fitted per-disk forces (with the
+    polariscope leak the fits used, if any)."""
     from photolattice.render import render_packing
 
     # Poor fits are drawn too: the picture is where a user sees what went wrong.
@@ -54,13 +68,15 @@ def _refit_png(image, disks, contacts, *, field, thickness, fringe_constant):
                       "y_px": contacts["y_px"][rows].astype(float), "fx_N": contacts["fx_raw_N"][rows].astype(float),
                       "fy_N": contacts["fy_raw_N"][rows].astype(float)}
     rendered = render_packing(image.shape, shown_disks, shown_contacts, px_per_m=scale, thickness_m=thickness,
-                              fringe_constant_N_per_m=fringe_constant, field=field)
+                              fringe_constant_N_per_m=fringe_constant, field=field, leak=leak)
     frame = image.astype(np.float64) / max(float(np.max(image)), 1e-12)
 
     def draw(ax):
         ax.imshow(np.hstack([frame, rendered]), cmap="gray", interpolation="nearest")
         ax.set_axis_off()
         note = f", {poor} of them poor fits" if poor else ""
+        if leak is not None:
+            note += f"; polariscope leak k1 {leak[0]:+.3f}, k2 {leak[1]:+.3f}"
         ax.set_title(f"frame (left) and the fringes of the fitted forces (right): {int(keep_disk.sum())} disks{note}")
 
     height, width = image.shape[:2]
@@ -118,11 +134,16 @@ def _concat(tables):
               help="Known load on the top wall, N: reported beside the sum of the top-wall forces.")
 @click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True,
               help="Processes for the per-disk fits of --method fit (same result for any number).")
+@click.option("--polariscope-leak", "leak_text", default="auto", show_default=True, metavar="auto|none|K1,K2",
+              help="With --method fit: the polariscope's first-order leak (an analyser or quarter-wave plate "
+                   "slightly off adds sin(2 pi N) (k1 cos 2 theta + k2 sin 2 theta) to the fringes). 'auto' "
+                   "estimates it per frame from the fringed disks (summary.json gives it); 'none' takes the "
+                   "polariscope as ideal; K1,K2 gives a calibrated one.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress messages.")
 @user_errors
 def analyze_command(image_path, out_dir, material, material_file, fringe_constant, thickness, pnd,
                     disk_diameter, px_per_m, radius_range, field, method, disk_channel, fringe_channel,
-                    box_px, box_auto, walls_px, contact_gap, applied_load, jobs, quiet):
+                    box_px, box_auto, walls_px, contact_gap, applied_load, jobs, leak_text, quiet):
     """Measure contact forces in IMAGE (a file, a multi-page TIFF or a folder of frames)."""
     start = time.perf_counter()
     record = load_material(str(material_file) if material_file else material)
@@ -152,6 +173,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
             wall_segments(segments)
         except InputError as exc:
             raise UsageFailure(f"--wall: {exc}") from None
+    leak = _parse_leak(leak_text)
     frames = list(plio.iter_frames(image_path))
     all_disks, all_contacts, failures, reports = [], [], [], []
     first_image = first_contacts = first_disks = None
@@ -163,13 +185,14 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
         try:
             disk_image = plio.select_channel(frame, disk_channel, name="--disk-channel")
             fringe_image = plio.select_channel(frame, fringe_channel, name="--fringe-channel")
+            frame_info = {}
             with warnings.catch_warnings(record=True) as caught:
                 warnings.simplefilter("always", RuntimeWarning)
                 disks, contacts = analyze_frame(
                     disk_image, fringe_image, radius_range=radius_range, pnd_N_per_m=pnd, field=field,
                     px_per_m=px_per_m, disk_diameter_m=disk_diameter, box_px=walls, walls_px=segments,
                     frame=index, gap_px=contact_gap, method=method, fringe_constant_N_per_m=record.fringe_constant_N_per_m,
-                    thickness_m=record.thickness_m, jobs=jobs)
+                    thickness_m=record.thickness_m, jobs=jobs, leak=leak, info=frame_info)
             for w in caught:
                 click.echo(f"warning: {w.message}", err=True)
         except InputError as exc:
@@ -185,6 +208,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
                   "unreadable": int(np.sum(np.isin(methods, ("roi-unreadable", "fit-failed", "fit-skipped")))),
                   "unloaded": int(np.sum(methods == "unloaded")),
                   "poor_fits": int(np.sum(methods == "fit-poor"))}
+        report.update(frame_info)
         if box_auto and len(disks["disk"]):
             report["box_px"] = list(packing_box(disks))
         if applied_load is not None:
@@ -196,10 +220,17 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
             poor = f", {report['poor_fits']} from poor fits (see fit_note)" if report["poor_fits"] else ""
             click.echo(f"frame {index} ({label}): {report['disks']} disks, {report['forces']} forces{poor}, "
                        f"{report['unreadable']} unreadable, {report['unloaded']} unloaded", err=True)
+            if method == "fit" and report.get("polariscope_leak") is not None:
+                k1, k2 = report["polariscope_leak"]
+                click.echo(f"frame {index} ({label}): polariscope leak k1 {k1:+.3f}, k2 {k2:+.3f} "
+                           f"({report['polariscope_leak_source']})", err=True)
         all_disks.append(disks)
         all_contacts.append(contacts)
         if first_image is None:
             first_image, first_contacts, first_disks = fringe_image, contacts, disks
+            # The leak the first frame's fits used, if any (an estimate too small is not applied).
+            applied = str(frame_info.get("polariscope_leak_source", "")).endswith(("applied", "given"))
+            first_leak = frame_info.get("polariscope_leak") if applied else None
     if not reports:
         raise UsageFailure(f"{image_path}: no frame could be analysed ({failures[0]['error'] if failures else 'none'})")
     disks = _concat(all_disks) or {c: np.array([]) for c in ("frame", "disk", "x_px", "y_px", "r_px", "x_m", "y_m", "r_m")}
@@ -215,7 +246,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
          "fringe_channel": fringe_channel,
          "box_px": "auto" if box_auto else (list(box_px) if box_px else None),
          "walls_px": segments,
-         "contact_gap_px": contact_gap, "jobs": jobs,
+         "contact_gap_px": contact_gap, "jobs": jobs, "polariscope_leak": leak_text,
          "applied_load_N": applied_load},
         inputs=inputs, timings={"total": elapsed}, results={"frames": reports, "failed_frames": failures},
     )
@@ -228,7 +259,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     if method == "fit" and len(first_disks["disk"]):
         outputs.add(out_dir / "fit.png", _refit_png(first_image, first_disks, first_contacts, field=field,
                                                     thickness=record.thickness_m,
-                                                    fringe_constant=record.fringe_constant_N_per_m))
+                                                    fringe_constant=record.fringe_constant_N_per_m, leak=first_leak))
     outputs.add(out_dir / "summary.json", plio.encode_json(summary))
     outputs.commit()
     line = f"wrote {out_dir}: {len(reports)} frame(s), {int(sum(r['forces'] for r in reports))} forces in {elapsed:.2f} s"

@@ -25,6 +25,7 @@ from scipy.fft import irfft2, next_fast_len, rfft2
 from .._shared.periodic import cos_2pi, sin_2pi
 from .._shared.validation import choice, positive_number
 from ..elastic import equilibrium_matrix, isochromatic_unit_fields, project_to_equilibrium
+from ..optics import leak_coefficients
 
 
 
@@ -157,6 +158,13 @@ def _batch_sum_of_squares(shapes, values_centred, fixed_scale=None):
     return np.maximum(total - amplitude * cross, 0.0)
 
 
+def _leak_direction(difference, shear2, magnitude, leak):
+    """The leak's isoclinic factor ``k1 cos 2 theta + k2 sin 2 theta = (k1 D + k2 T) / S`` per
+    pixel (D = sxx - syy, T = 2 sxy, S = |(D, T)| floored away from zero: where the stress
+    difference vanishes, so does the leak's sin(2 pi N))."""
+    return (leak[0] * difference + leak[1] * shear2) / np.maximum(magnitude, 1e-300)
+
+
 def _balanced_basis(center, points):
     """Orthonormal basis (2K, 2K-3) of the force sets on ``points`` in force and torque balance."""
     _, singular, vt = np.linalg.svd(equilibrium_matrix(center, points))
@@ -226,7 +234,8 @@ def disk_pixels(shape, center_px, radius_px, contact_px, *, rim=0.05, exclusion=
 
 def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *, field="light",
                     fringe_constant_N_per_m, thickness_m, px_per_m, stride=None, restarts=(1.0,),
-                    uncertain=None, search=0, accept_residual=None, fixed_scale=None):
+                    uncertain=None, search=0, accept_residual=None, fixed_scale=None, leak=None,
+                    with_leak_jacobian=False):
     """Contact forces of one disk fitted to its fringe pattern.
 
     Parameters
@@ -259,6 +268,11 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     fixed_scale : float, optional
         The intensity scale b, given instead of fitted (the offset is still solved for): for a
         disk whose own fit cannot fix it (the pipeline's scale check, ``_check_scales``).
+    leak : (float, float), optional
+        The polariscope's first-order leakage ``(k1, k2)``, relative to b: the model image is
+        then ``a + b [sin^2(pi N) + sin(2 pi N) (k1 cos 2 theta + k2 sin 2 theta)]`` (dark
+        field; ``cos^2`` light), theta the isoclinic angle (:func:`leak_shapes`). A frame
+        property, estimated by :func:`estimate_leak`; None for an ideal polariscope.
 
     Returns
     -------
@@ -268,9 +282,12 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         correlation area: :func:`residual_correlation_area`), ``residual`` (RMS intensity misfit over
         the disk's intensity scale), ``scale`` and ``offset`` (b and a), ``success``,
         ``message``, ``pixels``, ``max_order`` (the largest fitted fringe order over the
-        fitted pixels).
+        fitted pixels); with ``with_leak_jacobian`` also ``fun`` (the misfit at the optimum),
+        ``jacobian`` (its Jacobian in the balanced coordinates), ``leak_jacobian`` (in the
+        leak (k1, k2), the forces held) and ``coordinates`` (the optimum's coordinates).
     """
     field = choice(field, "field", ("light", "dark"))
+    leak = None if leak is None else leak_coefficients(leak)
     fsig = positive_number(fringe_constant_N_per_m, "fringe_constant_N_per_m")
     t = positive_number(thickness_m, "thickness_m")
     scale = positive_number(px_per_m, "px_per_m")
@@ -317,17 +334,24 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         last["p"], last["orders"] = np.array(p, copy=True), result
         return result
 
-    def shape_of(order):
-        # cos^2(pi N) = (1 + cos 2 pi N) / 2 (light), sin^2(pi N) = (1 - cos 2 pi N) / 2 (dark).
+    def shape_of(order, direction=None):
+        # cos^2(pi N) = (1 + cos 2 pi N) / 2 (light), sin^2(pi N) = (1 - cos 2 pi N) / 2 (dark);
+        # with a leak, plus sin(2 pi N) times its isoclinic factor ``direction``
+        # (k1 cos 2 theta + k2 sin 2 theta, :func:`_leak_direction`).
         wave = cos_2pi(order)
         wave *= 0.5 if field == "light" else -0.5
         wave += 0.5
+        if direction is not None:
+            wave += sin_2pi(order) * direction
         return wave
 
+    def direction_of(difference, shear2, order):
+        return None if leak is None else _leak_direction(difference, shear2, order / to_order, leak)
+
     def model_shape(p):
-        order = orders(p)[2]
+        difference, shear2, order = orders(p)
         if last.get("shape_for") is not order:   # the image of the orders in hand, once
-            last["shape_for"], last["shape"] = order, shape_of(order)
+            last["shape_for"], last["shape"] = order, shape_of(order, direction_of(difference, shear2, order))
         return last["shape"]
 
     values_mean = float(np.mean(values))
@@ -344,6 +368,16 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         last["misfit_for"], last["misfit"] = shape, (offset, amplitude, fun)
         return fun
 
+    def state_at(p):
+        """At p: D, T, the orders, S (floored), the model shape, b and the misfit (reusing the
+        residual's, which the local fit asks for first)."""
+        difference, shear2, order = orders(p)
+        shape = model_shape(p)
+        if last.get("misfit_for") is not shape:
+            residual(p)
+        amplitude, fun = last["misfit"][1:]
+        return difference, shear2, order, np.maximum(order / to_order, 1e-300), shape, amplitude, fun
+
     def jacobian(p):
         # The variable-projection Jacobian (Golub & Pereyra 1973) of the misfit r = a + b s - y,
         # with a and b re-solved at every p: dr/dp_j = P (b ds_j) - (ds_j . r) s_c / |s_c|^2,
@@ -356,17 +390,26 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         # The per-pixel factors (ds/dN (t/f) D / S and its T twin) are folded into two (n,)
         # weights first, so the (m, n) arrays are touched a few times in place: a third of the
         # time of forming d_order and d_shapes one product at a time.
-        difference, shear2, order = orders(p)
-        shape = model_shape(p)
-        if last.get("misfit_for") is not shape:
-            residual(p)
-        offset, amplitude, fun = last["misfit"]
-        magnitude = np.maximum(order / to_order, 1e-300)
+        difference, shear2, order, magnitude, shape, amplitude, fun = state_at(p)
         weight = sin_2pi(order)
         weight *= (-np.pi if field == "light" else np.pi) * to_order
         weight /= magnitude
-        d_shapes = np.multiply(diff_fields, weight * difference)     # ds_j, (m, n)
-        d_shapes += shear_fields * (weight * shear2)
+        along_difference, along_shear = weight * difference, weight * shear2
+        if leak is not None:
+            # d/dD and d/dT of sin(2 pi N) g, g = (k1 D + k2 T) / S the leak's isoclinic factor:
+            # cos(2 pi N) 2 pi (t/f) (D/S) g + sin(2 pi N) (k1 - g D/S) / S, and its T twin.
+            g = _leak_direction(difference, shear2, magnitude, leak)
+            turn = 2.0 * np.pi * to_order * cos_2pi(order) * g / magnitude
+            wave_over = sin_2pi(order) / magnitude
+            along_difference += turn * difference + wave_over * (leak[0] - g * difference / magnitude)
+            along_shear += turn * shear2 + wave_over * (leak[1] - g * shear2 / magnitude)
+        d_shapes = np.multiply(diff_fields, along_difference)     # ds_j, (m, n)
+        d_shapes += shear_fields * along_shear
+        return projected_columns(d_shapes, shape, amplitude, fun)
+
+    def projected_columns(d_shapes, shape, amplitude, fun):
+        """The variable-projection Jacobian columns (n, m) of shape derivatives ``d_shapes``
+        (m, n; overwritten), at the shape, scale and misfit in hand."""
         projecting = False
         if fixed_scale is None:
             centred = shape - shape.sum() / shape.size
@@ -383,6 +426,14 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         columns -= means[:, None]
         return columns.T
 
+    def leak_jacobian(p):
+        """d misfit / d (k1, k2) at p (n, 2), a and b re-solved: the leak's shapes
+        ``sin(2 pi N) cos 2 theta`` and ``sin(2 pi N) sin 2 theta``, projected as the forces' are."""
+        difference, shear2, order, magnitude, shape, amplitude, fun = state_at(p)
+        wave = sin_2pi(order)
+        return projected_columns(np.vstack([wave * difference / magnitude, wave * shear2 / magnitude]), shape,
+                                 amplitude, fun)
+
     def search_costs(candidates, step):
         """Sum of squared misfits of many trial coordinate sets at once, on every step-th pixel
         (the same sums as ``residual`` gives one set at a time)."""
@@ -392,7 +443,9 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         chunk = max(1, SEARCH_CHUNK_VALUES // len(sub_centred))
         for first in range(0, len(candidates), chunk):
             trial = candidates[first:first + chunk]
-            shape = shape_of(order_of(trial @ diff_fields[:, sub], trial @ shear_fields[:, sub]))
+            difference, shear2 = trial @ diff_fields[:, sub], trial @ shear_fields[:, sub]
+            order = order_of(difference, shear2)
+            shape = shape_of(order, direction_of(difference, shear2, order))
             costs[first:first + chunk] = _batch_sum_of_squares(shape, sub_centred, fixed_scale)
         return costs
 
@@ -417,14 +470,19 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     # The order is linear in an overall scale of the forces: one order image serves every trial.
     # The trials are scored on every SCAN_PIXEL_STEP-th pixel first, and the best SCAN_KEEP of
     # them again on every pixel.
+    # A leak's isoclinic factor does not change with a positive overall scale either.
     trials = np.geomspace(0.25, 6.0, 29)
-    order0 = orders(p0)[2]
+    difference0, shear0, order0 = orders(p0)
+    direction0 = direction_of(difference0, shear0, order0)
     sub = slice(None, None, SCAN_PIXEL_STEP)
     sub_order, sub_values = order0[sub], values[sub]
+    sub_direction = None if direction0 is None else direction0[sub]
     sub_centred = sub_values - float(np.mean(sub_values))
-    coarse = _batch_sum_of_squares(shape_of(trials[:, None] * sub_order[None, :]), sub_centred, fixed_scale)
+    coarse = _batch_sum_of_squares(shape_of(trials[:, None] * sub_order[None, :], sub_direction), sub_centred,
+                                   fixed_scale)
     kept = np.argsort(coarse)[:SCAN_KEEP]
-    costs = _batch_sum_of_squares(shape_of(trials[kept, None] * order0[None, :]), values_centred, fixed_scale)
+    costs = _batch_sum_of_squares(shape_of(trials[kept, None] * order0[None, :], direction0), values_centred,
+                                  fixed_scale)
     best_scale = float(trials[kept[int(np.argmin(costs))]])
     starts = [factor * p0 for factor in best_scale * np.asarray(restarts)]
     if search > 0:
@@ -475,6 +533,12 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     except np.linalg.LinAlgError:
         uncertainty = np.full(k, np.nan)
     rms = float(np.sqrt(2 * best.cost / len(values)))
-    return dict(forces_N=forces, uncertainty_N=uncertainty, residual=rms / max(abs(float(amplitude)), 1e-12),
-                scale=float(amplitude), offset=float(offset), success=bool(best.success),
-                message=str(best.message), pixels=int(len(values)), max_order=max_order)
+    result = dict(forces_N=forces, uncertainty_N=uncertainty, residual=rms / max(abs(float(amplitude)), 1e-12),
+                  scale=float(amplitude), offset=float(offset), success=bool(best.success),
+                  message=str(best.message), pixels=int(len(values)), max_order=max_order)
+    if with_leak_jacobian:
+        # For a frame-level estimate of the leak (pipeline._estimate_leak): the misfit and its
+        # Jacobians in the forces' coordinates and in the leak at the optimum.
+        result.update(fun=best.fun, jacobian=best.jac, leak_jacobian=leak_jacobian(best.x), coordinates=best.x)
+    return result
+

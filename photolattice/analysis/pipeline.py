@@ -8,6 +8,7 @@ from .._shared.errors import InputError
 from .._shared.tables import CONTACT_COLUMNS
 from .._shared.validation import choice, positive_number
 from ..elastic import normal_tangential
+from ..optics import leak_coefficients
 from .contacts import find_contacts, packing_box, wall_segments
 from .disks import detect_disks
 from .fit import fit_disk_forces
@@ -33,6 +34,19 @@ SEARCH_SETS = 1000
 #: worst fits 1.57 and 1.85, disks whose wall contacts the walls at the packing's box missed).
 POOR_RESIDUAL = 1.1
 
+#: The polariscope's leak (fit.fit_disk_forces ``leak``, optics.intensity), estimated per frame
+#: (_estimate_leak) from the disks that reach LEAK_ORDER with a residual <= RETRY_RESIDUAL, at
+#: least LEAK_MIN_DISKS of them, in at most LEAK_ITERATIONS steps (each a refit of those disks),
+#: stopping at a step below LEAK_STEP_TOL; trial leaks stay within LEAK_LIMIT. An estimate
+#: smaller than LEAK_NEGLIGIBLE (|k|, a term of 2 % of the fringes' contrast at most; held-out
+#: frames of an ideal polariscope give 0.001-0.007) is reported but not applied.
+LEAK_ORDER = 0.8
+LEAK_MIN_DISKS = 3
+LEAK_ITERATIONS = 3
+LEAK_STEP_TOL = 1e-3
+LEAK_LIMIT = 0.5
+LEAK_NEGLIGIBLE = 0.02
+
 #: Columns of the contacts table written by the analysis (ARCHITECTURE.md plus these).
 ANALYSIS_CONTACT_COLUMNS = CONTACT_COLUMNS + ("fringe_order", "roi_d_px", "order_counted", "ambiguous",
                                                "residual", "evidence", "fx_raw_N", "fy_raw_N", "uncertainty_N",
@@ -56,7 +70,7 @@ def pixel_scale(disks, *, px_per_m=None, disk_diameter_m=None):
 
 def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field="light", px_per_m=None,
                   disk_diameter_m=None, box_px=None, walls_px=None, frame=0, evidence_ratio=3.0, gap_px=None,
-                  method="roi", fringe_constant_N_per_m=None, thickness_m=None, jobs=1):
+                  method="roi", fringe_constant_N_per_m=None, thickness_m=None, jobs=1, leak="auto", info=None):
     """Disks, contacts and ROI forces of one frame.
 
     Parameters
@@ -88,6 +102,16 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         law); ``fx_raw_N, fy_raw_N`` keep the per-disk result.
     jobs : int
         Processes for the per-disk fits (the result does not depend on it).
+    leak : 'auto', None or (float, float)
+        With ``fit``: the polariscope's first-order leak (:func:`..optics.intensity`, the term
+        ``sin(2 pi N) (k1 cos 2 theta + k2 sin 2 theta)`` of an analyser or quarter-wave plate
+        slightly off). ``'auto'`` estimates one (k1, k2) for the frame from its fringed disks
+        and refits every disk with it (not applied when it is below LEAK_NEGLIGIBLE); None
+        takes the polariscope as ideal; two numbers give it (a calibration of the set-up).
+    info : dict, optional
+        Filled with frame-level results: ``polariscope_leak`` ([k1, k2] or None),
+        ``polariscope_leak_disks`` (the disks it was estimated from) and
+        ``polariscope_leak_source`` (what was done, in words).
 
     Returns
     -------
@@ -102,6 +126,11 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         pairs take the other side's fit); ``fit_note`` says why (empty otherwise).
     """
     method = choice(method, "method", ("roi", "fit"))
+    if not (isinstance(leak, str) and leak == "auto") and leak is not None:
+        if isinstance(leak, str):
+            raise InputError(f"leak: expected 'auto', None or two numbers (k1, k2), got {leak!r}")
+        leak = leak_coefficients(leak)
+    info = {} if info is None else info
     if method == "fit" and (fringe_constant_N_per_m is None or thickness_m is None):
         raise InputError("method fit: needs the fringe constant and the thickness (the material)")
     auto_box = isinstance(box_px, str)
@@ -172,7 +201,7 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
                 for c, v in out.items()}
     if method == "fit" and len(contacts["disk"]):
         _fit_all(contacts, disks, fringes, field=field, fringe_constant=fringe_constant_N_per_m,
-                 thickness=thickness_m, px_per_m=scale, jobs=int(jobs))
+                 thickness=thickness_m, px_per_m=scale, jobs=int(jobs), leak=leak, info=info)
     _resolve_components(contacts, disks)
     return disks, contacts
 
@@ -259,6 +288,103 @@ def _check_scales(tasks, results, fringes, options):
     return results
 
 
+def _leak_fits(tasks, results, trusted, fringes, options, leak):
+    """The trusted disks refitted with a given leak, from their forces in ``results``, each with
+    its misfit and Jacobians (fit.fit_disk_forces ``with_leak_jacobian``)."""
+    fits = {}
+    for j in trusted:
+        centre, radius, points = tasks[j][:3]
+        fits[j] = fit_disk_forces(fringes, centre, radius, points, results[j]["forces_N"], leak=leak,
+                                  with_leak_jacobian=True, **options)
+    return fits
+
+
+def _leak_normal_equations(fits):
+    """Cost, gradient and Gauss-Newton Hessian of the frame's misfit in the leak, each disk's
+    forces at their optimum for it (variable projection again: the forces are profiled out).
+
+    Each disk counts by its mean squared misfit over its intensity scale, so bright and dim,
+    large and small disks weigh alike. At a disk's optimum its misfit r is orthogonal to its
+    force Jacobian J_p, so the profile's gradient is ``J_k^T r``, and its Hessian the Schur
+    complement ``J_k^T J_k - J_k^T J_p (J_p^T J_p)^-1 J_p^T J_k``: what the forces cannot take up.
+    """
+    cost, gradient, hessian = 0.0, np.zeros(2), np.zeros((2, 2))
+    for fit in fits.values():
+        weight = 1.0 / (fit["scale"] ** 2 * fit["pixels"])
+        r, jp, jk = fit["fun"], fit["jacobian"], fit["leak_jacobian"]
+        cost += weight * float(r @ r)
+        gradient += weight * (jk.T @ r)
+        cross = jp.T @ jk
+        hessian += weight * (jk.T @ jk - cross.T @ np.linalg.lstsq(jp.T @ jp, cross, rcond=None)[0])
+    return cost, gradient, hessian
+
+
+def _estimate_leak(tasks, results, fringes, options):
+    """The frame's polariscope leak (k1, k2) (or None), the number of disks it rests on, and
+    those disks' fits at it (by index; empty where no refit was made).
+
+    The leak is a property of the polariscope, not of a disk: one (k1, k2) for the frame,
+    fitted to the disks whose fringes fix it (they reach LEAK_ORDER with a good residual, at
+    least LEAK_MIN_DISKS of them), with each disk's forces refitted for every trial leak.
+    Gauss-Newton on the two unknowns (damped), from the ideal polariscope (0, 0), whose first
+    fits bring their Jacobians: at most LEAK_ITERATIONS steps, each a refit of those disks,
+    ending at the first step that does not lower their misfit (the profile is flat there, and
+    on held-out frames rendered with a leak the first step lands within 0.01 of it).
+    """
+    # The fits of the first pass carry their Jacobians in the leak at (0, 0) (those refitted
+    # with the frame's scale do not, and do not count: their scale is not their own).
+    trusted = [j for j, r in enumerate(results)
+               if r["success"] and np.all(np.isfinite(r["forces_N"])) and "leak_jacobian" in r
+               and r.get("max_order", 0.0) >= LEAK_ORDER and r["residual"] <= RETRY_RESIDUAL]
+    if len(trusted) < LEAK_MIN_DISKS:
+        return None, len(trusted), {}
+    leak = np.zeros(2)
+    fits = {j: results[j] for j in trusted}
+    cost, gradient, hessian = _leak_normal_equations(fits)
+    damping = 1e-3
+    for iteration in range(LEAK_ITERATIONS):
+        try:
+            step = -np.linalg.solve(hessian + damping * np.diag(np.diag(hessian)), gradient)
+        except np.linalg.LinAlgError:
+            return None, len(trusted), {}
+        if iteration == 0 and np.hypot(*step) < 0.5 * LEAK_NEGLIGIBLE:
+            # The ideal polariscope's neighbourhood: the first Gauss-Newton step is the estimate
+            # (no refits), and it will not be applied.
+            return (float(step[0]), float(step[1])), len(trusted), {}
+        trial = leak + step
+        if not np.all(np.abs(trial) < LEAK_LIMIT):
+            damping *= 10.0
+            continue
+        current = [fits.get(j, r) for j, r in enumerate(results)]
+        trial_fits = _leak_fits(tasks, current, trusted, fringes, options, tuple(trial))
+        trial_cost, trial_gradient, trial_hessian = _leak_normal_equations(trial_fits)
+        if not trial_cost < cost:
+            break       # the profile is flat here: a refit round per further try buys nothing
+        leak, fits, cost, gradient, hessian = trial, trial_fits, trial_cost, trial_gradient, trial_hessian
+        damping /= 3.0
+        if np.hypot(*step) < LEAK_STEP_TOL:
+            break
+    if not leak.any():
+        return None, len(trusted), {}
+    return (float(leak[0]), float(leak[1])), len(trusted), fits
+
+
+def _apply_leak(tasks, results, fringes, options, leak, done=()):
+    """Every fitted disk refitted with the frame's leak (from its own forces), then the scale
+    check again; a refit that fails keeps the disk's fit without it. The disks in ``done``
+    are fitted with it already (the estimate's own disks)."""
+    leaky = dict(options, leak=leak)
+    out = []
+    for j, (task, result) in enumerate(zip(tasks, results)):
+        if j in done or not (result["success"] and np.all(np.isfinite(result["forces_N"]))):
+            out.append(result)
+            continue
+        centre, radius, points = task[:3]
+        refit = fit_disk_forces(fringes, centre, radius, points, result["forces_N"], **leaky)
+        out.append(refit if refit["success"] else result)
+    return _check_scales(tasks, out, fringes, leaky)
+
+
 def _touching_radius(disks, row_of, d, others):
     """Disk d's radius as its touching neighbours imply it: touching disks touch, so each
     neighbour at centre distance D says ``R_d = D R_d / (R_d + R_o)``; their median, or the
@@ -278,8 +404,13 @@ def _touching_radius(disks, row_of, d, others):
     return float(np.median(implied)) if implied else r
 
 
-def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_per_m, jobs=1):
-    """Replace the ROI forces by full-field fits, disk by disk (``jobs`` processes), then reconcile."""
+def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_per_m, jobs=1, leak="auto", info=None):
+    """Replace the ROI forces by full-field fits, disk by disk (``jobs`` processes), then reconcile.
+
+    ``leak``: 'auto' (estimated from the frame's fringed disks, :func:`_estimate_leak`), None
+    (an ideal polariscope) or (k1, k2); what was used goes into ``info``.
+    """
+    info = {} if info is None else info
     methods = contacts["method"].astype(str)
     read = methods == "roi"
     magnitudes = np.hypot(contacts["fx_N"][read].astype(float), contacts["fy_N"][read].astype(float))
@@ -315,16 +446,36 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
                       typical))
         task_rows.append(rows)
     options = dict(field=field, fringe_constant_N_per_m=fringe_constant, thickness_m=thickness, px_per_m=px_per_m)
+    # An estimate of the leak starts from the first fits' Jacobians in it (at the ideal polariscope).
+    first = dict(options, with_leak_jacobian=isinstance(leak, str))
     if jobs > 1 and len(tasks) > 1:
         from concurrent.futures import ProcessPoolExecutor
 
         # Each disk's fit depends on its own inputs only, so the result is the same for any jobs.
-        with ProcessPoolExecutor(max_workers=jobs, initializer=_init_worker, initargs=(fringes, options)) as pool:
+        with ProcessPoolExecutor(max_workers=jobs, initializer=_init_worker, initargs=(fringes, first)) as pool:
             results = list(pool.map(_fit_one, tasks, chunksize=max(1, len(tasks) // (4 * jobs))))
     else:
-        _init_worker(fringes, options)
+        _init_worker(fringes, first)
         results = [_fit_one(task) for task in tasks]
     results = _check_scales(tasks, results, fringes, options)
+    if leak == "auto":
+        estimate, used, fitted = _estimate_leak(tasks, results, fringes, options)
+        info.update(polariscope_leak=list(estimate) if estimate is not None else None, polariscope_leak_disks=used)
+        if estimate is None:
+            info["polariscope_leak_source"] = (f"not estimated: {used} disks reach order {LEAK_ORDER:g} with a good "
+                                               f"fit, {LEAK_MIN_DISKS} needed")
+        elif np.hypot(*estimate) < LEAK_NEGLIGIBLE:
+            info["polariscope_leak_source"] = (f"estimated from {used} disks, below {LEAK_NEGLIGIBLE:g}: not applied "
+                                               "(an ideal polariscope)")
+        else:
+            info["polariscope_leak_source"] = f"estimated from {used} disks, applied"
+            results = [fitted.get(j, r) for j, r in enumerate(results)]
+            results = _apply_leak(tasks, results, fringes, options, estimate, done=set(fitted))
+    elif leak is not None:
+        info.update(polariscope_leak=list(leak), polariscope_leak_disks=0, polariscope_leak_source="given")
+        results = _apply_leak(tasks, results, fringes, options, leak)
+    else:
+        info.update(polariscope_leak=None, polariscope_leak_disks=0, polariscope_leak_source="none (ideal polariscope)")
     for rows, result in zip(task_rows, results):
         forces = result["forces_N"]
         ok = result["success"] and np.all(np.isfinite(forces))

@@ -6,7 +6,7 @@ from .stress_optic import (
     stress_difference_from_order,
     theoretical_pnd,
 )
-from .polariscope import FIELDS, intensity
+from .polariscope import FIELDS, intensity, leak_coefficients
 from .materials import Material, list_materials, load_material, material_from_dict
 from .calibration import fsigma_from_series, pnd_from_half_plane
 
@@ -17,6 +17,7 @@ __all__ = [
     "fsigma_from_series",
     "fringe_order_field",
     "intensity",
+    "leak_coefficients",
     "list_materials",
     "load_material",
     "material_from_dict",

@@ -12,7 +12,7 @@ from scipy import ndimage
 from .._shared.errors import InputError
 from .._shared.validation import as_float_array, choice, positive_number
 from ..elastic import disk_stress, principal_stress_difference
-from ..optics import FIELDS, fringe_order, intensity
+from ..optics import FIELDS, fringe_order, intensity, leak_coefficients
 
 BIT_DEPTHS = (8, 16)
 
@@ -24,7 +24,7 @@ def _subpixel_offsets(supersample):
 
 def render_packing(shape, disks, contacts, *, px_per_m, thickness_m, fringe_constant_N_per_m,
                    field="light", bit_depth=None, background=None, peak=1.0, blur_px=0.0,
-                   noise=0.0, rim_px=0.0, vignetting=0.0, supersample=1, rng=None):
+                   noise=0.0, rim_px=0.0, vignetting=0.0, supersample=1, rng=None, leak=None):
     """Synthetic circular-polariscope image of disks under rim point forces.
 
     Parameters
@@ -61,6 +61,10 @@ def render_packing(shape, disks, contacts, *, px_per_m, thickness_m, fringe_cons
         Sub-samples per pixel side averaged into each pixel (1: pixel centres).
     rng : None, int or numpy.random.Generator
         Source of the noise.
+    leak : (float, float), optional
+        An imperfect polariscope's first-order leak ``(k1, k2)`` (:func:`..optics.intensity`):
+        the isoclinic angle's term ``peak sin(2 pi N) (k1 cos 2 theta + k2 sin 2 theta)``, theta
+        in image axes (x right, y down). None: an ideal polariscope.
 
     Returns
     -------
@@ -86,6 +90,8 @@ def render_packing(shape, disks, contacts, *, px_per_m, thickness_m, fringe_cons
     if isinstance(supersample, bool) or int(supersample) != supersample or supersample < 1:
         raise InputError(f"supersample: expected an integer >= 1, got {supersample!r}")
     supersample = int(supersample)
+    if leak is not None:
+        leak = leak_coefficients(leak)
     if background is None:
         background = peak if field == "light" else 0.0
     background = positive_number(background, "background", allow_zero=True)
@@ -122,15 +128,23 @@ def render_packing(shape, disks, contacts, *, px_per_m, thickness_m, fringe_cons
             for dx in offsets:
                 sx = (xs_in + dx - cx) / px_per_m
                 sy = (ys_in + dy - cy) / px_per_m
+                isoclinic = {}
                 if len(forces):
                     sxx, syy, sxy = disk_stress(sx, sy, center=(0.0, 0.0), radius=r / px_per_m,
                                                 thickness=thickness_m, contact_points=points_m,
                                                 forces=forces)
-                    order = fringe_order(principal_stress_difference(sxx, syy, sxy),
-                                         thickness_m, fringe_constant_N_per_m)
+                    difference = principal_stress_difference(sxx, syy, sxy)
+                    order = fringe_order(difference, thickness_m, fringe_constant_N_per_m)
+                    if leak is not None:
+                        # The isoclinic angle: tan 2 theta = 2 sxy / (sxx - syy); where the stress
+                        # difference vanishes so does the leak's sin(2 pi N), whatever theta.
+                        safe = np.where(difference > 0, difference, 1.0)
+                        isoclinic = dict(cos_2theta=np.where(difference > 0, (sxx - syy) / safe, 1.0),
+                                         sin_2theta=np.where(difference > 0, 2.0 * sxy / safe, 0.0))
                 else:
                     order = np.zeros(sx.shape)
-                level += intensity(order, field, peak=peak)
+                    isoclinic = dict(cos_2theta=np.ones(sx.shape), sin_2theta=np.zeros(sx.shape))
+                level += intensity(order, field, peak=peak, leak=leak, **isoclinic)
         level /= supersample * supersample
         if rim_px > 0:
             rim_alpha = np.clip(dist[inside] - (r - rim_px) + 0.5, 0.0, 1.0)

@@ -59,6 +59,8 @@ def test_analyze_a_folder_reports_a_bad_frame_and_goes_on(frame, tmp_path):
 @pytest.mark.parametrize("extra, message", [
     (["--disk-channel", "red"], "--disk-channel"),
     (["--radius-range", "50", "20"], "--radius-range"),
+    (["--method", "fit", "--polariscope-leak", "0.1"], "--polariscope-leak"),
+    (["--method", "fit", "--polariscope-leak", "0.1,x"], "--polariscope-leak"),
 ])
 def test_analyze_usage_errors_exit_2_and_write_nothing(frame, tmp_path, extra, message):
     path, spec = frame
@@ -113,6 +115,24 @@ def test_analyze_with_the_fit_method_writes_the_re_rendered_frame(frame, tmp_pat
     assert methods <= {"fit", "fit-poor", "fit-failed", "unloaded"} and "fit" in methods
     raw = np.column_stack([contacts["fx_raw_N"], contacts["fy_raw_N"]]).astype(float)
     assert np.isfinite(raw[np.asarray(contacts["method"]).astype(str) == "fit"]).all()
+    # The polariscope's leak: estimated by default, in the frame's report.
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["parameters"]["polariscope_leak"] == "auto"
+    report = summary["results"]["frames"][0]
+    assert "polariscope_leak_source" in report and "polariscope_leak_disks" in report
+
+
+@pytest.mark.parametrize("leak, source", [("none", "none"), ("-0.1,0.05", "given")])
+def test_analyze_takes_the_polariscope_leak_given(frame, tmp_path, leak, source):
+    path, spec = frame
+    out = tmp_path / "out"
+    height, width = spec["shape"]
+    result = CliRunner().invoke(main, _args(path, out, spec) + ["--method", "fit", "--box", "12", str(width - 12), "12",
+                                                                str(height - 12), "--polariscope-leak", leak])
+    assert result.exit_code == 0, result.output
+    report = json.loads((out / "summary.json").read_text())["results"]["frames"][0]
+    assert report["polariscope_leak_source"].startswith(source)
+    assert report["polariscope_leak"] == (None if leak == "none" else [-0.1, 0.05])
 
 
 def test_analyze_box_auto_puts_walls_along_the_disks_and_refuses_a_box_beside_it(frame, tmp_path):

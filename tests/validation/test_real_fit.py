@@ -41,10 +41,11 @@ def test_every_fitted_disk_balances_and_reports_its_residual(step09):
 
 @pytest.mark.xfail(strict=True, reason=(
     "short: the two sides of a disk-disk contact, fitted independently, disagree by a median "
-    "of 0.31 / 0.37 / 0.30 / 0.29 on Step09-0001..4 over 40-46 pairs (session 20, 2026-12-18, the "
-    "sides of fit-poor disks left out; 0.89 / 0.51 / 0.47 / 0.36 over 7-17 pairs before session 5), "
-    "target 0.15: orders mostly below 1, per-disk residual 0.10-0.12; the magnitudes alone 0.14-0.18, "
-    "the lines of action 11-13 deg apart; over the pairs of at least the mean force 0.14-0.17"))
+    "of 0.28 / 0.24 / 0.20 / 0.27 on Step09-0001..4 over 40-46 pairs (session 31, 2026-12-24, the "
+    "polariscope's leak estimated per frame; 0.31 / 0.37 / 0.30 / 0.29 with the polariscope taken as "
+    "ideal, session 20; 0.89 / 0.51 / 0.47 / 0.36 over 7-17 pairs before session 5), target 0.15: "
+    "orders mostly below 1, per-disk residual 0.08-0.09; the magnitudes alone 0.10-0.18, the lines "
+    "of action 6.5-9.1 deg apart; over the pairs of at least the mean force 0.10-0.14"))
 def test_two_sides_of_each_contact_agree_within_15_percent(step09):
     _, contacts = step09
     agreement = two_sided_agreement(contacts)
@@ -52,14 +53,37 @@ def test_two_sides_of_each_contact_agree_within_15_percent(step09):
     assert np.median(agreement) <= 0.15
 
 
+def test_the_polariscope_leak_is_one_property_of_the_apparatus(real_data):
+    """Step09-0001..4 come from one polariscope: each frame's leak, estimated from its own disks
+    alone, is the same within 0.04 (measured 2026-12-24: k1 -0.197 / -0.202 / -0.234 / -0.235, k2
+    +0.171 / +0.160 / +0.161 / +0.134, from 11-17 disks), far from the ideal polariscope's (0, 0),
+    and the fits with it match the frames better than those without (median per-disk residual
+    0.083-0.094 against 0.105-0.117)."""
+    leaks, better = [], []
+    for k in (1, 2, 3, 4):
+        frame = plio.read_image(real_data / "pegs2" / f"Step09-000{k}.jpg")
+        info = {}
+        _, contacts = fit_frame(frame, info=info)
+        _, ideal = fit_frame(frame, leak=None)
+        assert info["polariscope_leak_source"].endswith("applied")
+        leaks.append(info["polariscope_leak"])
+        fitted, fitted_ideal = (np.asarray(c["method"]).astype(str) == "fit" for c in (contacts, ideal))
+        better.append(np.median(np.asarray(contacts["residual"], float)[fitted])
+                      < np.median(np.asarray(ideal["residual"], float)[fitted_ideal]))
+    leaks = np.array(leaks)
+    assert np.all(np.abs(leaks - np.median(leaks, axis=0)) < 0.04)
+    assert np.all(np.hypot(*leaks.T) > 0.1)
+    assert all(better)
+
+
 def test_large_frame_stronger_pairs_agree_within_15_percent(real_data):
     """The large PeGS2 frame (186 disks at r ~ 124 px, orders up to several fringes, the hopper's
     sides as walls): the pairs carrying at least the frame's mean pair force agree within the
-    issue's 15 % (measured 2026-12-23: 0.077 over 88 pairs; 0.069 over 78 before disks left with
-    one contact took their nearest neighbour, 1.83 over 18 before the contacts followed the
-    rims' overlap). Over every pair the median is 0.371 (265 pairs; 0.341 over 242 before, and
-    0.313 now over those same 242): as on Step09, the weak pairs are short of the target, and
-    that is not asserted here."""
+    issue's 15 % (measured 2026-12-24: 0.072 over 86 pairs with the polariscope's leak estimated,
+    0.077 over 88 with the polariscope taken as ideal; 0.069 over 78 before disks left with one
+    contact took their nearest neighbour, 1.83 over 18 before the contacts followed the rims'
+    overlap). Over every pair the median is 0.379 (267 pairs; 0.371 over 265 taken as ideal):
+    as on Step09, the weak pairs are short of the target, and that is not asserted here."""
     disks, contacts = fit_large_frame(plio.read_image(real_data / "pegs2" / "large_188disks.jpg"))
     agreement, magnitude = two_sided_agreement(contacts, with_magnitude=True)
     strong = magnitude >= magnitude.mean()

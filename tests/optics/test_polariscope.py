@@ -1,0 +1,74 @@
+"""The polariscope's first-order leak against Jones calculus (optics.intensity's ``leak``)."""
+
+import numpy as np
+import pytest
+
+from photolattice import InputError
+from photolattice.optics import intensity, leak_coefficients
+
+
+def _rotation(angle):
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s], [s, c]])
+
+
+def _retarder(retardation, axis):
+    """Jones matrix of a retarder whose component along ``axis`` leads by ``retardation``."""
+    return _rotation(axis) @ np.diag([np.exp(-0.5j * retardation), np.exp(0.5j * retardation)]) @ _rotation(-axis)
+
+
+def _polariser(axis):
+    return _rotation(axis) @ np.diag([1.0, 0.0]) @ _rotation(-axis)
+
+
+def _jones_intensity(retardation, theta, *, field, analyser_error=0.0, plate_error=0.0):
+    """Circular polariscope, polariser along x, quarter-wave plates at +-45 deg, the model's
+    principal direction at theta; the analyser crossed (dark) or parallel (light) but off by
+    ``analyser_error``, the second plate's retardation off pi/2 by ``plate_error``."""
+    analyser = (np.pi / 2 if field == "dark" else 0.0) + analyser_error
+    chain = (_polariser(analyser) @ _retarder(np.pi / 2 + plate_error, -np.pi / 4) @ _retarder(retardation, theta)
+             @ _retarder(np.pi / 2, np.pi / 4))
+    out = chain @ np.array([1.0, 0.0], dtype=complex)
+    return float(np.real(np.vdot(out, out)))
+
+
+@pytest.mark.parametrize("field", ["dark", "light"])
+@pytest.mark.parametrize("error", ["analyser", "plate"])
+def test_leak_is_the_first_order_term_of_an_imperfect_polariscope(field, error):
+    rng = np.random.default_rng(3)
+    orders = rng.uniform(0.0, 3.0, 300)
+    theta = rng.uniform(0.0, np.pi, 300)
+    size = 0.01
+    kwargs = {"analyser_error": size} if error == "analyser" else {"plate_error": size}
+    exact = np.array([_jones_intensity(2 * np.pi * n, t, field=field, **kwargs) for n, t in zip(orders, theta)])
+    # Dark field: k1 = -beta, k2 = -e/2; light field the opposite signs (the docstring).
+    sign = -1.0 if field == "dark" else 1.0
+    leak = (sign * size, 0.0) if error == "analyser" else (0.0, sign * size / 2)
+    model = intensity(orders, field, leak=leak, cos_2theta=np.cos(2 * theta), sin_2theta=np.sin(2 * theta))
+    ideal = intensity(orders, field)
+    # The leak term is of the order of the error; what is left is of its square.
+    assert np.max(np.abs(exact - ideal)) > 0.4 * leak_size(leak)
+    assert np.max(np.abs(exact - model)) < 3 * size ** 2
+
+
+def leak_size(leak):
+    return float(np.hypot(*leak))
+
+
+def test_ideal_polariscope_has_no_leak_term():
+    orders = np.linspace(0, 2, 9)
+    theta = np.linspace(0, np.pi, 9)
+    exact = [_jones_intensity(2 * np.pi * n, t, field="dark") for n, t in zip(orders, theta)]
+    np.testing.assert_allclose(intensity(orders, "dark"), exact, atol=1e-14)
+    np.testing.assert_allclose(
+        intensity(orders, "dark", leak=(0.0, 0.0), cos_2theta=np.cos(2 * theta), sin_2theta=np.sin(2 * theta)),
+        exact, atol=1e-14)
+
+
+def test_leak_input_is_checked():
+    assert leak_coefficients([0.1, -0.2]) == (0.1, -0.2)
+    for bad in (0.1, (0.1, 0.2, 0.3), ("a", 1), (np.nan, 0.0), (1.5, 0.0)):
+        with pytest.raises(InputError, match="leak"):
+            leak_coefficients(bad)
+    with pytest.raises(InputError, match="isoclinic"):
+        intensity([0.5], "dark", leak=(0.1, 0.0))
