@@ -174,6 +174,8 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
         except InputError as exc:
             raise UsageFailure(f"--wall: {exc}") from None
     leak = _parse_leak(leak_text)
+    if method != "fit" and str(leak_text).strip().lower() != "auto":
+        raise UsageFailure("--polariscope-leak: only the full-field fit models the polariscope; add --method fit")
     frames = list(plio.iter_frames(image_path))
     all_disks, all_contacts, failures, reports = [], [], [], []
     first_image = first_contacts = first_disks = None

@@ -61,6 +61,7 @@ def test_analyze_a_folder_reports_a_bad_frame_and_goes_on(frame, tmp_path):
     (["--radius-range", "50", "20"], "--radius-range"),
     (["--method", "fit", "--polariscope-leak", "0.1"], "--polariscope-leak"),
     (["--method", "fit", "--polariscope-leak", "0.1,x"], "--polariscope-leak"),
+    (["--polariscope-leak", "0.1,0.1"], "--method fit"),
 ])
 def test_analyze_usage_errors_exit_2_and_write_nothing(frame, tmp_path, extra, message):
     path, spec = frame
