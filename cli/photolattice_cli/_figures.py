@@ -3,14 +3,16 @@
 import io
 
 
-def figure_png(draw, *, figsize=(8, 6.5), dpi=110, ncols=1):
-    """Call ``draw(ax)`` (``draw(axes)`` for ``ncols`` > 1) on a new figure; its PNG bytes."""
+def figure_png(draw, *, figsize=(8, 6.5), dpi=110, ncols=1, width_ratios=None):
+    """Call ``draw(ax)`` (``draw(axes)`` for ``ncols`` > 1, their widths in ``width_ratios``)
+    on a new figure; its PNG bytes."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(1, ncols, figsize=figsize, dpi=dpi)
+    grid = {} if width_ratios is None else {"gridspec_kw": {"width_ratios": list(width_ratios)}}
+    fig, ax = plt.subplots(1, ncols, figsize=figsize, dpi=dpi, **grid)
     try:
         draw(ax)
         buffer = io.BytesIO()

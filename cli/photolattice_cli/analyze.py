@@ -70,17 +70,45 @@ def _refit_png(image, disks, contacts, *, field, thickness, fringe_constant, lea
     rendered = render_packing(image.shape, shown_disks, shown_contacts, px_per_m=scale, thickness_m=thickness,
                               fringe_constant_N_per_m=fringe_constant, field=field, leak=leak)
     frame = image.astype(np.float64) / max(float(np.max(image)), 1e-12)
+    misfit = _misfit_map(frame, rendered, shown_disks)
+    finite = misfit[np.isfinite(misfit)]
+    limit = float(np.percentile(np.abs(finite), 99)) if finite.size else 1.0
 
-    def draw(ax):
-        ax.imshow(np.hstack([frame, rendered]), cmap="gray", interpolation="nearest")
-        ax.set_axis_off()
+    def draw(axes):
+        axes[0].imshow(np.hstack([frame, rendered]), cmap="gray", interpolation="nearest")
         note = f", {poor} of them poor fits" if poor else ""
         if leak is not None:
             note += f"; polariscope leak k1 {leak[0]:+.3f}, k2 {leak[1]:+.3f}"
-        ax.set_title(f"frame (left) and the fringes of the fitted forces (right): {int(keep_disk.sum())} disks{note}")
+        axes[0].set_title(f"frame (left) and the fringes of the fitted forces (right): {int(keep_disk.sum())} "
+                          f"disks{note}", fontsize=9)
+        shown = axes[1].imshow(misfit, cmap="RdBu", vmin=-limit, vmax=limit, interpolation="nearest")
+        axes[1].set_title("misfit: frame - fitted fringes (each disk's offset and scale)", fontsize=9)
+        axes[1].figure.colorbar(shown, ax=axes[1], fraction=0.046, pad=0.02)
+        for ax in axes:
+            ax.set_axis_off()
 
     height, width = image.shape[:2]
-    return figure_png(draw, figsize=(12, 6 * height / width), dpi=110)
+    return figure_png(draw, figsize=(17, 5.2 * height / width), dpi=110, ncols=2, width_ratios=(2, 1.2))
+
+
+def _misfit_map(frame, rendered, disks):
+    """The frame minus the rendered fringes inside each disk (0.95 r), with each disk's intensity
+    offset and scale regressed (what the fit solves for); NaN outside the disks. Where it is
+    structured, the model misses: a contact missing, a wall not given, a polariscope leak."""
+    misfit = np.full(frame.shape[:2], np.nan)
+    for x, y, r in zip(disks["x_px"], disks["y_px"], disks["r_px"]):
+        y0, y1 = max(int(y - r), 0), min(int(y + r) + 2, frame.shape[0])
+        x0, x1 = max(int(x - r), 0), min(int(x + r) + 2, frame.shape[1])
+        yy, xx = np.mgrid[y0:y1, x0:x1]
+        inside = (xx - x) ** 2 + (yy - y) ** 2 <= (0.95 * r) ** 2
+        if inside.sum() < 3:
+            continue
+        model = rendered[y0:y1, x0:x1][inside]
+        design = np.column_stack([np.ones_like(model), model])
+        coef, *_ = np.linalg.lstsq(design, frame[y0:y1, x0:x1][inside], rcond=None)
+        patch = misfit[y0:y1, x0:x1]
+        patch[inside] = frame[y0:y1, x0:x1][inside] - design @ coef
+    return misfit
 
 
 def _concat(tables):

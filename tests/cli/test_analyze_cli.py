@@ -181,3 +181,20 @@ def test_analyze_with_straight_walls_names_their_contacts_and_draws_them(tmp_pat
     bad = CliRunner().invoke(main, _args(path, tmp_path / "bad", spec) + ["--wall", "10", "10", "10.5", "10"])
     assert bad.exit_code == 2 and "--wall" in bad.output and "wall1" in bad.output
     assert not (tmp_path / "bad").exists()
+
+
+def test_the_misfit_map_removes_each_disks_offset_and_scale():
+    from photolattice_cli.analyze import _misfit_map
+
+    rng = np.random.default_rng(4)
+    rendered = rng.uniform(0, 1, (60, 120))
+    frame = rendered.copy()
+    disks = {"x_px": np.array([30.0, 90.0]), "y_px": np.array([30.0, 30.0]), "r_px": np.array([20.0, 25.0])}
+    yy, xx = np.mgrid[:60, :120]
+    left = (xx - 30) ** 2 + (yy - 30) ** 2 <= 19 ** 2
+    frame[left] = 0.2 + 0.5 * rendered[left]            # another offset and scale on one disk
+    frame[20, 90] += 0.3                                 # and a misfit on the other
+    misfit = _misfit_map(frame, rendered, disks)
+    assert np.isnan(misfit[0, 0]) and np.isnan(misfit[30, 60])
+    assert np.nanmax(np.abs(misfit[:, :60])) < 1e-12
+    assert misfit[20, 90] == pytest.approx(0.3, rel=0.01)
