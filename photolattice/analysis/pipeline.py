@@ -364,8 +364,8 @@ def _estimate_leak(tasks, results, fringes, options):
         damping /= 3.0
         if np.hypot(*step) < LEAK_STEP_TOL:
             break
-    if not leak.any():
-        return None, len(trusted), {}
+    if not leak.any():      # no step lowered the misfit: the ideal polariscope fits best
+        return (0.0, 0.0), len(trusted), {}
     return (float(leak[0]), float(leak[1])), len(trusted), fits
 
 
@@ -461,9 +461,11 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
     if leak == "auto":
         estimate, used, fitted = _estimate_leak(tasks, results, fringes, options)
         info.update(polariscope_leak=list(estimate) if estimate is not None else None, polariscope_leak_disks=used)
-        if estimate is None:
+        if estimate is None and used < LEAK_MIN_DISKS:
             info["polariscope_leak_source"] = (f"not estimated: {used} disks reach order {LEAK_ORDER:g} with a good "
                                                f"fit, {LEAK_MIN_DISKS} needed")
+        elif estimate is None:
+            info["polariscope_leak_source"] = f"not estimated: the fits of {used} disks do not fix it"
         elif np.hypot(*estimate) < LEAK_NEGLIGIBLE:
             info["polariscope_leak_source"] = (f"estimated from {used} disks, below {LEAK_NEGLIGIBLE:g}: not applied "
                                                "(an ideal polariscope)")

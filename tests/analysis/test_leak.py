@@ -150,3 +150,12 @@ def test_a_bad_leak_is_refused_with_what_was_expected():
     for bad in ("sometimes", (0.1,), (2.0, 0.0)):
         with pytest.raises(InputError, match="leak"):
             _analyze(spec, image, leak=bad)
+
+
+def test_a_frame_without_fringed_disks_says_why_no_leak_was_estimated():
+    # Forces too small for any disk to reach order 0.8: nothing fixes the leak.
+    spec = synthetic_scene(8, 70.0, mean_force_N=2.0, rng=5)
+    image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.01, rng=5)
+    _, info = _analyze(spec, image)
+    assert info["polariscope_leak"] is None
+    assert info["polariscope_leak_source"].startswith("not estimated") and "needed" in info["polariscope_leak_source"]
