@@ -328,8 +328,9 @@ def _estimate_leak(tasks, results, fringes, options):
     least LEAK_MIN_DISKS of them), with each disk's forces refitted for every trial leak.
     Gauss-Newton on the two unknowns (damped), from the ideal polariscope (0, 0), whose first
     fits bring their Jacobians: at most LEAK_ITERATIONS steps, each a refit of those disks,
-    ending at the first step that does not lower their misfit (the profile is flat there, and
-    on held-out frames rendered with a leak the first step lands within 0.01 of it).
+    ending at the first step that does not lower their misfit. On held-out frames rendered
+    with a leak of (-0.2, +0.15) the first step lands near (-0.16, +0.13) and the next two
+    within 0.006 of it; on Step09 the first step is where the misfit is least.
     """
     # The fits of the first pass carry their Jacobians in the leak at (0, 0) (those refitted
     # with the frame's scale do not, and do not count: their scale is not their own).
