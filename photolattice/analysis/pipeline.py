@@ -251,6 +251,13 @@ def _fit_one(task):
     return result
 
 
+def _refit_one(item):
+    """A disk's fit from given forces with given options (a worker's job): ``(task, forces, options)``."""
+    task, forces, options = item
+    centre, radius, points = task[:3]
+    return fit_disk_forces(_WORKER["fringes"], centre, radius, points, forces, **options)
+
+
 def _check_scales(tasks, results, fringes, options):
     """Refit, with the frame's intensity scale, the disks whose own fit let the scale collapse.
 
@@ -288,15 +295,11 @@ def _check_scales(tasks, results, fringes, options):
     return results
 
 
-def _leak_fits(tasks, results, trusted, fringes, options, leak):
+def _leak_fits(tasks, results, trusted, options, leak, mapper):
     """The trusted disks refitted with a given leak, from their forces in ``results``, each with
     its misfit and Jacobians (fit.fit_disk_forces ``with_leak_jacobian``)."""
-    fits = {}
-    for j in trusted:
-        centre, radius, points = tasks[j][:3]
-        fits[j] = fit_disk_forces(fringes, centre, radius, points, results[j]["forces_N"], leak=leak,
-                                  with_leak_jacobian=True, **options)
-    return fits
+    leaky = dict(options, leak=leak, with_leak_jacobian=True)
+    return dict(zip(trusted, mapper(_refit_one, [(tasks[j], results[j]["forces_N"], leaky) for j in trusted])))
 
 
 def _leak_normal_equations(fits):
@@ -319,7 +322,7 @@ def _leak_normal_equations(fits):
     return cost, gradient, hessian
 
 
-def _estimate_leak(tasks, results, fringes, options):
+def _estimate_leak(tasks, results, fringes, options, mapper):
     """The frame's polariscope leak (k1, k2) (or None), the number of disks it rests on, and
     those disks' fits at it (by index; empty where no refit was made).
 
@@ -357,7 +360,7 @@ def _estimate_leak(tasks, results, fringes, options):
             damping *= 10.0
             continue
         current = [fits.get(j, r) for j, r in enumerate(results)]
-        trial_fits = _leak_fits(tasks, current, trusted, fringes, options, tuple(trial))
+        trial_fits = _leak_fits(tasks, current, trusted, options, tuple(trial), mapper)
         trial_cost, trial_gradient, trial_hessian = _leak_normal_equations(trial_fits)
         if not trial_cost < cost:
             break       # the profile is flat here: a refit round per further try buys nothing
@@ -370,20 +373,46 @@ def _estimate_leak(tasks, results, fringes, options):
     return (float(leak[0]), float(leak[1])), len(trusted), fits
 
 
-def _apply_leak(tasks, results, fringes, options, leak, done=()):
+def _apply_leak(tasks, results, fringes, options, leak, mapper, done=()):
     """Every fitted disk refitted with the frame's leak (from its own forces), then the scale
     check again; a refit that fails keeps the disk's fit without it. The disks in ``done``
     are fitted with it already (the estimate's own disks)."""
     leaky = dict(options, leak=leak)
-    out = []
-    for j, (task, result) in enumerate(zip(tasks, results)):
-        if j in done or not (result["success"] and np.all(np.isfinite(result["forces_N"]))):
-            out.append(result)
-            continue
-        centre, radius, points = task[:3]
-        refit = fit_disk_forces(fringes, centre, radius, points, result["forces_N"], **leaky)
-        out.append(refit if refit["success"] else result)
+    todo = [j for j, r in enumerate(results)
+            if j not in done and r["success"] and np.all(np.isfinite(r["forces_N"]))]
+    out = list(results)
+    for j, refit in zip(todo, mapper(_refit_one, [(tasks[j], results[j]["forces_N"], leaky) for j in todo])):
+        if refit["success"]:
+            out[j] = refit
     return _check_scales(tasks, out, fringes, leaky)
+
+
+def _fitted(tasks, fringes, options, leak, info, mapper):
+    """Every disk's fit: the first pass (``mapper`` runs it over the disks, in a pool or not),
+    the scale check, and the polariscope's leak, estimated (``leak='auto'``), given or not
+    (None); what was done goes into ``info``."""
+    results = _check_scales(tasks, mapper(_fit_one, tasks), fringes, options)
+    if isinstance(leak, str):
+        estimate, used, fitted = _estimate_leak(tasks, results, fringes, options, mapper)
+        info.update(polariscope_leak=list(estimate) if estimate is not None else None, polariscope_leak_disks=used)
+        if estimate is None and used < LEAK_MIN_DISKS:
+            info["polariscope_leak_source"] = (f"not estimated: {used} disks reach order {LEAK_ORDER:g} with a good "
+                                               f"fit, {LEAK_MIN_DISKS} needed")
+        elif estimate is None:
+            info["polariscope_leak_source"] = f"not estimated: the fits of {used} disks do not fix it"
+        elif np.hypot(*estimate) < LEAK_NEGLIGIBLE:
+            info["polariscope_leak_source"] = (f"estimated from {used} disks, below {LEAK_NEGLIGIBLE:g}: not applied "
+                                               "(an ideal polariscope)")
+        else:
+            info["polariscope_leak_source"] = f"estimated from {used} disks, applied"
+            results = [fitted.get(j, r) for j, r in enumerate(results)]
+            results = _apply_leak(tasks, results, fringes, options, estimate, mapper, done=set(fitted))
+    elif leak is not None:
+        info.update(polariscope_leak=list(leak), polariscope_leak_disks=0, polariscope_leak_source="given")
+        results = _apply_leak(tasks, results, fringes, options, leak, mapper)
+    else:
+        info.update(polariscope_leak=None, polariscope_leak_disks=0, polariscope_leak_source="none (ideal polariscope)")
+    return results
 
 
 def _touching_radius(disks, row_of, d, others):
@@ -454,31 +483,13 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
 
         # Each disk's fit depends on its own inputs only, so the result is the same for any jobs.
         with ProcessPoolExecutor(max_workers=jobs, initializer=_init_worker, initargs=(fringes, first)) as pool:
-            results = list(pool.map(_fit_one, tasks, chunksize=max(1, len(tasks) // (4 * jobs))))
+            def mapper(function, items):
+                return list(pool.map(function, items, chunksize=max(1, len(items) // (4 * jobs))))
+
+            results = _fitted(tasks, fringes, options, leak, info, mapper)
     else:
         _init_worker(fringes, first)
-        results = [_fit_one(task) for task in tasks]
-    results = _check_scales(tasks, results, fringes, options)
-    if leak == "auto":
-        estimate, used, fitted = _estimate_leak(tasks, results, fringes, options)
-        info.update(polariscope_leak=list(estimate) if estimate is not None else None, polariscope_leak_disks=used)
-        if estimate is None and used < LEAK_MIN_DISKS:
-            info["polariscope_leak_source"] = (f"not estimated: {used} disks reach order {LEAK_ORDER:g} with a good "
-                                               f"fit, {LEAK_MIN_DISKS} needed")
-        elif estimate is None:
-            info["polariscope_leak_source"] = f"not estimated: the fits of {used} disks do not fix it"
-        elif np.hypot(*estimate) < LEAK_NEGLIGIBLE:
-            info["polariscope_leak_source"] = (f"estimated from {used} disks, below {LEAK_NEGLIGIBLE:g}: not applied "
-                                               "(an ideal polariscope)")
-        else:
-            info["polariscope_leak_source"] = f"estimated from {used} disks, applied"
-            results = [fitted.get(j, r) for j, r in enumerate(results)]
-            results = _apply_leak(tasks, results, fringes, options, estimate, done=set(fitted))
-    elif leak is not None:
-        info.update(polariscope_leak=list(leak), polariscope_leak_disks=0, polariscope_leak_source="given")
-        results = _apply_leak(tasks, results, fringes, options, leak)
-    else:
-        info.update(polariscope_leak=None, polariscope_leak_disks=0, polariscope_leak_source="none (ideal polariscope)")
+        results = _fitted(tasks, fringes, options, leak, info, lambda function, items: [function(i) for i in items])
     for rows, result in zip(task_rows, results):
         forces = result["forces_N"]
         ok = result["success"] and np.all(np.isfinite(forces))

@@ -159,3 +159,12 @@ def test_a_frame_without_fringed_disks_says_why_no_leak_was_estimated():
     _, info = _analyze(spec, image)
     assert info["polariscope_leak"] is None
     assert info["polariscope_leak_source"].startswith("not estimated") and "needed" in info["polariscope_leak_source"]
+
+
+def test_the_leak_stage_gives_the_same_result_in_a_pool(leaky_frame):
+    spec, image = leaky_frame
+    one, info_one = _analyze(spec, image)
+    two, info_two = _analyze(spec, image, jobs=2)
+    assert info_one == info_two
+    for column in ("fx_raw_N", "fy_raw_N", "fx_N", "fy_N", "residual"):
+        np.testing.assert_array_equal(one[column].astype(float), two[column].astype(float))
