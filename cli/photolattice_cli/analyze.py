@@ -37,6 +37,31 @@ def _overlay_png(image, contacts, title, box_px=None, walls_px=None):
                       figsize=(8, 8 * height / width), dpi=120)
 
 
+def _borrow_leak(done, frames, run_frame, tell):
+    """Frames whose own disks could not fix the polariscope's leak (too few above order 0.8)
+    take the median of the leaks the batch's other frames estimated and applied, and are
+    analysed again with it: the leak belongs to the apparatus, and a weakly loaded frame,
+    where it cannot be estimated, is where it matters most."""
+    applied = [r["polariscope_leak"] for _, _, r, _ in done.values()
+               if str(r.get("polariscope_leak_source", "")).endswith("applied")]
+    weak = [i for i, (_, _, r, _) in done.items() if str(r.get("polariscope_leak_source", "")).startswith("not")]
+    if not applied or not weak:
+        return
+    borrowed = tuple(float(v) for v in np.median(np.array(applied), axis=0))
+    for index in weak:
+        reason = done[index][2]["polariscope_leak_source"]
+        try:
+            disks, contacts, report, fringe_image = run_frame(index, frames[index][1], borrowed)
+        except InputError as exc:     # keep the frame's analysis without the leak
+            click.echo(f"frame {index} ({frames[index][0]}): not analysed again with the batch's leak: {exc}",
+                       err=True)
+            continue
+        report["polariscope_leak_source"] = f"{reason}; the median of the {len(applied)} other frames"
+        report["polariscope_leak_disks"] = 0
+        done[index] = (disks, contacts, report, fringe_image)
+        tell(report)
+
+
 def _parse_leak(text):
     """--polariscope-leak: 'auto', 'none' or 'K1,K2' -> what analyze_frame's ``leak`` takes."""
     value = str(text).strip().lower()
@@ -205,34 +230,23 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     if method != "fit" and str(leak_text).strip().lower() != "auto":
         raise UsageFailure("--polariscope-leak: only the full-field fit models the polariscope; add --method fit")
     frames = list(plio.iter_frames(image_path))
-    all_disks, all_contacts, failures, reports = [], [], [], []
-    first_image = first_contacts = first_disks = None
-    for index, (label, frame) in enumerate(frames):
-        if isinstance(frame, Exception):
-            failures.append({"frame": index, "label": label, "error": str(frame)})
-            click.echo(f"frame {index} ({label}): skipped: {frame}", err=True)
-            continue
-        try:
-            disk_image = plio.select_channel(frame, disk_channel, name="--disk-channel")
-            fringe_image = plio.select_channel(frame, fringe_channel, name="--fringe-channel")
-            frame_info = {}
-            with warnings.catch_warnings(record=True) as caught:
-                warnings.simplefilter("always", RuntimeWarning)
-                disks, contacts = analyze_frame(
-                    disk_image, fringe_image, radius_range=radius_range, pnd_N_per_m=pnd, field=field,
-                    px_per_m=px_per_m, disk_diameter_m=disk_diameter, box_px=walls, walls_px=segments,
-                    frame=index, gap_px=contact_gap, method=method, fringe_constant_N_per_m=record.fringe_constant_N_per_m,
-                    thickness_m=record.thickness_m, jobs=jobs, leak=leak, info=frame_info)
-            for w in caught:
-                click.echo(f"warning: {w.message}", err=True)
-        except InputError as exc:
-            if len(frames) == 1:
-                raise
-            failures.append({"frame": index, "label": label, "error": str(exc)})
-            click.echo(f"frame {index} ({label}): failed: {exc}", err=True)
-            continue
+
+    def run_frame(index, frame, frame_leak):
+        """One frame's analysis: its tables, its report and its fringe channel (InputError as is)."""
+        disk_image = plio.select_channel(frame, disk_channel, name="--disk-channel")
+        fringe_image = plio.select_channel(frame, fringe_channel, name="--fringe-channel")
+        frame_info = {}
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", RuntimeWarning)
+            disks, contacts = analyze_frame(
+                disk_image, fringe_image, radius_range=radius_range, pnd_N_per_m=pnd, field=field,
+                px_per_m=px_per_m, disk_diameter_m=disk_diameter, box_px=walls, walls_px=segments,
+                frame=index, gap_px=contact_gap, method=method, fringe_constant_N_per_m=record.fringe_constant_N_per_m,
+                thickness_m=record.thickness_m, jobs=jobs, leak=frame_leak, info=frame_info)
+        for w in caught:
+            click.echo(f"warning: {w.message}", err=True)
         methods = contacts["method"].astype(str) if len(contacts["method"]) else np.array([])
-        report = {"frame": index, "label": label, "disks": int(len(disks["disk"])),
+        report = {"frame": index, "label": frames[index][0], "disks": int(len(disks["disk"])),
                   "contact_rows": int(len(methods)),
                   "forces": int(np.sum(np.isin(methods, ("roi", "fit", "fit-poor")))),
                   "unreadable": int(np.sum(np.isin(methods, ("roi-unreadable", "fit-failed", "fit-skipped")))),
@@ -245,22 +259,46 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
             top = np.asarray(contacts["other"]).astype(str) == "top"
             report["top_wall_force_N"] = float(np.nansum(contacts["normal_N"][top].astype(float))) if top.any() else None
             report["applied_load_N"] = applied_load
-        reports.append(report)
-        if not quiet:
-            poor = f", {report['poor_fits']} from poor fits (see fit_note)" if report["poor_fits"] else ""
-            click.echo(f"frame {index} ({label}): {report['disks']} disks, {report['forces']} forces{poor}, "
-                       f"{report['unreadable']} unreadable, {report['unloaded']} unloaded", err=True)
-            if method == "fit" and report.get("polariscope_leak") is not None:
-                k1, k2 = report["polariscope_leak"]
-                click.echo(f"frame {index} ({label}): polariscope leak k1 {k1:+.3f}, k2 {k2:+.3f} "
-                           f"({report['polariscope_leak_source']})", err=True)
-        all_disks.append(disks)
-        all_contacts.append(contacts)
-        if first_image is None:
-            first_image, first_contacts, first_disks = fringe_image, contacts, disks
-            # The leak the first frame's fits used, if any (an estimate too small is not applied).
-            applied = str(frame_info.get("polariscope_leak_source", "")).endswith(("applied", "given"))
-            first_leak = frame_info.get("polariscope_leak") if applied else None
+        return disks, contacts, report, fringe_image
+
+    def tell(report):
+        if quiet:
+            return
+        index, label = report["frame"], report["label"]
+        poor = f", {report['poor_fits']} from poor fits (see fit_note)" if report["poor_fits"] else ""
+        click.echo(f"frame {index} ({label}): {report['disks']} disks, {report['forces']} forces{poor}, "
+                   f"{report['unreadable']} unreadable, {report['unloaded']} unloaded", err=True)
+        if method == "fit" and report.get("polariscope_leak") is not None:
+            k1, k2 = report["polariscope_leak"]
+            click.echo(f"frame {index} ({label}): polariscope leak k1 {k1:+.3f}, k2 {k2:+.3f} "
+                       f"({report['polariscope_leak_source']})", err=True)
+
+    done, failures = {}, []
+    for index, (label, frame) in enumerate(frames):
+        if isinstance(frame, Exception):
+            failures.append({"frame": index, "label": label, "error": str(frame)})
+            click.echo(f"frame {index} ({label}): skipped: {frame}", err=True)
+            continue
+        try:
+            done[index] = run_frame(index, frame, leak)
+        except InputError as exc:
+            if len(frames) == 1:
+                raise
+            failures.append({"frame": index, "label": label, "error": str(exc)})
+            click.echo(f"frame {index} ({label}): failed: {exc}", err=True)
+            continue
+        tell(done[index][2])
+    if method == "fit" and leak == "auto":
+        _borrow_leak(done, frames, run_frame, tell)
+    reports = [done[i][2] for i in sorted(done)]
+    all_disks = [done[i][0] for i in sorted(done)]
+    all_contacts = [done[i][1] for i in sorted(done)]
+    first_image = first_contacts = first_disks = first_leak = None
+    if done:
+        first_disks, first_contacts, first_report, first_image = done[min(done)]
+        # The leak the first frame's fits used, if any (an estimate too small is not applied).
+        if str(first_report.get("polariscope_leak_source", "")).endswith(("applied", "given", "frames")):
+            first_leak = first_report.get("polariscope_leak")
     if not reports:
         raise UsageFailure(f"{image_path}: no frame could be analysed ({failures[0]['error'] if failures else 'none'})")
     disks = _concat(all_disks) or {c: np.array([]) for c in ("frame", "disk", "x_px", "y_px", "r_px", "x_m", "y_m", "r_m")}

@@ -168,3 +168,16 @@ def test_the_leak_stage_gives_the_same_result_in_a_pool(leaky_frame):
     assert info_one == info_two
     for column in ("fx_raw_N", "fy_raw_N", "fx_N", "fy_N", "residual"):
         np.testing.assert_array_equal(one[column].astype(float), two[column].astype(float))
+
+
+def test_a_weak_frame_cannot_estimate_its_leak_and_needs_it_given():
+    """Below order 0.8 everywhere no disk fixes the leak, yet there it is first order in N where
+    the fringes are second: given (from a well-loaded frame of the same set-up), it cuts the
+    error by several times (measured: median 0.74 taken as ideal, 0.18 given)."""
+    spec = synthetic_scene(12, 70.0, mean_force_N=5.0, rng=6)
+    image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.01, rng=6, leak=LEAK)
+    auto, info = _analyze(spec, image)
+    assert info["polariscope_leak"] is None
+    given, _ = _analyze(spec, image, leak=LEAK)
+    assert _median_error(spec, given) < 0.3
+    assert _median_error(spec, auto) > 3 * _median_error(spec, given)

@@ -198,3 +198,28 @@ def test_the_misfit_map_removes_each_disks_offset_and_scale():
     assert np.isnan(misfit[0, 0]) and np.isnan(misfit[30, 60])
     assert np.nanmax(np.abs(misfit[:, :60])) < 1e-12
     assert misfit[20, 90] == pytest.approx(0.3, rel=0.01)
+
+
+def test_a_weak_frame_in_a_batch_takes_the_leak_the_other_frames_estimated(tmp_path):
+    leak = (-0.2, 0.15)
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    specs = []
+    for name, force, seed in (("a.png", 60.0, 17), ("b.png", 2.0, 5)):
+        spec = synthetic_scene(8 if force < 10 else 20, 70.0, mean_force_N=force, rng=seed)
+        image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.01, rng=seed,
+                             leak=leak)
+        plio.write_image(folder / name, image)
+        specs.append(spec)
+    assert specs[0]["px_per_m"] == specs[1]["px_per_m"]
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["analyze", str(folder), "--radius-range", "60", "105", "--px-per-m",
+                                       str(specs[0]["px_per_m"]), "--out", str(out), "-q", "--method", "fit",
+                                       "--box-auto"])
+    assert result.exit_code == 0, result.output
+    strong, weak = json.loads((out / "summary.json").read_text())["results"]["frames"]
+    assert strong["polariscope_leak_source"].endswith("applied")
+    np.testing.assert_allclose(strong["polariscope_leak"], leak, atol=0.02)
+    assert weak["polariscope_leak_source"].startswith("not estimated")
+    assert weak["polariscope_leak_source"].endswith("the median of the 1 other frames")
+    assert weak["polariscope_leak"] == strong["polariscope_leak"]
