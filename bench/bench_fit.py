@@ -14,6 +14,8 @@ as that time less the same analysis with ``method="roi"``. Run from the reposito
     python bench/bench_fit.py --rotate 25      # each scene turned by 25 deg: inclined walls (--wall)
     python bench/bench_fit.py --leak -0.2 0.15 # rendered through a polariscope with that leak
     python bench/bench_fit.py --no-leak        # analysed as an ideal polariscope (no leak estimate)
+    python bench/bench_fit.py --mean-force 5 --leak -0.2 0.15 --given-leak -0.2 0.15
+                                               # weak frames (below one fringe), the leak given
 
 Each frame's polariscope leak is estimated and, when not negligible, applied (the pipeline's
 ``leak="auto"``); the line ends with what was estimated.
@@ -57,11 +59,11 @@ def frame_errors(spec, contacts):
     return fitted[loaded].mean(), rel, angle
 
 
-def synthetic_frame(seed, n_disks=20, rotate_deg=None, leak=None):
+def synthetic_frame(seed, n_disks=20, rotate_deg=None, leak=None, mean_force_N=60.0):
     """The held-out synthetic scene of ``seed`` and its rendered frame; with ``rotate_deg``,
     the scene turned by that angle and its walls as segments (``spec["walls_px"]``); with
     ``leak``, rendered through a polariscope with that first-order leak (render_packing)."""
-    spec = synthetic_scene(n_disks, 70.0, mean_force_N=60.0, rng=seed)
+    spec = synthetic_scene(n_disks, 70.0, mean_force_N=mean_force_N, rng=seed)
     if rotate_deg is not None:
         spec, walls = rotated_scene(spec, rotate_deg)
         spec["walls_px"] = walls          # the scene reader ignores keys it does not know
@@ -81,10 +83,10 @@ def fit_frame(spec, image, method="fit", info=None, leak="auto"):
                          thickness_m=PSM1.thickness_m, info=info, leak=leak, **walls)
 
 
-def run(seed, n_disks=20, repeat=1, rotate_deg=None, leak=None, analysis_leak="auto"):
+def run(seed, n_disks=20, repeat=1, rotate_deg=None, leak=None, analysis_leak="auto", mean_force_N=60.0):
     """Errors and time of one frame; the time is the best of ``repeat`` identical analyses
     (the machine's timing scatters by +-30 % from run to run; the result does not change)."""
-    spec, image = synthetic_frame(seed, n_disks, rotate_deg, leak)
+    spec, image = synthetic_frame(seed, n_disks, rotate_deg, leak, mean_force_N)
     elapsed = roi_elapsed = np.inf
     for _ in range(max(int(repeat), 1)):
         start = time.perf_counter()
@@ -120,12 +122,17 @@ def main():
                         help="render the frames through a polariscope with this first-order leak")
     parser.add_argument("--no-leak", action="store_true",
                         help="analyse with the polariscope taken as ideal (no leak estimated)")
+    parser.add_argument("--given-leak", type=float, nargs=2, default=None, metavar=("K1", "K2"),
+                        help="analyse with this leak given instead of estimated")
+    parser.add_argument("--mean-force", type=float, default=60.0,
+                        help="the scenes' mean contact force, N (60: orders up to several fringes; 5: below one)")
     args = parser.parse_args()
     print(machine_line(), flush=True)
     rows = []
     for seed in args.seeds:
         row = run(seed, repeat=args.repeat, rotate_deg=args.rotate, leak=args.leak,
-                  analysis_leak=None if args.no_leak else "auto")
+                  analysis_leak=None if args.no_leak else (tuple(args.given_leak) if args.given_leak else "auto"),
+                  mean_force_N=args.mean_force)
         rows.append(row)
         print(f"seed {seed}: {row['disks']} disks, forces for {row['share']:.2f} of loaded contacts, median "
               f"{100 * row['median']:.2f} %, p90 {100 * row['p90']:.2f} %, direction {row['angle']:.2f} deg; "
