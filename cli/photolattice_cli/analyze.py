@@ -10,10 +10,11 @@ import numpy as np
 from photolattice import InputError
 from photolattice import io as plio
 from photolattice.analysis import ANALYSIS_CONTACT_COLUMNS, analyze_frame, packing_box, wall_segments
-from photolattice.optics import leak_coefficients, load_material, material_from_dict, theoretical_pnd
+from photolattice.optics import load_material, material_from_dict, theoretical_pnd
 
 from ._errors import UsageFailure, user_errors
 from ._figures import figure_png
+from ._options import leak_pair
 
 
 def _overlay_png(image, contacts, title, box_px=None, walls_px=None):
@@ -68,9 +69,8 @@ def _parse_leak(text):
     if value in ("auto", "none"):
         return None if value == "none" else "auto"
     try:
-        k1, k2 = (float(part) for part in value.split(","))
-        return leak_coefficients((k1, k2))
-    except (ValueError, InputError):
+        return leak_pair(value)
+    except UsageFailure:
         raise UsageFailure(f"--polariscope-leak: expected auto, none or two numbers K1,K2 (each |k| < 1), "
                            f"got {text!r}") from None
 

@@ -9,6 +9,7 @@ from photolattice import io as plio
 from photolattice.render import render_scene, scene_from_dict, scene_truth_tables
 
 from ._errors import UsageFailure, user_errors
+from ._options import leak_pair
 
 
 @click.command("render")
@@ -28,7 +29,7 @@ from ._errors import UsageFailure, user_errors
               help="Level outside the disks (fraction of full scale); default: light 1, dark 0.")
 @click.option("--supersample", type=int, default=1, help="Sub-samples per pixel side (anti-aliasing).")
 @click.option("--seed", type=int, default=0, help="Seed of the noise generator.")
-@click.option("--polariscope-leak", "leak", type=float, nargs=2, default=None, metavar="K1 K2",
+@click.option("--polariscope-leak", "leak", default=None, metavar="K1,K2",
               help="An imperfect polariscope's first-order leak: sin(2 pi N) (k1 cos 2 theta + k2 sin 2 theta) "
                    "added to the fringes (an analyser or quarter-wave plate slightly off; what "
                    "'analyze --method fit' estimates).")
@@ -47,7 +48,7 @@ def render_command(scene_path, output, bit_depth, field, blur_px, noise, rim_px,
     options = dict(bit_depth=int(bit_depth), blur_px=blur_px, noise=noise, rim_px=rim_px, vignetting=vignetting,
                    background=background, supersample=supersample, rng=seed)
     if leak is not None:
-        options["leak"] = list(leak)
+        options["leak"] = list(leak_pair(leak))
     if field is not None:
         options["field"] = field
     image = render_scene(scene, **options)

@@ -105,12 +105,12 @@ def test_render_through_a_leaky_polariscope(runner, fixtures_dir, tmp_path):
     scene_path = fixtures_dir / "scenes" / "four_forces.json"
     out = tmp_path / "leaky.png"
     result = runner.invoke(main, ["render", str(scene_path), "-o", str(out), "--bit-depth", "16",
-                                  "--polariscope-leak", "-0.2", "0.15"])
+                                  "--polariscope-leak=-0.2,0.15"])
     assert result.exit_code == 0, result.output
     scene = scene_from_dict(json.loads(scene_path.read_text()))
     np.testing.assert_array_equal(plio.read_image(out), render_scene(scene, bit_depth=16, leak=(-0.2, 0.15)))
     assert not np.array_equal(plio.read_image(out), render_scene(scene, bit_depth=16))
     assert json.loads((tmp_path / "summary.json").read_text())["parameters"]["leak"] == [-0.2, 0.15]
     bad = runner.invoke(main, ["render", str(scene_path), "-o", str(tmp_path / "bad.png"),
-                               "--polariscope-leak", "2", "0"])
+                               "--polariscope-leak", "2,0"])
     assert bad.exit_code == 2 and "leak" in bad.output

@@ -1,0 +1,15 @@
+"""Option values shared by several commands."""
+
+from photolattice import InputError
+from photolattice.optics import leak_coefficients
+
+from ._errors import UsageFailure
+
+
+def leak_pair(text, option="--polariscope-leak"):
+    """'K1,K2' -> (k1, k2), each |k| < 1, or a UsageFailure that says what was expected."""
+    try:
+        k1, k2 = (float(part) for part in str(text).split(","))
+        return leak_coefficients((k1, k2))
+    except (ValueError, InputError):
+        raise UsageFailure(f"{option}: expected two numbers K1,K2 (each |k| < 1), got {text!r}") from None
