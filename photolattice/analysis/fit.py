@@ -6,14 +6,16 @@ equilibrium equations (force and torque), so every trial set balances by
 construction and there are 2K - 3 unknowns. The model image is the Michell stress
 (:func:`photolattice.elastic.isochromatic_unit_fields`) through the stress-optic law and the
 polariscope, ``I = a + b cos^2(pi N)`` (light field; ``sin^2`` dark), with the disk's
-intensity offset a and scale b solved linearly for each trial (variable projection).
+intensity offset a and scale b solved linearly for each trial (variable projection); an
+imperfect polariscope's first-order leak ``b sin(2 pi N) (k1 cos 2 theta + k2 sin 2 theta)``
+is in the model when given (``leak``; the pipeline estimates it per frame).
 The residual runs over the pixels inside the rim, leaving out a small neighbourhood of
 each contact (where the point-force solution is singular and real contacts are
 Hertzian). The initial guess comes from the ROI method; a scan of its overall magnitude
 guards against the neighbouring fringe-count minima, and a random search over the normal
 forces (``search``, used by the pipeline for disks whose first fit stays poor) against
-starts in no useful basin. The image cannot tell a force set from its reverse; the
-compressive one is returned.
+starts in no useful basin. The ideal image cannot tell a force set from its reverse (a leak
+can, weakly); the compressive one is returned.
 """
 
 import functools
