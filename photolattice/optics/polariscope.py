@@ -19,9 +19,11 @@ def intensity(order, field="light", *, peak=1.0, leak=None, cos_2theta=None, sin
     second quarter-wave plate whose retardation is off pi/2 by e (or whose axis is off by
     e'), adds to first order in the error a term ``I0 sin(2 pi N) (k1 cos 2 theta + k2 sin
     2 theta)``, theta the isoclinic angle (the first principal stress's direction from x):
-    k1 = -beta, k2 = -e/2 (k1 = +e' for the axis) with the polariser along x (Jones
-    calculus, ``tests/optics/test_polariscope.py``); a constant leak (order e^2) adds to the
-    background. Below one fringe that term is first order in N where the ideal image is
+    k1 = -beta, k2 = -e/2 (k1 = +e' for the axis) in dark field with the polariser along x and
+    the model's component along theta leading, the opposite signs in light field (Jones
+    calculus, ``tests/optics/test_polariscope.py``; a material whose other principal direction
+    leads flips them too, which an estimate of (k1, k2) takes in); a constant leak (order e^2)
+    adds to the background. Below one fringe that term is first order in N where the ideal image is
     second order (``sin^2(pi N) ~ pi^2 N^2``), so it matters most in low-fringe frames.
 
     Parameters
