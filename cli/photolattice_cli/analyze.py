@@ -43,9 +43,8 @@ def _borrow_leak(done, frames, run_frame, tell):
     take the median of the leaks the batch's other frames estimated and applied, and are
     analysed again with it: the leak belongs to the apparatus, and a weakly loaded frame,
     where it cannot be estimated, is where it matters most."""
-    applied = [r["polariscope_leak"] for _, _, r, _ in done.values()
-               if str(r.get("polariscope_leak_source", "")).endswith("applied")]
-    weak = [i for i, (_, _, r, _) in done.items() if str(r.get("polariscope_leak_source", "")).startswith("not")]
+    applied = [r["polariscope_leak"] for _, _, r, _ in done.values() if r.get("polariscope_leak_applied")]
+    weak = [i for i, (_, _, r, _) in done.items() if r.get("polariscope_leak") is None]
     if not applied or not weak:
         return
     borrowed = tuple(float(v) for v in np.median(np.array(applied), axis=0))
@@ -297,7 +296,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     if done:
         first_disks, first_contacts, first_report, first_image = done[min(done)]
         # The leak the first frame's fits used, if any (an estimate too small is not applied).
-        if str(first_report.get("polariscope_leak_source", "")).endswith(("applied", "given", "frames")):
+        if first_report.get("polariscope_leak_applied"):
             first_leak = first_report.get("polariscope_leak")
     if not reports:
         raise UsageFailure(f"{image_path}: no frame could be analysed ({failures[0]['error'] if failures else 'none'})")

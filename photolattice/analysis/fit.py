@@ -271,10 +271,11 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         The intensity scale b, given instead of fitted (the offset is still solved for): for a
         disk whose own fit cannot fix it (the pipeline's scale check, ``_check_scales``).
     leak : (float, float), optional
-        The polariscope's first-order leakage ``(k1, k2)``, relative to b: the model image is
+        The polariscope's first-order leak ``(k1, k2)``, relative to b: the model image is
         then ``a + b [sin^2(pi N) + sin(2 pi N) (k1 cos 2 theta + k2 sin 2 theta)]`` (dark
-        field; ``cos^2`` light), theta the isoclinic angle (:func:`leak_shapes`). A frame
-        property, estimated by :func:`estimate_leak`; None for an ideal polariscope.
+        field; ``cos^2`` light), theta the isoclinic angle (:func:`..optics.intensity`). A frame
+        property, which the pipeline estimates (``analyze_frame(..., leak="auto")``); None for
+        an ideal polariscope.
 
     Returns
     -------

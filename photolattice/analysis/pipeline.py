@@ -110,8 +110,8 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         takes the polariscope as ideal; two numbers give it (a calibration of the set-up).
     info : dict, optional
         Filled with frame-level results: ``polariscope_leak`` ([k1, k2] or None),
-        ``polariscope_leak_disks`` (the disks it was estimated from) and
-        ``polariscope_leak_source`` (what was done, in words).
+        ``polariscope_leak_applied`` (whether the fits used it), ``polariscope_leak_disks`` (the
+        disks it was estimated from) and ``polariscope_leak_source`` (what was done, in words).
 
     Returns
     -------
@@ -394,7 +394,8 @@ def _fitted(tasks, fringes, options, leak, info, mapper):
     results = _check_scales(tasks, mapper(_fit_one, tasks), fringes, options)
     if isinstance(leak, str):
         estimate, used, fitted = _estimate_leak(tasks, results, fringes, options, mapper)
-        info.update(polariscope_leak=list(estimate) if estimate is not None else None, polariscope_leak_disks=used)
+        info.update(polariscope_leak=list(estimate) if estimate is not None else None, polariscope_leak_disks=used,
+                    polariscope_leak_applied=False)
         if estimate is None and used < LEAK_MIN_DISKS:
             info["polariscope_leak_source"] = (f"not estimated: {used} disks reach order {LEAK_ORDER:g} with a good "
                                                f"fit, {LEAK_MIN_DISKS} needed")
@@ -404,14 +405,16 @@ def _fitted(tasks, fringes, options, leak, info, mapper):
             info["polariscope_leak_source"] = (f"estimated from {used} disks, below {LEAK_NEGLIGIBLE:g}: not applied "
                                                "(an ideal polariscope)")
         else:
-            info["polariscope_leak_source"] = f"estimated from {used} disks, applied"
+            info.update(polariscope_leak_source=f"estimated from {used} disks, applied", polariscope_leak_applied=True)
             results = [fitted.get(j, r) for j, r in enumerate(results)]
             results = _apply_leak(tasks, results, fringes, options, estimate, mapper, done=set(fitted))
     elif leak is not None:
-        info.update(polariscope_leak=list(leak), polariscope_leak_disks=0, polariscope_leak_source="given")
+        info.update(polariscope_leak=list(leak), polariscope_leak_disks=0, polariscope_leak_source="given",
+                    polariscope_leak_applied=True)
         results = _apply_leak(tasks, results, fringes, options, leak, mapper)
     else:
-        info.update(polariscope_leak=None, polariscope_leak_disks=0, polariscope_leak_source="none (ideal polariscope)")
+        info.update(polariscope_leak=None, polariscope_leak_disks=0, polariscope_leak_source="none (ideal polariscope)",
+                    polariscope_leak_applied=False)
     return results
 
 
