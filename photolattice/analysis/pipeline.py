@@ -322,7 +322,7 @@ def _leak_normal_equations(fits):
     return cost, gradient, hessian
 
 
-def _estimate_leak(tasks, results, fringes, options, mapper):
+def _estimate_leak(tasks, results, options, mapper):
     """The frame's polariscope leak (k1, k2) (or None), the number of disks it rests on, and
     those disks' fits at it (by index; empty where no refit was made).
 
@@ -393,7 +393,7 @@ def _fitted(tasks, fringes, options, leak, info, mapper):
     (None); what was done goes into ``info``."""
     results = _check_scales(tasks, mapper(_fit_one, tasks), fringes, options)
     if isinstance(leak, str):
-        estimate, used, fitted = _estimate_leak(tasks, results, fringes, options, mapper)
+        estimate, used, fitted = _estimate_leak(tasks, results, options, mapper)
         info.update(polariscope_leak=list(estimate) if estimate is not None else None, polariscope_leak_disks=used,
                     polariscope_leak_applied=False)
         if estimate is None and used < LEAK_MIN_DISKS:
