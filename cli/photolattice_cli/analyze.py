@@ -226,7 +226,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
         except InputError as exc:
             raise UsageFailure(f"--wall: {exc}") from None
     leak = _parse_leak(leak_text)
-    if method != "fit" and str(leak_text).strip().lower() != "auto":
+    if method != "fit" and leak != "auto":
         raise UsageFailure("--polariscope-leak: only the full-field fit models the polariscope; add --method fit")
     frames = list(plio.iter_frames(image_path))
 

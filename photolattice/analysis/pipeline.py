@@ -126,9 +126,10 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         pairs take the other side's fit); ``fit_note`` says why (empty otherwise).
     """
     method = choice(method, "method", ("roi", "fit"))
-    if not (isinstance(leak, str) and leak == "auto") and leak is not None:
-        if isinstance(leak, str):
+    if isinstance(leak, str):
+        if leak != "auto":
             raise InputError(f"leak: expected 'auto', None or two numbers (k1, k2), got {leak!r}")
+    elif leak is not None:
         leak = leak_coefficients(leak)
     info = {} if info is None else info
     if method == "fit" and (fringe_constant_N_per_m is None or thickness_m is None):
@@ -390,8 +391,9 @@ def _apply_leak(tasks, results, fringes, options, leak, mapper, done=()):
 def _fitted(tasks, fringes, options, leak, info, mapper):
     """Every disk's fit: the first pass (``mapper`` runs it over the disks, in a pool or not),
     the scale check, and the polariscope's leak, estimated (``leak='auto'``), given or not
-    (None); what was done goes into ``info``."""
-    results = _check_scales(tasks, mapper(_fit_one, tasks), fringes, options)
+    (None, or in the first fits already when given); what was done goes into ``info``."""
+    given = None if isinstance(leak, str) else leak
+    results = _check_scales(tasks, mapper(_fit_one, tasks), fringes, dict(options, leak=given))
     if isinstance(leak, str):
         estimate, used, fitted = _estimate_leak(tasks, results, options, mapper)
         info.update(polariscope_leak=list(estimate) if estimate is not None else None, polariscope_leak_disks=used,
@@ -411,7 +413,6 @@ def _fitted(tasks, fringes, options, leak, info, mapper):
     elif leak is not None:
         info.update(polariscope_leak=list(leak), polariscope_leak_disks=0, polariscope_leak_source="given",
                     polariscope_leak_applied=True)
-        results = _apply_leak(tasks, results, fringes, options, leak, mapper)
     else:
         info.update(polariscope_leak=None, polariscope_leak_disks=0, polariscope_leak_source="none (ideal polariscope)",
                     polariscope_leak_applied=False)
@@ -443,7 +444,6 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
     ``leak``: 'auto' (estimated from the frame's fringed disks, :func:`_estimate_leak`), None
     (an ideal polariscope) or (k1, k2); what was used goes into ``info``.
     """
-    info = {} if info is None else info
     methods = contacts["method"].astype(str)
     read = methods == "roi"
     magnitudes = np.hypot(contacts["fx_N"][read].astype(float), contacts["fy_N"][read].astype(float))
@@ -479,8 +479,9 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
                       typical))
         task_rows.append(rows)
     options = dict(field=field, fringe_constant_N_per_m=fringe_constant, thickness_m=thickness, px_per_m=px_per_m)
-    # An estimate of the leak starts from the first fits' Jacobians in it (at the ideal polariscope).
-    first = dict(options, with_leak_jacobian=isinstance(leak, str))
+    # An estimate of the leak starts from the first fits' Jacobians in it (at the ideal polariscope);
+    # a leak given is in the first fits already.
+    first = dict(options, with_leak_jacobian=True) if isinstance(leak, str) else dict(options, leak=leak)
     if jobs > 1 and len(tasks) > 1:
         from concurrent.futures import ProcessPoolExecutor
 
