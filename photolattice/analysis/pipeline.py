@@ -25,6 +25,9 @@ SCALE_ORDER = 0.5
 SCALE_MIN_DISKS = 3
 SCALE_FACTOR = 1.5
 SCALE_SLACK = 0.05
+#: A disk fitted flat is refitted with the frame's scale from this fraction of the frame's
+#: typical force along each normal (the start of contacts the ROI method could not read).
+FLAT_START = 0.1
 #: Random force sets tried for a disk whose first fit stays poor (fit.fit_disk_forces ``search``).
 SEARCH_SETS = 1000
 #: A fit whose relative residual is above this is reported as ``fit-poor``: its fringes miss
@@ -286,8 +289,15 @@ def _check_scales(tasks, results, fringes, options):
     results = list(results)
     for j in np.flatnonzero(off):
         centre, radius, points = tasks[j][:3]
-        refit = fit_disk_forces(fringes, centre, radius, points, results[j]["forces_N"], fixed_scale=frame_scale,
-                                **options)
+        start = results[j]["forces_N"]
+        if not np.any(start):
+            # A disk fitted flat (every force 0): zero forces are a stationary point of the
+            # misfit (the ideal fringes are quadratic in the forces there), so a refit from them
+            # stays; with the frame's scale a small push along the normals (the task's typical
+            # force) finds what the weak fringes say (PeGS Step09: 0.2-2 N where it said 0).
+            inward = centre - points
+            start = FLAT_START * tasks[j][5] * inward / np.hypot(inward[:, 0], inward[:, 1])[:, None]
+        refit = fit_disk_forces(fringes, centre, radius, points, start, fixed_scale=frame_scale, **options)
         # Compared as RMS intensity misfits (relative residuals divide by different scales).
         rms_own = residual[j] * abs(scale[j])
         rms_frame = refit["residual"] * abs(refit["scale"])
@@ -472,7 +482,7 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
         # Unreadable contacts start as a small push along the normal and are scanned first
         # (fit.fit_disk_forces); unloaded ones start at zero.
         unread = methods[rows] == "roi-unreadable"
-        start[unread] = 0.1 * typical * inward[unread]
+        start[unread] = FLAT_START * typical * inward[unread]
         # ROI readings whose fringe count was ambiguous are guesses too.
         doubtful = unread | ((methods[rows] == "roi") & (contacts["ambiguous"][rows].astype(int) == 1))
         tasks.append((centre, _touching_radius(disks, row_of, d, contacts["other"][rows]), points, start, doubtful,

@@ -127,12 +127,10 @@ def test_a_fit_with_no_fringes_left_reports_the_misfit_against_the_image_scatter
     assert out["residual"] > 0.5
 
 
-def test_a_disk_whose_scale_collapsed_is_refitted_with_the_frames_scale(frame):
-    """A disk fit that let its intensity scale collapse (b at 1/5 of the frame's, forces too
-    large behind it: what unidentified low-fringe disks do on real frames) is refitted with
-    the frame's scale and recovers its forces; disks with a consistent scale are left alone."""
-    from photolattice.analysis import pipeline
-
+def _fitted_disks(frame, count=8):
+    """The first ``count`` disks of the frame with three or more contacts, each fitted from its
+    true forces: the image, the fit's options, the pipeline's tasks (centre, radius, points,
+    start, doubtful, typical force), the fits and the true forces."""
     spec, image = frame
     image = image.astype(float) / 65535
     options = dict(field="light", fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
@@ -144,11 +142,22 @@ def test_a_disk_whose_scale_collapsed_is_refitted_with_the_frames_scale(frame):
             continue
         points = np.array([[c["x_px"], c["y_px"]] for c in mine])
         forces = np.array([[c["fx_N"], c["fy_N"]] for c in mine])
-        tasks.append((np.array([d["x_px"], d["y_px"]]), d["r_px"], points))
+        tasks.append((np.array([d["x_px"], d["y_px"]]), d["r_px"], points, forces, np.zeros(len(mine), bool),
+                      float(np.median(np.hypot(*forces.T)))))
         results.append(fit_disk_forces(image, tasks[-1][0], d["r_px"], points, forces, **options))
         truth.append(forces)
-        if len(tasks) == 8:
+        if len(tasks) == count:
             break
+    return image, options, tasks, results, truth
+
+
+def test_a_disk_whose_scale_collapsed_is_refitted_with_the_frames_scale(frame):
+    """A disk fit that let its intensity scale collapse (b at 1/5 of the frame's, forces too
+    large behind it: what unidentified low-fringe disks do on real frames) is refitted with
+    the frame's scale and recovers its forces; disks with a consistent scale are left alone."""
+    from photolattice.analysis import pipeline
+
+    image, options, tasks, results, truth = _fitted_disks(frame)
     good = [r["residual"] < 0.15 and r["max_order"] >= 0.5 for r in results]
     assert sum(good) >= 5
     # The faintest well-fitted disk: near order 0.5, b F^2 is nearly all the image fixes, so a
@@ -165,6 +174,30 @@ def test_a_disk_whose_scale_collapsed_is_refitted_with_the_frames_scale(frame):
     big = np.hypot(*truth[j].T) > 0.05 * np.hypot(*truth[j].T).max()
     error = np.hypot(*(after[j]["forces_N"][big] - truth[j][big]).T) / np.hypot(*truth[j][big].T)
     assert after[j] is not collapsed and np.median(error) < 0.05
+
+
+def test_a_disk_fitted_flat_is_refitted_from_a_push_along_its_normals(frame):
+    """Zero forces are a stationary point of the misfit (the fringes are quadratic in the forces
+    there): a disk whose fit ended flat stays flat when refitted from them. The scale check
+    refits it with the frame's scale from a small push along its normals, and the forces come
+    back; the misfit is lower than the flat fit's."""
+    from photolattice.analysis import pipeline
+
+    image, options, tasks, results, truth = _fitted_disks(frame)
+    j = max(range(len(tasks)), key=lambda k: -results[k]["residual"])
+    flat = fit_disk_forces(image, tasks[j][0], tasks[j][1], tasks[j][2], np.zeros_like(truth[j]), **options)
+    assert not np.any(flat["forces_N"]) and flat["residual"] > 0.5
+    # From its own zero forces the frame's scale alone does not move it.
+    stuck = fit_disk_forces(image, tasks[j][0], tasks[j][1], tasks[j][2], flat["forces_N"],
+                            fixed_scale=results[j]["scale"], **options)
+    assert not np.any(stuck["forces_N"])
+    before = list(results)
+    before[j] = flat
+    after = pipeline._check_scales(tasks, before, image, options)
+    big = np.hypot(*truth[j].T) > 0.05 * np.hypot(*truth[j].T).max()
+    error = np.hypot(*(after[j]["forces_N"][big] - truth[j][big]).T) / np.hypot(*truth[j][big].T)
+    assert np.median(error) < 0.05
+    assert after[j]["residual"] * after[j]["scale"] < 0.5 * flat["residual"] * flat["scale"]
 
 
 def _disk_grid(radius, stride):
