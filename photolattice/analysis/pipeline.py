@@ -234,6 +234,13 @@ def _init_worker(fringes, options):
     _WORKER["options"] = options
 
 
+def _inward_normals(centre, points):
+    """Unit vectors from each contact point towards the disk's centre (K, 2)."""
+    inward = centre - points
+    inward /= np.hypot(inward[:, 0], inward[:, 1])[:, None]
+    return inward
+
+
 def _fit_one(task):
     """One disk's fit (a worker's job): from the ROI start, then by a global search when poor."""
     fringes, options = _WORKER["fringes"], _WORKER["options"]
@@ -244,8 +251,7 @@ def _fit_one(task):
         # strong chain whose ROI readings saturated, or contacts read as unloaded), so wider
         # scaled restarts do not help (they were tried: held-out p90 24-65 %). A random search
         # over the normal forces, from at least the frame's typical force, finds the basin.
-        inward = centre - points
-        inward /= np.hypot(inward[:, 0], inward[:, 1])[:, None]
+        inward = _inward_normals(centre, points)
         weak = np.hypot(start[:, 0], start[:, 1]) < typical
         floored = np.where(weak[:, None], typical * inward, start)
         rescan = fit_disk_forces(fringes, centre, radius, points, floored, search=SEARCH_SETS, restarts=(1.0,),
@@ -295,8 +301,7 @@ def _check_scales(tasks, results, fringes, options):
             # misfit (the ideal fringes are quadratic in the forces there), so a refit from them
             # stays; with the frame's scale a small push along the normals (the task's typical
             # force) finds what the weak fringes say (PeGS Step09: 0.2-2 N where it said 0).
-            inward = centre - points
-            start = FLAT_START * tasks[j][5] * inward / np.hypot(inward[:, 0], inward[:, 1])[:, None]
+            start = FLAT_START * tasks[j][5] * _inward_normals(centre, points)
         refit = fit_disk_forces(fringes, centre, radius, points, start, fixed_scale=frame_scale, **options)
         # Compared as RMS intensity misfits (relative residuals divide by different scales).
         rms_own = residual[j] * abs(scale[j])
@@ -476,8 +481,7 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
             contacts["residual"][rows] = np.nan
             continue
         points = np.column_stack([contacts["x_px"][rows], contacts["y_px"][rows]]).astype(float)
-        inward = centre - points
-        inward /= np.hypot(inward[:, 0], inward[:, 1])[:, None]
+        inward = _inward_normals(centre, points)
         start = np.column_stack([contacts["fx_N"][rows], contacts["fy_N"][rows]]).astype(float)
         # Unreadable contacts start as a small push along the normal and are scanned first
         # (fit.fit_disk_forces); unloaded ones start at zero.

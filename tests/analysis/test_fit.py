@@ -184,7 +184,7 @@ def test_a_disk_fitted_flat_is_refitted_from_a_push_along_its_normals(frame):
     from photolattice.analysis import pipeline
 
     image, options, tasks, results, truth = _fitted_disks(frame)
-    j = max(range(len(tasks)), key=lambda k: -results[k]["residual"])
+    j = min(range(len(tasks)), key=lambda k: results[k]["residual"])     # the best-fitted disk
     flat = fit_disk_forces(image, tasks[j][0], tasks[j][1], tasks[j][2], np.zeros_like(truth[j]), **options)
     assert not np.any(flat["forces_N"]) and flat["residual"] > 0.5
     # From its own zero forces the frame's scale alone does not move it.
