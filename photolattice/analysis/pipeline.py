@@ -278,7 +278,9 @@ def _check_scales(tasks, results, fringes, options):
     agree on 0.2-0.35, and unloaded-looking disks were given strong patterns. The frame's b is
     the median over the disks that reached SCALE_ORDER with a good residual; a disk whose b is
     off it by more than SCALE_FACTOR either way (vignetting changes b by ~15 %) is refitted
-    with it, and the refit kept unless its RMS misfit grows by more than SCALE_SLACK x b.
+    with it, and the refit kept unless its RMS misfit grows by more than SCALE_SLACK x b. A disk
+    fitted flat (every force 0) is refitted from a push of FLAT_START x its task's typical force
+    along each normal, not from its zeros, where the fit cannot move.
     Runs in this process after the pool, disk by disk in a fixed order: the same for any jobs.
     ``options`` are fit_disk_forces's (field, material, scale).
     """
@@ -484,7 +486,8 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
         inward = _inward_normals(centre, points)
         start = np.column_stack([contacts["fx_N"][rows], contacts["fy_N"][rows]]).astype(float)
         # Unreadable contacts start as a small push along the normal and are scanned first
-        # (fit.fit_disk_forces); unloaded ones start at zero.
+        # (fit.fit_disk_forces); unloaded ones start at zero (a disk that stays flat is pushed
+        # off zero by the scale check, _check_scales).
         unread = methods[rows] == "roi-unreadable"
         start[unread] = FLAT_START * typical * inward[unread]
         # ROI readings whose fringe count was ambiguous are guesses too.
