@@ -278,9 +278,10 @@ def _check_scales(tasks, results, fringes, options):
     agree on 0.2-0.35, and unloaded-looking disks were given strong patterns. The frame's b is
     the median over the disks that reached SCALE_ORDER with a good residual; a disk whose b is
     off it by more than SCALE_FACTOR either way (vignetting changes b by ~15 %) is refitted
-    with it, and the refit kept unless its RMS misfit grows by more than SCALE_SLACK x b. A disk
-    fitted flat (every force 0) is refitted from a push of FLAT_START x its task's typical force
-    along each normal, not from its zeros, where the fit cannot move.
+    with it, and the refit kept unless its RMS misfit grows by more than SCALE_SLACK x b. The
+    refit starts from the disk's own forces and from a push of FLAT_START x its task's typical
+    force along each normal, and the lower misfit of the two counts (a disk fitted flat, every
+    force 0, only from the push: from its zeros the fit cannot move).
     Runs in this process after the pool, disk by disk in a fixed order: the same for any jobs.
     ``options`` are fit_disk_forces's (field, material, scale).
     """
@@ -297,18 +298,28 @@ def _check_scales(tasks, results, fringes, options):
     results = list(results)
     for j in np.flatnonzero(off):
         centre, radius, points = tasks[j][:3]
-        start = results[j]["forces_N"]
-        if not np.any(start):
-            # A disk fitted flat (every force 0): zero forces are a stationary point of the
-            # misfit (the ideal fringes are quadratic in the forces there), so a refit from them
-            # stays; with the frame's scale a small push along the normals (the task's typical
-            # force) finds what the weak fringes say (PeGS Step09: 0.2-2 N where it said 0).
-            start = FLAT_START * tasks[j][5] * _inward_normals(centre, points)
-        refit = fit_disk_forces(fringes, centre, radius, points, start, fixed_scale=frame_scale, **options)
-        # Compared as RMS intensity misfits (relative residuals divide by different scales).
+        own = results[j]["forces_N"]
+        # A small push along the normals (the task's typical force) is a start of its own: a
+        # disk fitted flat (every force 0) cannot move from its zeros, a stationary point of
+        # the misfit (the ideal fringes are quadratic in the forces there), and with the
+        # frame's scale the push finds what weak fringes say (PeGS Step09: 0.2-2 N where it
+        # said 0). And a disk whose own scale ran off with large forces behind it (b < 0 on
+        # disk 4 of PeGS Step09-0003, which shows no fringes: 186 N) keeps them in a refit from
+        # them (149 N at 9 x its own misfit), where the push finds the weak pattern the image
+        # shows (0.4 N).
+        push = FLAT_START * tasks[j][5] * _inward_normals(centre, points)
+        refit, rms_frame = None, np.inf
+        for start in ((push,) if not np.any(own) else (own, push)):
+            trial = fit_disk_forces(fringes, centre, radius, points, start, fixed_scale=frame_scale, **options)
+            # Compared as RMS intensity misfits: relative residuals divide by different scales
+            # (a fit that ends flat reports the image's own spread as its scale).
+            trial_rms = trial["residual"] * abs(trial["scale"])
+            if trial["success"] and trial_rms < rms_frame:
+                refit, rms_frame = trial, trial_rms
+        if refit is None:
+            continue
         rms_own = residual[j] * abs(scale[j])
-        rms_frame = refit["residual"] * abs(refit["scale"])
-        if refit["success"] and rms_frame <= rms_own + SCALE_SLACK * frame_scale:
+        if rms_frame <= rms_own + SCALE_SLACK * frame_scale:
             results[j] = refit
     return results
 

@@ -200,6 +200,32 @@ def test_a_disk_fitted_flat_is_refitted_from_a_push_along_its_normals(frame):
     assert after[j]["residual"] * after[j]["scale"] < 0.5 * flat["residual"] * flat["scale"]
 
 
+def test_a_disk_without_fringes_whose_scale_ran_off_with_large_forces_is_refitted_near_zero(frame):
+    """An unloaded disk fitted from a start of large forces lets its scale run off to almost
+    nothing with hundreds of newtons behind it (PeGS Step09: 156 and 195 N on two disks
+    with no fringes). A refit from those forces with the frame's scale stays in their basin;
+    the scale check's push along the normals finds the flat pattern the image shows."""
+    from photolattice.analysis import pipeline
+
+    image, options, tasks, results, truth = _fitted_disks(frame)
+    j = 0
+    centre, radius, points = tasks[j][:3]
+    yy, xx = np.mgrid[0:image.shape[0], 0:image.shape[1]]
+    inside = (xx - centre[0]) ** 2 + (yy - centre[1]) ** 2 <= (radius - 2) ** 2
+    unloaded = image.copy()
+    unloaded[inside] = results[j]["offset"] + 0.02 * np.random.default_rng(5).standard_normal(int(inside.sum()))
+    ran_off = fit_disk_forces(unloaded, centre, radius, points, 3 * truth[j], **options)
+    typical = tasks[j][5]
+    assert np.hypot(*ran_off["forces_N"].T).max() > 2 * typical
+    assert abs(ran_off["scale"]) < 0.1 * results[j]["scale"]
+    before = list(results)
+    before[j] = ran_off
+    after = pipeline._check_scales(tasks, before, unloaded, options)
+    assert all(after[k] is before[k] for k in range(len(tasks)) if k != j)
+    assert np.hypot(*after[j]["forces_N"].T).max() < 0.05 * typical
+    assert after[j]["residual"] * abs(after[j]["scale"]) <= ran_off["residual"] * abs(ran_off["scale"]) + 1e-4
+
+
 def _disk_grid(radius, stride):
     yy, xx = np.mgrid[-radius:radius + 1:stride, -radius:radius + 1:stride].astype(float)
     inside = xx**2 + yy**2 <= radius**2

@@ -41,11 +41,13 @@ def test_every_fitted_disk_balances_and_reports_its_residual(step09):
 
 @pytest.mark.xfail(strict=True, reason=(
     "short: the two sides of a disk-disk contact, fitted independently, disagree by a median "
-    "of 0.28 / 0.24 / 0.20 / 0.27 on Step09-0001..4 over 40-46 pairs (session 31, 2026-12-24, the "
-    "polariscope's leak estimated per frame; 0.31 / 0.37 / 0.30 / 0.29 with the polariscope taken as "
-    "ideal, session 20; 0.89 / 0.51 / 0.47 / 0.36 over 7-17 pairs before session 5), target 0.15: "
-    "orders mostly below 1, per-disk residual 0.08-0.09; the magnitudes alone 0.10-0.18, the lines "
-    "of action 6.5-9.1 deg apart; over the pairs of at least the mean force 0.10-0.14"))
+    "of 0.30 / 0.24 / 0.21 / 0.25 on Step09-0001..4 over all 42-46 pairs (session 33, 2026-12-24: "
+    "no poor fit left; 0.28 / 0.24 / 0.20 / 0.27 over 40-46 pairs in session 31, leaving out the "
+    "pairs of two disks with no fringes fitted at 156 and 195 N; 0.31 / 0.37 / 0.30 / 0.29 with the "
+    "polariscope taken as ideal, session 20; 0.89 / 0.51 / 0.47 / 0.36 over 7-17 pairs before "
+    "session 5), target 0.15: orders mostly below 1, per-disk residual 0.08-0.09; the magnitudes "
+    "alone 0.13-0.19, the lines of action 6.7-9.1 deg apart; over the pairs of at least the mean "
+    "force 0.10-0.16"))
 def test_two_sides_of_each_contact_agree_within_15_percent(step09):
     _, contacts = step09
     agreement = two_sided_agreement(contacts)
@@ -82,8 +84,10 @@ def test_large_frame_stronger_pairs_agree_within_15_percent(real_data):
     issue's 15 % (measured 2026-12-24: 0.072 over 86 pairs with the polariscope's leak estimated,
     0.077 over 88 with the polariscope taken as ideal; 0.069 over 78 before disks left with one
     contact took their nearest neighbour, 1.83 over 18 before the contacts followed the rims'
-    overlap). Over every pair the median is 0.379 (267 pairs; 0.371 over 265 taken as ideal):
-    as on Step09, the weak pairs are short of the target, and that is not asserted here."""
+    overlap; 0.077 over 91 since session 33, when six disks fitted poorly came back near zero
+    and their pairs count). Over every pair the median is 0.42 (273 pairs; 0.379 over 267 leaving
+    out those six disks' pairs, 0.371 over 265 taken as ideal): as on Step09, the weak pairs are
+    short of the target, and that is not asserted here."""
     disks, contacts = fit_large_frame(plio.read_image(real_data / "pegs2" / "large_188disks.jpg"))
     agreement, magnitude = two_sided_agreement(contacts, with_magnitude=True)
     strong = magnitude >= magnitude.mean()
