@@ -9,7 +9,7 @@ import numpy as np
 
 from photolattice import InputError
 from photolattice import io as plio
-from photolattice.analysis import ANALYSIS_CONTACT_COLUMNS, analyze_frame, packing_box, wall_segments
+from photolattice.analysis import ANALYSIS_CONTACT_COLUMNS, analyze_frame, box_corners, wall_segments
 from photolattice.optics import load_material, material_from_dict, theoretical_pnd
 
 from ._errors import UsageFailure, user_errors
@@ -17,9 +17,9 @@ from ._figures import figure_png
 from ._options import leak_pair
 
 
-def _overlay_png(image, contacts, title, box_px=None, walls_px=None):
+def _overlay_png(image, contacts, title, box_px=None, box_tilt_deg=0.0, walls_px=None):
     """The frame with its forces, and the walls the contacts were found against: the box's four
-    sides (named as their contacts are) and the straight walls (``wall1``, ...)."""
+    sides (named as their contacts are; turned by its tilt) and the straight walls (``wall1``, ...)."""
     from photolattice.plot import plot_overlay
 
     height, width = image.shape[:2]
@@ -27,9 +27,8 @@ def _overlay_png(image, contacts, title, box_px=None, walls_px=None):
     shown = shown / max(float(np.max(shown)), 1e-12)
     lines, names = [], []
     if box_px is not None:
-        left, right, top, bottom = box_px
-        lines += [(left, top, left, bottom), (right, top, right, bottom), (left, top, right, top),
-                  (left, bottom, right, bottom)]
+        (tlx, tly), (trx, try_), (brx, bry), (blx, bly) = box_corners(box_px, box_tilt_deg or 0.0)
+        lines += [(tlx, tly, blx, bly), (trx, try_, brx, bry), (tlx, tly, trx, try_), (blx, bly, brx, bry)]
         names += ["left", "right", "top", "bottom"]
     for k, wall in enumerate(walls_px or []):
         lines.append(tuple(wall))
@@ -170,9 +169,14 @@ def _concat(tables):
               help="Channel to read fringes from (PeGS frames: green).")
 @click.option("--box", "box_px", type=float, nargs=4, default=None, metavar="LEFT RIGHT TOP BOTTOM",
               help="Wall positions, px: contacts with the walls are measured too.")
+@click.option("--box-tilt", "box_tilt", type=float, default=0.0, show_default=True, metavar="DEG",
+              help="The --box turned by DEG about its centre (from the image's x axis towards its y axis: "
+                   "clockwise on screen), for a camera askew of the box.")
 @click.option("--box-auto", is_flag=True,
-              help="Walls along the detected disks' bounding box (a packing in a box whose walls the frame "
-                   "does not show; each frame's own box). Not with --box.")
+              help="Walls along the detected disks' bounding box, turned by the tilt (within 3 deg) at which "
+                   "the outermost disks of every side line up (a packing in a box whose walls the frame does "
+                   "not show, a camera a little askew; each frame's own box, summary.json gives it). Not "
+                   "with --box.")
 @click.option("--wall", "walls_px", type=float, nargs=4, multiple=True, metavar="X1 Y1 X2 Y2",
               help="A straight wall at any angle, from (X1, Y1) to (X2, Y2) px (an inclined plane, a hopper's "
                    "side, an obstacle's face); repeat for each. Its contacts are named wall1, wall2, ... in "
@@ -195,7 +199,7 @@ def _concat(tables):
 @user_errors
 def analyze_command(image_path, out_dir, material, material_file, fringe_constant, thickness, pnd,
                     disk_diameter, px_per_m, radius_range, field, method, disk_channel, fringe_channel,
-                    box_px, box_auto, walls_px, contact_gap, applied_load, jobs, leak_text, quiet):
+                    box_px, box_tilt, box_auto, walls_px, contact_gap, applied_load, jobs, leak_text, quiet):
     """Measure contact forces in IMAGE (a file, a multi-page TIFF or a folder of frames)."""
     start = time.perf_counter()
     record = load_material(str(material_file) if material_file else material)
@@ -218,6 +222,8 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
         raise UsageFailure(f"--radius-range: need 0 < MIN < MAX, got {radius_range[0]:g} {radius_range[1]:g}")
     if box_auto and box_px is not None:
         raise UsageFailure("--box-auto: puts the walls along the disks' bounding box; give it or --box, not both")
+    if box_tilt and box_px is None:
+        raise UsageFailure("--box-tilt: turns the walls of --box; give --box too (--box-auto finds its own tilt)")
     walls = "auto" if box_auto else box_px
     segments = [list(w) for w in walls_px] or None
     if segments is not None:
@@ -239,7 +245,8 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
             warnings.simplefilter("always", RuntimeWarning)
             disks, contacts = analyze_frame(
                 disk_image, fringe_image, radius_range=radius_range, pnd_N_per_m=pnd, field=field,
-                px_per_m=px_per_m, disk_diameter_m=disk_diameter, box_px=walls, walls_px=segments,
+                px_per_m=px_per_m, disk_diameter_m=disk_diameter, box_px=walls, box_tilt_deg=box_tilt,
+                walls_px=segments,
                 frame=index, gap_px=contact_gap, method=method, fringe_constant_N_per_m=record.fringe_constant_N_per_m,
                 thickness_m=record.thickness_m, jobs=jobs, leak=frame_leak, info=frame_info)
         for w in caught:
@@ -252,8 +259,6 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
                   "unloaded": int(np.sum(methods == "unloaded")),
                   "poor_fits": int(np.sum(methods == "fit-poor"))}
         report.update(frame_info)
-        if box_auto and len(disks["disk"]):
-            report["box_px"] = list(packing_box(disks))
         if applied_load is not None:
             top = np.asarray(contacts["other"]).astype(str) == "top"
             report["top_wall_force_N"] = float(np.nansum(contacts["normal_N"][top].astype(float))) if top.any() else None
@@ -312,6 +317,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
          "radius_range_px": list(radius_range), "field": field, "method": method, "disk_channel": disk_channel,
          "fringe_channel": fringe_channel,
          "box_px": "auto" if box_auto else (list(box_px) if box_px else None),
+         "box_tilt_deg": None if box_auto else (box_tilt if box_px else None),
          "walls_px": segments,
          "contact_gap_px": contact_gap, "jobs": jobs, "polariscope_leak": leak_text,
          "applied_load_N": applied_load},
@@ -321,8 +327,9 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     outputs.add(out_dir / "disks.csv", plio.encode_csv(disks).encode())
     outputs.add(out_dir / "contacts.csv", plio.encode_csv(contacts, ANALYSIS_CONTACT_COLUMNS).encode())
     first_box = reports[0].get("box_px") if box_auto else box_px
+    first_tilt = reports[0].get("box_tilt_deg", 0.0) if box_auto else box_tilt
     outputs.add(out_dir / "overlay.png", _overlay_png(first_image, first_contacts, f"{Path(image_path).name}: {'ROI' if method == 'roi' else 'full-field fit'} forces",
-                                                      box_px=first_box, walls_px=segments))
+                                                      box_px=first_box, box_tilt_deg=first_tilt, walls_px=segments))
     if method == "fit" and len(first_disks["disk"]):
         outputs.add(out_dir / "fit.png", _refit_png(first_image, first_disks, first_contacts, field=field,
                                                     thickness=record.thickness_m,

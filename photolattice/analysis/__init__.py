@@ -4,7 +4,7 @@ Shares physics with ``render`` through ``elastic`` and ``optics``, never code:
 the render -> analyze round trip is an honest test.
 """
 
-from .contacts import find_contacts, packing_box, wall_segments
+from .contacts import box_corners, box_tilt, find_contacts, packing_box, wall_segments
 from .disks import detect_disks
 from .pipeline import ANALYSIS_CONTACT_COLUMNS, analyze_frame, pixel_scale
 from .preprocess import to_float_image
@@ -12,6 +12,7 @@ from .roi import roi_force
 from .fit import fit_disk_forces
 from .fringes import count_fringe_order
 
-__all__ = ["ANALYSIS_CONTACT_COLUMNS", "analyze_frame", "count_fringe_order", "detect_disks", "find_contacts",
+__all__ = ["ANALYSIS_CONTACT_COLUMNS", "analyze_frame", "box_corners", "box_tilt", "count_fringe_order", "detect_disks",
+           "find_contacts",
            "fit_disk_forces", "packing_box", "pixel_scale", "roi_force", "to_float_image",
            "wall_segments"]

@@ -113,18 +113,90 @@ def _complete_lonely_disks(keep, disk_idx, pair_rows, row_gap, n, gap_limit):
     return keep
 
 
-def packing_box(disks):
+#: The largest turn of the packing's box that :func:`box_tilt` looks for, degrees: a camera a
+#: little askew of the box (PeGS2 Step09: -0.33 to -0.41 deg), not a packing on a slope.
+BOX_MAX_TILT_DEG = 3.0
+#: The step of its search, degrees (a 0.01 deg turn moves a rim 0.1 px over 600 px).
+BOX_TILT_STEP_DEG = 0.01
+#: The outermost disks on each side that the tilt brings onto their wall, and the gap (as a
+#: fraction of the median radius) up to which a disk's gap counts: a disk farther in is not
+#: against that wall, and must not pull the tilt towards itself.
+BOX_TILT_DISKS = 3
+BOX_TILT_GAP_CAP = 0.1
+
+
+def _box_axes(x, y, centre, tilt_rad):
+    """Centres in the axes of a box turned by ``tilt_rad`` about ``centre``: the image's
+    coordinates turned back by the tilt, about the same point."""
+    c, s = np.cos(tilt_rad), np.sin(tilt_rad)
+    dx, dy = x - centre[0], y - centre[1]
+    return centre[0] + c * dx + s * dy, centre[1] - s * dx + c * dy
+
+
+def box_tilt(disks):
+    """The turn of the box that holds the packing, degrees (from the image's x axis towards its
+    y axis: on screen, with y down, clockwise), from the detected disks alone.
+
+    Every disk against a wall touches it, so in the box's own axes the outermost disks on each
+    side line up: the tilt is the one, within BOX_MAX_TILT_DEG, that brings the BOX_TILT_DISKS
+    outermost disks of every side closest to the line through the outermost rim (the sum of
+    their gaps, each capped at BOX_TILT_GAP_CAP x the median radius). On PeGS2 Step09 it
+    brings the three outermost disks of each side within 2 px of their wall, where the
+    image's own axes leave them up to 5 px off (and a loaded floor contact out). Of equal
+    fits, the smallest turn; fewer than two disks give 0.
+    """
+    x, y, r = (np.asarray(disks[k], dtype=np.float64) for k in ("x_px", "y_px", "r_px"))
+    if len(x) < 2:
+        return 0.0
+    steps = np.arange(1, int(round(BOX_MAX_TILT_DEG / BOX_TILT_STEP_DEG)) + 1) * BOX_TILT_STEP_DEG
+    # 0, +d, -d, +2d, ...: argmin's first minimum is then the smallest turn.
+    angles = np.concatenate([[0.0], np.column_stack([steps, -steps]).ravel()])
+    u, v = _box_axes(x[None], y[None], (float(np.mean(x)), float(np.mean(y))), np.radians(angles)[:, None])
+    cap = BOX_TILT_GAP_CAP * float(np.median(r))
+    k = min(BOX_TILT_DISKS, len(x))
+    cost = np.zeros(len(angles))
+    for outward in (u - r, -(u + r), v - r, -(v + r)):      # left, right, top, bottom
+        gap = np.minimum(outward - outward.min(axis=1, keepdims=True), cap)
+        cost += np.sum(np.partition(gap, k - 1, axis=1)[:, :k], axis=1)
+    return float(angles[int(np.argmin(cost))])
+
+
+def packing_box(disks, tilt_deg=0.0):
     """Walls along the detected disks' bounding box: ``(left, right, top, bottom)``, px.
 
     For a packing in a box, the outermost disk on each side touches that wall, so the box
     through their rims stands in for walls the image does not show (``box_px="auto"`` of
     :func:`.pipeline.analyze_frame`). Detected rims lie a little inside the physical ones on
-    real frames; :func:`find_contacts` allows for that in its wall tolerance.
+    real frames; :func:`find_contacts` allows for that in its wall tolerance. With
+    ``tilt_deg`` (:func:`box_tilt`) the box is the bounding box in axes turned by it: the
+    rectangle ``(left, right, top, bottom)`` turned by ``tilt_deg`` about its own centre
+    (:func:`find_contacts`'s ``box_tilt_deg``).
     """
     x, y, r = (np.asarray(disks[k], dtype=np.float64) for k in ("x_px", "y_px", "r_px"))
     if len(x) == 0:
         raise InputError("box_px='auto': no disks to put walls around")
-    return float(np.min(x - r)), float(np.max(x + r)), float(np.min(y - r)), float(np.max(y + r))
+    if tilt_deg == 0:
+        return float(np.min(x - r)), float(np.max(x + r)), float(np.min(y - r)), float(np.max(y + r))
+    tilt = np.radians(float(tilt_deg))
+    g = (float(np.mean(x)), float(np.mean(y)))
+    u, v = _box_axes(x, y, g, tilt)
+    half_w, half_h = 0.5 * (np.max(u + r) - np.min(u - r)), 0.5 * (np.max(v + r) - np.min(v - r))
+    # The box's centre, found in the turned axes about g, back in the image's.
+    mid_u, mid_v = 0.5 * (np.max(u + r) + np.min(u - r)), 0.5 * (np.max(v + r) + np.min(v - r))
+    mx, my = _box_axes(np.array(mid_u), np.array(mid_v), g, -tilt)
+    mx, my = float(mx), float(my)
+    return mx - half_w, mx + half_w, my - half_h, my + half_h
+
+
+def box_corners(box_px, tilt_deg=0.0):
+    """The four corners of a box ``(left, right, top, bottom)`` turned by ``tilt_deg`` about its
+    centre, px: top-left, top-right, bottom-right, bottom-left (to draw it)."""
+    left, right, top, bottom = (float(v) for v in box_px)
+    centre = (0.5 * (left + right), 0.5 * (top + bottom))
+    u = np.array([left, right, right, left])
+    v = np.array([top, top, bottom, bottom])
+    cx, cy = _box_axes(u, v, centre, -np.radians(float(tilt_deg)))
+    return np.column_stack([cx, cy])
 
 
 def wall_segments(walls_px):
@@ -176,7 +248,7 @@ def _segment_contacts(x, y, r, walls, tolerance, overlap_tolerance):
     return rows
 
 
-def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evidence_ratio=3.0):
+def find_contacts(disks, image, *, gap_px=None, box_px=None, box_tilt_deg=0.0, walls_px=None, evidence_ratio=3.0):
     """Contacts of detected disks, with a flag for photoelastic evidence of load.
 
     Parameters
@@ -198,6 +270,9 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evid
         when both sides show strong fringes.
     box_px : (left, right, top, bottom), optional
         Wall positions in image coordinates; disks within ``gap_px`` of a wall touch it.
+    box_tilt_deg : float
+        The box turned by this angle about its centre (from the image's x axis towards its y
+        axis, degrees; :func:`box_tilt`): a camera askew of the box.
     walls_px : sequence of (x1, y1, x2, y2), optional
         Straight walls at any angle (an inclined plane, a hopper, an obstacle's faces), each
         a segment between two points, px; named ``wall1``, ``wall2``, ... (:func:`wall_segments`).
@@ -282,11 +357,17 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, walls_px=None, evid
         geometric.append(True)
     if box_px is not None:
         left, right, top, bottom = (float(v) for v in box_px)
+        tilt = np.radians(float(box_tilt_deg))
+        # Gaps in the box's own axes; the outward normals turned back into the image's.
+        xb, yb = _box_axes(x, y, (0.5 * (left + right), 0.5 * (top + bottom)), tilt) if tilt else (x, y)
+        c, s = np.cos(tilt), np.sin(tilt)
         for k in range(n):
-            for name, gap, nrm in (("left", x[k] - r[k] - left, (-1.0, 0.0)), ("right", right - x[k] - r[k], (1.0, 0.0)),
-                                   ("top", y[k] - r[k] - top, (0.0, -1.0)), ("bottom", bottom - y[k] - r[k], (0.0, 1.0))):
+            for name, gap, (nx, ny) in (("left", xb[k] - r[k] - left, (-1.0, 0.0)),
+                                        ("right", right - xb[k] - r[k], (1.0, 0.0)),
+                                        ("top", yb[k] - r[k] - top, (0.0, -1.0)),
+                                        ("bottom", bottom - yb[k] - r[k], (0.0, 1.0))):
                 if _touches_wall(gap, r[k], wall_tolerance, wall_overlap):
-                    rows.append((k, name, np.array(nrm)))
+                    rows.append((k, name, np.array([c * nx - s * ny, s * nx + c * ny])))
                     geometric.append(True)
     if not rows:
         return empty

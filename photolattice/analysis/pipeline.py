@@ -9,7 +9,7 @@ from .._shared.tables import CONTACT_COLUMNS
 from .._shared.validation import choice, positive_number
 from ..elastic import normal_tangential
 from ..optics import leak_coefficients
-from .contacts import find_contacts, packing_box, wall_segments
+from .contacts import box_tilt, find_contacts, packing_box, wall_segments
 from .disks import detect_disks
 from .fit import fit_disk_forces
 from .preprocess import to_float_image
@@ -72,7 +72,8 @@ def pixel_scale(disks, *, px_per_m=None, disk_diameter_m=None):
 
 
 def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field="light", px_per_m=None,
-                  disk_diameter_m=None, box_px=None, walls_px=None, frame=0, evidence_ratio=3.0, gap_px=None,
+                  disk_diameter_m=None, box_px=None, box_tilt_deg=0.0, walls_px=None, frame=0, evidence_ratio=3.0,
+                  gap_px=None,
                   method="roi", fringe_constant_N_per_m=None, thickness_m=None, jobs=1, leak="auto", info=None):
     """Disks, contacts and ROI forces of one frame.
 
@@ -90,8 +91,13 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     box_px : (left, right, top, bottom) or 'auto', optional
         Walls, image coordinates; contacts with them are reported too. ``'auto'`` puts them
         along the detected disks' bounding box (:func:`.contacts.packing_box`): a packing in
-        a box whose walls the frame does not show. ``method='fit'`` without walls warns: a disk
+        a box whose walls the frame does not show, the box turned by the tilt at which the
+        outermost disks of every side line up (:func:`.contacts.box_tilt`, within a few
+        degrees: a camera askew of the box). ``method='fit'`` without walls warns: a disk
         that touches one is fitted without that contact, and its forces cannot balance.
+    box_tilt_deg : float
+        A given box turned by this angle about its centre, degrees from the image's x axis
+        towards its y axis (clockwise on screen); not with ``'auto'``, which finds its own.
     walls_px : sequence of (x1, y1, x2, y2), optional
         Straight walls at any angle, each a segment between two points, px (an inclined
         plane, a hopper's sides, an obstacle's faces); with ``box_px`` or alone. Their
@@ -114,7 +120,8 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     info : dict, optional
         Filled with frame-level results: ``polariscope_leak`` ([k1, k2] or None),
         ``polariscope_leak_applied`` (whether the fits used it), ``polariscope_leak_disks`` (the
-        disks it was estimated from) and ``polariscope_leak_source`` (what was done, in words).
+        disks it was estimated from) and ``polariscope_leak_source`` (what was done, in words);
+        with ``box_px='auto'`` also ``box_px`` and ``box_tilt_deg``, the box found.
 
     Returns
     -------
@@ -140,6 +147,11 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     auto_box = isinstance(box_px, str)
     if auto_box and box_px != "auto":
         raise InputError(f"box_px: expected (left, right, top, bottom) in px or 'auto', got {box_px!r}")
+    box_tilt_deg = float(box_tilt_deg)
+    if not np.isfinite(box_tilt_deg) or abs(box_tilt_deg) >= 45:
+        raise InputError(f"box_tilt_deg: expected a turn of the box under 45 degrees, got {box_tilt_deg!r}")
+    if auto_box and box_tilt_deg != 0:
+        raise InputError("box_tilt_deg: box_px='auto' finds its own tilt; give a box with the tilt, or 'auto' alone")
     walls_px = wall_segments(walls_px) if walls_px is not None else None
     found = detect_disks(disk_image, radius_range)
     scale = pixel_scale(found, px_per_m=px_per_m, disk_diameter_m=disk_diameter_m)
@@ -156,14 +168,16 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     if fringes.shape != np.asarray(disk_image).shape[:2]:
         raise InputError("fringe and disk channels differ in shape")
     if auto_box:
-        box_px = packing_box(disks)
+        box_tilt_deg = box_tilt(disks)
+        box_px = packing_box(disks, box_tilt_deg)
+        info.update(box_px=list(box_px), box_tilt_deg=box_tilt_deg)
     elif box_px is None and walls_px is None and method == "fit":
         warnings.warn(f"frame {frame}: method fit without walls: a disk that touches a wall is fitted without "
                       "that contact, so its forces cannot balance; give the walls (box_px, --box; walls_px, --wall) "
                       "or put them along the disks' bounding box (box_px='auto', --box-auto)", RuntimeWarning,
                       stacklevel=2)
-    found_contacts = find_contacts(disks, fringes, gap_px=gap_px, box_px=box_px, walls_px=walls_px,
-                                   evidence_ratio=evidence_ratio)
+    found_contacts = find_contacts(disks, fringes, gap_px=gap_px, box_px=box_px, box_tilt_deg=box_tilt_deg,
+                                   walls_px=walls_px, evidence_ratio=evidence_ratio)
     rows = len(found_contacts["disk"])
     index = {d: k for k, d in enumerate(disks["disk"])}
     out = {c: [] for c in ANALYSIS_CONTACT_COLUMNS}

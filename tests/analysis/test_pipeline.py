@@ -268,17 +268,68 @@ def test_packing_box_runs_along_the_outermost_rims():
         packing_box({"disk": np.array([]), "x_px": np.array([]), "y_px": np.array([]), "r_px": np.array([])})
 
 
+def _square_grid_turned(rows, cols, r, tilt_deg):
+    """A touching square grid of radius-r disks in a box, the whole turned by ``tilt_deg``
+    about the grid's centre (a camera askew of the box)."""
+    j, i = np.meshgrid(np.arange(cols), np.arange(rows))
+    x, y = 200 + 2 * r * j.ravel(), 200 + 2 * r * i.ravel()
+    t = np.radians(tilt_deg)
+    cx, cy = x.mean(), y.mean()
+    xt = cx + np.cos(t) * (x - cx) - np.sin(t) * (y - cy)
+    yt = cy + np.sin(t) * (x - cx) + np.cos(t) * (y - cy)
+    n = len(xt)
+    return {"disk": np.arange(n), "x_px": xt, "y_px": yt, "r_px": np.full(n, float(r))}, i.ravel(), j.ravel()
+
+
+@pytest.mark.parametrize("tilt", [0.6, -1.5, 0.0])
+def test_the_box_of_a_packing_seen_askew_is_turned_to_its_tilt(tilt):
+    """A boxed grid turned by the camera: box_tilt finds the turn, packing_box's turned box runs
+    along every outer row's rims, and find_contacts finds each outer disk against its wall, with
+    the wall's turned normal. The box in the image's own axes misses most of them (their rims
+    fall up to 10 px off it, against a wall tolerance of 2 px)."""
+    from photolattice.analysis import box_corners, box_tilt, packing_box
+
+    r, rows, cols = 50.0, 5, 7
+    disks, i, j = _square_grid_turned(rows, cols, r, tilt)
+    image = np.full((1200, 1400), 0.9)
+    found = box_tilt(disks)
+    assert found == pytest.approx(tilt, abs=0.011)
+    box = packing_box(disks, found)
+    corners = box_corners(box, found)
+    sides = {"top": (corners[0], corners[1], i == 0), "right": (corners[1], corners[2], j == cols - 1),
+             "bottom": (corners[2], corners[3], i == rows - 1), "left": (corners[3], corners[0], j == 0)}
+    contacts = find_contacts(disks, image, box_px=box, box_tilt_deg=found)
+    other = contacts["other"].astype(str)
+    for name, (p, q, outer) in sides.items():
+        along = (q - p) / np.hypot(*(q - p))
+        offset = (disks["x_px"] - p[0]) * along[1] - (disks["y_px"] - p[1]) * along[0]
+        # The outer row's centres one radius inside that side (within the search step's turn).
+        assert np.allclose(np.abs(offset[outer]), r, atol=0.2)
+        on = other == name
+        assert sorted(contacts["disk"][on].tolist()) == np.flatnonzero(outer).tolist()
+        outward = np.array([along[1], -along[0]])      # the corners run clockwise on screen
+        assert np.allclose(np.column_stack([contacts["nx"][on], contacts["ny"][on]]), outward, atol=1e-12)
+    plain = find_contacts(disks, image, box_px=packing_box(disks))
+    missed = sum(int(np.sum(outer)) for _, _, outer in sides.values()) - int(np.isin(plain["other"].astype(str),
+                                                                                 list(sides)).sum())
+    assert (missed > 10) if tilt else (missed == 0)
+
+
 def test_auto_walls_are_the_detected_disks_bounding_box():
     """box_px='auto' measures the same contacts as the explicit box through the outer rims,
     and on a boxed synthetic packing it finds walls where the scene has them."""
-    from photolattice.analysis import packing_box
+    from photolattice.analysis import box_tilt, packing_box
 
     spec = synthetic_scene(12, 150.0, mean_force_N=60.0, rng=11)
     image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02,
                          vignetting=0.3, rng=11)
     common = dict(radius_range=(130, 220), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m, px_per_m=spec["px_per_m"])
-    found, auto = analyze_frame(image, image, box_px="auto", **common)
-    _, explicit = analyze_frame(image, image, box_px=packing_box(found), **common)
+    info = {}
+    found, auto = analyze_frame(image, image, box_px="auto", info=info, **common)
+    tilt = box_tilt(found)
+    assert info["box_tilt_deg"] == tilt and abs(tilt) < 0.1       # the scene's box is square to the frame
+    assert info["box_px"] == list(packing_box(found, tilt))
+    _, explicit = analyze_frame(image, image, box_px=packing_box(found, tilt), box_tilt_deg=tilt, **common)
     for column in ("disk", "other", "x_px", "y_px", "fx_N", "fy_N"):
         np.testing.assert_array_equal(np.asarray(auto[column]), np.asarray(explicit[column]))
     # The scene's packing touches its box: auto walls find every wall contact it lists (within

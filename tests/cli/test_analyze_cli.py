@@ -7,7 +7,7 @@ import pytest
 from click.testing import CliRunner
 
 from photolattice import io as plio
-from photolattice.analysis import ANALYSIS_CONTACT_COLUMNS
+from photolattice.analysis import ANALYSIS_CONTACT_COLUMNS, packing_box
 from photolattice.render import render_scene, scene_from_dict, synthetic_scene
 from photolattice_cli import main
 
@@ -145,13 +145,19 @@ def test_analyze_box_auto_puts_walls_along_the_disks_and_refuses_a_box_beside_it
     assert set(np.asarray(contacts["other"]).astype(str)) & {"left", "right", "top", "bottom"}
     summary = json.loads((out / "summary.json").read_text())
     assert summary["parameters"]["box_px"] == "auto"
-    left, right, top, bottom = summary["results"]["frames"][0]["box_px"]
+    frame_report = summary["results"]["frames"][0]
     disks = plio.read_table(out / "disks.csv")
-    x, r = np.asarray(disks["x_px"], float), np.asarray(disks["r_px"], float)
-    assert left == pytest.approx(np.min(x - r)) and right == pytest.approx(np.max(x + r))
+    x, y, r = (np.asarray(disks[k], float) for k in ("x_px", "y_px", "r_px"))
+    # The box turned by the tilt found (the scene's is square to the frame: nearly none).
+    tilt = frame_report["box_tilt_deg"]
+    assert abs(tilt) < 0.1
+    assert frame_report["box_px"] == pytest.approx(list(packing_box({"x_px": x, "y_px": y, "r_px": r}, tilt)))
     both = CliRunner().invoke(main, _args(path, tmp_path / "both", spec) + ["--box-auto", "--box", "0", "1", "0", "1"])
     assert both.exit_code == 2 and "--box-auto" in both.output
     assert not (tmp_path / "both").exists()
+    lone_tilt = CliRunner().invoke(main, _args(path, tmp_path / "tilt", spec) + ["--box-tilt", "0.5"])
+    assert lone_tilt.exit_code == 2 and "--box" in lone_tilt.output
+    assert not (tmp_path / "tilt").exists()
 
 
 def test_analyze_fit_without_walls_says_so(frame, tmp_path):
