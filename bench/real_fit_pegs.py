@@ -6,12 +6,17 @@ before Newton's third law joins them: ``fx_raw_N``, ``fy_raw_N``), agree within 
 equal and opposite). Also printed: every disk's balance (by construction) and the
 per-disk re-rendered residual, the agreement over the pairs whose mean force is at least
 5 %, 50 % and 100 % of the frame's mean pair force, and the disagreement's two parts: the
-magnitudes' relative difference and the angle between the two lines of action. Dark field,
-fringes in the green channel, disks in the red; PSM-1 constants assumed; walls at the disks'
-bounding box. Needs ../shared/data. Run from the repository root:
+magnitudes' relative difference and the angle between the two lines of action. Each median
+comes with its bootstrap 68 % interval over the frame's pairs, and a last row pools the frames'
+pairs. The four frames are one packing under a loading sequence, so their pairs are largely the
+same contacts at four loads: the pooled interval is narrower than four independent frames' would
+be. Dark field, fringes in the green channel, disks in the red; PSM-1 constants assumed; walls
+at the disks' bounding box, turned to the camera's tilt. Needs ../shared/data. Run from the
+repository root:
 
-    python bench/real_fit_pegs.py            # the four Step09 frames
-    python bench/real_fit_pegs.py --large    # the large frame (no target)
+    python bench/real_fit_pegs.py               # the four Step09 frames
+    python bench/real_fit_pegs.py --pegs-copy   # and the PeGS repository's copy of Step09-0001
+    python bench/real_fit_pegs.py --large       # the large frame (no target)
 
 The large PeGS2 frame (186 disks, r ~ 117-148 px, fringes and disks both in the red channel,
 dark field, seen obliquely) has no target of its own. Its hopper's two sides are given as
@@ -118,6 +123,22 @@ def balance(disks, contacts):
     return worst
 
 
+#: Bootstrap resamples of a frame's pairs for the interval of its median (a fixed seed).
+BOOTSTRAP = 4000
+
+
+def median_interval(values, *, seed=0):
+    """The median of ``values`` and its bootstrap 68 % interval (16th-84th percentile of the
+    medians of BOOTSTRAP resamples): with about 45 pairs a frame, a median moves by a few
+    hundredths when a handful of pairs do."""
+    values = np.asarray(values, dtype=float)
+    if len(values) == 0:
+        return None, None
+    medians = np.median(np.random.default_rng(seed).choice(values, (BOOTSTRAP, len(values))), axis=1)
+    low, high = np.percentile(medians, [16, 84])
+    return round(float(np.median(values)), 3), [round(float(low), 3), round(float(high), 3)]
+
+
 def main():
     import argparse
 
@@ -129,11 +150,17 @@ def main():
     parser.add_argument("--no-leak", action="store_true",
                         help="take the polariscope as ideal (the analysis before session 31) instead of "
                              "estimating its leak per frame")
+    parser.add_argument("--pegs-copy", action="store_true",
+                        help="also the PeGS repository's own copy of Step09-0001 (../shared/data/real/pegs/: "
+                             "the same frame, cropped and encoded anew), outside the pooled figure")
     args = parser.parse_args()
     rows = []
     names = ["large_188disks.jpg"] if args.large else [f"Step09-000{k}.jpg" for k in (1, 2, 3, 4)]
-    for name in names:
-        path = DATA / name
+    paths = [DATA / name for name in names]
+    if args.pegs_copy and not args.large:
+        paths.append(DATA.parent / "pegs" / "Step09-0001.jpg")
+    pooled = []
+    for path in paths:
         if not path.exists():
             sys.exit(f"no frame at {path}: this benchmark needs ../shared/data")
         frame = plio.read_image(path)
@@ -144,6 +171,8 @@ def main():
         elapsed = time.perf_counter() - start
         agreement, magnitude, magnitude_part, angle = two_sided_agreement(contacts, with_magnitude=True,
                                                                            with_parts=True)
+        if path.parent == DATA:
+            pooled.append(agreement)
         with_poor = two_sided_agreement(contacts, methods=("fit", "fit-poor"))
         # The same agreement over the stronger pairs: the synthetic targets count contacts
         # carrying >= 5 % of the frame's mean force; the real-frame target counts every pair.
@@ -160,6 +189,7 @@ def main():
                "disks": int(len(disks["disk"])), "contact_rows": int(len(contacts["disk"])),
                "pairs_fitted_both_sides": int(len(agreement)),
                "median_two_sided": round(float(np.median(agreement)), 3) if len(agreement) else None,
+               "median_two_sided_68pct": median_interval(agreement)[1],
                "p75_two_sided": round(float(np.percentile(agreement, 75)), 3) if len(agreement) else None,
                # With the sides of poor fits (method fit-poor) counted as fitted too.
                "pairs_with_poor_sides": int(len(with_poor)),
@@ -176,6 +206,11 @@ def main():
                "polariscope_leak_source": info.get("polariscope_leak_source")}
         rows.append(row)
         print(json.dumps(row), flush=True)
+    if len(pooled) > 1:
+        every = np.concatenate(pooled)
+        median, interval = median_interval(every)
+        print(json.dumps({"frames": len(pooled), "pairs": int(len(every)), "median_two_sided": median,
+                          "median_two_sided_68pct": interval}), flush=True)
 
 
 if __name__ == "__main__":
