@@ -12,6 +12,8 @@ as that time less the same analysis with ``method="roi"``. Run from the reposito
     python bench/bench_fit.py                  # seeds 17-26, each timed best of 3
     python bench/bench_fit.py --seeds 17 18
     python bench/bench_fit.py --rotate 25      # each scene turned by 25 deg: inclined walls (--wall)
+    python bench/bench_fit.py --rotate 0.5 --box-auto
+                                               # a camera 0.5 deg askew, the walls found (--box-auto)
     python bench/bench_fit.py --leak -0.2 0.15 # rendered through a polariscope with that leak
     python bench/bench_fit.py --no-leak        # analysed as an ideal polariscope (no leak estimate)
     python bench/bench_fit.py --mean-force 5 --leak -0.2 0.15 --given-leak -0.2 0.15
@@ -72,18 +74,22 @@ def synthetic_frame(seed, n_disks=20, rotate_deg=None, leak=None, mean_force_N=6
     return spec, image
 
 
-def fit_frame(spec, image, method="fit", info=None, leak="auto"):
+def fit_frame(spec, image, method="fit", info=None, leak="auto", box_auto=False):
     """``analyze_frame(..., method=method)`` on a synthetic frame, walls at the scene's box
-    (or its turned walls, ``spec["walls_px"]``)."""
+    (or its turned walls, ``spec["walls_px"]``), or found from the disks (``box_auto``:
+    ``box_px="auto"``, the box turned to the packing's tilt)."""
     height, width = spec["shape"]
     walls = dict(walls_px=spec["walls_px"]) if "walls_px" in spec else dict(
         box_px=(12.0, width - 12.0, 12.0, height - 12.0))
+    if box_auto:
+        walls = dict(box_px="auto")
     return analyze_frame(image, image, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
                          px_per_m=spec["px_per_m"], method=method, fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
                          thickness_m=PSM1.thickness_m, info=info, leak=leak, **walls)
 
 
-def run(seed, n_disks=20, repeat=1, rotate_deg=None, leak=None, analysis_leak="auto", mean_force_N=60.0):
+def run(seed, n_disks=20, repeat=1, rotate_deg=None, leak=None, analysis_leak="auto", mean_force_N=60.0,
+        box_auto=False):
     """Errors and time of one frame; the time is the best of ``repeat`` identical analyses
     (the machine's timing scatters by +-30 % from run to run; the result does not change)."""
     spec, image = synthetic_frame(seed, n_disks, rotate_deg, leak, mean_force_N)
@@ -91,19 +97,20 @@ def run(seed, n_disks=20, repeat=1, rotate_deg=None, leak=None, analysis_leak="a
     for _ in range(max(int(repeat), 1)):
         start = time.perf_counter()
         info = {}
-        disks, contacts = fit_frame(spec, image, info=info, leak=analysis_leak)
+        disks, contacts = fit_frame(spec, image, info=info, leak=analysis_leak, box_auto=box_auto)
         elapsed = min(elapsed, time.perf_counter() - start)
         # The same analysis up to the fit's start (detection, contacts, ROI readings): the
         # difference is the fit stage, the part that pepe and PeGS time per particle.
         start = time.perf_counter()
-        fit_frame(spec, image, method="roi")
+        fit_frame(spec, image, method="roi", box_auto=box_auto)
         roi_elapsed = min(roi_elapsed, time.perf_counter() - start)
     share, rel, angle = frame_errors(spec, contacts)
     n = max(len(disks["disk"]), 1)
     return dict(seed=seed, disks=len(disks["disk"]), share=share, median=np.median(rel),
                 p90=np.percentile(rel, 90), angle=np.nanmedian(angle), seconds=elapsed,
                 per_disk=elapsed / n, fit_per_disk=max(elapsed - roi_elapsed, 0.0) / n,
-                leak=info.get("polariscope_leak"), leak_source=info.get("polariscope_leak_source"))
+                leak=info.get("polariscope_leak"), leak_source=info.get("polariscope_leak_source"),
+                box_tilt_deg=info.get("box_tilt_deg"))
 
 
 def _leak_text(row):
@@ -124,6 +131,9 @@ def main():
                         help="analyse with the polariscope taken as ideal (no leak estimated)")
     parser.add_argument("--given-leak", type=float, nargs=2, default=None, metavar=("K1", "K2"),
                         help="analyse with this leak given instead of estimated")
+    parser.add_argument("--box-auto", action="store_true",
+                        help="find the walls from the disks (box_px='auto', turned to the packing's tilt) "
+                             "instead of giving the scene's")
     parser.add_argument("--mean-force", type=float, default=60.0,
                         help="the scenes' mean contact force, N (60: orders up to several fringes; 5: below one)")
     args = parser.parse_args()
@@ -132,12 +142,13 @@ def main():
     for seed in args.seeds:
         row = run(seed, repeat=args.repeat, rotate_deg=args.rotate, leak=args.leak,
                   analysis_leak=None if args.no_leak else (tuple(args.given_leak) if args.given_leak else "auto"),
-                  mean_force_N=args.mean_force)
+                  mean_force_N=args.mean_force, box_auto=args.box_auto)
         rows.append(row)
         print(f"seed {seed}: {row['disks']} disks, forces for {row['share']:.2f} of loaded contacts, median "
               f"{100 * row['median']:.2f} %, p90 {100 * row['p90']:.2f} %, direction {row['angle']:.2f} deg; "
               f"{row['seconds']:.2f} s ({1000 * row['per_disk']:.0f} ms per disk, of which the fit stage "
-              f"{1000 * row['fit_per_disk']:.0f}); leak {_leak_text(row)}", flush=True)
+              f"{1000 * row['fit_per_disk']:.0f}); leak {_leak_text(row)}"
+              + (f"; box tilt {row['box_tilt_deg']:+.2f} deg" if args.box_auto else ""), flush=True)
     keys = ("share", "median", "p90", "angle", "per_disk", "fit_per_disk")
     lo = {k: min(r[k] for r in rows) for k in keys}
     hi = {k: max(r[k] for r in rows) for k in keys}
