@@ -272,6 +272,9 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
         poor = f", {report['poor_fits']} from poor fits (see fit_note)" if report["poor_fits"] else ""
         click.echo(f"frame {index} ({label}): {report['disks']} disks, {report['forces']} forces{poor}, "
                    f"{report['unreadable']} unreadable, {report['unloaded']} unloaded", err=True)
+        if report.get("box_tilt_deg"):
+            click.echo(f"frame {index} ({label}): walls along the disks' bounding box, turned by "
+                       f"{report['box_tilt_deg']:+.2f} deg to line up its outermost disks", err=True)
         if method == "fit" and report.get("polariscope_leak") is not None:
             k1, k2 = report["polariscope_leak"]
             click.echo(f"frame {index} ({label}): polariscope leak k1 {k1:+.3f}, k2 {k2:+.3f} "
