@@ -123,6 +123,9 @@ BOX_TILT_STEP_DEG = 0.01
 #: against that wall, and must not pull the tilt towards itself.
 BOX_TILT_DISKS = 3
 BOX_TILT_GAP_CAP = 0.1
+#: Fewer disks than this fix no turn: two disks side by side would line up at whatever angle
+#: their rims' scatter puts between them.
+BOX_TILT_MIN_DISKS = 4 * BOX_TILT_DISKS
 
 
 def _box_axes(x, y, centre, tilt_rad):
@@ -143,10 +146,10 @@ def box_tilt(disks):
     their gaps, each capped at BOX_TILT_GAP_CAP x the median radius). On PeGS2 Step09 it
     brings the three outermost disks of each side within 2 px of their wall, where the
     image's own axes leave them up to 5 px off (and a loaded floor contact out). Of equal
-    fits, the smallest turn; fewer than two disks give 0.
+    fits, the smallest turn; fewer than BOX_TILT_MIN_DISKS disks give 0.
     """
     x, y, r = (np.asarray(disks[k], dtype=np.float64) for k in ("x_px", "y_px", "r_px"))
-    if len(x) < 2:
+    if len(x) < BOX_TILT_MIN_DISKS:
         return 0.0
     steps = np.arange(1, int(round(BOX_MAX_TILT_DEG / BOX_TILT_STEP_DEG)) + 1) * BOX_TILT_STEP_DEG
     # 0, +d, -d, +2d, ...: argmin's first minimum is then the smallest turn.

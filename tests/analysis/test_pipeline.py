@@ -315,6 +315,22 @@ def test_the_box_of_a_packing_seen_askew_is_turned_to_its_tilt(tilt):
     assert (missed > 10) if tilt else (missed == 0)
 
 
+def test_too_few_disks_fix_no_turn_of_the_box():
+    # Two disks, their rims 10 px apart in height, would line up at 2.9 deg; so would any
+    # few. Fewer than BOX_TILT_MIN_DISKS disks leave the box square to the image.
+    from photolattice.analysis import box_tilt
+    from photolattice.analysis.contacts import BOX_TILT_MIN_DISKS
+
+    disks, _, _ = _square_grid_turned(3, 4, 50.0, 1.0)
+    assert len(disks["disk"]) == BOX_TILT_MIN_DISKS
+    assert box_tilt(disks) == pytest.approx(1.0, abs=0.011)
+    few = {k: v[:BOX_TILT_MIN_DISKS - 1] for k, v in disks.items()}
+    assert box_tilt(few) == 0.0
+    pair = {"disk": np.arange(2), "x_px": np.array([100.0, 300.0]), "y_px": np.array([100.0, 110.0]),
+            "r_px": np.full(2, 50.0)}
+    assert box_tilt(pair) == 0.0
+
+
 def test_auto_walls_are_the_detected_disks_bounding_box():
     """box_px='auto' measures the same contacts as the explicit box through the outer rims,
     and on a boxed synthetic packing it finds walls where the scene has them."""
