@@ -12,7 +12,7 @@ from photolattice.optics import load_material
 from photolattice.render import render_scene, scene_from_dict, synthetic_scene
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
-from bench_fit import frame_errors  # noqa: E402  (the benchmark's scoring, so both count alike)
+from bench_fit import fit_frame, frame_errors, synthetic_frame  # noqa: E402  (the benchmark's frames and scoring)
 
 PSM1 = load_material("psm1")
 WALLS = ("top", "bottom", "left", "right")
@@ -428,3 +428,18 @@ def test_a_packing_against_inclined_walls_is_fitted_as_well_as_one_in_a_box():
     assert len(truth) >= 4
     for c in truth:
         assert np.min(np.hypot(*(found - [c["x_px"], c["y_px"]]).T)) < 1.0
+
+
+def test_a_frame_seen_askew_is_measured_with_walls_found_from_its_disks():
+    """A held-out scene turned by 1 deg (a camera askew of the box), its walls found from the
+    disks (box_px='auto'): the box comes back turned by the same angle (rotated_scene turns
+    anticlockwise on screen, box_tilt measures clockwise), and the forces meet the issue's
+    targets as with the scene's own walls given. The box left square to the image lost the
+    outer disks' wall contacts (a share of 0.85 on this frame)."""
+    spec, image = synthetic_frame(17, rotate_deg=1.0)
+    info = {}
+    _, contacts = fit_frame(spec, image, info=info, box_auto=True)
+    assert info["box_tilt_deg"] == pytest.approx(-1.0, abs=0.02)
+    share, rel, angle = frame_errors(spec, contacts)
+    assert share >= 0.9
+    assert np.median(rel) <= 0.02 and np.percentile(rel, 90) <= 0.05 and np.nanmedian(angle) <= 2.0
