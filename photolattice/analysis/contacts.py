@@ -156,7 +156,7 @@ def box_tilt(disks):
     angles = np.concatenate([[0.0], np.column_stack([steps, -steps]).ravel()])
     u, v = _box_axes(x[None], y[None], (float(np.mean(x)), float(np.mean(y))), np.radians(angles)[:, None])
     cap = BOX_TILT_GAP_CAP * float(np.median(r))
-    k = min(BOX_TILT_DISKS, len(x))
+    k = BOX_TILT_DISKS
     cost = np.zeros(len(angles))
     for outward in (u - r, -(u + r), v - r, -(v + r)):      # left, right, top, bottom
         gap = np.minimum(outward - outward.min(axis=1, keepdims=True), cap)
@@ -186,8 +186,7 @@ def packing_box(disks, tilt_deg=0.0):
     half_w, half_h = 0.5 * (np.max(u + r) - np.min(u - r)), 0.5 * (np.max(v + r) - np.min(v - r))
     # The box's centre, found in the turned axes about g, back in the image's.
     mid_u, mid_v = 0.5 * (np.max(u + r) + np.min(u - r)), 0.5 * (np.max(v + r) + np.min(v - r))
-    mx, my = _box_axes(np.array(mid_u), np.array(mid_v), g, -tilt)
-    mx, my = float(mx), float(my)
+    mx, my = (float(v) for v in _box_axes(mid_u, mid_v, g, -tilt))
     return mx - half_w, mx + half_w, my - half_h, my + half_h
 
 
