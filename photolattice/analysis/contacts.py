@@ -161,7 +161,7 @@ def box_tilt(disks):
     for outward in (u - r, -(u + r), v - r, -(v + r)):      # left, right, top, bottom
         gap = np.minimum(outward - outward.min(axis=1, keepdims=True), cap)
         cost += np.sum(np.partition(gap, k - 1, axis=1)[:, :k], axis=1)
-    return float(angles[int(np.argmin(cost))])
+    return round(float(angles[int(np.argmin(cost))]), 6)     # the grid's own digits: -0.35, not -0.35000000000000003
 
 
 def packing_box(disks, tilt_deg=0.0):
