@@ -61,6 +61,11 @@ SCAN_KEEP = 4
 #: frames, with the same errors to 0.01 % and the same Step09 agreement to 0.001; 1e-8 had
 #: taken ~20 % longer than 1e-5 for the same forces.
 LOCAL_TOL = 1e-4
+#: With ``push_only``, a contact's pull costs PUSH_WEIGHT x sqrt(pixels) x the image's spread per
+#: starting force scale of it: a pull of 1e-3 of the forces then costs as much as the whole
+#: image's misfit, a limit as near hard as the least-squares fit allows (at 100 x less, the
+#: Step09 medians moved by 0.02 either way, within their noise; bench/RESULTS.md, session 33).
+PUSH_WEIGHT = 1000.0
 
 
 def _offset_and_scale(shape, values_centred, values_mean, fixed_scale=None):
@@ -237,7 +242,7 @@ def disk_pixels(shape, center_px, radius_px, contact_px, *, rim=0.05, exclusion=
 def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *, field="light",
                     fringe_constant_N_per_m, thickness_m, px_per_m, stride=None, restarts=(1.0,),
                     uncertain=None, search=0, accept_residual=None, fixed_scale=None, leak=None,
-                    with_leak_jacobian=False):
+                    with_leak_jacobian=False, push_only=False):
     """Contact forces of one disk fitted to its fringe pattern.
 
     Parameters
@@ -276,6 +281,11 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         field; ``cos^2`` light), theta the isoclinic angle (:func:`..optics.intensity`). A frame
         property, which the pipeline estimates (``analyze_frame(..., leak="auto")``); None for
         an ideal polariscope.
+    push_only : bool
+        Hold every contact to pushing: a residual row per contact against a normal force that
+        pulls (signed so that the disk's contacts push overall, the sign the fit takes anyway),
+        weighted as a near-hard limit (PUSH_WEIGHT). The misfit, the residual and the
+        uncertainty stay the image's alone.
 
     Returns
     -------
@@ -502,9 +512,34 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
             kept = np.argsort(costs)[:SEARCH_KEEP]
             candidates, costs = candidates[kept], search_costs(candidates[kept], SEARCH_PIXEL_STEP)
         starts = [candidates[j] for j in np.argsort(costs)[:SEARCH_STARTS]] + starts
+    fit_residual, fit_jacobian = residual, jacobian
+    if push_only:
+        # N_k = along_k . p: the inward normal force of contact k in the balanced coordinates.
+        along = (inward[:, :, None] * basis.reshape(k, 2, -1)).sum(axis=1)
+        weight = (PUSH_WEIGHT * np.sqrt(len(values)) * max(float(np.std(values)), 1e-12)
+                  / max(float(np.max(np.hypot(*start.T))), 1e-6))
+
+        def pushes(p):
+            normal = along @ p
+            sign = 1.0 if normal.sum() >= 0 else -1.0     # the fit's own sign (see below)
+            return sign, sign * normal
+
+        def held_residual(p):
+            _, normal = pushes(p)
+            return np.concatenate([residual(p), weight * np.minimum(normal, 0.0)])
+
+        def held_jacobian(p):
+            sign, normal = pushes(p)
+            return np.vstack([jacobian(p), (weight * sign) * along * (normal < 0)[:, None]])
+
+        fit_residual, fit_jacobian = held_residual, held_jacobian
+
     best = None
     for p_start in starts:
-        result = _levenberg_marquardt(residual, jacobian, p_start, tol=LOCAL_TOL, max_nfev=200)
+        result = _levenberg_marquardt(fit_residual, fit_jacobian, p_start, tol=LOCAL_TOL, max_nfev=200)
+        if push_only:   # the image's misfit alone from here on (residual, uncertainty, scale)
+            result.fun, result.jac = result.fun[:len(values)], result.jac[:len(values)]
+            result.cost = 0.5 * float(result.fun @ result.fun)
         if best is None or result.cost < best.cost:
             best = result
         if accept_residual is not None:

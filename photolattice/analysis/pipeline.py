@@ -28,6 +28,9 @@ SCALE_SLACK = 0.05
 #: A disk fitted flat is refitted with the frame's scale from this fraction of the frame's
 #: typical force along each normal (the start of contacts the ROI method could not read).
 FLAT_START = 0.1
+#: A fitted side whose normal force pulls by more than this fraction of its disk's largest
+#: force has its disk refitted with every contact held to pushing (_pushing).
+PULL_TOL = 1e-3
 #: Random force sets tried for a disk whose first fit stays poor (fit.fit_disk_forces ``search``).
 SEARCH_SETS = 1000
 #: A fit whose relative residual is above this is reported as ``fit-poor``: its fringes miss
@@ -433,7 +436,8 @@ def _apply_leak(tasks, results, fringes, options, leak, mapper, done=()):
 def _fitted(tasks, fringes, options, leak, info, mapper):
     """Every disk's fit: the first pass (``mapper`` runs it over the disks, in a pool or not),
     the scale check, and the polariscope's leak, estimated (``leak='auto'``), given or not
-    (None, or in the first fits already when given); what was done goes into ``info``."""
+    (None, or in the first fits already when given); what was done goes into ``info``. Last,
+    the disks with a side that pulls are refitted with their contacts held to pushing."""
     given = None if isinstance(leak, str) else leak
     results = _check_scales(tasks, mapper(_fit_one, tasks), fringes, dict(options, leak=given))
     if isinstance(leak, str):
@@ -458,7 +462,39 @@ def _fitted(tasks, fringes, options, leak, info, mapper):
     else:
         info.update(polariscope_leak=None, polariscope_leak_disks=0, polariscope_leak_source="none (ideal polariscope)",
                     polariscope_leak_applied=False)
-    return results
+    used = tuple(info["polariscope_leak"]) if info.get("polariscope_leak_applied") else None
+    return _pushing(tasks, results, fringes, dict(options, leak=used), mapper)
+
+
+def _pulls(task, result):
+    """Whether a fitted disk has a side that pulls (a normal force below -PULL_TOL of its largest)."""
+    forces = result["forces_N"]
+    if not (result["success"] and np.all(np.isfinite(forces))):
+        return False
+    centre, _, points = task[:3]
+    normal = np.sum(forces * _inward_normals(centre, points), axis=1)
+    return bool(np.any(normal < -PULL_TOL * float(np.max(np.hypot(*forces.T)))))
+
+
+def _pushing(tasks, results, fringes, options, mapper):
+    """Disks with a side that pulls refitted from their forces with every contact held to
+    pushing (fit.fit_disk_forces ``push_only``), then the scale check with the same hold.
+
+    Contacts only push. The fringes do not see a force's sign, and a weak contact's
+    direction is loosely fixed, so 9-11 of the ~100 fitted sides of a PeGS Step09 frame pulled,
+    all weak (0.15-4.2 N). The first fits stay free (the leak's estimate trusts their
+    residuals; held, a weak frame lost it, bench/RESULTS.md); the final ones are held.
+    ``options`` are the final fits' (with the frame's leak, if applied).
+    """
+    held = dict(options, push_only=True)
+    todo = [j for j, (task, result) in enumerate(zip(tasks, results)) if _pulls(task, result)]
+    if not todo:
+        return results
+    out = list(results)
+    for j, refit in zip(todo, mapper(_refit_one, [(tasks[j], results[j]["forces_N"], held) for j in todo])):
+        if refit["success"]:
+            out[j] = refit
+    return _check_scales(tasks, out, fringes, held)
 
 
 def _touching_radius(disks, row_of, d, others):

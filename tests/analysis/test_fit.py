@@ -443,3 +443,54 @@ def test_a_frame_seen_askew_is_measured_with_walls_found_from_its_disks():
     share, rel, angle = frame_errors(spec, contacts)
     assert share >= 0.9
     assert np.median(rel) <= 0.02 and np.percentile(rel, 90) <= 0.05 and np.nanmedian(angle) <= 2.0
+
+
+def _disk_with_a_pulling_contact():
+    """One disk pressed top and bottom (60 N) and pulled at its right (15 N, outward), balanced:
+    the two pressing forces lean to take the pull, and their torques cancel."""
+    r, c, pull, press = 70.0, 150.0, 15.0, 60.0
+    spec = {"shape": [300, 300], "px_per_m": 5000.0, "material": "psm1", "field": "light",
+            "disks": [{"disk": 0, "x_px": c, "y_px": c, "r_px": r}],
+            "contacts": [{"disk": 0, "other": "bottom", "x_px": c, "y_px": c + r, "fx_N": -pull / 2, "fy_N": -press},
+                         {"disk": 0, "other": "top", "x_px": c, "y_px": c - r, "fx_N": -pull / 2, "fy_N": press},
+                         {"disk": 0, "other": "right", "x_px": c + r, "y_px": c, "fx_N": pull, "fy_N": 0.0}]}
+    image = render_scene(scene_from_dict(spec), bit_depth=16, blur_px=0.8, noise=0.01, rng=3).astype(float) / 65535
+    points = np.array([[k["x_px"], k["y_px"]] for k in spec["contacts"]])
+    forces = np.array([[k["fx_N"], k["fy_N"]] for k in spec["contacts"]])
+    return spec, image, points, forces
+
+
+def test_push_only_holds_every_contact_to_pushing_where_the_image_shows_a_pull():
+    """The fringes do not see a force's sign: a disk whose image is that of a pulling contact is
+    fitted with the pull (15 N out of the disk), and with ``push_only`` without it: every
+    normal force pushes (to 1e-3 of the largest), at a larger misfit of the same image."""
+    spec, image, points, forces = _disk_with_a_pulling_contact()
+    options = dict(fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m, thickness_m=PSM1.thickness_m,
+                   px_per_m=spec["px_per_m"])
+    centre, radius = (150.0, 150.0), 70.0
+    inward = (np.array(centre) - points) / radius
+    free = fit_disk_forces(image, centre, radius, points, forces, **options)
+    assert np.sum(free["forces_N"] * inward, axis=1)[2] == pytest.approx(-15.0, rel=0.05)
+    held = fit_disk_forces(image, centre, radius, points, forces, push_only=True, **options)
+    normal = np.sum(held["forces_N"] * inward, axis=1)
+    assert np.all(normal >= -1e-3 * np.max(np.hypot(*held["forces_N"].T)))
+    assert held["residual"] > 2 * free["residual"]
+    # Balanced by construction either way.
+    assert np.allclose(held["forces_N"].sum(axis=0), 0.0, atol=1e-9 * np.abs(held["forces_N"]).max())
+
+
+def test_the_pipeline_refits_a_disk_with_a_pulling_side_held_to_pushing():
+    from photolattice.analysis import pipeline
+
+    spec, image, points, forces = _disk_with_a_pulling_contact()
+    options = dict(field="light", fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
+                   thickness_m=PSM1.thickness_m, px_per_m=spec["px_per_m"])
+    task = (np.array([150.0, 150.0]), 70.0, points, forces, np.zeros(3, bool), 60.0)
+    free = fit_disk_forces(image, task[0], task[1], points, forces, **options)
+    assert pipeline._pulls(task, free)
+    pipeline._init_worker(image, options)
+    out = pipeline._pushing([task], [free], image, dict(options, leak=None), lambda f, items: [f(i) for i in items])
+    assert out[0] is not free and not pipeline._pulls(task, out[0])
+    # A disk whose sides all push is left as it is.
+    kept = pipeline._pushing([task], out, image, dict(options, leak=None), lambda f, items: [f(i) for i in items])
+    assert kept[0] is out[0]

@@ -41,13 +41,14 @@ def test_every_fitted_disk_balances_and_reports_its_residual(step09):
 
 @pytest.mark.xfail(strict=True, reason=(
     "short: the two sides of a disk-disk contact, fitted independently, disagree by a median "
-    "of 0.31 / 0.23 / 0.19 / 0.26 on Step09-0001..4 over all 44-47 pairs (session 33, 2026-12-24: "
-    "no poor fit left, and the auto box turned to the camera's tilt, -0.33 to -0.41 deg; 0.28 / "
-    "0.24 / 0.20 / 0.27 over 40-46 pairs in session 31, leaving out the pairs of two disks with "
-    "no fringes fitted at 156 and 195 N; 0.31 / 0.37 / 0.30 / 0.29 with the polariscope taken as "
-    "ideal, session 20; 0.89 / 0.51 / 0.47 / 0.36 over 7-17 pairs before session 5), target 0.15: "
-    "orders mostly below 1, per-disk residual 0.08-0.09; the magnitudes alone 0.13-0.18, the lines "
-    "of action 6.6-8.7 deg apart; over the pairs of at least the mean force 0.10-0.16"))
+    "of 0.29 / 0.18 / 0.19 / 0.27 on Step09-0001..4 over all 44-47 pairs, 0.23 pooled (session 33, "
+    "2026-12-24: no poor fit left, the auto box turned to the camera's tilt, -0.33 to -0.41 deg, "
+    "and every contact held to pushing; 0.28 / 0.24 / 0.20 / 0.27 over 40-46 pairs in session 31, "
+    "leaving out the pairs of two disks with no fringes fitted at 156 and 195 N; 0.31 / 0.37 / "
+    "0.30 / 0.29 with the polariscope taken as ideal, session 20; 0.89 / 0.51 / 0.47 / 0.36 over "
+    "7-17 pairs before session 5), target 0.15: orders mostly below 1, per-disk residual "
+    "0.08-0.10; the magnitudes alone 0.10-0.19, the lines of action 5.2-7.7 deg apart; over the "
+    "pairs of at least the mean force 0.10-0.14"))
 def test_two_sides_of_each_contact_agree_within_15_percent(step09):
     _, contacts = step09
     agreement = two_sided_agreement(contacts)
@@ -60,7 +61,7 @@ def test_the_polariscope_leak_is_one_property_of_the_apparatus(real_data):
     alone, is the same within 0.04 (measured 2026-12-24, session 33: k1 -0.196 / -0.199 / -0.232 /
     -0.236, k2 +0.171 / +0.161 / +0.168 / +0.142, from 12-18 disks), far from the ideal
     polariscope's (0, 0), and the fits with it match the frames better than those without (median
-    per-disk residual 0.081-0.093 against 0.103-0.117)."""
+    per-disk residual 0.082-0.097 against 0.103-0.118)."""
     leaks, better = [], []
     for k in (1, 2, 3, 4):
         frame = plio.read_image(real_data / "pegs2" / f"Step09-000{k}.jpg")
