@@ -1,5 +1,6 @@
 """One frame -> disks, contacts and contact forces by the ROI method (seed Part II chapter 4)."""
 
+import numbers
 import warnings
 
 import numpy as np
@@ -150,9 +151,9 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     auto_box = isinstance(box_px, str)
     if auto_box and box_px != "auto":
         raise InputError(f"box_px: expected (left, right, top, bottom) in px or 'auto', got {box_px!r}")
-    box_tilt_deg = float(box_tilt_deg)
-    if not np.isfinite(box_tilt_deg) or abs(box_tilt_deg) >= 45:
+    if isinstance(box_tilt_deg, bool) or not isinstance(box_tilt_deg, numbers.Real) or not abs(box_tilt_deg) < 45:
         raise InputError(f"box_tilt_deg: expected a turn of the box under 45 degrees, got {box_tilt_deg!r}")
+    box_tilt_deg = float(box_tilt_deg)
     if auto_box and box_tilt_deg != 0:
         raise InputError("box_tilt_deg: box_px='auto' finds its own tilt; give a box with the tilt, or 'auto' alone")
     walls_px = wall_segments(walls_px) if walls_px is not None else None
