@@ -188,8 +188,7 @@ def main():
         row = {"frame": path.name, "gap_px": args.gap_px, "seconds": round(elapsed, 1),
                "disks": int(len(disks["disk"])), "contact_rows": int(len(contacts["disk"])),
                "pairs_fitted_both_sides": int(len(agreement)),
-               "median_two_sided": round(float(np.median(agreement)), 3) if len(agreement) else None,
-               "median_two_sided_68pct": median_interval(agreement)[1],
+               **dict(zip(("median_two_sided", "median_two_sided_68pct"), median_interval(agreement))),
                "p75_two_sided": round(float(np.percentile(agreement, 75)), 3) if len(agreement) else None,
                # With the sides of poor fits (method fit-poor) counted as fitted too.
                "pairs_with_poor_sides": int(len(with_poor)),
