@@ -467,14 +467,19 @@ def _fitted(tasks, fringes, options, leak, info, mapper):
     return _pushing(tasks, results, fringes, dict(options, leak=used), mapper)
 
 
+def _pulling(task, forces):
+    """Which of a disk's sides pull: a normal force below -PULL_TOL of its largest force (K,)."""
+    centre, _, points = task[:3]
+    normal = np.sum(forces * _inward_normals(centre, points), axis=1)
+    return normal < -PULL_TOL * float(np.max(np.hypot(*forces.T)))
+
+
 def _pulls(task, result):
-    """Whether a fitted disk has a side that pulls (a normal force below -PULL_TOL of its largest)."""
+    """Whether a fitted disk has a side that pulls (:func:`_pulling`)."""
     forces = result["forces_N"]
     if not (result["success"] and np.all(np.isfinite(forces))):
         return False
-    centre, _, points = task[:3]
-    normal = np.sum(forces * _inward_normals(centre, points), axis=1)
-    return bool(np.any(normal < -PULL_TOL * float(np.max(np.hypot(*forces.T)))))
+    return bool(np.any(_pulling(task, forces)))
 
 
 def _pushing(tasks, results, fringes, options, mapper):
@@ -491,10 +496,23 @@ def _pushing(tasks, results, fringes, options, mapper):
     todo = [j for j, (task, result) in enumerate(zip(tasks, results)) if _pulls(task, result)]
     if not todo:
         return results
+    items = []
+    for j in todo:
+        own = results[j]["forces_N"]
+        # Two starts: the free fit's forces, and the same with its pulling sides set to zero.
+        # From the first, the hold can only turn a pulling side's force along the rim (disk 16
+        # of PeGS Step09-0001: its side on disk 8 went from a 2.3 N pull to a 6.3 N shear, at
+        # 1.4 x the free fit's misfit), where the second finds the side unloaded (0.8 N, at
+        # 0.7 x the misfit of the first; disk 8 puts 0.3 N on that contact).
+        released = np.where(_pulling(tasks[j], own)[:, None], 0.0, own)
+        items += [(tasks[j], own, held), (tasks[j], released, held)]
+    fits = list(mapper(_refit_one, items))
     out = list(results)
-    for j, refit in zip(todo, mapper(_refit_one, [(tasks[j], results[j]["forces_N"], held) for j in todo])):
-        if refit["success"]:
-            out[j] = refit
+    for j, pair in zip(todo, zip(fits[0::2], fits[1::2])):
+        # Compared as RMS intensity misfits, as in the scale check.
+        kept = [f for f in pair if f["success"]]
+        if kept:
+            out[j] = min(kept, key=lambda f: f["residual"] * abs(f["scale"]))
     return _check_scales(tasks, out, fringes, held)
 
 

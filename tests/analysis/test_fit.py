@@ -494,3 +494,45 @@ def test_the_pipeline_refits_a_disk_with_a_pulling_side_held_to_pushing():
     # A disk whose sides all push is left as it is.
     kept = pipeline._pushing([task], out, image, dict(options, leak=None), lambda f, items: [f(i) for i in items])
     assert kept[0] is out[0]
+
+
+def test_a_pulling_side_refitted_from_its_release_where_the_hold_alone_runs_off():
+    """A disk pressed at three sides (8 N, dark field, order about 1) and unloaded at a fourth,
+    given free forces that pull 16 N there (a weak side's sign and direction are loosely fixed
+    on real frames): held to pushing from those forces, the fit can only turn the pull along the
+    rim and ends in another basin, at 4 x the image's misfit. The pipeline's second start, the
+    same forces with the pulling side set to zero, finds the three-sided pattern."""
+    from photolattice.analysis import pipeline
+
+    r, c, press = 70.0, 150.0, 8.0
+    angles = np.radians([90.0, 210.0, 330.0, 60.0])
+    points = np.column_stack([c + r * np.cos(angles), c - r * np.sin(angles)])
+    inward = (np.array([c, c]) - points) / r
+    true = inward * np.array([press, press, press, 0.0])[:, None]
+    spec = {"shape": [300, 300], "px_per_m": 5000.0, "material": "psm1", "field": "dark",
+            "disks": [{"disk": 0, "x_px": c, "y_px": c, "r_px": r}],
+            "contacts": [{"disk": 0, "other": wall, "x_px": p[0], "y_px": p[1], "fx_N": f[0], "fy_N": f[1]}
+                         for wall, p, f in zip(("top", "bottom", "left", "right"), points, true)]}
+    image = render_scene(scene_from_dict(spec), bit_depth=16, blur_px=0.8, noise=0.01, rng=3).astype(float) / 65535
+    options = dict(field="dark", fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
+                   thickness_m=PSM1.thickness_m, px_per_m=spec["px_per_m"])
+    pulled = true.copy()
+    pulled[3] = -2 * press * inward[3]
+    pulled[0] += 2 * press * inward[3]
+    fitted = fit_disk_forces(image, (c, c), r, points, true, **options)
+    free = dict(fitted, forces_N=pulled)
+    task = (np.array([c, c]), r, points, true, np.zeros(4, bool), press)
+    assert pipeline._pulls(task, free)
+
+    def rms(result):
+        return result["residual"] * abs(result["scale"])
+
+    from_own = fit_disk_forces(image, (c, c), r, points, pulled, push_only=True, **options)
+    assert rms(from_own) > 2 * rms(fitted)
+    pipeline._init_worker(image, options)
+    out = pipeline._pushing([task], [free], image, dict(options, leak=None), lambda f, items: [f(i) for i in items])[0]
+    assert rms(out) <= 1.01 * rms(fitted)
+    magnitudes = np.hypot(*out["forces_N"].T)
+    assert magnitudes[:3] == pytest.approx(press, rel=0.05)
+    assert magnitudes[3] < 0.05 * press
+    assert not pipeline._pulls(task, out)

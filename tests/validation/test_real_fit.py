@@ -41,13 +41,14 @@ def test_every_fitted_disk_balances_and_reports_its_residual(step09):
 
 @pytest.mark.xfail(strict=True, reason=(
     "short: the two sides of a disk-disk contact, fitted independently, disagree by a median "
-    "of 0.29 / 0.18 / 0.19 / 0.27 on Step09-0001..4 over all 44-47 pairs, 0.23 pooled (session 33, "
-    "2026-12-24: no poor fit left, the auto box turned to the camera's tilt, -0.33 to -0.41 deg, "
-    "and every contact held to pushing; 0.28 / 0.24 / 0.20 / 0.27 over 40-46 pairs in session 31, "
+    "of 0.27 / 0.18 / 0.19 / 0.27 on Step09-0001..4 over all 44-47 pairs, 0.21 pooled (session 34, "
+    "2026-12-24: a pulling side's hold also started from its release; session 33: no poor fit left, "
+    "the auto box turned to the camera's tilt, -0.33 to -0.41 deg, and every contact held to "
+    "pushing, 0.29 / 0.18 / 0.19 / 0.27; 0.28 / 0.24 / 0.20 / 0.27 over 40-46 pairs in session 31, "
     "leaving out the pairs of two disks with no fringes fitted at 156 and 195 N; 0.31 / 0.37 / "
     "0.30 / 0.29 with the polariscope taken as ideal, session 20; 0.89 / 0.51 / 0.47 / 0.36 over "
     "7-17 pairs before session 5), target 0.15: orders mostly below 1, per-disk residual "
-    "0.08-0.10; the magnitudes alone 0.10-0.19, the lines of action 5.2-7.7 deg apart; over the "
+    "0.08-0.10; the magnitudes alone 0.10-0.17, the lines of action 5.4-7.7 deg apart; over the "
     "pairs of at least the mean force 0.10-0.14"))
 def test_two_sides_of_each_contact_agree_within_15_percent(step09):
     _, contacts = step09
