@@ -25,21 +25,7 @@ from photolattice.compare import compare_tables  # noqa: E402
 from photolattice.optics import load_material  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "bench"))
-from real_fit_pegs import DATA, PX_PER_M, fit_frame  # noqa: E402
-
-#: Contact tolerance of the lattice on the detected packing (fraction of the radii sum).
-CONTACT_RTOL = 0.025
-
-
-def _median_neighbour_gap(disks):
-    """Median rim gap between each disk and its nearest neighbour, px."""
-    from scipy.spatial import cKDTree
-
-    xy = np.column_stack([disks["x_px"], disks["y_px"]]).astype(float)
-    r = np.asarray(disks["r_px"], float)
-    dist, idx = cKDTree(xy).query(xy, k=2)
-    return float(np.median(dist[:, 1] - r - r[idx[:, 1]]))
-
+from real_fit_pegs import DATA, fit_frame  # noqa: E402
 
 def inverse_loop(frame, *, material="psm1"):
     """Measured and predicted tables of one frame, and the comparison."""
@@ -47,17 +33,17 @@ def inverse_loop(frame, *, material="psm1"):
     disks, contacts = fit_frame(frame, material=material)
     other = np.asarray(contacts["other"]).astype(str)
     top = float(np.nansum(np.abs(np.asarray(contacts["fy_N"], float)[other == "top"])))
-    # Detected radii sit on the inner edge of the dark rims: touching disks show gaps of 4-6 px
-    # (the analysis bridges them with its gap tolerance). For the lattice the disks get half the
-    # median gap of each disk's nearest neighbour back, and contacts are found within 2.5 %.
-    table = dict(disks)
-    table["r_px"] = np.asarray(disks["r_px"], float) + 0.5 * _median_neighbour_gap(disks)
-    packing = lattice.packing_from_table(table, px_per_m=PX_PER_M, name="PeGS frame")
+    # As `photolattice simulate` takes a disks.csv that an analysis wrote: the lattice stands on
+    # the analysis's contacts, the radii changed so that those pairs touch (detected rims lie
+    # inside the physical ones: touching disks show gaps of 4-6 px), the rattlers left out.
+    pairs = [(int(d), o) for d, o in zip(np.asarray(contacts["disk"]), other)
+             if o in lattice.WALL_CODES or o.lstrip("-").isdigit()]
+    packing = lattice.close_touching_gaps(lattice.packing_from_table(disks, name="PeGS frame"), pairs)
     mat = lattice.DiskMaterial(record.youngs_modulus_Pa, record.poisson_ratio, record.friction_coefficient,
                                record.thickness_m, record.name)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        state, dropped = lattice.solve_held_disks(packing, mat, top, gap_rtol=CONTACT_RTOL)
+        state, dropped = lattice.solve_held_disks(packing, mat, top, pairs=pairs)
     predicted = (lattice.lattice_disk_table(state), lattice.lattice_contact_table(state))
     comparison = compare_tables(disks, contacts, *predicted)
     return comparison, {"measured_top_N": top, "dropped_floating": dropped,

@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 import numpy as np
 
+from photolattice import InputError
 from photolattice import io as plio
 from photolattice import lattice
 from photolattice.optics import load_material
@@ -45,19 +46,71 @@ def _duration(seconds):
     return f"{seconds // 3600} h {seconds % 3600 // 60:02d} min"
 
 
-def _packing(spec, n_disks, seed, px_per_m, disk_diameter):
+def _packing(spec, n_disks, seed, px_per_m, disk_diameter, frame):
+    """The packing, the file it came from (or None), and the contact pairs of the analysis that
+    wrote it (or None): ``(disk id, other)`` rows of the ``contacts.csv`` beside a ``disks.csv``
+    that ``photolattice analyze`` wrote."""
+    if spec in PACKINGS and frame is not None:
+        raise UsageFailure(f"--frame: only for a disks.csv, not --packing {spec}")
     if spec == "loose":
-        return lattice.loose_packing(), None
+        return lattice.loose_packing(), None, None
     if spec == "dense":
-        return lattice.dense_packing(), None
+        return lattice.dense_packing(), None, None
     if spec == "random":
-        return lattice.deposited_packing(n_disks, rng=seed), None
+        return lattice.deposited_packing(n_disks, rng=seed), None, None
     path = Path(spec)
     if not path.is_file():
         raise UsageFailure(f"--packing: {spec!r} is neither one of {', '.join(PACKINGS)} nor a disks.csv file")
     table = plio.read_table(path)
-    return lattice.packing_from_table(table, px_per_m=px_per_m, disk_diameter_m=disk_diameter,
-                                      name=f"packing from {path.name}"), path
+    packing = lattice.packing_from_table(table, px_per_m=px_per_m, disk_diameter_m=disk_diameter,
+                                         name=f"packing from {path.name}", frame=frame)
+    pairs = _analysis_pairs(path.with_name("contacts.csv"), table, frame)
+    if pairs is not None:
+        # Detected radii lie inside the physical rims on real frames (touching disks show gaps
+        # of a few pixels): the radii are changed so that the pairs the analysis found touch.
+        packing = lattice.close_touching_gaps(packing, pairs)
+    return packing, path, pairs
+
+
+def _analysis_pairs(path, disks_table, frame):
+    """The contact pairs an analysis found, from its ``contacts.csv`` (None if there is none:
+    no such file, or one that another command wrote)."""
+    if not path.is_file():
+        return None
+    table = plio.read_table(path)
+    if not {"disk", "other", "fx_raw_N", "method"} <= set(table):
+        return None
+    if frame is None and "frame" in disks_table and len(disks_table["frame"]):
+        frame = np.asarray(disks_table["frame"])[0]
+    rows = np.ones(len(table["disk"]), dtype=bool)
+    if frame is not None and "frame" in table:
+        rows = np.asarray(table["frame"]).astype(str) == str(frame)
+    disks = np.asarray(table["disk"])[rows]
+    others = np.asarray(table["other"]).astype(str)[rows]
+    walls = set(lattice.WALL_CODES)
+    return [(int(d), o) for d, o in zip(disks, others) if o in walls or o.lstrip("-").isdigit()]
+
+
+def _analysis_hint(contacts_path, summary_path, frame):
+    """How to load the lattice as the analysed frame was: its top wall's measured force and
+    the analysis's material (a line for the user; '' when there is nothing to say)."""
+    table = plio.read_table(contacts_path)
+    others = np.asarray(table["other"]).astype(str)
+    rows = others == "top"
+    if frame is not None and "frame" in table:
+        rows &= np.asarray(table["frame"]).astype(str) == str(frame)
+    top = float(np.nansum(np.abs(np.asarray(table["fy_N"], float)[rows]))) if "fy_N" in table else 0.0
+    material = None
+    if summary_path.is_file():
+        try:
+            material = plio.read_json(summary_path).get("parameters", {}).get("material")
+        except (InputError, AttributeError):     # a hint only: a summary it cannot read gives none
+            material = None
+    if not top > 0:
+        return ""
+    options = (f"--material {material} " if material else "") + f"--vertical-load {top:.3g}"
+    return (f"the analysis measured {top:.3g} N on the top wall"
+            + (f" with material {material}" if material else "") + f": {options} loads the lattice as the frame was")
 
 
 @click.command("simulate")
@@ -70,10 +123,14 @@ def _packing(spec, n_disks, seed, px_per_m, disk_diameter):
 @click.option("--n-disks", type=int, default=1000, show_default=True, help="Disks of a random packing.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the random packing.")
 @click.option("--px-per-m", type=float, default=None, help="Scale of a disks.csv in pixels.")
+@click.option("--frame", type=int, default=None,
+              help="The frame of a disks.csv that holds several (an analysis of a sequence).")
 @click.option("--disk-diameter", type=float, default=None,
               help="Physical diameter (m) of the median disk of a disks.csv in pixels (gives the scale).")
 @click.option("--contact-tolerance", type=float, default=lattice.DEFAULT_GAP_RTOL, show_default=True,
-              help="Gap (or overlap) counted as a contact, as a fraction of the sum of the radii.")
+              help="Gap (or overlap) counted as a contact, as a fraction of the sum of the radii. A "
+                   "disks.csv that photolattice analyze wrote takes the analysis's contacts (its "
+                   "contacts.csv) instead, its radii changed so that those pairs touch.")
 @click.option("--drop-floating", is_flag=True, help="Remove disks no load path holds (rattlers) instead of failing.")
 @click.option("--shear-strain", type=float, default=None,
               help="Shear the packing (non-ideal simple shear, seed Part I 4.4-4.8) to this strain "
@@ -102,7 +159,7 @@ def _packing(spec, n_disks, seed, px_per_m, disk_diameter):
                    "removed once the outputs are written.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress messages.")
 @user_errors
-def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_per_m, disk_diameter,
+def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_per_m, frame, disk_diameter,
                      contact_tolerance, drop_floating, shear_strain, elastic_increment, mechanism_increment,
                      elastic_per_step, mechanism_at_flow_load, picture_strains, no_plots, out_dir, checkpoint_path,
                      quiet):
@@ -116,18 +173,47 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
         raise UsageFailure(f"--material {material}: has no friction coefficient 'mu'; add one to its JSON")
     disk_material = lattice.DiskMaterial(record.youngs_modulus_Pa, record.poisson_ratio,
                                          record.friction_coefficient, record.thickness_m, record.name)
-    packing, source = _packing(packing_spec, n_disks, seed, px_per_m, disk_diameter)
+    packing, source, pairs = _packing(packing_spec, n_disks, seed, px_per_m, disk_diameter, frame)
+
+    def contacts_of(p):
+        return lattice.find_contacts(p, gap_rtol=contact_tolerance) if pairs is None else \
+            lattice.contacts_from_pairs(p, pairs)
+
     dropped = []
     if drop_floating:
-        packing, dropped = lattice.remove_floating(packing, gap_rtol=contact_tolerance)
+        packing, dropped = lattice.remove_floating(packing, contacts_of=contacts_of)
+    else:
+        lattice.require_held(packing, contacts_of(packing),
+                             advice="--drop-floating leaves them out (rattlers)"
+                             + ("" if pairs is not None else ", or raise --contact-tolerance"))
     if not quiet:
         click.echo(f"{packing.name}: {len(packing)} disks, load {vertical_load:g} N, material {record.name}"
                    + (f" ({len(dropped)} floating disks dropped)" if dropped else ""), err=True)
+        if pairs is not None:
+            click.echo(f"  contacts from the analysis ({source.with_name('contacts.csv')}): "
+                       f"{len(contacts_of(packing).disk)}; radii changed so that they touch", err=True)
+            hint = _analysis_hint(source.with_name("contacts.csv"), source.with_name("summary.json"), frame)
+            if hint:
+                click.echo("  " + hint, err=True)
 
     if shear_strain is not None and checkpoint_path is not None:
         raise UsageFailure("--checkpoint: only for the vertical-load analysis (without --shear-strain)")
     if shear_strain is not None:
         from .simulate_shear import run_shear
+
+        if pairs is not None:
+            # The radii's change leaves the analysis's pairs within a fraction of a pixel of
+            # touching, either way, not exactly: the test's later steps, which find contacts
+            # from the geometry, count gaps and overlaps up to that as contacts.
+            found = contacts_of(packing)
+            between = found.other >= 0
+            reach = packing.r_m[found.disk[between]] + packing.r_m[found.other[between]]
+            spread = float(np.max(np.abs(found.gap_m[between]) / reach)) if between.any() else 0.0
+            if spread * 1.05 > contact_tolerance:
+                contact_tolerance = spread * 1.05
+                if not quiet:
+                    click.echo(f"  contact tolerance {contact_tolerance:.3g} (the analysis's pairs touch within "
+                               f"{spread:.3g} of their radii's sum)", err=True)
 
         return run_shear(packing, disk_material, record, vertical_load, shear_strain,
                          elastic_increment=elastic_increment, mechanism_increment=mechanism_increment,
@@ -135,6 +221,7 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
                          picture_strains=picture_strains,
                          contact_tolerance=contact_tolerance,
                          no_plots=no_plots, out_dir=out_dir, quiet=quiet, source=source, dropped=dropped,
+                         pairs=pairs,
                          parameters={"packing": packing_spec, "material": record.name,
                                      "vertical_load_N": vertical_load, "shear_strain": shear_strain,
                                      "elastic_increment": elastic_increment,
@@ -142,8 +229,9 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
                                      "elastic_per_step": elastic_per_step,
                                      "mechanism_at_flow_load": mechanism_at_flow_load,
                                      "n_disks": n_disks if packing_spec == "random" else None, "seed": seed,
-                                     "px_per_m": px_per_m, "disk_diameter_m": disk_diameter,
-                                     "contact_tolerance": contact_tolerance, "drop_floating": drop_floating},
+                                     "px_per_m": px_per_m, "frame": frame, "disk_diameter_m": disk_diameter,
+                                     "contact_tolerance": contact_tolerance,
+                                     "contacts_from_analysis": pairs is not None, "drop_floating": drop_floating},
                          started=start)
 
     progress = None if quiet else AreaProgress(lambda line: click.echo(line, err=True))
@@ -161,6 +249,7 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
         warnings.simplefilter("always", RuntimeWarning)
         try:
             state = lattice.solve_vertical_load(packing, disk_material, vertical_load, gap_rtol=contact_tolerance,
+                                                contacts=None if pairs is None else contacts_of(packing),
                                                 progress=progress, checkpoint=save, resume=resume)
         except lattice.CheckpointMismatchError as exc:
             raise UsageFailure(f"--checkpoint {checkpoint_path}: {exc}") from None
@@ -189,7 +278,8 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
         "photolattice simulate",
         {"packing": packing_spec, "material": record.name, "vertical_load_N": vertical_load,
          "n_disks": n_disks if packing_spec == "random" else None, "seed": seed,
-         "px_per_m": px_per_m, "disk_diameter_m": disk_diameter, "contact_tolerance": contact_tolerance,
+         "px_per_m": px_per_m, "frame": frame, "disk_diameter_m": disk_diameter,
+         "contact_tolerance": contact_tolerance, "contacts_from_analysis": pairs is not None,
          "drop_floating": drop_floating, "youngs_modulus_Pa": record.youngs_modulus_Pa,
          "poisson_ratio": record.poisson_ratio, "friction_coefficient": record.friction_coefficient,
          "thickness_m": record.thickness_m},

@@ -40,7 +40,7 @@ def _label(gamma):
 
 def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic_increment, mechanism_increment,
               elastic_per_step, picture_strains, contact_tolerance, no_plots, out_dir, quiet, source, dropped,
-              parameters, started, mechanism_at_flow_load):
+              parameters, started, mechanism_at_flow_load, pairs=None):
     """Run the test, write its tables and pictures (also when a step fails), and report."""
     wanted = _parse_strains(picture_strains)
     steps = []
@@ -51,7 +51,8 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
     generator = lattice.simple_shear(packing, material, vertical_load, shear_strain,
                                      elastic_increment=elastic_increment,
                                      mechanism_increment=mechanism_increment, elastic_per_step=elastic_per_step,
-                                     gap_rtol=contact_tolerance, mechanism_at_flow_load=mechanism_at_flow_load)
+                                     gap_rtol=contact_tolerance, mechanism_at_flow_load=mechanism_at_flow_load,
+                                     contacts=None if pairs is None else lattice.contacts_from_pairs(packing, pairs))
     length = 1000
 
     def label(step):

@@ -13,15 +13,18 @@ from .contacts import (
     WALL_CODES,
     Contacts,
     FloatingDisksError,
+    contacts_from_pairs,
     find_contacts,
     floating_disks,
     remove_floating,
+    require_held,
 )
 from .model import (AWBAR_RATIO, PLATEN_RATIO, CheckpointMismatchError, DiskMaterial, LatticeState, LatticeTables,
                     solve_held_disks, solve_vertical_load)
 from .packings import (
     SEED_DIAMETER_M,
     Packing,
+    close_touching_gaps,
     dense_packing,
     deposited_packing,
     loose_packing,
@@ -57,8 +60,9 @@ __all__ = [
     "assembly_measures", "boundary_distribution", "framework_table", "hill_stress",
     "initial_shear_modulus", "mechanism_framework", "principal_stresses", "simple_shear",
     "step_disk_table", "steps_table",
-    "build_lattice", "constraint_ratio", "contact_states", "dense_packing", "deposited_packing",
+    "build_lattice", "close_touching_gaps", "constraint_ratio", "contact_states", "contacts_from_pairs",
+    "dense_packing", "deposited_packing",
     "find_contacts", "floating_disks", "lattice_bar_table", "lattice_contact_table",
-    "lattice_disk_table", "loose_packing", "packing_from_table", "remove_floating", "solve_held_disks", "solve_vertical_load",
+    "lattice_disk_table", "loose_packing", "packing_from_table", "remove_floating", "require_held", "solve_held_disks", "solve_vertical_load",
     "wall_force_sums",
 ]

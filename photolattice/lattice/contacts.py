@@ -226,6 +226,20 @@ def floating_disks(n_disks, contacts):
     return np.flatnonzero(~held)
 
 
+def require_held(packing, contacts, *, advice="remove them (rattlers) or raise the contact tolerance"):
+    """Raise :class:`FloatingDisksError` naming the disks no load path holds (with ``advice``:
+    what the caller can do about them), if there are any."""
+    floating = floating_disks(len(packing), contacts)
+    if len(floating):
+        ids = packing.disk_id[floating]
+        shown = ", ".join(str(i) for i in ids[:20]) + (" ..." if len(ids) > 20 else "")
+        raise FloatingDisksError(
+            f"packing: {len(ids)} disk(s) are not held by any load path (fewer than two contacts, or "
+            f"not connected to the bottom or side walls): {shown}; {advice}",
+            ids.tolist(),
+        )
+
+
 def remove_floating(packing, *, gap_rtol=DEFAULT_GAP_RTOL, contacts_of=None):
     """The packing without the disks no load path holds, and their ids.
 

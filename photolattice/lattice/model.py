@@ -34,7 +34,7 @@ from .._shared.blas import with_single_blas_thread
 from .._shared.errors import InputError, NumericalError
 from .._shared.validation import positive_number
 from ..elastic import RimDisplacements, diametral_shortening, hertz_core_radius, hertz_half_width
-from .contacts import DEFAULT_GAP_RTOL, WALL_CODES, FloatingDisksError, find_contacts, floating_disks
+from .contacts import DEFAULT_GAP_RTOL, WALL_CODES, find_contacts, require_held
 from .solver import TrussGeometry, TrussSolver, bond_map, matvec
 from .truss import build_lattice
 
@@ -377,16 +377,7 @@ class LatticeTables:
     """
 
     def __init__(self, packing, contacts, material):
-        floating = floating_disks(len(packing), contacts)
-        if len(floating):
-            ids = packing.disk_id[floating]
-            shown = ", ".join(str(i) for i in ids[:20]) + (" ..." if len(ids) > 20 else "")
-            raise FloatingDisksError(
-                f"packing: {len(ids)} disk(s) are not held by any load path (fewer than two contacts, or "
-                f"not connected to the bottom or side walls): {shown}; remove them (rattlers) or "
-                "raise the contact tolerance",
-                ids.tolist(),
-            )
+        require_held(packing, contacts)
         self.packing, self.contacts, self.material = packing, contacts, material
         self.lattice = lattice = build_lattice(packing, contacts)
         self.length, self.direction = lattice.bar_geometry()

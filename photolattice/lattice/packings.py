@@ -8,6 +8,8 @@ PHYSICS.md section 5 gives the seed's geometry (Part I Fig. 3.12).
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.sparse import coo_matrix, identity, vstack
+from scipy.sparse.linalg import lsqr
 from scipy.spatial import cKDTree
 
 from .._shared.errors import InputError, NumericalError
@@ -315,30 +317,43 @@ class _Deposit:
         return xn, yn, False
 
 
-def packing_from_table(table, *, px_per_m=None, disk_diameter_m=None, name="packing from disks table"):
+def packing_from_table(table, *, px_per_m=None, disk_diameter_m=None, name="packing from disks table", frame=None):
     """A packing from a disks table (as ``photolattice analyze`` writes, or hand-made).
 
     Parameters
     ----------
     table : dict of 1-D arrays
         Either ``x_m, y_m, r_m`` (y up), or ``x_px, y_px, r_px`` (image, y down)
-        with a scale from ``px_per_m`` or ``disk_diameter_m``. Optional ``disk``
-        column: the ids to report.
+        with a scale from ``px_per_m`` or ``disk_diameter_m``. A table with both (as
+        ``photolattice analyze`` writes: its metres are the pixels over the scale, in the
+        image's axes, y down) is read from its pixels, at the scale its columns imply
+        unless one is given. Optional ``disk`` column: the ids to report.
     px_per_m : float, optional
         Pixel scale.
     disk_diameter_m : float, optional
         Physical diameter of the median disk (seed Part II 4.2.1), giving the scale.
+    frame : int, optional
+        The frame to take from a table of several (an analysis of a sequence writes one
+        ``disks.csv`` for all its frames, with a ``frame`` column); needed when there are several.
 
     Notes
     -----
     The box is the bounding box of the disks: each wall touches the outermost disks.
     """
+    table = _one_frame(table, frame)
     ids = np.asarray(table["disk"], dtype=np.int64) if "disk" in table else None
-    if all(k in table for k in ("x_m", "y_m", "r_m")) and px_per_m is None and disk_diameter_m is None:
+    pixels = all(k in table for k in ("x_px", "y_px", "r_px"))
+    metres = all(k in table for k in ("x_m", "y_m", "r_m"))
+    if metres and pixels and px_per_m is None and disk_diameter_m is None:
+        r_px = as_float_array(table["r_px"], "r_px", ndim=1)
+        r_m = as_float_array(table["r_m"], "r_m", ndim=1)
+        if len(r_m) and np.all(r_m > 0):
+            px_per_m = float(np.median(r_px / r_m))
+    if metres and px_per_m is None and disk_diameter_m is None:
         x = as_float_array(table["x_m"], "x_m", ndim=1)
         y = as_float_array(table["y_m"], "y_m", ndim=1)
         r = as_float_array(table["r_m"], "r_m", ndim=1)
-    elif all(k in table for k in ("x_px", "y_px", "r_px")):
+    elif pixels:
         x_px = as_float_array(table["x_px"], "x_px", ndim=1)
         y_px = as_float_array(table["y_px"], "y_px", ndim=1)
         r_px = as_float_array(table["r_px"], "r_px", ndim=1)
@@ -363,3 +378,63 @@ def packing_from_table(table, *, px_per_m=None, disk_diameter_m=None, name="pack
         raise InputError("disks table: has no rows")
     box = (float(np.min(x - r)), float(np.max(x + r)), float(np.min(y - r)), float(np.max(y + r)))
     return Packing(x, y, r, box, name, ids)
+
+
+def _one_frame(table, frame):
+    """The rows of one frame of a disks table (all of it when it has no ``frame`` column)."""
+    if "frame" not in table:
+        if frame is not None:
+            raise InputError(f"frame {frame}: the disks table has no frame column")
+        return table
+    frames = np.asarray(table["frame"])
+    present = sorted(set(frames.tolist()))
+    if frame is None:
+        if len(present) > 1:
+            shown = ", ".join(str(f) for f in present[:10]) + (", ..." if len(present) > 10 else "")
+            raise InputError(f"the disks table holds {len(present)} frames ({shown}); choose one (--frame N)")
+        return table
+    rows = frames.astype(str) == str(frame)
+    if not np.any(rows):
+        raise InputError(f"frame {frame}: not in the disks table (it has {', '.join(str(f) for f in present[:10])})")
+    return {k: np.asarray(v)[rows] for k, v in table.items()}
+
+
+def close_touching_gaps(packing, pairs):
+    """The packing with each radius changed so that the given disk pairs touch.
+
+    A packing detected in a frame has its radii at the detected rims, which on real frames
+    lie inside the physical ones (dark rims): touching disks show gaps of a few pixels
+    (4.1-4.6 +- 0.6 px at r = 50-74 px on PeGS Step09), where the lattice needs contacts
+    (Part I 3.5). ``pairs`` holds ``(disk id, other)`` (an analysis's contacts; walls and
+    unknown ids are passed over). Each disk's change d_i solves, in least squares,
+    ``d_i + d_j = gap_ij`` over the pairs, pulled weakly (weight 0.1) towards half the pairs'
+    median gap, which is also what a disk in no pair gets. The box stays the bounding box.
+    """
+    rows = {int(i): k for k, i in enumerate(packing.disk_id)}
+    seen, ij = set(), []
+    for a, b in pairs:
+        try:
+            i, j = rows.get(int(a)), rows.get(int(b))
+        except (TypeError, ValueError):
+            continue            # a wall
+        if i is None or j is None or i == j or (min(i, j), max(i, j)) in seen:
+            continue
+        seen.add((min(i, j), max(i, j)))
+        ij.append((i, j))
+    if not ij:
+        return packing
+    ij = np.asarray(ij)
+    x, y, r = packing.x_m, packing.y_m, packing.r_m
+    gap = np.hypot(x[ij[:, 1]] - x[ij[:, 0]], y[ij[:, 1]] - y[ij[:, 0]]) - r[ij[:, 0]] - r[ij[:, 1]]
+    n, m = len(packing), len(ij)
+    pair_rows = coo_matrix((np.ones(2 * m), (np.repeat(np.arange(m), 2), ij.ravel())), shape=(m, n))
+    prior = 0.5 * float(np.median(gap))
+    weight = 0.1
+    system = vstack([pair_rows, weight * identity(n)]).tocsr()
+    rhs = np.concatenate([gap, np.full(n, weight * prior)])
+    change = lsqr(system, rhs, atol=1e-14, btol=1e-14, iter_lim=100 * n)[0]
+    radius = r + change
+    if np.any(radius <= 0):
+        raise InputError("the touching pairs' gaps ask for a radius <= 0; check the contacts table")
+    box = (float(np.min(x - radius)), float(np.max(x + radius)), float(np.min(y - radius)), float(np.max(y + radius)))
+    return Packing(x, y, radius, box, packing.name, packing.disk_id, packing.wall_slope)

@@ -238,7 +238,7 @@ def _check_inputs(shear_strain, elastic_increment, mechanism_increment):
 def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                  elastic_increment=ELASTIC_INCREMENT, mechanism_increment=MECHANISM_INCREMENT,
                  max_elastic_increments=1000, elastic_per_step=10, area_iterations=5, gap_rtol=2e-3,
-                 mechanism_at_flow_load=True, progress=None):
+                 mechanism_at_flow_load=True, progress=None, contacts=None):
     """Simple shear of ``packing`` under a constant vertical load, step by step (a generator).
 
     Parameters
@@ -281,6 +281,10 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         rules holds.
     progress : callable, optional
         ``progress(step, shear_strain, phase)`` after each step.
+    contacts : Contacts, optional
+        The contacts of step 0 (default: :func:`.contacts.find_contacts` within ``gap_rtol``),
+        e.g. the ones an analysis of a frame confirmed (:func:`.contacts.contacts_from_pairs`);
+        later steps keep those that stay closed, until their gap passes 3.3.2's 2 %.
 
     Yields
     ------
@@ -452,7 +456,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
 
     # Step 0: the vertical load (Part I 4.5), areas to convergence.
     try:
-        state0 = solve_vertical_load(packing, material, vertical_load_N, gap_rtol=gap_rtol,
+        state0 = solve_vertical_load(packing, material, vertical_load_N, gap_rtol=gap_rtol, contacts=contacts,
                                      area_mixing=SHEAR_AREA_MIXING, warn=False,
                                      friction_fallback_rtol=FRICTION_FALLBACK_RTOL)
     except (NumericalError, InputError) as exc:

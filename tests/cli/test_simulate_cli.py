@@ -347,3 +347,59 @@ def test_area_progress_speaks_at_least_every_half_minute():
     assert said == [1, 7, 10, 16, 20, 26, 27]
     assert lines[0].endswith("(5 s)")
     assert lines[-2].endswith("(6 min 05 s)") and lines[-1].endswith("(1 h 11 min)")
+
+
+def _detected_dense_packing(folder, *, with_contacts=True):
+    """The seed's dense packing as photolattice analyze would write it from a frame at 20,000
+    px/m: its radii read 2 % short (detected rims inside the physical ones), so touching disks
+    show gaps of about 1 px; with the analysis's contacts.csv beside it (the true contacts)."""
+    from photolattice.lattice import WALL_CODES, dense_packing, find_contacts
+
+    true = dense_packing()
+    scale = 20000.0
+    top = float(true.box[3])
+    x_px, y_px, r_px = true.x_m * scale, (top - true.y_m) * scale, 0.98 * true.r_m * scale
+    n = len(true)
+    disks = {"frame": np.zeros(n, int), "disk": np.arange(n), "x_px": x_px, "y_px": y_px, "r_px": r_px,
+             "x_m": x_px / scale, "y_m": y_px / scale, "r_m": r_px / scale}
+    folder.mkdir()
+    plio.write_table(folder / "disks.csv", disks)
+    if with_contacts:
+        found = find_contacts(true)
+        wall_name = {code: name for name, code in WALL_CODES.items()}
+        rows = []
+        for a, b in zip(found.disk, found.other):
+            rows += [(int(a), str(b) if b >= 0 else wall_name[int(b)])] + ([(int(b), str(a))] if b >= 0 else [])
+        k = len(rows)
+        top_rows = np.array([o == "top" for _, o in rows])
+        plio.write_table(folder / "contacts.csv", {
+            "frame": np.zeros(k, int), "disk": np.array([d for d, _ in rows]), "other": np.array([o for _, o in rows]),
+            "fx_N": np.zeros(k), "fy_N": np.where(top_rows, 2.0, 1.0), "method": np.full(k, "fit"),
+            "fx_raw_N": np.zeros(k), "fy_raw_N": np.zeros(k)})
+    return folder / "disks.csv"
+
+
+def test_simulate_takes_the_contacts_of_the_analysis_that_wrote_the_disks_table(runner, tmp_path):
+    # From the geometry alone the detected packing falls apart (every gap is beyond 0.2 %); with
+    # the analysis's contacts beside it, the radii are grown so that those pairs touch, and the
+    # lattice stands on them: the bottom wall carries the load. The command says how to load the
+    # lattice as the frame was (its top wall's measured force).
+    alone = _detected_dense_packing(tmp_path / "alone", with_contacts=False)
+    result = runner.invoke(main, ["simulate", "--packing", str(alone), "--no-plots", "--out", str(tmp_path / "o1"), "-q"])
+    assert result.exit_code == 2 and "not held by any load path" in result.output
+    analysed = _detected_dense_packing(tmp_path / "analysed")
+    out = tmp_path / "o2"
+    result = runner.invoke(main, ["simulate", "--packing", str(analysed), "--no-plots", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "contacts from the analysis" in result.output and "--vertical-load 24" in result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["parameters"]["contacts_from_analysis"] is True
+    assert summary["results"]["bottom_over_applied"] == pytest.approx(1.0, abs=1e-6)
+    from photolattice.lattice import dense_packing, find_contacts
+    assert summary["results"]["contacts"] == len(find_contacts(dense_packing()).disk)
+    disks = plio.read_table(out / "disks.csv")
+    assert np.asarray(disks["r_m"], float) == pytest.approx(np.full(len(disks["r_m"]), 0.00127), rel=2e-3)
+    # And in shear: the later steps find the same contacts from the grown radii.
+    result = runner.invoke(main, ["simulate", "--packing", str(analysed), "--shear-strain", "0.00003",
+                                  "--no-plots", "--out", str(tmp_path / "o3"), "-q"])
+    assert result.exit_code == 0, result.output

@@ -6,6 +6,8 @@ import pytest
 from photolattice import InputError
 from photolattice.lattice import (
     SEED_DIAMETER_M,
+    Packing,
+    close_touching_gaps,
     dense_packing,
     deposited_packing,
     find_contacts,
@@ -84,3 +86,43 @@ def test_packing_from_pixel_table_without_scale_says_which_option_to_pass():
 def test_packing_rejects_non_positive_radius():
     with pytest.raises(InputError, match="radius"):
         packing_from_table({"x_m": np.array([0.0]), "y_m": np.array([0.0]), "r_m": np.array([0.0])})
+
+
+def test_an_analysis_disks_table_is_read_from_its_pixels_so_the_image_bottom_is_the_packing_bottom():
+    # What photolattice analyze writes: pixels (y down) and metres that are those pixels over the
+    # scale, in the image's axes. Disk 1 is lower in the image, so lower in the packing (y up).
+    px_per_m = 4000.0
+    x_px, y_px, r_px = np.array([20.0, 20.0]), np.array([20.0, 60.0]), np.array([20.0, 20.0])
+    table = {"frame": np.zeros(2, int), "disk": np.array([0, 1]), "x_px": x_px, "y_px": y_px, "r_px": r_px,
+             "x_m": x_px / px_per_m, "y_m": y_px / px_per_m, "r_m": r_px / px_per_m}
+    p = packing_from_table(table)
+    assert p.y_m[1] < p.y_m[0]
+    assert p.y_m == pytest.approx([0.015, 0.005])
+    assert p.r_m == pytest.approx([0.005, 0.005])
+    # Metres alone are read as given (y up).
+    q = packing_from_table({k: table[k] for k in ("x_m", "y_m", "r_m")})
+    assert q.y_m[1] > q.y_m[0]
+
+
+def test_a_disks_table_of_several_frames_needs_one_chosen():
+    table = {"frame": np.array([0, 0, 3]), "x_m": np.array([0.01, 0.03, 0.01]), "y_m": np.array([0.01, 0.01, 0.01]),
+             "r_m": np.full(3, 0.01)}
+    with pytest.raises(InputError, match=r"2 frames \(0, 3\).*--frame"):
+        packing_from_table(table)
+    assert len(packing_from_table(table, frame=0)) == 2 and len(packing_from_table(table, frame=3)) == 1
+    with pytest.raises(InputError, match="frame 7: not in the disks table"):
+        packing_from_table(table, frame=7)
+
+
+def test_radii_grown_so_that_the_touching_pairs_touch_recover_a_planted_rim_offset():
+    # The dense packing's disks touch; each radius read 1-3 % short (a detected rim inside the
+    # physical one) leaves gaps between every touching pair. The pairs' gaps fix each disk's
+    # shortfall: the grown radii come back to the true ones within 1 % of the shortfall.
+    true = dense_packing()
+    contacts = find_contacts(true)
+    pairs = [(int(a), int(b)) for a, b in zip(contacts.disk, contacts.other) if b >= 0]
+    short = np.random.default_rng(4).uniform(0.01, 0.03, len(true)) * true.r_m
+    read = Packing(true.x_m, true.y_m, true.r_m - short, true.box, "read short")
+    grown = close_touching_gaps(read, pairs + [(0, "bottom")])
+    assert np.max(np.abs(grown.r_m - true.r_m)) < 0.01 * np.max(short)
+    assert close_touching_gaps(read, []) is read
