@@ -46,17 +46,26 @@ def _require(table, columns, where):
         raise InputError(f"{where}: missing columns {', '.join(missing)}")
 
 
-def load_measured(folder):
-    """disks, contacts, summary of an ``analyze`` output (its first frame)."""
+def load_measured(folder, frame=None):
+    """disks, contacts, summary of an ``analyze`` output, and the frame taken (its first, or
+    ``frame``; None for tables without a frame column)."""
     disks = _read(folder, "disks.csv", "measured folder")
     contacts = _read(folder, "contacts.csv", "measured folder")
     _require(disks, ("disk", "x_px", "y_px", "r_px"), f"measured folder {folder}: disks.csv")
     _require(contacts, ("disk", "other", "x_px", "y_px", "fx_N", "fy_N"), f"measured folder {folder}: contacts.csv")
     if "frame" in disks and len(disks["frame"]):
-        first = np.asarray(disks["frame"])[0]
-        disks = {k: np.asarray(v)[np.asarray(disks["frame"]) == first] for k, v in disks.items()}
-        contacts = {k: np.asarray(v)[np.asarray(contacts["frame"]) == first] for k, v in contacts.items()}
-    return disks, contacts, _summary(folder)
+        frames = np.asarray(disks["frame"]).astype(str)
+        chosen = frames[0] if frame is None else str(frame)
+        if chosen not in set(frames.tolist()):
+            present = sorted(set(frames.tolist()), key=lambda f: (len(f), f))
+            raise InputError(f"--frame {frame}: measured folder {folder} has frames {', '.join(present[:10])}"
+                             + (" ..." if len(present) > 10 else ""))
+        disks = {k: np.asarray(v)[frames == chosen] for k, v in disks.items()}
+        contacts = {k: np.asarray(v)[np.asarray(contacts["frame"]).astype(str) == chosen] for k, v in contacts.items()}
+        frame = int(chosen)
+    elif frame is not None:
+        raise InputError(f"--frame {frame}: measured folder {folder} has one frame (no frame column)")
+    return disks, contacts, _summary(folder), frame
 
 
 def load_predicted(folder, *, step=None, shear_strain=None):
@@ -252,31 +261,37 @@ def _overlay_predicted(ax, contacts_px, shape):
 @click.argument("predicted_dir", type=click.Path(file_okay=False, path_type=Path))
 @click.option("--image", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="The measured frame (default: the image named in the measured summary.json, if present).")
+@click.option("--frame", type=int, default=None,
+              help="The measured frame to compare, of an analysis of a sequence (default: its first).")
 @click.option("--step", type=int, default=None, help="Predicted step to compare (default: the first).")
 @click.option("--shear-strain", type=float, default=None, help="Predicted step nearest this shear strain.")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Folder for report.html, metrics.json, contacts.csv and the pictures.")
 @user_errors
-def compare_command(measured_dir, predicted_dir, image, step, shear_strain, out_dir):
+def compare_command(measured_dir, predicted_dir, image, frame, step, shear_strain, out_dir):
     """Match a measured frame against a lattice prediction and write a side-by-side report."""
     from photolattice.optics import load_material
 
     started = time.perf_counter()
     if step is not None and shear_strain is not None:
         raise InputError("--step and --shear-strain: give one of them, not both")
-    measured = load_measured(measured_dir)
+    *measured, frame = load_measured(measured_dir, frame)
     predicted = load_predicted(predicted_dir, step=step, shear_strain=shear_strain)
     params = measured[2].get("parameters", {})
-    if image is None and params.get("image") and Path(params["image"]).is_file():
-        image = Path(params["image"])
-    frame = None
+    if image is None and params.get("image") and Path(params["image"]).exists():
+        image = Path(params["image"])      # the analysed file, multi-page TIFF or folder
+    shown = None
     if image is not None:
         frames = list(plio.iter_frames(image))
-        if not frames or isinstance(frames[0][1], Exception):
-            raise InputError(f"--image {image}: cannot read it as an image")
-        frame = frames[0][1]
-        if frame.ndim == 3:
-            frame = frame.mean(axis=2)
+        index = 0 if frame is None else frame
+        if index >= len(frames) or isinstance(frames[index][1], Exception):
+            raise InputError(f"--image {image}: cannot read frame {index} of it as an image")
+        shown = frames[index][1]
+        if shown.ndim == 3:
+            # The channel the analysis read its fringes from (PeGS frames: green), so the frame
+            # and the predicted fringes are the same kind of picture (gray: the channels' mean).
+            shown = plio.select_channel(shown, params.get("fringe_channel") or "gray",
+                                        name="the measured analysis's fringe channel")
     material = None
     if params.get("material"):
         try:
@@ -284,11 +299,12 @@ def compare_command(measured_dir, predicted_dir, image, step, shear_strain, out_
         except InputError:
             material = None
     outputs = plio.OutputSet()
-    _, metrics = build_report(outputs, out_dir, measured=measured, predicted=predicted, image=frame,
+    _, metrics = build_report(outputs, out_dir, measured=tuple(measured), predicted=predicted, image=shown,
                               material=material, field=params.get("field", "light"),
                               inputs=[p for p in (image,) if p is not None],
                               parameters={"measured_dir": str(measured_dir), "predicted_dir": str(predicted_dir),
-                                          "image": None if image is None else str(image), "step": predicted[3]},
+                                          "image": None if image is None else str(image), "frame": frame,
+                                          "step": predicted[3]},
                               started=started)
     outputs.commit()
     click.echo(f"wrote {out_dir}: {metrics['matched_disks']} disks and {metrics['matched_contacts']} contacts "

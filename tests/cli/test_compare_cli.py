@@ -128,3 +128,54 @@ def test_compare_refuses_bad_measurements_with_exit_2_and_no_report(folders, tmp
     assert result.exit_code == 2
     assert message in result.output
     assert not out.exists()
+
+
+def test_compare_takes_the_chosen_frame_of_a_sequence_and_the_analysis_fringe_channel(folders, tmp_path, monkeypatch):
+    # A measured sequence of two frames: frame 1 is frame 0 with its disks shifted by 7 px (the
+    # same packing filmed again). --frame 1 compares it, with frame 1 of the analysed images and
+    # the channel the analysis read its fringes from (green here), not the channels' mean.
+    import cv2
+
+    from photolattice_cli import compare as compare_module
+
+    measured, predicted = folders
+    disks = plio.read_table(measured / "disks.csv")
+    contacts = plio.read_table(measured / "contacts.csv")
+    sequence = tmp_path / "sequence"
+    sequence.mkdir()
+
+    def two(table):
+        moved = {k: np.asarray(v) for k, v in table.items()}
+        later = dict(moved, frame=np.ones(len(moved["frame"]), int), x_px=moved["x_px"] + 7.0)
+        return {k: np.concatenate([moved[k], later[k]]) for k in moved}
+
+    plio.write_table(sequence / "disks.csv", two(disks))
+    plio.write_table(sequence / "contacts.csv", two(contacts))
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    height, width = int(np.max(disks["y_px"] + disks["r_px"])) + 30, int(np.max(disks["x_px"] + disks["r_px"])) + 30
+    for k in range(2):
+        rgb = np.zeros((height, width, 3), np.uint8)
+        rgb[..., 1] = 100 + 50 * k          # the green channel tells the frames apart
+        cv2.imwrite(str(frames / f"f{k}.png"), rgb)      # green is channel 1 in BGR too
+    (sequence / "summary.json").write_text(json.dumps({"parameters": {"image": str(frames), "fringe_channel": "green"}}))
+    seen = {}
+    real = compare_module.build_report
+
+    def spy(*args, image=None, **kwargs):
+        seen["image"] = image
+        return real(*args, image=image, **kwargs)
+
+    monkeypatch.setattr(compare_module, "build_report", spy)
+    out = tmp_path / "cmp1"
+    result = CliRunner().invoke(main, ["compare", str(sequence), str(predicted), "--frame", "1", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert seen["image"].ndim == 2 and np.all(seen["image"] == 150)
+    table = plio.read_table(out / "contacts.csv")
+    assert json.loads((out / "metrics.json").read_text())["matched_disks"] == 96
+    assert json.loads((out / "summary.json").read_text())["parameters"]["frame"] == 1
+    assert len(table["disk"]) > 0
+    result = CliRunner().invoke(main, ["compare", str(sequence), str(predicted), "--frame", "4", "--out",
+                                       str(tmp_path / "cmp4")])
+    assert result.exit_code == 2 and "has frames 0, 1" in result.output
+    assert not (tmp_path / "cmp4").exists()
