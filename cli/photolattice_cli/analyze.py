@@ -195,11 +195,15 @@ def _concat(tables):
                    "slightly off adds sin(2 pi N) (k1 cos 2 theta + k2 sin 2 theta) to the fringes). 'auto' "
                    "estimates it per frame from the fringed disks (summary.json gives it); 'none' takes the "
                    "polariscope as ideal; K1,K2 gives a calibrated one.")
+@click.option("--overlays", type=click.Choice(["first", "all"]), default="first", show_default=True,
+              help="overlay.png of the first frame only, or also one per frame of a sequence "
+                   "(overlays/frame_NNNN_NAME.png, each with its own walls).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress messages.")
 @user_errors
 def analyze_command(image_path, out_dir, material, material_file, fringe_constant, thickness, pnd,
                     disk_diameter, px_per_m, radius_range, field, method, disk_channel, fringe_channel,
-                    box_px, box_tilt, box_auto, walls_px, contact_gap, applied_load, jobs, leak_text, quiet):
+                    box_px, box_tilt, box_auto, walls_px, contact_gap, applied_load, jobs, leak_text, overlays,
+                    quiet):
     """Measure contact forces in IMAGE (a file, a multi-page TIFF or a folder of frames)."""
     start = time.perf_counter()
     record = load_material(str(material_file) if material_file else material)
@@ -333,6 +337,17 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     first_tilt = reports[0].get("box_tilt_deg", 0.0) if box_auto else box_tilt
     outputs.add(out_dir / "overlay.png", _overlay_png(first_image, first_contacts, f"{Path(image_path).name}: {'ROI' if method == 'roi' else 'full-field fit'} forces",
                                                       box_px=first_box, box_tilt_deg=first_tilt, walls_px=segments))
+    if overlays == "all" and len(frames) > 1:
+        for index in sorted(done):
+            _, frame_contacts, frame_report, frame_image = done[index]
+            label = frames[index][0]
+            frame_box = frame_report.get("box_px") if box_auto else box_px
+            frame_tilt = frame_report.get("box_tilt_deg", 0.0) if box_auto else box_tilt
+            stem = "".join(c if c.isalnum() or c in "-_" else "_" for c in Path(str(label)).stem)
+            outputs.add(out_dir / "overlays" / f"frame_{index:04d}_{stem}.png",
+                        _overlay_png(frame_image, frame_contacts,
+                                     f"frame {index} ({label}): {'ROI' if method == 'roi' else 'full-field fit'} forces",
+                                     box_px=frame_box, box_tilt_deg=frame_tilt, walls_px=segments))
     if method == "fit" and len(first_disks["disk"]):
         outputs.add(out_dir / "fit.png", _refit_png(first_image, first_disks, first_contacts, field=field,
                                                     thickness=record.thickness_m,

@@ -56,6 +56,27 @@ def test_analyze_a_folder_reports_a_bad_frame_and_goes_on(frame, tmp_path):
     assert summary["results"]["failed_frames"][0]["label"] == "b.png"
 
 
+def test_analyze_a_sequence_draws_each_frame_with_overlays_all(frame, tmp_path):
+    # Two frames, the second the first mirrored (another state of the packing): one overlay each,
+    # named by frame and file, beside the first frame's overlay.png; none by default.
+    path, spec = frame
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    image = plio.read_image(path)
+    plio.write_image(folder / "a.png", image)
+    plio.write_image(folder / "b.png", image[:, ::-1].copy())
+    out = tmp_path / "all"
+    result = CliRunner().invoke(main, _args(folder, out, spec) + ["--overlays", "all"])
+    assert result.exit_code == 0, result.output
+    drawn = sorted(p.name for p in (out / "overlays").iterdir())
+    assert drawn == ["frame_0000_a.png", "frame_0001_b.png"]
+    first, second = (plio.read_image(out / "overlays" / name) for name in drawn)
+    assert first.shape == second.shape and not np.array_equal(first, second)
+    assert (out / "overlay.png").is_file()
+    result = CliRunner().invoke(main, _args(folder, tmp_path / "first", spec))
+    assert result.exit_code == 0 and not (tmp_path / "first" / "overlays").exists()
+
+
 @pytest.mark.parametrize("extra, message", [
     (["--disk-channel", "red"], "--disk-channel"),
     (["--radius-range", "50", "20"], "--radius-range"),
