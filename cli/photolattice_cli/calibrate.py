@@ -14,6 +14,13 @@ from photolattice.optics import fsigma_from_series, load_material, pnd_from_half
 from ._errors import UsageFailure, user_errors
 from ._figures import figure_png
 
+#: An image's fringe profile across the disk (centre_order) that the model explains less well
+#: than this (r2) is named in a warning: clean calibration frames fit with r2 0.998-0.999, and a
+#: misplaced disk (a rim the detection cannot see) with 0.07-0.08.
+PROFILE_R2_MIN = 0.9
+#: Loads and centre orders whose line through zero explains less than this (R^2) are warned of.
+SERIES_R2_MIN = 0.99
+
 
 def _reading_options(func):
     """The options both calibrations share: field, fringe channel and output folder."""
@@ -51,7 +58,7 @@ def fsigma_command(images, loads, orders, disk_diameter, radius_range, field, fr
     count = len(images) or len(orders)
     if len(loads) != count:
         raise UsageFailure(f"--load: got {len(loads)} loads for {count} {'images' if images else 'orders'}; give one each")
-    fits = []
+    fits, warned = [], []
     if images:
         if radius_range is None:
             raise UsageFailure("--radius-range: needed to find the disk in the images")
@@ -65,7 +72,17 @@ def fsigma_command(images, loads, orders, disk_diameter, radius_range, field, fr
             order, r2 = centre_order(frame, (found["x_px"][k], found["y_px"][k]), found["r_px"][k], field=field)
             orders.append(order)
             fits.append(r2)
+            if not r2 >= PROFILE_R2_MIN:
+                warned.append(f"{path}: the fringe profile across the disk found at ({found['x_px'][k]:.1f}, "
+                              f"{found['y_px'][k]:.1f}) px, radius {found['r_px'][k]:.1f} px, fits with r2 {r2:.2f} "
+                              f"only (order {order:.3g}): the disk may be misplaced (a rim the detection cannot "
+                              "see) or the load not along the image's vertical; check the image and --radius-range")
     result = fsigma_from_series(loads, orders, disk_diameter)
+    if not result["r2"] >= SERIES_R2_MIN:
+        warned.append(f"the loads and centre orders are far from proportional (R^2 {result['r2']:.3g}): "
+                      "f_sigma is not to be trusted; see points.csv and fit.png")
+    for line in warned:
+        click.echo(f"warning: {line}", err=True)
     table = {"load_N": np.array(loads), "centre_order": np.array(orders), "residual_N": result["residuals_N"]}
     if fits:
         table["profile_fit_r2"] = np.array(fits)
@@ -85,7 +102,8 @@ def fsigma_command(images, loads, orders, disk_diameter, radius_range, field, fr
                               {"images": [str(p) for p in images], "loads_N": list(loads), "disk_diameter_m": disk_diameter,
                                "field": field, "fringe_channel": fringe_channel},
                               inputs=list(images), timings={"total": time.perf_counter() - start},
-                              results={k: v for k, v in result.items() if k != "residuals_N"})
+                              results=dict({k: v for k, v in result.items() if k != "residuals_N"},
+                                           warnings=warned))
     outputs = plio.OutputSet()
     outputs.add(out_dir / "points.csv", plio.encode_csv(table).encode())
     outputs.add(out_dir / "fit.png", figure_png(draw, figsize=(6, 4.5)))

@@ -86,3 +86,33 @@ def test_calibrate_fsigma_with_mismatched_loads_exits_2(tmp_path):
                                        "--disk-diameter", "0.02", "--out", str(tmp_path / "o")])
     assert result.exit_code == 2 and "--load" in result.output
     assert not (tmp_path / "o").exists()
+
+
+def _rimless_frame(P):
+    # A light-field disk with no dark rim against a white background: where its fringes are
+    # bright its edge cannot be seen, so the disk is found off its place.
+    scene = {"shape": [400, 400], "px_per_m": PX_PER_M, "material": "psm1", "field": "light",
+             "disks": [{"disk": 0, "x_px": 200, "y_px": 200, "r_px": R}],
+             "contacts": [{"disk": 0, "other": "top", "x_px": 200, "y_px": 50, "fx_N": 0, "fy_N": P},
+                          {"disk": 0, "other": "bottom", "x_px": 200, "y_px": 350, "fx_N": 0, "fy_N": -P}]}
+    return render_scene(scene_from_dict(scene), bit_depth=8, rim_px=0.0, blur_px=0.8, noise=0.01, rng=2)
+
+
+def test_calibrate_fsigma_warns_where_the_fringe_profile_does_not_fit(tmp_path):
+    paths = []
+    for k, P in enumerate((500.0, 250.0)):
+        frame = _rimless_frame(P)
+        path = tmp_path / f"rimless{k}.png"
+        plio.write_image(path, frame)
+        paths.append(str(path))
+    args = ["calibrate", "fsigma", *paths, "--load", "500", "--load", "250", "--disk-diameter", str(D_M),
+            "--radius-range", "120", "180", "--out", str(tmp_path / "fs")]
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 0, result.output
+    points = plio.read_table(tmp_path / "fs" / "points.csv")
+    poor = np.asarray(points["profile_fit_r2"], float) < 0.9
+    assert poor.any()           # the frame this test is about: a disk found off its place
+    for path, bad in zip(paths, poor):
+        assert (f"warning: {path}: the fringe profile" in result.output) == bad
+    summary = plio.read_json(tmp_path / "fs" / "calibration.json")
+    assert len(summary["results"]["warnings"]) >= poor.sum()
