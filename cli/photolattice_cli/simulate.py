@@ -88,7 +88,14 @@ def _analysis_pairs(path, disks_table, frame):
     disks = np.asarray(table["disk"])[rows]
     others = np.asarray(table["other"]).astype(str)[rows]
     walls = set(lattice.WALL_CODES)
-    return [(int(d), o) for d, o in zip(disks, others) if o in walls or o.lstrip("-").isdigit()]
+    kept = [o in walls or o.lstrip("-").isdigit() for o in others]
+    left_out = sorted(set(others[~np.asarray(kept, dtype=bool)].tolist())) if len(kept) else []
+    if left_out:
+        # The lattice's boundaries are the box's four walls (Part I 4.4): an analysis's straight
+        # walls (--wall: an inclined plane, a hopper's side) have no counterpart in it.
+        click.echo(f"warning: the analysis's contacts with {', '.join(left_out)} are left out: the lattice's "
+                   "boundaries are the box's four walls", err=True)
+    return [(int(d), o) for d, o, keep in zip(disks, others, kept) if keep]
 
 
 def _analysis_hint(contacts_path, summary_path, frame):

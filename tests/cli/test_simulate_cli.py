@@ -403,3 +403,10 @@ def test_simulate_takes_the_contacts_of_the_analysis_that_wrote_the_disks_table(
     result = runner.invoke(main, ["simulate", "--packing", str(analysed), "--shear-strain", "0.00003",
                                   "--no-plots", "--out", str(tmp_path / "o3"), "-q"])
     assert result.exit_code == 0, result.output
+    # A straight wall of the analysis (--wall) has no counterpart among the lattice's boundaries.
+    table = plio.read_table(analysed.with_name("contacts.csv"))
+    plio.write_table(analysed.with_name("contacts.csv"),
+                     {k: np.append(np.asarray(v), "wall1" if k == "other" else np.asarray(v)[0]) for k, v in table.items()})
+    result = runner.invoke(main, ["simulate", "--packing", str(analysed), "--no-plots", "--out", str(tmp_path / "o4"), "-q"])
+    assert result.exit_code == 0, result.output
+    assert "warning: the analysis's contacts with wall1 are left out" in result.output
