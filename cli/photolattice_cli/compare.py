@@ -155,7 +155,7 @@ def render_prediction(shape, disks_px, contacts_px, *, px_per_m, thickness_m, fr
 def build_report(outputs, out_dir, *, measured, predicted, image=None, material=None, field="light",
                  inputs=None, parameters=None, started=None):
     """Compare, then queue the matched table, metrics, pictures and report in ``outputs``."""
-    from photolattice.plot import plot_force_vectors, plot_overlay
+    from photolattice.plot import display_step, plot_force_vectors, plot_overlay
 
     m_disks, m_contacts, m_summary = measured
     p_disks, p_contacts, p_summary, step = predicted
@@ -185,10 +185,20 @@ def build_report(outputs, out_dir, *, measured, predicted, image=None, material=
         figures.append((figure_png(overlay, figsize=(8, 8 * shown.shape[0] / shown.shape[1])),
                         "Both force chains on the frame: measured in red, predicted in blue."))
         if material is not None:
-            rendered = render_prediction(shown.shape[:2], d_px, c_px, px_per_m=1.0 / comparison.alignment.scale,
+            # A large frame at about the figure's resolution: the prediction rendered on every
+            # step-th pixel (each at its block's centre) beside those pixels of the frame.
+            step = display_step(shown.shape)
+            first = step // 2
+            gray = (shown if shown.ndim == 2 else shown.mean(axis=2))[first::step, first::step]
+            d_coarse = dict(d_px, x_px=(np.asarray(d_px["x_px"], float) - first) / step,
+                            y_px=(np.asarray(d_px["y_px"], float) - first) / step,
+                            r_px=np.asarray(d_px["r_px"], float) / step)
+            c_coarse = dict(c_px, x_px=(np.asarray(c_px["x_px"], float) - first) / step,
+                            y_px=(np.asarray(c_px["y_px"], float) - first) / step)
+            rendered = render_prediction(gray.shape, d_coarse, c_coarse,
+                                         px_per_m=1.0 / comparison.alignment.scale / step,
                                          thickness_m=material.thickness_m,
                                          fringe_constant_N_per_m=material.fringe_constant_N_per_m, field=field)
-            gray = shown if shown.ndim == 2 else shown.mean(axis=2)
 
             def side(ax):
                 ax.imshow(np.hstack([gray, rendered]), cmap="gray", interpolation="nearest")

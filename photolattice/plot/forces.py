@@ -8,6 +8,32 @@ draw predicted and measured forces alike. matplotlib is imported inside them.
 import numpy as np
 
 
+#: Frames larger than this (px, either side) are drawn block-averaged to about this size: a
+#: figure shows about 1,000 px, and drawing a 21-megapixel frame at full size cost seconds and
+#: a gigabyte of memory for the same picture (the large PeGS2 frame).
+DISPLAY_MAX_PX = 1600
+
+
+def display_step(shape):
+    """The block size at which a frame of ``shape`` is drawn (1: as it is)."""
+    return max(1, int(np.ceil(max(shape[:2]) / DISPLAY_MAX_PX)))
+
+
+def block_mean(image, step):
+    """``image`` averaged over ``step`` x ``step`` blocks (the last row and column of blocks over
+    what is left), in float64; the image itself for a step of 1."""
+    image = np.asarray(image)
+    if step <= 1:
+        return image
+    height, width = image.shape[:2]
+    rows, cols = -(-height // step), -(-width // step)
+    pad = [(0, rows * step - height), (0, cols * step - width)] + [(0, 0)] * (image.ndim - 2)
+    padded = np.pad(image.astype(np.float64), pad, mode="edge")
+    mean = padded.reshape(rows, step, cols, step, *image.shape[2:]).mean(axis=(1, 3))
+    # An integer frame stays one (matplotlib reads a float RGB frame as 0-1).
+    return np.rint(mean).astype(image.dtype) if np.issubdtype(image.dtype, np.integer) else mean
+
+
 def _axes(ax):
     if ax is None:
         import matplotlib.pyplot as plt
@@ -102,7 +128,14 @@ def plot_overlay(image, contacts, *, ax=None, title=None, max_width=5.0, length_
 
     ax = _axes(ax)
     image = np.asarray(image)
-    ax.imshow(image, cmap="gray" if image.ndim == 2 else None, interpolation="nearest")
+    height, width = image.shape[:2]
+    step = display_step(image.shape)
+    # Drawn in the frame's own pixel coordinates whatever the block size, so the forces and
+    # walls (in those coordinates) sit where they belong.
+    ax.imshow(block_mean(image, step), cmap="gray" if image.ndim == 2 else None, interpolation="nearest",
+              extent=(-0.5, -(-width // step) * step - 0.5, -(-height // step) * step - 0.5, -0.5))
+    ax.set_xlim(-0.5, width - 0.5)
+    ax.set_ylim(height - 0.5, -0.5)
     x = np.asarray(contacts["x_px"], float)
     y = np.asarray(contacts["y_px"], float)
     fx = np.asarray(contacts["fx_N"], float)

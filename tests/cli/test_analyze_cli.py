@@ -227,6 +227,49 @@ def test_the_misfit_map_removes_each_disks_offset_and_scale():
     assert misfit[20, 90] == pytest.approx(0.3, rel=0.01)
 
 
+def test_a_large_frame_is_re_rendered_on_every_step_th_pixel_where_the_misfit_stays_that_of_the_frame(monkeypatch):
+    # A 3,300 px frame (display step 3) of a disk under four forces, rendered exactly from them:
+    # fit.png renders the model on every third pixel, each at the centre of its block, beside
+    # the same pixels of the frame, so the misfit is nil as at full size. With the model's pixels
+    # not those of the frame (the shift to the block's centre left out of the coordinates) its
+    # RMS is 5e-3.
+    from photolattice.optics import load_material
+    from photolattice.render import render_packing
+    from photolattice_cli import analyze as analyze_module
+
+    psm1 = load_material("psm1")
+    size, r, px_per_m = 3300, 1200.0, 60000.0
+    c = size / 2
+    angles = np.radians([90.0, 270.0, 10.0, 190.0])
+    points = np.column_stack([c + r * np.cos(angles), c - r * np.sin(angles)])
+    inward = (np.array([c, c]) - points) / r
+    forces = inward * np.array([120.0, 120.0, 60.0, 60.0])[:, None]
+    disks = {"disk": np.array([0]), "x_px": np.array([c]), "y_px": np.array([c]), "r_px": np.array([r]),
+             "x_m": np.array([c / px_per_m])}
+    contacts = {"disk": np.zeros(4, int), "x_px": points[:, 0], "y_px": points[:, 1], "fx_raw_N": forces[:, 0],
+                "fy_raw_N": forces[:, 1], "method": np.array(["fit"] * 4)}
+    frame = render_packing((size, size), disks, {"disk": contacts["disk"], "x_px": points[:, 0], "y_px": points[:, 1],
+                                                 "fx_N": forces[:, 0], "fy_N": forces[:, 1]},
+                           px_per_m=px_per_m, thickness_m=psm1.thickness_m,
+                           fringe_constant_N_per_m=psm1.fringe_constant_N_per_m, field="light")
+    seen = {}
+    real = analyze_module._misfit_map
+
+    def spy(shown, rendered, shown_disks):
+        seen["shape"], seen["misfit"] = shown.shape, real(shown, rendered, shown_disks)
+        return seen["misfit"]
+
+    monkeypatch.setattr(analyze_module, "_misfit_map", spy)
+    analyze_module._refit_png(frame, disks, contacts, field="light", thickness=psm1.thickness_m,
+                              fringe_constant=psm1.fringe_constant_N_per_m)
+    assert seen["shape"] == (1100, 1100)
+    # Away from the load points (where the point-force field is singular) the two agree.
+    yy, xx = np.mgrid[:1100, :1100] * 3 + 1
+    clear = np.min(np.hypot(xx[..., None] - points[:, 0], yy[..., None] - points[:, 1]), axis=-1) > 0.1 * r
+    misfit = seen["misfit"][clear & np.isfinite(seen["misfit"])]
+    assert misfit.size > 400000 and np.sqrt(np.mean(misfit ** 2)) < 1e-6
+
+
 def test_a_weak_frame_in_a_batch_takes_the_leak_the_other_frames_estimated(tmp_path):
     leak = (-0.2, 0.15)
     folder = tmp_path / "frames"

@@ -28,3 +28,39 @@ def test_the_overlay_draws_each_wall_with_its_contacts_name():
     assert [t.get_text() for t in ax2.texts] == ["wall1", "wall2"]
     plt.close(fig)
     plt.close(fig2)
+
+
+def test_block_mean_averages_each_block_and_keeps_an_integer_frame_integer():
+    from photolattice.plot import block_mean
+
+    image = np.arange(5 * 7, dtype=np.uint16).reshape(5, 7) * 10
+    small = block_mean(image, 2)
+    assert small.shape == (3, 4) and small.dtype == np.uint16
+    assert small[0, 0] == np.rint(np.mean(image[:2, :2]))
+    # The last, partial blocks take the edge's values for what is missing.
+    assert small[2, 3] == image[4, 6]
+    rgb = np.random.default_rng(1).random((6, 6, 3))
+    np.testing.assert_allclose(block_mean(rgb, 3)[1, 0], rgb[3:, :3].mean(axis=(0, 1)))
+    assert block_mean(image, 1) is image
+
+
+def test_a_large_frame_is_drawn_block_averaged_in_its_own_pixel_coordinates():
+    # 4,000 px wide: drawn at a quarter of its size (display_step 3), the forces and the axes in
+    # the frame's pixels as for a small frame.
+    from photolattice.plot import display_step
+
+    image = np.zeros((2000, 4000))
+    image[:, 2000:] = 1.0
+    assert display_step(image.shape) == 3
+    contacts = {"x_px": np.array([3000.0]), "y_px": np.array([1000.0]), "fx_N": np.array([2.0]),
+                "fy_N": np.array([0.0])}
+    fig, ax = plt.subplots()
+    plot_overlay(image, contacts, ax=ax)
+    shown = ax.images[0]
+    assert shown.get_array().shape == (667, 1334)
+    assert ax.get_xlim() == (-0.5, 3999.5) and ax.get_ylim() == (1999.5, -0.5)
+    left, right, bottom, top = shown.get_extent()
+    assert (left, top) == (-0.5, -0.5) and right == 1334 * 3 - 0.5 and bottom == 667 * 3 - 0.5
+    segment = ax.collections[0].get_segments()[0]
+    assert segment[0][0] == 3000.0 and segment[1][0] > 3000.0
+    plt.close(fig)
