@@ -63,6 +63,7 @@ __all__ = [
     "build_lattice", "close_touching_gaps", "constraint_ratio", "contact_states", "contacts_from_pairs",
     "dense_packing", "deposited_packing",
     "find_contacts", "floating_disks", "lattice_bar_table", "lattice_contact_table",
-    "lattice_disk_table", "loose_packing", "packing_from_table", "remove_floating", "require_held", "solve_held_disks", "solve_vertical_load",
+    "lattice_disk_table", "loose_packing", "packing_from_table", "remove_floating", "require_held",
+    "solve_held_disks", "solve_vertical_load",
     "wall_force_sums",
 ]

@@ -10,5 +10,6 @@ from .shear import (
     plot_volume_change,
 )
 
-__all__ = ["block_mean", "display_step", "plot_boundary_forces", "plot_contact_values", "plot_displacements", "plot_force_vectors",
-           "plot_framework", "plot_overlay", "plot_shear_ratios", "plot_stresses", "plot_volume_change"]
+__all__ = ["block_mean", "display_step", "plot_boundary_forces", "plot_contact_values", "plot_displacements",
+           "plot_force_vectors", "plot_framework", "plot_overlay", "plot_shear_ratios", "plot_stresses",
+           "plot_volume_change"]

@@ -21,7 +21,8 @@ def display_step(shape):
 
 def block_mean(image, step):
     """``image`` averaged over ``step`` x ``step`` blocks (the last row and column of blocks over
-    what is left), in float64; the image itself for a step of 1."""
+    what is left, the edge repeated); float64, or the image's integer type rounded; the image
+    itself for a step of 1."""
     image = np.asarray(image)
     if step <= 1:
         return image
