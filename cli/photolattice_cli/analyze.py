@@ -209,8 +209,9 @@ def _concat(tables):
                    "estimates it per frame from the fringed disks (summary.json gives it); 'none' takes the "
                    "polariscope as ideal; K1,K2 gives a calibrated one.")
 @click.option("--overlays", type=click.Choice(["first", "all"]), default="first", show_default=True,
-              help="overlay.png of the first frame only, or also one per frame of a sequence "
-                   "(overlays/frame_NNNN_NAME.png, each with its own walls).")
+              help="overlay.png (and fit.png) of the first frame only, or also one per frame of a sequence "
+                   "(overlays/frame_NNNN_NAME.png, each with its own walls; with --method fit also "
+                   "fits/frame_NNNN_NAME.png).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress messages.")
 @user_errors
 def analyze_command(image_path, out_dir, material, material_file, fringe_constant, thickness, pnd,
@@ -352,15 +353,24 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
                                                       box_px=first_box, box_tilt_deg=first_tilt, walls_px=segments))
     if overlays == "all" and len(frames) > 1:
         for index in sorted(done):
-            _, frame_contacts, frame_report, frame_image = done[index]
+            frame_disks, frame_contacts, frame_report, frame_image = done[index]
             label = frames[index][0]
             frame_box = frame_report.get("box_px") if box_auto else box_px
             frame_tilt = frame_report.get("box_tilt_deg", 0.0) if box_auto else box_tilt
             stem = "".join(c if c.isalnum() or c in "-_" else "_" for c in Path(str(label)).stem)
-            outputs.add(out_dir / "overlays" / f"frame_{index:04d}_{stem}.png",
+            name = f"frame_{index:04d}_{stem}.png"
+            outputs.add(out_dir / "overlays" / name,
                         _overlay_png(frame_image, frame_contacts,
                                      f"frame {index} ({label}): {'ROI' if method == 'roi' else 'full-field fit'} forces",
                                      box_px=frame_box, box_tilt_deg=frame_tilt, walls_px=segments))
+            if method == "fit" and len(frame_disks["disk"]):
+                # Each frame's re-rendered fringes and misfit, with the leak its fits used.
+                frame_leak = frame_report.get("polariscope_leak") if frame_report.get("polariscope_leak_applied") \
+                    else None
+                outputs.add(out_dir / "fits" / name,
+                            _refit_png(frame_image, frame_disks, frame_contacts, field=field,
+                                       thickness=record.thickness_m, fringe_constant=record.fringe_constant_N_per_m,
+                                       leak=frame_leak))
     if method == "fit" and len(first_disks["disk"]):
         outputs.add(out_dir / "fit.png", _refit_png(first_image, first_disks, first_contacts, field=field,
                                                     thickness=record.thickness_m,

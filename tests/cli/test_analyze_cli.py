@@ -72,9 +72,15 @@ def test_analyze_a_sequence_draws_each_frame_with_overlays_all(frame, tmp_path):
     assert drawn == ["frame_0000_a.png", "frame_0001_b.png"]
     first, second = (plio.read_image(out / "overlays" / name) for name in drawn)
     assert first.shape == second.shape and not np.array_equal(first, second)
-    assert (out / "overlay.png").is_file()
+    assert (out / "overlay.png").is_file() and not (out / "fits").exists()
     result = CliRunner().invoke(main, _args(folder, tmp_path / "first", spec))
     assert result.exit_code == 0 and not (tmp_path / "first" / "overlays").exists()
+    # With the fit, each frame's re-rendered fringes too.
+    out = tmp_path / "fits"
+    result = CliRunner().invoke(main, _args(folder, out, spec) + ["--overlays", "all", "--method", "fit",
+                                                                   "--box-auto"])
+    assert result.exit_code == 0, result.output
+    assert sorted(p.name for p in (out / "fits").iterdir()) == drawn
 
 
 @pytest.mark.parametrize("extra, message", [
