@@ -17,7 +17,7 @@ from ._figures import figure_png
 from ._options import leak_pair
 
 
-def _overlay_png(image, contacts, title, box_px=None, box_tilt_deg=0.0, walls_px=None):
+def _overlay_png(image, contacts, title, box_px=None, box_tilt_deg=0.0, walls_px=None, disks=None):
     """The frame with its forces, and the walls the contacts were found against: the box's four
     sides (named as their contacts are; turned by its tilt) and the straight walls (``wall1``, ...)."""
     from photolattice.plot import plot_overlay
@@ -33,7 +33,8 @@ def _overlay_png(image, contacts, title, box_px=None, box_tilt_deg=0.0, walls_px
     for k, wall in enumerate(walls_px or []):
         lines.append(tuple(wall))
         names.append(f"wall{k + 1}")
-    return figure_png(lambda ax: plot_overlay(shown, contacts, ax=ax, title=title, walls_px=lines, wall_names=names),
+    return figure_png(lambda ax: plot_overlay(shown, contacts, ax=ax, title=title, walls_px=lines, wall_names=names,
+                                              disks=disks),
                       figsize=(8, 8 * height / width), dpi=120)
 
 
@@ -350,7 +351,8 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     first_box = reports[0].get("box_px") if box_auto else box_px
     first_tilt = reports[0].get("box_tilt_deg", 0.0) if box_auto else box_tilt
     outputs.add(out_dir / "overlay.png", _overlay_png(first_image, first_contacts, f"{Path(image_path).name}: {'ROI' if method == 'roi' else 'full-field fit'} forces",
-                                                      box_px=first_box, box_tilt_deg=first_tilt, walls_px=segments))
+                                                      box_px=first_box, box_tilt_deg=first_tilt, walls_px=segments,
+                                                      disks=first_disks))
     if overlays == "all" and len(frames) > 1:
         for index in sorted(done):
             frame_disks, frame_contacts, frame_report, frame_image = done[index]
@@ -362,7 +364,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
             outputs.add(out_dir / "overlays" / name,
                         _overlay_png(frame_image, frame_contacts,
                                      f"frame {index} ({label}): {'ROI' if method == 'roi' else 'full-field fit'} forces",
-                                     box_px=frame_box, box_tilt_deg=frame_tilt, walls_px=segments))
+                                     box_px=frame_box, box_tilt_deg=frame_tilt, walls_px=segments, disks=frame_disks))
             if method == "fit" and len(frame_disks["disk"]):
                 # Each frame's re-rendered fringes and misfit, with the leak its fits used.
                 frame_leak = frame_report.get("polariscope_leak") if frame_report.get("polariscope_leak_applied") \

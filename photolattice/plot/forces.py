@@ -117,15 +117,17 @@ def _one_side(contacts):
 
 
 def plot_overlay(image, contacts, *, ax=None, title=None, max_width=5.0, length_px=None, walls_px=None,
-                 wall_names=None):
+                 wall_names=None, disks=None):
     """The frame with a force vector from each contact, width proportional to magnitude (Part II Fig. 5.12a).
 
     ``contacts`` in image coordinates: ``x_px, y_px, fx_N, fy_N`` (and ``method``; rows
     without a force are marked with a small open circle). ``walls_px``: walls ``(x1, y1, x2,
     y2)`` to draw, labelled with ``wall_names`` (default ``wall1``, ``wall2``, ..., as the
-    contacts name straight walls).
+    contacts name straight walls). ``disks`` (``x_px, y_px, r_px``), if given: the detected
+    disks, outlined thinly, so the picture shows what was found even where no force was.
     """
-    from matplotlib.collections import LineCollection
+    from matplotlib.collections import LineCollection, PatchCollection
+    from matplotlib.patches import Circle
 
     ax = _axes(ax)
     image = np.asarray(image)
@@ -137,6 +139,11 @@ def plot_overlay(image, contacts, *, ax=None, title=None, max_width=5.0, length_
               extent=(-0.5, -(-width // step) * step - 0.5, -(-height // step) * step - 0.5, -0.5))
     ax.set_xlim(-0.5, width - 0.5)
     ax.set_ylim(height - 0.5, -0.5)
+    if disks is not None and len(disks["x_px"]):
+        outlines = [Circle((float(cx), float(cy)), float(r))
+                    for cx, cy, r in zip(disks["x_px"], disks["y_px"], disks["r_px"])]
+        ax.add_collection(PatchCollection(outlines, facecolor="none", edgecolor="tab:olive", linewidth=0.7,
+                                          alpha=0.8))
     x = np.asarray(contacts["x_px"], float)
     y = np.asarray(contacts["y_px"], float)
     fx = np.asarray(contacts["fx_N"], float)
@@ -160,6 +167,7 @@ def plot_overlay(image, contacts, *, ax=None, title=None, max_width=5.0, length_
         ax.annotate(name, (0.5 * (x1 + x2), 0.5 * (y1 + y2)), color="tab:cyan", fontsize=7,
                     ha="center", va="center")
     ax.set_axis_off()
-    label = f"{int(ok.sum())} forces" + (f", largest {mag[ok].max():.3g} N" if np.any(ok) else "")
+    label = (f"{len(disks['x_px'])} disks, " if disks is not None else "") + f"{int(ok.sum())} forces" \
+        + (f", largest {mag[ok].max():.3g} N" if np.any(ok) else "")
     ax.set_title((title + "\n" if title else "") + label)
     return ax

@@ -64,3 +64,15 @@ def test_a_large_frame_is_drawn_block_averaged_in_its_own_pixel_coordinates():
     segment = ax.collections[0].get_segments()[0]
     assert segment[0][0] == 3000.0 and segment[1][0] > 3000.0
     plt.close(fig)
+
+
+def test_the_overlay_outlines_the_detected_disks_where_there_are_no_forces():
+    image = np.zeros((100, 120))
+    contacts = {"x_px": np.array([]), "y_px": np.array([]), "fx_N": np.array([]), "fy_N": np.array([])}
+    disks = {"x_px": np.array([30.0, 80.0]), "y_px": np.array([50.0, 50.0]), "r_px": np.array([20.0, 25.0])}
+    fig, ax = plt.subplots()
+    plot_overlay(image, contacts, ax=ax, disks=disks)
+    outlines = [c for c in ax.collections if len(c.get_paths()) == 2]
+    assert len(outlines) == 1
+    assert ax.get_title().endswith("2 disks, 0 forces")
+    plt.close(fig)
