@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .._shared.errors import InputError
-from .images import IMAGE_SUFFIXES, read_image
+from .images import IMAGE_SUFFIXES, read_image, read_tiff_pages_opencv
 
 CHANNELS = ("red", "green", "blue", "gray")
 _RGB_INDEX = {"red": 0, "green": 1, "blue": 2}
@@ -38,8 +38,14 @@ def select_channel(image, channel, *, name="channel"):
 def _tiff_pages(path):
     import tifffile
 
-    with tifffile.TiffFile(path) as tif:
-        return [page.asarray() for page in tif.pages]
+    try:
+        with tifffile.TiffFile(path) as tif:
+            return [page.asarray() for page in tif.pages]
+    except Exception:  # a codec tifffile lacks (LZW, deflate without imagecodecs), or a bad file
+        pages = read_tiff_pages_opencv(path)
+        if pages:
+            return pages
+        raise
 
 
 def iter_frames(path):

@@ -55,10 +55,31 @@ def read_image(path):
     if path.suffix.lower() in (".tif", ".tiff"):
         import tifffile
 
-        return tifffile.imread(path)
+        try:
+            return tifffile.imread(path)
+        except Exception as exc:  # tifffile raises several types; a codec it lacks among them
+            pages = read_tiff_pages_opencv(path)
+            if not pages:
+                raise InputError(f"image {path}: not a readable TIFF ({exc})") from None
+            return pages[0]
     image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if image is None:
         raise InputError(f"image {path}: OpenCV cannot read it; give a PNG, TIFF, JPEG or BMP file")
     if image.ndim == 3:
         image = cv2.cvtColor(image, cv2.COLOR_BGRA2RGB if image.shape[2] == 4 else cv2.COLOR_BGR2RGB)
     return image
+
+
+def read_tiff_pages_opencv(path):
+    """Every page of a TIFF through OpenCV's libtiff (colour pages in RGB order), or [] if it
+    cannot read the file.
+
+    The fallback for what tifffile reads only with the optional ``imagecodecs`` package, which
+    this project does not install: LZW- and deflate-compressed TIFFs, the usual output of
+    OpenCV, Fiji and many camera programs. OpenCV decodes them itself, keeping 16-bit and float.
+    """
+    ok, pages = cv2.imreadmulti(str(path), flags=cv2.IMREAD_UNCHANGED)
+    if not ok:
+        return []
+    return [cv2.cvtColor(page, cv2.COLOR_BGRA2RGB if page.shape[2] == 4 else cv2.COLOR_BGR2RGB)
+            if page.ndim == 3 else page for page in pages]

@@ -52,3 +52,33 @@ def test_missing_and_empty_inputs(tmp_path):
         list(plio.iter_frames(tmp_path / "none.png"))
     with pytest.raises(InputError, match="holds no images"):
         list(plio.iter_frames(tmp_path))
+
+
+def test_lzw_compressed_tiffs_are_read_without_imagecodecs(tmp_path):
+    # OpenCV (like Fiji and many camera programs) writes LZW-compressed TIFFs, which tifffile
+    # reads only with the optional imagecodecs package: read through OpenCV then, 16 bits kept,
+    # every page, colour in RGB order.
+    import cv2
+
+    rng = np.random.default_rng(3)
+    grey = rng.integers(0, 65535, (40, 50), dtype=np.uint16)
+    single = tmp_path / "lzw.tif"
+    assert cv2.imwrite(str(single), grey)
+    try:
+        tifffile.imread(single)
+        compressed_only_with_imagecodecs = False
+    except Exception:
+        compressed_only_with_imagecodecs = True
+    image = plio.read_image(single)
+    assert image.dtype == np.uint16 and np.array_equal(image, grey)
+    pages = tmp_path / "pages.tif"
+    assert cv2.imwritemulti(str(pages), [grey, grey[::-1].copy()])
+    frames = list(plio.iter_frames(pages))
+    assert [label for label, _ in frames] == ["pages.tif[0]", "pages.tif[1]"]
+    assert np.array_equal(frames[1][1], grey[::-1])
+    rgb = rng.integers(0, 255, (30, 20, 3), dtype=np.uint8)
+    colour = tmp_path / "colour.tif"
+    assert cv2.imwrite(str(colour), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    assert np.array_equal(plio.read_image(colour), rgb)
+    # What this test is about: the files are ones tifffile alone cannot read here.
+    assert compressed_only_with_imagecodecs
