@@ -77,19 +77,8 @@ def _parse_leak(text):
 def _refit_png(image, disks, contacts, *, field, thickness, fringe_constant, leak=None):
     """The frame beside the image rendered (Michell) from the fitted per-disk forces (with the
     polariscope leak the fits used, if any)."""
-    from photolattice.plot import display_step
+    from photolattice.plot import display_step, on_display_grid
     from photolattice.render import render_packing
-
-    # A large frame is drawn at about the figure's own resolution: the model rendered on every
-    # step-th pixel of the frame (each coarse pixel at the centre of its block) beside those same
-    # pixels of the frame, so the misfit compares point with point. At full size the large PeGS2
-    # frame's picture took 13 s and 3 GB for the same figure.
-    step = display_step(image.shape)
-    first = step // 2
-    image = np.asarray(image)[first::step, first::step]
-
-    def coarse(values):
-        return (np.asarray(values, float) - first) / step
 
     # Poor fits are drawn too: the picture is where a user sees what went wrong.
     methods = contacts["method"].astype(str)
@@ -99,11 +88,15 @@ def _refit_png(image, disks, contacts, *, field, thickness, fringe_constant, lea
     keep_disk = np.array([d not in failed for d in disks["disk"]])
     rows = fitted & np.array([d not in failed for d in contacts["disk"]])
     scale = float(np.median(disks["x_px"] / disks["x_m"])) if len(disks["disk"]) else 1.0
-    shown_disks = {"disk": np.asarray(disks["disk"])[keep_disk], "x_px": coarse(disks["x_px"])[keep_disk],
-                   "y_px": coarse(disks["y_px"])[keep_disk], "r_px": np.asarray(disks["r_px"], float)[keep_disk] / step}
-    shown_contacts = {"disk": contacts["disk"][rows], "x_px": coarse(contacts["x_px"][rows]),
-                      "y_px": coarse(contacts["y_px"][rows]), "fx_N": contacts["fx_raw_N"][rows].astype(float),
+    shown_disks = {k: np.asarray(disks[k])[keep_disk] for k in ("disk", "x_px", "y_px", "r_px")}
+    shown_contacts = {"disk": contacts["disk"][rows], "x_px": contacts["x_px"][rows].astype(float),
+                      "y_px": contacts["y_px"][rows].astype(float), "fx_N": contacts["fx_raw_N"][rows].astype(float),
                       "fy_N": contacts["fy_raw_N"][rows].astype(float)}
+    # A large frame is drawn at about the figure's own resolution: the model rendered on every
+    # step-th pixel of the frame beside those same pixels, so the misfit compares point with
+    # point. At full size the large PeGS2 frame's picture took 13 s and 3 GB for the same figure.
+    step = display_step(image.shape)
+    image, (shown_disks, shown_contacts) = on_display_grid(image, (shown_disks, shown_contacts), step)
     rendered = render_packing(image.shape, shown_disks, shown_contacts, px_per_m=scale / step, thickness_m=thickness,
                               fringe_constant_N_per_m=fringe_constant, field=field, leak=leak)
     frame = image.astype(np.float64) / max(float(np.max(image)), 1e-12)

@@ -155,7 +155,7 @@ def render_prediction(shape, disks_px, contacts_px, *, px_per_m, thickness_m, fr
 def build_report(outputs, out_dir, *, measured, predicted, image=None, material=None, field="light",
                  inputs=None, parameters=None, started=None):
     """Compare, then queue the matched table, metrics, pictures and report in ``outputs``."""
-    from photolattice.plot import display_step, plot_force_vectors, plot_overlay
+    from photolattice.plot import display_step, on_display_grid, plot_force_vectors, plot_overlay
 
     m_disks, m_contacts, m_summary = measured
     p_disks, p_contacts, p_summary, step = predicted
@@ -188,13 +188,8 @@ def build_report(outputs, out_dir, *, measured, predicted, image=None, material=
             # A large frame at about the figure's resolution: the prediction rendered on every
             # step-th pixel (each at its block's centre) beside those pixels of the frame.
             step = display_step(shown.shape)
-            first = step // 2
-            gray = (shown if shown.ndim == 2 else shown.mean(axis=2))[first::step, first::step]
-            d_coarse = dict(d_px, x_px=(np.asarray(d_px["x_px"], float) - first) / step,
-                            y_px=(np.asarray(d_px["y_px"], float) - first) / step,
-                            r_px=np.asarray(d_px["r_px"], float) / step)
-            c_coarse = dict(c_px, x_px=(np.asarray(c_px["x_px"], float) - first) / step,
-                            y_px=(np.asarray(c_px["y_px"], float) - first) / step)
+            gray, (d_coarse, c_coarse) = on_display_grid(shown if shown.ndim == 2 else shown.mean(axis=2),
+                                                          (d_px, c_px), step)
             rendered = render_prediction(gray.shape, d_coarse, c_coarse,
                                          px_per_m=1.0 / comparison.alignment.scale / step,
                                          thickness_m=material.thickness_m,
@@ -285,9 +280,10 @@ def compare_command(measured_dir, predicted_dir, image, frame, step, shear_strai
     started = time.perf_counter()
     if step is not None and shear_strain is not None:
         raise InputError("--step and --shear-strain: give one of them, not both")
-    *measured, frame = load_measured(measured_dir, frame)
+    m_disks, m_contacts, m_summary, frame = load_measured(measured_dir, frame)
+    measured = (m_disks, m_contacts, m_summary)
     predicted = load_predicted(predicted_dir, step=step, shear_strain=shear_strain)
-    params = measured[2].get("parameters", {})
+    params = m_summary.get("parameters", {})
     if image is None and params.get("image") and Path(params["image"]).exists():
         image = Path(params["image"])      # the analysed file, multi-page TIFF or folder
     shown = None
@@ -309,7 +305,7 @@ def compare_command(measured_dir, predicted_dir, image, frame, step, shear_strai
         except InputError:
             material = None
     outputs = plio.OutputSet()
-    _, metrics = build_report(outputs, out_dir, measured=tuple(measured), predicted=predicted, image=shown,
+    _, metrics = build_report(outputs, out_dir, measured=measured, predicted=predicted, image=shown,
                               material=material, field=params.get("field", "light"),
                               inputs=[p for p in (image,) if p is not None],
                               parameters={"measured_dir": str(measured_dir), "predicted_dir": str(predicted_dir),

@@ -47,9 +47,9 @@ def _duration(seconds):
 
 
 def _packing(spec, n_disks, seed, px_per_m, disk_diameter, frame):
-    """The packing, the file it came from (or None), and the contact pairs of the analysis that
-    wrote it (or None): ``(disk id, other)`` rows of the ``contacts.csv`` beside a ``disks.csv``
-    that ``photolattice analyze`` wrote."""
+    """The packing, the file it came from (or None), and the contacts of the analysis that wrote
+    it (or None): the frame's rows of the ``contacts.csv`` beside a ``disks.csv`` that
+    ``photolattice analyze`` wrote."""
     if spec in PACKINGS and frame is not None:
         raise UsageFailure(f"--frame: only for a disks.csv, not --packing {spec}")
     if spec == "loose":
@@ -64,17 +64,13 @@ def _packing(spec, n_disks, seed, px_per_m, disk_diameter, frame):
     table = plio.read_table(path)
     packing = lattice.packing_from_table(table, px_per_m=px_per_m, disk_diameter_m=disk_diameter,
                                          name=f"packing from {path.name}", frame=frame)
-    pairs = _analysis_pairs(path.with_name("contacts.csv"), table, frame)
-    if pairs is not None:
-        # Detected radii lie inside the physical rims on real frames (touching disks show gaps
-        # of a few pixels): the radii are changed so that the pairs the analysis found touch.
-        packing = lattice.close_touching_gaps(packing, pairs)
-    return packing, path, pairs
+    analysis = _analysis_contacts(path.with_name("contacts.csv"), table, frame)
+    return packing, path, analysis
 
 
-def _analysis_pairs(path, disks_table, frame):
-    """The contact pairs an analysis found, from its ``contacts.csv`` (None if there is none:
-    no such file, or one that another command wrote)."""
+def _analysis_contacts(path, disks_table, frame):
+    """The rows of the disks table's frame in the ``contacts.csv`` an analysis wrote beside it
+    (None if there is none: no such file, or one that another command wrote)."""
     if not path.is_file():
         return None
     table = plio.read_table(path)
@@ -82,39 +78,40 @@ def _analysis_pairs(path, disks_table, frame):
         return None
     if frame is None and "frame" in disks_table and len(disks_table["frame"]):
         frame = np.asarray(disks_table["frame"])[0]
-    rows = np.ones(len(table["disk"]), dtype=bool)
-    if frame is not None and "frame" in table:
-        rows = np.asarray(table["frame"]).astype(str) == str(frame)
-    disks = np.asarray(table["disk"])[rows]
-    others = np.asarray(table["other"]).astype(str)[rows]
+    if frame is None or "frame" not in table:
+        return table
+    rows = np.asarray(table["frame"]).astype(str) == str(frame)
+    return {k: np.asarray(v)[rows] for k, v in table.items()}
+
+
+def _analysis_pairs(contacts):
+    """``(disk id, other)`` of an analysis's contacts with disks and with the box's walls."""
+    disks = np.asarray(contacts["disk"])
+    others = np.asarray(contacts["other"]).astype(str)
     walls = set(lattice.WALL_CODES)
-    kept = [o in walls or o.lstrip("-").isdigit() for o in others]
-    left_out = sorted(set(others[~np.asarray(kept, dtype=bool)].tolist())) if len(kept) else []
+    kept = np.array([o in walls or o.lstrip("-").isdigit() for o in others], dtype=bool)
+    left_out = sorted(set(others[~kept].tolist()))
     if left_out:
         # The lattice's boundaries are the box's four walls (Part I 4.4): an analysis's straight
         # walls (--wall: an inclined plane, a hopper's side) have no counterpart in it.
         click.echo(f"warning: the analysis's contacts with {', '.join(left_out)} are left out: the lattice's "
                    "boundaries are the box's four walls", err=True)
-    return [(int(d), o) for d, o, keep in zip(disks, others, kept) if keep]
+    return [(int(d), o) for d, o in zip(disks[kept], others[kept])]
 
 
-def _analysis_hint(contacts_path, summary_path, frame):
+def _analysis_hint(contacts, summary_path):
     """How to load the lattice as the analysed frame was: its top wall's measured force and
     the analysis's material (a line for the user; '' when there is nothing to say)."""
-    table = plio.read_table(contacts_path)
-    others = np.asarray(table["other"]).astype(str)
-    rows = others == "top"
-    if frame is not None and "frame" in table:
-        rows &= np.asarray(table["frame"]).astype(str) == str(frame)
-    top = float(np.nansum(np.abs(np.asarray(table["fy_N"], float)[rows]))) if "fy_N" in table else 0.0
+    top_rows = np.asarray(contacts["other"]).astype(str) == "top"
+    top = float(np.nansum(np.abs(np.asarray(contacts["fy_N"], float)[top_rows]))) if "fy_N" in contacts else 0.0
+    if not top > 0:
+        return ""
     material = None
     if summary_path.is_file():
         try:
             material = plio.read_json(summary_path).get("parameters", {}).get("material")
         except (InputError, AttributeError):     # a hint only: a summary it cannot read gives none
             material = None
-    if not top > 0:
-        return ""
     options = (f"--material {material} " if material else "") + f"--vertical-load {top:.3g}"
     return (f"the analysis measured {top:.3g} N on the top wall"
             + (f" with material {material}" if material else "") + f": {options} loads the lattice as the frame was")
@@ -180,7 +177,13 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
         raise UsageFailure(f"--material {material}: has no friction coefficient 'mu'; add one to its JSON")
     disk_material = lattice.DiskMaterial(record.youngs_modulus_Pa, record.poisson_ratio,
                                          record.friction_coefficient, record.thickness_m, record.name)
-    packing, source, pairs = _packing(packing_spec, n_disks, seed, px_per_m, disk_diameter, frame)
+    packing, source, analysis = _packing(packing_spec, n_disks, seed, px_per_m, disk_diameter, frame)
+    pairs = None
+    if analysis is not None:
+        pairs = _analysis_pairs(analysis)
+        # Detected radii lie inside the physical rims on real frames (touching disks show gaps
+        # of a few pixels): the radii are changed so that the pairs the analysis found touch.
+        packing = lattice.close_touching_gaps(packing, pairs)
 
     def contacts_of(p):
         return lattice.find_contacts(p, gap_rtol=contact_tolerance) if pairs is None else \
@@ -199,7 +202,7 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
         if pairs is not None:
             click.echo(f"  contacts from the analysis ({source.with_name('contacts.csv')}): "
                        f"{len(contacts_of(packing).disk)}; radii changed so that they touch", err=True)
-            hint = _analysis_hint(source.with_name("contacts.csv"), source.with_name("summary.json"), frame)
+            hint = _analysis_hint(analysis, source.with_name("summary.json"))
             if hint:
                 click.echo("  " + hint, err=True)
 

@@ -1,6 +1,6 @@
 """Pictures: force-chain overlays, contact maps and curves (matplotlib imported inside functions)."""
 
-from .forces import block_mean, display_step, plot_contact_values, plot_force_vectors, plot_overlay
+from .forces import block_mean, display_step, on_display_grid, plot_contact_values, plot_force_vectors, plot_overlay
 from .shear import (
     plot_boundary_forces,
     plot_displacements,
@@ -10,6 +10,6 @@ from .shear import (
     plot_volume_change,
 )
 
-__all__ = ["block_mean", "display_step", "plot_boundary_forces", "plot_contact_values", "plot_displacements",
+__all__ = ["block_mean", "display_step", "on_display_grid", "plot_boundary_forces", "plot_contact_values", "plot_displacements",
            "plot_force_vectors", "plot_framework", "plot_overlay", "plot_shear_ratios", "plot_stresses",
            "plot_volume_change"]

@@ -19,6 +19,23 @@ def display_step(shape):
     return max(1, int(np.ceil(max(shape[:2]) / DISPLAY_MAX_PX)))
 
 
+def on_display_grid(image, tables, step):
+    """A frame's every ``step``-th pixel in each direction, from the middle of the first block,
+    and copies of ``tables`` (dicts with ``x_px, y_px`` and, if there, ``r_px``) in that grid's
+    pixel coordinates: what a picture of a large frame renders a model on, so that each model
+    pixel is one of the frame's (the same as given for a step of 1)."""
+    first = step // 2
+    coarse = np.asarray(image)[first::step, first::step]
+    moved = []
+    for table in tables:
+        table = dict(table, x_px=(np.asarray(table["x_px"], float) - first) / step,
+                     y_px=(np.asarray(table["y_px"], float) - first) / step)
+        if "r_px" in table:
+            table["r_px"] = np.asarray(table["r_px"], float) / step
+        moved.append(table)
+    return coarse, moved
+
+
 def block_mean(image, step):
     """``image`` averaged over ``step`` x ``step`` blocks (the last row and column of blocks over
     what is left, the edge repeated); float64, or the image's integer type rounded; the image
