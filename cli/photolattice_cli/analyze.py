@@ -343,7 +343,8 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     outputs.add(out_dir / "contacts.csv", plio.encode_csv(contacts, ANALYSIS_CONTACT_COLUMNS).encode())
     first_box = reports[0].get("box_px") if box_auto else box_px
     first_tilt = reports[0].get("box_tilt_deg", 0.0) if box_auto else box_tilt
-    outputs.add(out_dir / "overlay.png", _overlay_png(first_image, first_contacts, f"{Path(image_path).name}: {'ROI' if method == 'roi' else 'full-field fit'} forces",
+    forces_by = f"{'ROI' if method == 'roi' else 'full-field fit'} forces"
+    outputs.add(out_dir / "overlay.png", _overlay_png(first_image, first_contacts, f"{Path(image_path).name}: {forces_by}",
                                                       box_px=first_box, box_tilt_deg=first_tilt, walls_px=segments,
                                                       disks=first_disks))
     if overlays == "all" and len(frames) > 1:
@@ -355,8 +356,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
             stem = "".join(c if c.isalnum() or c in "-_" else "_" for c in Path(str(label)).stem)
             name = f"frame_{index:04d}_{stem}.png"
             outputs.add(out_dir / "overlays" / name,
-                        _overlay_png(frame_image, frame_contacts,
-                                     f"frame {index} ({label}): {'ROI' if method == 'roi' else 'full-field fit'} forces",
+                        _overlay_png(frame_image, frame_contacts, f"frame {index} ({label}): {forces_by}",
                                      box_px=frame_box, box_tilt_deg=frame_tilt, walls_px=segments, disks=frame_disks))
             if method == "fit" and len(frame_disks["disk"]):
                 # Each frame's re-rendered fringes and misfit, with the leak its fits used.

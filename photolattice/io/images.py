@@ -65,6 +65,11 @@ def read_image(path):
     image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if image is None:
         raise InputError(f"image {path}: OpenCV cannot read it; give a PNG, TIFF, JPEG or BMP file")
+    return _opencv_to_rgb(image)
+
+
+def _opencv_to_rgb(image):
+    """An image as OpenCV reads it (colour in BGR or BGRA order) with colour in RGB order."""
     if image.ndim == 3:
         image = cv2.cvtColor(image, cv2.COLOR_BGRA2RGB if image.shape[2] == 4 else cv2.COLOR_BGR2RGB)
     return image
@@ -81,5 +86,4 @@ def read_tiff_pages_opencv(path):
     ok, pages = cv2.imreadmulti(str(path), flags=cv2.IMREAD_UNCHANGED)
     if not ok:
         return []
-    return [cv2.cvtColor(page, cv2.COLOR_BGRA2RGB if page.shape[2] == 4 else cv2.COLOR_BGR2RGB)
-            if page.ndim == 3 else page for page in pages]
+    return [_opencv_to_rgb(page) for page in pages]
