@@ -279,6 +279,12 @@ def _fit_one(task):
     return result
 
 
+def _rms_misfit(result):
+    """A fit's RMS intensity misfit: how two fits of one disk compare (their relative residuals
+    divide by different scales; a fit that ends flat reports the image's own spread as its scale)."""
+    return result["residual"] * abs(result["scale"])
+
+
 def _refit_one(item):
     """A disk's fit from given forces with given options (a worker's job): ``(task, forces, options)``."""
     task, forces, options = item
@@ -329,14 +335,12 @@ def _check_scales(tasks, results, fringes, options):
         refit, rms_frame = None, np.inf
         for start in ((push,) if not np.any(own) else (own, push)):
             trial = fit_disk_forces(fringes, centre, radius, points, start, fixed_scale=frame_scale, **options)
-            # Compared as RMS intensity misfits: relative residuals divide by different scales
-            # (a fit that ends flat reports the image's own spread as its scale).
-            trial_rms = trial["residual"] * abs(trial["scale"])
+            trial_rms = _rms_misfit(trial)
             if trial["success"] and trial_rms < rms_frame:
                 refit, rms_frame = trial, trial_rms
         if refit is None:
             continue
-        rms_own = residual[j] * abs(scale[j])
+        rms_own = _rms_misfit(results[j])
         if rms_frame <= rms_own + SCALE_SLACK * frame_scale:
             results[j] = refit
     return results
@@ -509,10 +513,9 @@ def _pushing(tasks, results, fringes, options, mapper):
     fits = list(mapper(_refit_one, items))
     out = list(results)
     for j, pair in zip(todo, zip(fits[0::2], fits[1::2])):
-        # Compared as RMS intensity misfits, as in the scale check.
         kept = [f for f in pair if f["success"]]
         if kept:
-            out[j] = min(kept, key=lambda f: f["residual"] * abs(f["scale"]))
+            out[j] = min(kept, key=_rms_misfit)
     return _check_scales(tasks, out, fringes, held)
 
 
