@@ -1,5 +1,6 @@
 """Image encoding and writing, keeping the bit depth (PNG and TIFF: 8 or 16 bit)."""
 
+import contextlib
 from io import BytesIO
 from pathlib import Path
 
@@ -62,10 +63,45 @@ def read_image(path):
             if not pages:
                 raise InputError(f"image {path}: not a readable TIFF ({exc})") from None
             return pages[0]
-    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    with _opencv_quiet():
+        image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if image is None:
-        raise InputError(f"image {path}: OpenCV cannot read it; give a PNG, TIFF, JPEG or BMP file")
+        raise InputError(_unreadable(path))
     return _opencv_to_rgb(image)
+
+
+#: The first bytes of the formats the readers take, for naming what a damaged file is.
+_SIGNATURES = ((b"\x89PNG", "PNG"), (b"\xff\xd8", "JPEG"), (b"II*\x00", "TIFF"), (b"MM\x00*", "TIFF"),
+               (b"BM", "BMP"))
+
+
+def _unreadable(path):
+    """Why OpenCV returned no image for ``path``, in words a user can act on."""
+    size = path.stat().st_size
+    with open(path, "rb") as handle:
+        head = handle.read(8)
+    kind = next((name for signature, name in _SIGNATURES if head.startswith(signature)), None)
+    if kind is None:
+        return (f"image {path}: not a PNG, TIFF, JPEG or BMP file ({size:,} bytes, none of their signatures); "
+                "give one of those")
+    return (f"image {path}: a {kind} file ({size:,} bytes) that cannot be decoded: it is truncated or "
+            "damaged; copy it again from the camera, or leave it out")
+
+
+@contextlib.contextmanager
+def _opencv_quiet():
+    """OpenCV's own log silenced for one read: a damaged file otherwise prints its decoder's
+    warnings (libtiff's, libjpeg's) on stderr, before and apart from the error that names it."""
+    logging = getattr(getattr(cv2, "utils", None), "logging", None)
+    if logging is None:   # pragma: no cover - an OpenCV built without its logging module
+        yield
+        return
+    level = logging.getLogLevel()
+    logging.setLogLevel(logging.LOG_LEVEL_SILENT)
+    try:
+        yield
+    finally:
+        logging.setLogLevel(level)
 
 
 def _opencv_to_rgb(image):
@@ -83,7 +119,8 @@ def read_tiff_pages_opencv(path):
     this project does not install: LZW- and deflate-compressed TIFFs, the usual output of
     OpenCV, Fiji and many camera programs. OpenCV decodes them itself, keeping 16-bit and float.
     """
-    ok, pages = cv2.imreadmulti(str(path), flags=cv2.IMREAD_UNCHANGED)
+    with _opencv_quiet():
+        ok, pages = cv2.imreadmulti(str(path), flags=cv2.IMREAD_UNCHANGED)
     if not ok:
         return []
     return [_opencv_to_rgb(page) for page in pages]

@@ -47,6 +47,26 @@ def test_folder_of_frames_reports_a_bad_frame_and_goes_on(tmp_path):
     assert frames[2][1].dtype == np.uint16
 
 
+def test_a_truncated_frame_is_named_as_damaged_without_the_decoders_log(tmp_path, capfd):
+    # A frame cut short in copying (a camera card pulled out). The PeGS2 frames are TIFFs named
+    # .jpg: OpenCV reads them by content, and on a cut one libtiff logs four lines on stderr
+    # before OpenCV returns no image. The error names the file's real format and what to do.
+    import tifffile
+
+    image = (np.arange(200 * 300) % 251).reshape(200, 300).astype(np.uint8)
+    tifffile.imwrite(tmp_path / "whole.jpg", image)
+    (tmp_path / "cut.jpg").write_bytes((tmp_path / "whole.jpg").read_bytes()[:5000])
+    capfd.readouterr()
+    with pytest.raises(InputError, match=r"cut\.jpg: a TIFF file \(5,000 bytes\) that cannot be decoded: it is "
+                                         r"truncated or damaged"):
+        plio.read_image(tmp_path / "cut.jpg")
+    assert "TIFF" not in capfd.readouterr().err
+    np.testing.assert_array_equal(plio.read_image(tmp_path / "whole.jpg"), image)
+    (tmp_path / "notes.png").write_text("not an image")
+    with pytest.raises(InputError, match="not a PNG, TIFF, JPEG or BMP file"):
+        plio.read_image(tmp_path / "notes.png")
+
+
 def test_missing_and_empty_inputs(tmp_path):
     with pytest.raises(InputError, match="no such file"):
         list(plio.iter_frames(tmp_path / "none.png"))
