@@ -9,7 +9,8 @@ import numpy as np
 
 from photolattice import InputError
 from photolattice import io as plio
-from photolattice.analysis import ANALYSIS_CONTACT_COLUMNS, analyze_frame, box_corners, wall_segments
+from photolattice.analysis import (ANALYSIS_CONTACT_COLUMNS, analyze_frame, box_corners, link_disks,
+                                   particle_columns, wall_segments)
 from photolattice.optics import load_material, material_from_dict, theoretical_pnd
 
 from ._errors import UsageFailure, user_errors
@@ -139,6 +140,35 @@ def _misfit_map(frame, rendered, disks):
         patch = misfit[y0:y1, x0:x1]
         patch[inside] = frame[y0:y1, x0:x1][inside] - design @ coef
     return misfit
+
+
+#: The contacts table's columns: the analysis's, and each side's disk followed through the frames.
+TRACKED_CONTACT_COLUMNS = ANALYSIS_CONTACT_COLUMNS + ("particle", "other_particle")
+
+
+def _with_column_after(table, after, name, values):
+    """The table with column ``name`` placed right after ``after``."""
+    out = {}
+    for key, column in table.items():
+        out[key] = column
+        if key == after:
+            out[name] = values
+    return out
+
+
+def _linking_line(linking, n_particles):
+    """One line on how the disks were followed through the frames of a sequence."""
+    later = linking[1:]
+    moves = [r["median_displacement_px"] for r in later if np.isfinite(r["median_displacement_px"])]
+    largest = [r["max_displacement_px"] for r in later if np.isfinite(r["max_displacement_px"])]
+    started = sum(r["new"] for r in later)
+    line = f"particles: {n_particles} disks followed through {len(linking)} frames"
+    if moves:
+        line += f" (a median move of {np.median(moves):.2g} px between frames, at most {max(largest):.2g} px)"
+    if started:
+        line += f"; {started} started after the first frame (not linked to an earlier disk: see particle_linking " \
+                "in summary.json)"
+    return line
 
 
 def _concat(tables):
@@ -322,6 +352,12 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
         raise UsageFailure(f"{image_path}: no frame could be analysed ({failures[0]['error'] if failures else 'none'})")
     disks = _concat(all_disks) or {c: np.array([]) for c in ("frame", "disk", "x_px", "y_px", "r_px", "x_m", "y_m", "r_m")}
     contacts = _concat(all_contacts) or {c: np.array([]) for c in ANALYSIS_CONTACT_COLUMNS}
+    # Each frame numbers its disks afresh: ``particle`` is the same disk in every frame.
+    particle, linking = link_disks(disks)
+    disks = _with_column_after(disks, "disk", "particle", particle)
+    contacts["particle"], contacts["other_particle"] = particle_columns(disks, contacts, particle)
+    if len(linking) > 1 and not quiet:
+        click.echo(_linking_line(linking, len(np.unique(particle))), err=True)
     elapsed = time.perf_counter() - start
     inputs = [image_path] if Path(image_path).is_file() else []
     summary = plio.provenance(
@@ -336,11 +372,12 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
          "walls_px": segments,
          "contact_gap_px": contact_gap, "jobs": jobs, "polariscope_leak": leak_text,
          "applied_load_N": applied_load},
-        inputs=inputs, timings={"total": elapsed}, results={"frames": reports, "failed_frames": failures},
+        inputs=inputs, timings={"total": elapsed},
+        results={"frames": reports, "failed_frames": failures, "particle_linking": linking},
     )
     outputs = plio.OutputSet()
     outputs.add(out_dir / "disks.csv", plio.encode_csv(disks).encode())
-    outputs.add(out_dir / "contacts.csv", plio.encode_csv(contacts, ANALYSIS_CONTACT_COLUMNS).encode())
+    outputs.add(out_dir / "contacts.csv", plio.encode_csv(contacts, TRACKED_CONTACT_COLUMNS).encode())
     first_box = reports[0].get("box_px") if box_auto else box_px
     first_tilt = reports[0].get("box_tilt_deg", 0.0) if box_auto else box_tilt
     forces_by = f"{'ROI' if method == 'roi' else 'full-field fit'} forces"

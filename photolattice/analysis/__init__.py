@@ -11,8 +11,9 @@ from .preprocess import to_float_image
 from .roi import roi_force
 from .fit import fit_disk_forces
 from .fringes import count_fringe_order
+from .tracking import link_disks, particle_columns
 
 __all__ = ["ANALYSIS_CONTACT_COLUMNS", "analyze_frame", "box_corners", "box_tilt", "count_fringe_order", "detect_disks",
            "find_contacts",
-           "fit_disk_forces", "packing_box", "pixel_scale", "roi_force", "to_float_image",
-           "wall_segments"]
+           "fit_disk_forces", "link_disks", "packing_box", "particle_columns", "pixel_scale", "roi_force",
+           "to_float_image", "wall_segments"]

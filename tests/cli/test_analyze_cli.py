@@ -21,6 +21,16 @@ def frame(tmp_path_factory):
     return path, spec
 
 
+def _two_frames(path, tmp_path, second):
+    """A folder of the frame (a.png) and ``second(image)`` (b.png)."""
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    image = plio.read_image(path)
+    plio.write_image(folder / "a.png", image)
+    plio.write_image(folder / "b.png", second(image))
+    return folder
+
+
 def _args(path, out, spec):
     return ["analyze", str(path), "--radius-range", "75", "140", "--px-per-m", str(spec["px_per_m"]),
             "--out", str(out), "-q"]
@@ -33,7 +43,7 @@ def test_analyze_writes_tables_overlay_and_summary(frame, tmp_path):
     assert result.exit_code == 0, result.output
     assert sorted(p.name for p in out.iterdir()) == ["contacts.csv", "disks.csv", "overlay.png", "summary.json"]
     contacts = plio.read_table(out / "contacts.csv")
-    assert tuple(contacts) == ANALYSIS_CONTACT_COLUMNS
+    assert tuple(contacts) == ANALYSIS_CONTACT_COLUMNS + ("particle", "other_particle")
     assert set(np.asarray(contacts["method"]).astype(str)) <= {"roi", "roi-unreadable", "unloaded"}
     disks = plio.read_table(out / "disks.csv")
     assert len(disks["disk"]) == len(spec["disks"])
@@ -60,11 +70,7 @@ def test_analyze_a_sequence_draws_each_frame_with_overlays_all(frame, tmp_path):
     # Two frames, the second the first mirrored (another state of the packing): one overlay each,
     # named by frame and file, beside the first frame's overlay.png; none by default.
     path, spec = frame
-    folder = tmp_path / "frames"
-    folder.mkdir()
-    image = plio.read_image(path)
-    plio.write_image(folder / "a.png", image)
-    plio.write_image(folder / "b.png", image[:, ::-1].copy())
+    folder = _two_frames(path, tmp_path, lambda image: image[:, ::-1].copy())
     out = tmp_path / "all"
     result = CliRunner().invoke(main, _args(folder, out, spec) + ["--overlays", "all"])
     assert result.exit_code == 0, result.output
@@ -81,6 +87,39 @@ def test_analyze_a_sequence_draws_each_frame_with_overlays_all(frame, tmp_path):
                                                                    "--box-auto"])
     assert result.exit_code == 0, result.output
     assert sorted(p.name for p in (out / "fits").iterdir()) == drawn
+
+
+def test_analyze_a_sequence_follows_each_disk_as_one_particle(frame, tmp_path):
+    # The second frame is the first moved 6 px right (its disks numbered in whatever order the
+    # detection finds them): each disk keeps its particle, and each contact row names both sides'
+    # particles, a wall by its name.
+    path, spec = frame
+    folder = _two_frames(path, tmp_path, lambda image: np.roll(image, 6, axis=1))
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, _args(folder, out, spec)[:-1] + ["--box-auto"])
+    assert result.exit_code == 0, result.output
+    assert f"particles: {len(spec['disks'])} disks followed through 2 frames" in result.output
+    disks = plio.read_table(out / "disks.csv")
+    assert list(disks)[:3] == ["frame", "disk", "particle"]
+    first, second = (np.asarray(disks["frame"]) == f for f in (0, 1))
+    for k in np.flatnonzero(second):
+        nearest = np.argmin(np.hypot(disks["x_px"][first] - (disks["x_px"][k] - 6.0),
+                                     disks["y_px"][first] - disks["y_px"][k]))
+        assert disks["particle"][first][nearest] == disks["particle"][k]
+    contacts = plio.read_table(out / "contacts.csv")
+    particle_of = {(int(f), int(d)): int(p) for f, d, p in zip(disks["frame"], disks["disk"], disks["particle"])}
+    walls = 0
+    for f, d, o, p, q in zip(contacts["frame"], contacts["disk"], contacts["other"], contacts["particle"],
+                             contacts["other_particle"]):
+        assert int(p) == particle_of[(int(f), int(d))]
+        if str(o).isdigit():
+            assert int(q) == particle_of[(int(f), int(o))]
+        else:
+            assert str(q) == str(o)
+            walls += 1
+    assert walls > 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert [r["linked"] for r in summary["results"]["particle_linking"]] == [0, len(spec["disks"])]
 
 
 @pytest.mark.parametrize("extra, message", [
