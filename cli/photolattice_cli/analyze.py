@@ -317,6 +317,10 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
         if report.get("box_tilt_deg"):
             click.echo(f"frame {index} ({label}): walls along the disks' bounding box, turned by "
                        f"{report['box_tilt_deg']:+.2f} deg to line up its outermost disks", err=True)
+        if report.get("g2_force_rank_correlation") is not None:
+            click.echo(f"frame {index} ({label}): the disks' G^2 (mean squared fringe gradient, in disks.csv) ranks "
+                       f"them as their forces do with a Spearman correlation of {report['g2_force_rank_correlation']:.2f}",
+                       err=True)
         if method == "fit" and report.get("polariscope_leak") is not None:
             k1, k2 = report["polariscope_leak"]
             click.echo(f"frame {index} ({label}): polariscope leak k1 {k1:+.3f}, k2 {k2:+.3f} "

@@ -13,6 +13,7 @@ from ..optics import leak_coefficients
 from .contacts import box_tilt, find_contacts, packing_box, wall_segments
 from .disks import detect_disks
 from .fit import fit_disk_forces
+from .gradient import disk_gradient_squared
 from .preprocess import to_float_image
 from .roi import roi_force
 
@@ -130,7 +131,10 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     Returns
     -------
     disks : dict of arrays
-        ``frame, disk, x_px, y_px, r_px, x_m, y_m, r_m``.
+        ``frame, disk, x_px, y_px, r_px, x_m, y_m, r_m, g2``: ``g2`` is G^2, the mean squared
+        gradient of the fringe channel (on [0, 1] of its bit depth, per px^2) over the disk's
+        inner 0.9 of its radius (:func:`.gradient.disk_gradient_squared`), a fit-free measure
+        of its load; ``info["g2_force_rank_correlation"]`` ranks it against the forces.
     contacts : dict of arrays
         :data:`ANALYSIS_CONTACT_COLUMNS`, one row per contact per disk side; ``method`` is
         ``roi``, ``roi-unreadable`` (loaded, order too low to read: no force) or
@@ -165,12 +169,13 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     if n == 0:
         warnings.warn(f"frame {frame}: no disks found in the radius range {tuple(radius_range)} px; "
                       "check --radius-range and --disk-channel", RuntimeWarning, stacklevel=2)
-        disks.update(x_m=np.array([]), y_m=np.array([]), r_m=np.array([]))
+        disks.update(x_m=np.array([]), y_m=np.array([]), r_m=np.array([]), g2=np.array([]))
         return disks, {c: np.array([]) for c in ANALYSIS_CONTACT_COLUMNS}
     disks.update(x_m=disks["x_px"] / scale, y_m=disks["y_px"] / scale, r_m=disks["r_px"] / scale)
     fringes = to_float_image(fringe_image)
     if fringes.shape != np.asarray(disk_image).shape[:2]:
         raise InputError("fringe and disk channels differ in shape")
+    disks["g2"] = disk_gradient_squared(fringes, disks["x_px"], disks["y_px"], disks["r_px"])
     if auto_box:
         box_tilt_deg = box_tilt(disks)
         box_px = packing_box(disks, box_tilt_deg)
@@ -225,7 +230,31 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         _fit_all(contacts, disks, fringes, field=field, fringe_constant=fringe_constant_N_per_m,
                  thickness=thickness_m, px_per_m=scale, jobs=int(jobs), leak=leak, info=info)
     _resolve_components(contacts, disks)
+    info["g2_force_rank_correlation"] = g2_force_rank_correlation(disks, contacts)
     return disks, contacts
+
+
+def g2_force_rank_correlation(disks, contacts):
+    """Spearman rank correlation of the disks' G^2 with the sum of their contact force
+    magnitudes (the disks with a force on every contact row), or None for fewer than three.
+
+    G^2 needs no model: a measured force set whose disks rank otherwise than their fringes'
+    gradients do is one to look at again (PeGS2 Step09-0001..4 with the fit: 0.83-0.88)."""
+    from scipy.stats import spearmanr
+
+    magnitude = np.hypot(np.asarray(contacts["fx_N"], dtype=float), np.asarray(contacts["fy_N"], dtype=float))
+    rows = {d: k for k, d in enumerate(disks["disk"])}
+    total = np.zeros(len(rows))
+    complete = np.ones(len(rows), dtype=bool)
+    for d, f in zip(contacts["disk"], magnitude):
+        k = rows[d]
+        total[k] += f if np.isfinite(f) else 0.0
+        complete[k] &= bool(np.isfinite(f))
+    has_rows = np.isin(np.asarray(disks["disk"]), np.asarray(contacts["disk"]))
+    use = complete & has_rows & np.isfinite(disks["g2"])
+    if use.sum() < 3 or np.ptp(total[use]) == 0 or np.ptp(disks["g2"][use]) == 0:
+        return None
+    return float(spearmanr(disks["g2"][use], total[use]).statistic)
 
 
 def _resolve_components(contacts, disks):

@@ -1,0 +1,69 @@
+"""G^2, the squared fringe gradient over each disk (analysis.gradient)."""
+
+import numpy as np
+import pytest
+from scipy.stats import spearmanr
+
+from photolattice import InputError
+from photolattice.analysis import disk_gradient_squared, g2_force_rank_correlation, squared_gradient
+from photolattice.render import render_scene, scene_from_dict, synthetic_scene
+
+
+@pytest.mark.parametrize("angle_deg", [0.0, 30.0, 45.0, 100.0])
+def test_a_linear_intensity_gives_its_gradient_squared_in_any_direction(angle_deg):
+    yy, xx = np.mgrid[0:40, 0:50].astype(float)
+    a, b = 0.01 * np.cos(np.radians(angle_deg)), 0.01 * np.sin(np.radians(angle_deg))
+    g2 = squared_gradient(0.3 + a * xx + b * yy)
+    np.testing.assert_allclose(g2[1:-1, 1:-1], a * a + b * b, rtol=1e-10)
+    assert np.all(g2[0] == 0) and np.all(g2[:, -1] == 0)
+
+
+def test_a_cosine_gives_the_central_differences_closed_form():
+    # I = cos(k x): the four directions' differences give sin^2(k x) sin^2(k) at each pixel
+    # (k^2 sin^2(k x) as k -> 0, the continuum's |grad I|^2).
+    k = 0.4
+    yy, xx = np.mgrid[0:20, 0:60].astype(float)
+    g2 = squared_gradient(np.cos(k * xx))
+    np.testing.assert_allclose(g2[1:-1, 1:-1], (np.sin(k * xx) * np.sin(k))[1:-1, 1:-1] ** 2, atol=1e-15)
+
+
+def test_each_disk_averages_inside_its_rim_and_leaves_the_rim_out():
+    yy, xx = np.mgrid[0:200, 0:300].astype(float)
+    ramp = 0.002 * xx - 0.001 * yy
+    g2 = disk_gradient_squared(ramp, [60.0, 290.0, 900.0], [60.0, 100.0, 100.0], [40.0, 40.0, 40.0])
+    np.testing.assert_allclose(g2[:2], 0.002 ** 2 + 0.001 ** 2, rtol=1e-10)   # the second cut by the border
+    assert np.isnan(g2[2])                                                     # outside the frame
+    # A bright disk on a dark background: its own edge at the rim is no load.
+    flat = ((xx - 150) ** 2 + (yy - 100) ** 2 <= 50.0 ** 2).astype(float)
+    assert disk_gradient_squared(flat, [150.0], [100.0], [50.0])[0] == 0.0
+    assert disk_gradient_squared(flat, [150.0], [100.0], [50.0], inner=1.0)[0] > 0.0
+    with pytest.raises(InputError, match="inner"):
+        disk_gradient_squared(flat, [150.0], [100.0], [50.0], inner=0.0)
+
+
+def test_g2_ranks_rendered_disks_as_their_loads_do():
+    # A held-out jammed packing (light field, noise and blur as a camera gives): the disks' G^2
+    # against the sum of their true contact force magnitudes.
+    spec = synthetic_scene(14, 70.0, mean_force_N=20.0, rng=41)
+    image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.01, rng=41)
+    disks = spec["disks"]
+    g2 = disk_gradient_squared(image / 65535.0, [d["x_px"] for d in disks], [d["y_px"] for d in disks],
+                               [d["r_px"] for d in disks])
+    load = {d["disk"]: 0.0 for d in disks}
+    for c in spec["contacts"]:
+        f = float(np.hypot(c["fx_N"], c["fy_N"]))
+        load[c["disk"]] += f
+        if isinstance(c["other"], int):
+            load[c["other"]] += f
+    rho = spearmanr(g2, [load[d["disk"]] for d in disks]).statistic
+    assert rho > 0.8
+
+
+def test_the_rank_correlation_needs_three_disks_with_forces():
+    disks = {"disk": np.array([0, 1, 2, 3]), "g2": np.array([1.0, 4.0, 2.0, 3.0])}
+    contacts = {"disk": np.array([0, 1, 2, 3, 3]), "fx_N": np.array([1.0, 9.0, 2.0, 2.0, np.nan]),
+                "fy_N": np.zeros(5)}
+    # Disk 3 has a row without a force: left out; the other three rank alike.
+    assert g2_force_rank_correlation(disks, contacts) == pytest.approx(1.0)
+    contacts["fx_N"][0] = np.nan
+    assert g2_force_rank_correlation(disks, contacts) is None
