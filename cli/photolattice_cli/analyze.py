@@ -9,7 +9,7 @@ import numpy as np
 
 from photolattice import InputError
 from photolattice import io as plio
-from photolattice.analysis import (ANALYSIS_CONTACT_COLUMNS, analyze_frame, box_corners, link_disks,
+from photolattice.analysis import (ANALYSIS_CONTACT_COLUMNS, STRESS_COLUMNS, analyze_frame, box_corners, link_disks,
                                    particle_columns, wall_segments)
 from photolattice.optics import load_material, material_from_dict, theoretical_pnd
 
@@ -354,7 +354,8 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
             first_leak = first_report.get("polariscope_leak")
     if not reports:
         raise UsageFailure(f"{image_path}: no frame could be analysed ({failures[0]['error'] if failures else 'none'})")
-    disks = _concat(all_disks) or {c: np.array([]) for c in ("frame", "disk", "x_px", "y_px", "r_px", "x_m", "y_m", "r_m")}
+    disks = _concat(all_disks) or {c: np.array([]) for c in ("frame", "disk", "x_px", "y_px", "r_px", "x_m", "y_m", "r_m",
+                                                               "g2") + STRESS_COLUMNS}
     contacts = _concat(all_contacts) or {c: np.array([]) for c in ANALYSIS_CONTACT_COLUMNS}
     # Each frame numbers its disks afresh: ``particle`` is the same disk in every frame.
     particle, linking = link_disks(disks)

@@ -14,6 +14,7 @@ from .contacts import box_tilt, find_contacts, packing_box, wall_segments
 from .disks import detect_disks
 from .fit import fit_disk_forces
 from .gradient import disk_gradient_squared
+from .stress import STRESS_COLUMNS, disk_stresses
 from .preprocess import to_float_image
 from .roi import roi_force
 
@@ -131,10 +132,13 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     Returns
     -------
     disks : dict of arrays
-        ``frame, disk, x_px, y_px, r_px, x_m, y_m, r_m, g2``: ``g2`` is G^2, the mean squared
+        ``frame, disk, x_px, y_px, r_px, x_m, y_m, r_m, g2`` and the stresses: ``g2`` is G^2, the mean squared
         gradient of the fringe channel (on [0, 1] of its bit depth, per px^2) over the disk's
         inner 0.9 of its radius (:func:`.gradient.disk_gradient_squared`), a fit-free measure
-        of its load; ``info["g2_force_rank_correlation"]`` ranks it against the forces.
+        of its load; ``info["g2_force_rank_correlation"]`` ranks it against the forces. Then
+        the disk's mean stress from its forces, :data:`.stress.STRESS_COLUMNS` (``sxx_Pa,
+        syy_Pa, sxy_Pa`` in image axes, tension positive, and ``pressure_Pa``; NaN without
+        ``thickness_m`` or where a row has no force: :func:`.stress.disk_stresses`).
     contacts : dict of arrays
         :data:`ANALYSIS_CONTACT_COLUMNS`, one row per contact per disk side; ``method`` is
         ``roi``, ``roi-unreadable`` (loaded, order too low to read: no force) or
@@ -169,7 +173,8 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     if n == 0:
         warnings.warn(f"frame {frame}: no disks found in the radius range {tuple(radius_range)} px; "
                       "check --radius-range and --disk-channel", RuntimeWarning, stacklevel=2)
-        disks.update(x_m=np.array([]), y_m=np.array([]), r_m=np.array([]), g2=np.array([]))
+        disks.update(x_m=np.array([]), y_m=np.array([]), r_m=np.array([]), g2=np.array([]),
+                     **{c: np.array([]) for c in STRESS_COLUMNS})
         return disks, {c: np.array([]) for c in ANALYSIS_CONTACT_COLUMNS}
     disks.update(x_m=disks["x_px"] / scale, y_m=disks["y_px"] / scale, r_m=disks["r_px"] / scale)
     fringes = to_float_image(fringe_image)
@@ -230,6 +235,7 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         _fit_all(contacts, disks, fringes, field=field, fringe_constant=fringe_constant_N_per_m,
                  thickness=thickness_m, px_per_m=scale, jobs=int(jobs), leak=leak, info=info)
     _resolve_components(contacts, disks)
+    disks.update(disk_stresses(disks, contacts, px_per_m=scale, thickness_m=thickness_m))
     info["g2_force_rank_correlation"] = g2_force_rank_correlation(disks, contacts)
     return disks, contacts
 

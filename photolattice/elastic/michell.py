@@ -238,6 +238,36 @@ def disk_stress(x, y, *, center, radius, thickness, contact_points, forces, rtol
     return sxx, syy, sxy
 
 
+def mean_disk_stress(center, radius, thickness, contact_points, forces):
+    """The disk's stress averaged over its area, from its rim forces alone (Hill; seed Part I
+    eq. 4.7 for one disk): ``sigma_ij = (1 / (pi R^2 t)) sum_k x_i^k F_j^k``, tension positive.
+
+    It is the mean of :func:`disk_stress` over the disk (tested by quadrature), and needs no
+    field: the per-particle stress of granular physics, whose major principal direction and
+    pressure ``-(sigma_xx + sigma_yy) / 2`` label force chains.
+
+    Parameters
+    ----------
+    center : (2,) array_like
+    radius, thickness : float
+        Same length unit as ``center``; the stress is in force per that unit squared.
+    contact_points : (K, 2) array_like
+        Where the forces act (on or near the rim), same unit.
+    forces : (K, 2) array_like
+        The forces on the disk, in balance.
+
+    Returns
+    -------
+    (2, 2) ndarray
+        ``[[s_xx, s_xy], [s_xy, s_yy]]``, symmetric: the antisymmetric part of ``sum x F``
+        (the torque, zero in balance) is left out.
+    """
+    center, radius, points, forces = _forces_and_points(center, radius, contact_points, forces)
+    thickness = positive_number(thickness, "thickness")
+    moment = (points - center).T @ forces
+    return 0.5 * (moment + moment.T) / (np.pi * radius * radius * thickness)
+
+
 def isochromatic_unit_fields(x, y, *, center, radius, thickness, contact_points):
     """What the isochromatics see of a unit force at each rim point: ``sxx - syy`` and
     ``2 sxy`` of a unit force along x, then along y, at each of the K points.

@@ -10,6 +10,7 @@ from photolattice.elastic import (
     disk_stress,
     equilibrium_residual,
     isochromatic_unit_fields,
+    mean_disk_stress,
     normal_tangential,
     principal_stress_difference,
     project_to_equilibrium,
@@ -110,6 +111,15 @@ def test_mean_stress_equals_hill_formula():
     hill = (points - center).T @ forces / (area * t)  # (1/V) sum x_i F_j (seed Part I eq. 4.7)
     np.testing.assert_allclose(hill, hill.T, atol=1e-12 * np.abs(hill).max())
     assert np.abs(mean - hill).max() < 2e-3 * np.abs(hill).max()
+    np.testing.assert_allclose(mean_disk_stress(center, R, t, points, forces), hill, atol=1e-12 * np.abs(hill).max())
+
+
+def test_mean_disk_stress_of_diametral_compression():
+    # Two forces P pressing along y: sigma_yy = -2 P R / (pi R^2 t), nothing else; the mean of
+    # the centre's -6 P / (pi D t) and the rim's 0, as the quadrature above checks in general.
+    P, R, t = 40.0, 0.01, 0.003
+    stress = mean_disk_stress((0.0, 0.0), R, t, [(0.0, R), (0.0, -R)], [(0.0, -P), (0.0, P)])
+    np.testing.assert_allclose(stress, [[0.0, 0.0], [0.0, -2 * P / (np.pi * R * t)]], atol=1e-9)
 
 
 def test_stress_is_symmetric_under_mirror_of_the_loads():
