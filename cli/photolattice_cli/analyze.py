@@ -39,6 +39,19 @@ def _overlay_png(image, contacts, title, box_px=None, box_tilt_deg=0.0, walls_px
                       figsize=(8, 8 * height / width), dpi=120)
 
 
+def _statistics_png(disks, contacts, name, n_frames):
+    """The contact force distribution and G^2 against the disks' pressures, every frame pooled."""
+    from photolattice.plot import plot_force_distribution, plot_g2_against_pressure
+
+    frames = f"{n_frames} frames" if n_frames > 1 else "1 frame"
+
+    def draw(axes):
+        plot_force_distribution(contacts, ax=axes[0], title=f"{name}: contact forces ({frames})")
+        plot_g2_against_pressure(disks, ax=axes[1])
+
+    return figure_png(draw, figsize=(12, 4.8), ncols=2)
+
+
 def _borrow_leak(done, frames, run_frame, tell):
     """Frames whose own disks could not fix the polariscope's leak (too few above order 0.8)
     take the median of the leaks the batch's other frames estimated and applied, and are
@@ -182,7 +195,8 @@ def _concat(tables):
 @click.command("analyze")
 @click.argument("image_path", metavar="IMAGE", type=click.Path(path_type=Path))
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
-              help="Folder for disks.csv, contacts.csv, overlay.png, summary.json (and fit.png with --method fit).")
+              help="Folder for disks.csv, contacts.csv, overlay.png, forces.png, summary.json (and fit.png with "
+                   "--method fit).")
 @click.option("--material", default="psm1", show_default=True, help="Material preset name (or a JSON file).")
 @click.option("--material-file", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Material JSON file (overrides --material).")
@@ -317,9 +331,9 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
         if report.get("box_tilt_deg"):
             click.echo(f"frame {index} ({label}): walls along the disks' bounding box, turned by "
                        f"{report['box_tilt_deg']:+.2f} deg to line up its outermost disks", err=True)
-        if report.get("g2_force_rank_correlation") is not None:
-            click.echo(f"frame {index} ({label}): the disks' G^2 (mean squared fringe gradient, in disks.csv) ranks "
-                       f"them as their forces do with a Spearman correlation of {report['g2_force_rank_correlation']:.2f}",
+        if report.get("g2_pressure_rank_correlation") is not None:
+            click.echo(f"frame {index} ({label}): the disks' G^2 ranks them as their pressures do with a Spearman "
+                       f"correlation of {report['g2_pressure_rank_correlation']:.2f} (disks.csv: g2, pressure_Pa)",
                        err=True)
         if method == "fit" and report.get("polariscope_leak") is not None:
             k1, k2 = report["polariscope_leak"]
@@ -412,6 +426,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
         outputs.add(out_dir / "fit.png", _refit_png(first_image, first_disks, first_contacts, field=field,
                                                     thickness=record.thickness_m,
                                                     fringe_constant=record.fringe_constant_N_per_m, leak=first_leak))
+    outputs.add(out_dir / "forces.png", _statistics_png(disks, contacts, Path(image_path).name, len(reports)))
     outputs.add(out_dir / "summary.json", plio.encode_json(summary))
     outputs.commit()
     line = f"wrote {out_dir}: {len(reports)} frame(s), {int(sum(r['forces'] for r in reports))} forces in {elapsed:.2f} s"

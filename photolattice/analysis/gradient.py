@@ -87,3 +87,21 @@ def disk_gradient_squared(image, x_px, y_px, r_px, *, inner=G2_INNER_RADII):
         if inside.any():
             out[k] = float(g2[y0:y1 + 1, x0:x1 + 1][inside].mean())
     return out
+
+
+def g2_pressure_rank_correlation(disks):
+    """Spearman rank correlation of the disks' G^2 (``g2``) with their pressures from their forces
+    (``pressure_Pa``, :func:`.stress.disk_stresses`), over the disks with both; None for fewer
+    than three, or where either is the same for all.
+
+    G^2 needs no model: a measured force set whose disks rank otherwise than their fringes'
+    gradients do is one to look at again (PeGS2 Step09-0001..4 with the fit: 0.94-0.96).
+    """
+    from scipy.stats import spearmanr
+
+    g2 = np.asarray(disks["g2"], dtype=float)
+    pressure = np.asarray(disks["pressure_Pa"], dtype=float)
+    use = np.isfinite(g2) & np.isfinite(pressure)
+    if use.sum() < 3 or np.ptp(g2[use]) == 0 or np.ptp(pressure[use]) == 0:
+        return None
+    return float(spearmanr(g2[use], pressure[use]).statistic)

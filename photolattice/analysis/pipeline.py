@@ -13,7 +13,7 @@ from ..optics import leak_coefficients
 from .contacts import box_tilt, find_contacts, packing_box, wall_segments
 from .disks import detect_disks
 from .fit import fit_disk_forces
-from .gradient import disk_gradient_squared
+from .gradient import disk_gradient_squared, g2_pressure_rank_correlation
 from .stress import STRESS_COLUMNS, disk_stresses
 from .preprocess import to_float_image
 from .roi import roi_force
@@ -135,7 +135,7 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         ``frame, disk, x_px, y_px, r_px, x_m, y_m, r_m, g2`` and the stresses: ``g2`` is G^2, the mean squared
         gradient of the fringe channel (on [0, 1] of its bit depth, per px^2) over the disk's
         inner 0.9 of its radius (:func:`.gradient.disk_gradient_squared`), a fit-free measure
-        of its load; ``info["g2_force_rank_correlation"]`` ranks it against the forces. Then
+        of its load; ``info["g2_pressure_rank_correlation"]`` ranks it against the pressures. Then
         the disk's mean stress from its forces, :data:`.stress.STRESS_COLUMNS` (``sxx_Pa,
         syy_Pa, sxy_Pa`` in image axes, tension positive, and ``pressure_Pa``; NaN without
         ``thickness_m`` or where a row has no force: :func:`.stress.disk_stresses`).
@@ -236,31 +236,8 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
                  thickness=thickness_m, px_per_m=scale, jobs=int(jobs), leak=leak, info=info)
     _resolve_components(contacts, disks)
     disks.update(disk_stresses(disks, contacts, px_per_m=scale, thickness_m=thickness_m))
-    info["g2_force_rank_correlation"] = g2_force_rank_correlation(disks, contacts)
+    info["g2_pressure_rank_correlation"] = g2_pressure_rank_correlation(disks)
     return disks, contacts
-
-
-def g2_force_rank_correlation(disks, contacts):
-    """Spearman rank correlation of the disks' G^2 with the sum of their contact force
-    magnitudes (the disks with a force on every contact row), or None for fewer than three.
-
-    G^2 needs no model: a measured force set whose disks rank otherwise than their fringes'
-    gradients do is one to look at again (PeGS2 Step09-0001..4 with the fit: 0.83-0.88)."""
-    from scipy.stats import spearmanr
-
-    magnitude = np.hypot(np.asarray(contacts["fx_N"], dtype=float), np.asarray(contacts["fy_N"], dtype=float))
-    rows = {d: k for k, d in enumerate(disks["disk"])}
-    total = np.zeros(len(rows))
-    complete = np.ones(len(rows), dtype=bool)
-    for d, f in zip(contacts["disk"], magnitude):
-        k = rows[d]
-        total[k] += f if np.isfinite(f) else 0.0
-        complete[k] &= bool(np.isfinite(f))
-    has_rows = np.isin(np.asarray(disks["disk"]), np.asarray(contacts["disk"]))
-    use = complete & has_rows & np.isfinite(disks["g2"])
-    if use.sum() < 3 or np.ptp(total[use]) == 0 or np.ptp(disks["g2"][use]) == 0:
-        return None
-    return float(spearmanr(disks["g2"][use], total[use]).statistic)
 
 
 def _resolve_components(contacts, disks):

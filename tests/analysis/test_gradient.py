@@ -5,7 +5,8 @@ import pytest
 from scipy.stats import spearmanr
 
 from photolattice import InputError
-from photolattice.analysis import disk_gradient_squared, g2_force_rank_correlation, squared_gradient
+from photolattice.analysis import disk_gradient_squared, g2_pressure_rank_correlation, squared_gradient
+from photolattice.elastic import mean_disk_stress
 from photolattice.render import render_scene, scene_from_dict, synthetic_scene
 
 
@@ -41,29 +42,26 @@ def test_each_disk_averages_inside_its_rim_and_leaves_the_rim_out():
         disk_gradient_squared(flat, [150.0], [100.0], [50.0], inner=0.0)
 
 
-def test_g2_ranks_rendered_disks_as_their_loads_do():
+def test_g2_ranks_rendered_disks_as_their_pressures_do():
     # A held-out jammed packing (light field, noise and blur as a camera gives): the disks' G^2
-    # against the sum of their true contact force magnitudes.
+    # against their true pressures (the mean stress of the scene's forces on each).
     spec = synthetic_scene(14, 70.0, mean_force_N=20.0, rng=41)
     image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.01, rng=41)
     disks = spec["disks"]
     g2 = disk_gradient_squared(image / 65535.0, [d["x_px"] for d in disks], [d["y_px"] for d in disks],
                                [d["r_px"] for d in disks])
-    load = {d["disk"]: 0.0 for d in disks}
-    for c in spec["contacts"]:
-        f = float(np.hypot(c["fx_N"], c["fy_N"]))
-        load[c["disk"]] += f
-        if isinstance(c["other"], int):
-            load[c["other"]] += f
-    rho = spearmanr(g2, [load[d["disk"]] for d in disks]).statistic
-    assert rho > 0.8
+    pressure = []
+    for d in disks:
+        # The scene lists each contact once per side, the force acting on its disk.
+        on = np.array([(c["x_px"], c["y_px"], c["fx_N"], c["fy_N"]) for c in spec["contacts"] if c["disk"] == d["disk"]])
+        stress = mean_disk_stress((d["x_px"], d["y_px"]), d["r_px"], 1.0, on[:, :2], on[:, 2:])
+        pressure.append(-0.5 * np.trace(stress))
+    assert spearmanr(g2, pressure).statistic > 0.85
 
 
-def test_the_rank_correlation_needs_three_disks_with_forces():
-    disks = {"disk": np.array([0, 1, 2, 3]), "g2": np.array([1.0, 4.0, 2.0, 3.0])}
-    contacts = {"disk": np.array([0, 1, 2, 3, 3]), "fx_N": np.array([1.0, 9.0, 2.0, 2.0, np.nan]),
-                "fy_N": np.zeros(5)}
-    # Disk 3 has a row without a force: left out; the other three rank alike.
-    assert g2_force_rank_correlation(disks, contacts) == pytest.approx(1.0)
-    contacts["fx_N"][0] = np.nan
-    assert g2_force_rank_correlation(disks, contacts) is None
+def test_the_rank_correlation_needs_three_disks_with_a_pressure():
+    disks = {"g2": np.array([1.0, 4.0, 2.0, 3.0]), "pressure_Pa": np.array([1.0, 9.0, 2.0, np.nan])}
+    # Disk 3 has no pressure (a contact without a force): left out; the other three rank alike.
+    assert g2_pressure_rank_correlation(disks) == pytest.approx(1.0)
+    disks["pressure_Pa"][0] = np.nan
+    assert g2_pressure_rank_correlation(disks) is None

@@ -41,7 +41,8 @@ def test_analyze_writes_tables_overlay_and_summary(frame, tmp_path):
     out = tmp_path / "out"
     result = CliRunner().invoke(main, _args(path, out, spec))
     assert result.exit_code == 0, result.output
-    assert sorted(p.name for p in out.iterdir()) == ["contacts.csv", "disks.csv", "overlay.png", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["contacts.csv", "disks.csv", "forces.png", "overlay.png",
+                                                     "summary.json"]
     contacts = plio.read_table(out / "contacts.csv")
     assert tuple(contacts) == ANALYSIS_CONTACT_COLUMNS + ("particle", "other_particle")
     assert set(np.asarray(contacts["method"]).astype(str)) <= {"roi", "roi-unreadable", "unloaded"}

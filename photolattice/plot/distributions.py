@@ -1,0 +1,82 @@
+"""Pictures of a packing's statistics: the contact force distribution, and G^2 against pressure.
+
+The distribution of contact forces over their mean, P(f / <f>), is the figure granular
+physics reads a packing by: strong forces fall off about exponentially (Liu et al., Science
+269, 513 (1995); Majmudar and Behringer, Nature 435, 1079 (2005) from photoelastic disks).
+G^2 against each disk's pressure is the calibration a lab makes to read loads from G^2 alone.
+"""
+
+import numpy as np
+
+from .forces import _axes, _one_side
+
+
+def force_magnitudes(contacts):
+    """One magnitude per contact (a disk pair's on the lower id's row), N; contacts whose force
+    was not measured (NaN) left out."""
+    one = _one_side(contacts)
+    f = np.hypot(np.asarray(contacts["fx_N"], dtype=float), np.asarray(contacts["fy_N"], dtype=float))[one]
+    return f[np.isfinite(f)]
+
+
+def plot_force_distribution(contacts, *, ax=None, title=None, bins=20):
+    """P(f / <f>) of the contacts' force magnitudes, log scale, with ``exp(-f / <f>)`` beside it.
+
+    Parameters
+    ----------
+    contacts : dict of arrays
+        ``disk, other, fx_N, fy_N`` (a contacts table; every frame of a sequence pooled).
+    bins : int
+        Histogram bins over 0 to the largest f / <f>.
+
+    Returns
+    -------
+    matplotlib Axes
+        Its first container holds the histogram's bars (a probability density: their areas add
+        to one).
+    """
+    ax = _axes(ax)
+    f = force_magnitudes(contacts)
+    mean = float(np.mean(f)) if f.size else 0.0
+    if mean <= 0:
+        ax.text(0.5, 0.5, "no contact forces measured", ha="center", va="center", transform=ax.transAxes)
+        ax.set_axis_off()
+        return ax
+    x = f / mean
+    heights, edges = np.histogram(x, bins=bins, range=(0.0, float(x.max())), density=True)
+    ax.bar(edges[:-1], np.where(heights > 0, heights, np.nan), width=np.diff(edges), align="edge",
+           color="0.6", edgecolor="0.3", label=f"{f.size} contacts, <f> = {mean:.3g} N")
+    grid = np.linspace(0.0, float(x.max()), 200)
+    ax.plot(grid, np.exp(-grid), "k--", lw=1, label="exp(-f / <f>)")
+    ax.set_yscale("log")
+    ax.set_xlabel("contact force / mean contact force")
+    ax.set_ylabel("probability density")
+    ax.legend(frameon=False)
+    ax.set_title(title or "Contact force distribution")
+    return ax
+
+
+def plot_g2_against_pressure(disks, *, ax=None, title=None):
+    """Each disk's G^2 (``g2``) against its pressure from its forces (``pressure_Pa``).
+
+    Returns
+    -------
+    matplotlib Axes
+        Its first collection holds the disks' points (those with both values).
+    """
+    ax = _axes(ax)
+    g2 = np.asarray(disks.get("g2", []), dtype=float)
+    pressure = np.asarray(disks.get("pressure_Pa", []), dtype=float)
+    use = np.isfinite(g2) & np.isfinite(pressure) if g2.size == pressure.size else np.zeros(0, dtype=bool)
+    if use.sum() < 2:
+        ax.text(0.5, 0.5, "no disk with both G^2 and a pressure", ha="center", va="center", transform=ax.transAxes)
+        ax.set_axis_off()
+        return ax
+    from scipy.stats import spearmanr
+
+    ax.scatter(pressure[use] / 1e3, g2[use], s=14, color="tab:blue")
+    rho = spearmanr(pressure[use], g2[use]).statistic
+    ax.set_xlabel("disk pressure from its forces, kPa")
+    ax.set_ylabel("G$^2$, px$^{-2}$")
+    ax.set_title(title or f"G$^2$ against pressure: {int(use.sum())} disks, Spearman {rho:.2f}")
+    return ax

@@ -1,0 +1,54 @@
+"""The packing's statistics pictures: P(f / <f>) and G^2 against pressure."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from photolattice.plot import force_magnitudes, plot_force_distribution, plot_g2_against_pressure  # noqa: E402
+
+
+def _contacts(rng, n_pairs):
+    # Each pair on both sides' rows (opposite forces), and one wall contact.
+    f = rng.exponential(10.0, n_pairs)
+    angle = rng.uniform(0, 2 * np.pi, n_pairs)
+    fx, fy = f * np.cos(angle), f * np.sin(angle)
+    disk = np.concatenate([np.arange(n_pairs), np.arange(n_pairs) + 1, [0]])
+    other = np.concatenate([(np.arange(n_pairs) + 1).astype(str), np.arange(n_pairs).astype(str), ["bottom"]])
+    return {"disk": disk, "other": other.astype(object), "fx_N": np.concatenate([fx, -fx, [3.0]]),
+            "fy_N": np.concatenate([fy, -fy, [4.0]])}, np.append(f, 5.0)
+
+
+def test_the_force_distribution_counts_each_contact_once_as_a_density():
+    contacts, truth = _contacts(np.random.default_rng(7), 300)
+    np.testing.assert_allclose(np.sort(force_magnitudes(contacts)), np.sort(truth))
+    fig, ax = plt.subplots()
+    plot_force_distribution(contacts, ax=ax, bins=15)
+    bars = ax.containers[0]
+    area = sum(np.nan_to_num(b.get_height()) * b.get_width() for b in bars)
+    assert abs(area - 1.0) < 1e-9 and len(bars) == 15
+    assert any("301 contacts" in t.get_text() for t in ax.get_legend().get_texts())
+    assert ax.get_yscale() == "log"
+    plt.close(fig)
+
+
+def test_nothing_measured_is_said_not_drawn():
+    fig, (a, b) = plt.subplots(1, 2)
+    nan = np.array([np.nan])
+    plot_force_distribution({"disk": np.array([0]), "other": np.array(["top"], dtype=object), "fx_N": nan,
+                             "fy_N": nan}, ax=a)
+    plot_g2_against_pressure({"g2": np.array([1.0]), "pressure_Pa": nan}, ax=b)
+    assert a.texts[0].get_text() == "no contact forces measured"
+    assert b.texts[0].get_text().startswith("no disk with both")
+    plt.close(fig)
+
+
+def test_g2_is_drawn_against_the_disks_with_a_pressure():
+    disks = {"g2": np.array([1.0, 2.0, 3.0, 4.0]), "pressure_Pa": np.array([1e3, 3e3, 2e3, np.nan])}
+    fig, ax = plt.subplots()
+    plot_g2_against_pressure(disks, ax=ax)
+    np.testing.assert_allclose(ax.collections[0].get_offsets(), [[1.0, 1.0], [3.0, 2.0], [2.0, 3.0]])
+    assert "3 disks, Spearman 0.50" in ax.get_title()
+    plt.close(fig)
