@@ -71,8 +71,7 @@ def disk_gradient_squared(image, x_px, y_px, r_px, *, inner=G2_INNER_RADII):
     """
     if not 0 < inner <= 1:
         raise InputError(f"inner: must be a share of the radius in (0, 1], got {inner!r}")
-    image = np.asarray(image, dtype=np.float64)
-    g2 = squared_gradient(image)
+    image = np.asarray(image)
     height, width = image.shape
     out = np.full(len(np.atleast_1d(x_px)), np.nan)
     for k, (x, y, r) in enumerate(zip(np.atleast_1d(x_px), np.atleast_1d(y_px), np.atleast_1d(r_px))):
@@ -82,10 +81,12 @@ def disk_gradient_squared(image, x_px, y_px, r_px, *, inner=G2_INNER_RADII):
         y0, y1 = max(int(np.ceil(y - reach)), 1), min(int(np.floor(y + reach)), height - 2)
         if x1 < x0 or y1 < y0:
             continue
+        # The disk's own patch with a pixel around it: a large frame (21 Mpx) is never copied whole.
+        g2 = squared_gradient(image[y0 - 1:y1 + 2, x0 - 1:x1 + 2])[1:-1, 1:-1]
         yy, xx = np.mgrid[y0:y1 + 1, x0:x1 + 1]
         inside = (xx - x) ** 2 + (yy - y) ** 2 <= reach * reach
         if inside.any():
-            out[k] = float(g2[y0:y1 + 1, x0:x1 + 1][inside].mean())
+            out[k] = float(g2[inside].mean())
     return out
 
 
