@@ -264,8 +264,9 @@ def _overlay_predicted(ax, contacts_px, shape):
 @click.command("compare")
 @click.argument("measured_dir", type=click.Path(file_okay=False, path_type=Path))
 @click.argument("predicted_dir", type=click.Path(file_okay=False, path_type=Path))
-@click.option("--image", type=click.Path(dir_okay=False, path_type=Path), default=None,
-              help="The measured frame (default: the image named in the measured summary.json, if present).")
+@click.option("--image", type=click.Path(exists=True, path_type=Path), default=None,
+              help="The measured frame: the file, multi-page TIFF or folder of frames the analysis read (with "
+                   "--frame, that frame of it; default: the image named in the measured summary.json, if present).")
 @click.option("--frame", type=int, default=None,
               help="The measured frame to compare, of an analysis of a sequence (default: its first).")
 @click.option("--step", type=int, default=None, help="Predicted step to compare (default: the first).")
@@ -307,7 +308,7 @@ def compare_command(measured_dir, predicted_dir, image, frame, step, shear_strai
     outputs = plio.OutputSet()
     _, metrics = build_report(outputs, out_dir, measured=measured, predicted=predicted, image=shown,
                               material=material, field=params.get("field", "light"),
-                              inputs=[p for p in (image,) if p is not None],
+                              inputs=[p for p in (image,) if p is not None and Path(p).is_file()],
                               parameters={"measured_dir": str(measured_dir), "predicted_dir": str(predicted_dir),
                                           "image": None if image is None else str(image), "frame": frame,
                                           "step": predicted[3]},

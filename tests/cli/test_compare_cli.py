@@ -175,6 +175,12 @@ def test_compare_takes_the_chosen_frame_of_a_sequence_and_the_analysis_fringe_ch
     assert json.loads((out / "metrics.json").read_text())["matched_disks"] == 96
     assert json.loads((out / "summary.json").read_text())["parameters"]["frame"] == 1
     assert len(table["disk"]) > 0
+    # The folder of frames given as --image, as the analysis took it.
+    seen.clear()
+    result = CliRunner().invoke(main, ["compare", str(sequence), str(predicted), "--frame", "1", "--image", str(frames),
+                                       "--out", str(tmp_path / "cmp1b")])
+    assert result.exit_code == 0, result.output
+    assert np.all(seen["image"] == 150)
     result = CliRunner().invoke(main, ["compare", str(sequence), str(predicted), "--frame", "4", "--out",
                                        str(tmp_path / "cmp4")])
     assert result.exit_code == 2 and "has frames 0, 1" in result.output
