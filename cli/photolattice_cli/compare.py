@@ -155,7 +155,8 @@ def render_prediction(shape, disks_px, contacts_px, *, px_per_m, thickness_m, fr
 def build_report(outputs, out_dir, *, measured, predicted, image=None, material=None, field="light",
                  inputs=None, parameters=None, started=None):
     """Compare, then queue the matched table, metrics, pictures and report in ``outputs``."""
-    from photolattice.plot import display_step, on_display_grid, plot_force_vectors, plot_overlay
+    from photolattice.plot import (display_step, on_display_grid, plot_force_distributions, plot_force_vectors,
+                                   plot_overlay)
 
     m_disks, m_contacts, m_summary = measured
     p_disks, p_contacts, p_summary, step = predicted
@@ -214,6 +215,10 @@ def build_report(outputs, out_dir, *, measured, predicted, image=None, material=
         ax.grid(True, alpha=0.3)
 
     figures.append((figure_png(scatter, figsize=(6, 5.5)), "Measured against predicted magnitude per contact."))
+    figures.append((figure_png(lambda ax: plot_force_distributions([meas_c, p_contacts], ["measured", "predicted"],
+                                                                   ax=ax), figsize=(6.5, 5)),
+                    "The distributions of contact force magnitude, measured and predicted, each over its own mean "
+                    "(a disk pair counted once), beside exp(-f / <f>)."))
     table = comparison.contacts
     lists = {k: metrics[k] for k in ("unmatched_measured_disks", "unmatched_predicted_disks",
                                      "unmatched_measured_contacts", "unmatched_predicted_contacts")}

@@ -56,6 +56,48 @@ def plot_force_distribution(contacts, *, ax=None, title=None, bins=20):
     return ax
 
 
+def plot_force_distributions(tables, labels, *, ax=None, title=None, bins=20):
+    """P(f / <f>) of several contacts tables on one axes (each over its own mean), as step lines.
+
+    Parameters
+    ----------
+    tables : sequence of dict of arrays
+        Contacts tables (``disk, other, fx_N, fy_N``), e.g. a measured and a predicted one.
+    labels : sequence of str
+        One per table.
+    bins : int
+        Histogram bins over 0 to the largest f / <f> of all the tables.
+
+    Returns
+    -------
+    matplotlib Axes
+        One line per table with forces (densities: each integrates to one), then ``exp(-x)``.
+    """
+    ax = _axes(ax)
+    scaled = []
+    for table, label in zip(tables, labels):
+        f = force_magnitudes(table)
+        if f.size and np.mean(f) > 0:
+            scaled.append((f / np.mean(f), f"{label}: {f.size} contacts, <f> = {np.mean(f):.3g} N"))
+    if not scaled:
+        ax.text(0.5, 0.5, "no contact forces", ha="center", va="center", transform=ax.transAxes)
+        ax.set_axis_off()
+        return ax
+    top = max(float(x.max()) for x, _ in scaled)
+    edges = np.linspace(0.0, top, bins + 1)
+    for x, label in scaled:
+        heights, _ = np.histogram(x, bins=edges, density=True)
+        ax.step(edges, np.append(heights, heights[-1]), where="post", label=label)
+    grid = np.linspace(0.0, top, 200)
+    ax.plot(grid, np.exp(-grid), "k--", lw=1, label="exp(-f / <f>)")
+    ax.set_yscale("log")
+    ax.set_xlabel("contact force / mean contact force")
+    ax.set_ylabel("probability density")
+    ax.legend(frameon=False, fontsize="small")
+    ax.set_title(title or "Contact force distributions")
+    return ax
+
+
 def plot_g2_against_pressure(disks, *, ax=None, title=None):
     """Each disk's G^2 (``g2``) against its pressure from its forces (``pressure_Pa``).
 

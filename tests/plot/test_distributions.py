@@ -7,7 +7,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from photolattice.plot import force_magnitudes, plot_force_distribution, plot_g2_against_pressure  # noqa: E402
+from photolattice.plot import (force_magnitudes, plot_force_distribution, plot_force_distributions,  # noqa: E402
+                               plot_g2_against_pressure)
 
 
 def _contacts(rng, n_pairs):
@@ -51,4 +52,20 @@ def test_g2_is_drawn_against_the_disks_with_a_pressure():
     plot_g2_against_pressure(disks, ax=ax)
     np.testing.assert_allclose(ax.collections[0].get_offsets(), [[1.0, 1.0], [3.0, 2.0], [2.0, 3.0]])
     assert "3 disks, Spearman 0.50" in ax.get_title()
+    plt.close(fig)
+
+
+def test_two_distributions_share_one_axes_each_over_its_own_mean():
+    rng = np.random.default_rng(8)
+    measured, _ = _contacts(rng, 200)
+    predicted, truth = _contacts(rng, 120)
+    predicted = dict(predicted, fx_N=3.0 * predicted["fx_N"], fy_N=3.0 * predicted["fy_N"])
+    fig, ax = plt.subplots()
+    plot_force_distributions([measured, predicted], ["measured", "predicted"], ax=ax, bins=12)
+    steps = ax.lines[:2]
+    for line in steps:
+        x, y = line.get_xdata(), line.get_ydata()
+        assert abs(np.sum(y[:-1] * np.diff(x)) - 1.0) < 1e-9       # a density over the shared bins
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert labels[1].startswith("predicted: 121 contacts") and f"{3 * np.mean(truth):.3g} N" in labels[1]
     plt.close(fig)
