@@ -302,7 +302,7 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
     outputs.add(out_dir / "disks.csv", plio.encode_csv(disks).encode())
     outputs.add(out_dir / "bars.csv", plio.encode_csv(bars).encode())
     if not no_plots:
-        from photolattice.plot import plot_contact_values, plot_force_vectors
+        from photolattice.plot import plot_contact_values, plot_force_distribution, plot_force_vectors
 
         name = f"{packing.name}, vertical load {vertical_load:g} N"
         outputs.add(out_dir / "force_vectors.png", figure_png(
@@ -317,6 +317,11 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
                                            title=f"Shear stress ratios |S|/N (mu = {record.friction_coefficient:g}): {name}",
                                            label="shear ratio |S|/N", cmap="coolwarm", vmin=0,
                                            vmax=record.friction_coefficient)))
+        # Debonded contacts (3.3.2) carry only what their weak bars do: not contacts any more.
+        held = np.asarray(contacts["state"]).astype(str) != "debonded"
+        outputs.add(out_dir / "force_distribution.png", figure_png(
+            lambda ax: plot_force_distribution({k: np.asarray(v)[held] for k, v in contacts.items()}, ax=ax,
+                                               title=f"Contact force distribution: {name}"), figsize=(6.5, 5)))
     outputs.add(out_dir / "summary.json", plio.encode_json(summary))
     outputs.commit()
     if checkpoint_path is not None:

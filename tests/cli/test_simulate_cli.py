@@ -21,8 +21,8 @@ def test_simulate_loose_writes_tables_pictures_and_summary(runner, tmp_path):
     result = runner.invoke(main, ["simulate", "--packing", "loose", "--out", str(out), "-q"])
     assert result.exit_code == 0, result.output
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["bars.csv", "contacts.csv", "disks.csv", "force_vectors.png", "normal_forces.png",
-                     "shear_ratios.png", "summary.json"]
+    assert names == ["bars.csv", "contacts.csv", "disks.csv", "force_distribution.png", "force_vectors.png",
+                     "normal_forces.png", "shear_ratios.png", "summary.json"]
     contacts = plio.read_table(out / "contacts.csv")
     assert tuple(contacts)[: len(LATTICE_CONTACT_COLUMNS)] == LATTICE_CONTACT_COLUMNS
     bottom = np.asarray(contacts["other"]).astype(str) == "bottom"
