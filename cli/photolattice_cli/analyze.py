@@ -52,28 +52,164 @@ def _statistics_png(disks, contacts, name, n_frames):
     return figure_png(draw, figsize=(12, 4.8), ncols=2)
 
 
-def _borrow_leak(done, frames, run_frame, tell):
+class _Unreadable(InputError):
+    """A frame that could not be read (reported, and the batch goes on, even for one image)."""
+
+
+class _Frames:
+    """The frames of IMAGE (a file, a multi-page TIFF or a folder), read one at a time.
+
+    ``single`` says whether IMAGE is one frame (known once its second frame is asked for); a
+    frame is read again by its index (:meth:`read`), for the frames analysed a second time.
+    """
+
+    def __init__(self, path):
+        self.path = path
+        self._first_two = []
+        iterator = plio.iter_frames(path)
+        for item in iterator:
+            self._first_two.append(item)
+            if len(self._first_two) == 2:
+                break
+        self._rest = iterator
+        self.single = len(self._first_two) == 1
+
+    def __iter__(self):
+        """``(index, label, frame or _Unreadable)``, in order; only once."""
+        def numbered():
+            yield from self._first_two
+            yield from self._rest
+        for index, (label, frame) in enumerate(numbered()):
+            if isinstance(frame, Exception):
+                frame = _Unreadable(str(frame))
+            yield index, label, frame
+
+    def read(self, index):
+        """``(label, frame)`` of frame ``index``, read again from the file."""
+        for k, (label, frame) in enumerate(plio.iter_frames(self.path)):
+            if k == index:
+                return label, frame
+        raise InputError(f"{self.path}: has no frame {index} any more")
+
+
+def _analyse_one(index, label, frame, frame_leak, settings, jobs):
+    """One frame's analysis: its tables, its report, its fringe channel and the warnings it gave
+    (InputError as is). A module-level function: frames of a sequence run in worker processes."""
+    disk_image = plio.select_channel(frame, settings["disk_channel"], name="--disk-channel")
+    fringe_image = plio.select_channel(frame, settings["fringe_channel"], name="--fringe-channel")
+    frame_info = {}
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", RuntimeWarning)
+        disks, contacts = analyze_frame(
+            disk_image, fringe_image, radius_range=settings["radius_range"], pnd_N_per_m=settings["pnd"],
+            field=settings["field"], px_per_m=settings["px_per_m"], disk_diameter_m=settings["disk_diameter"],
+            box_px=settings["walls"], box_tilt_deg=settings["box_tilt"], walls_px=settings["segments"], frame=index,
+            gap_px=settings["contact_gap"], method=settings["method"],
+            fringe_constant_N_per_m=settings["fringe_constant"], thickness_m=settings["thickness"], jobs=jobs,
+            leak=frame_leak, info=frame_info)
+    methods = contacts["method"].astype(str) if len(contacts["method"]) else np.array([])
+    report = {"frame": index, "label": label, "disks": int(len(disks["disk"])),
+              "contact_rows": int(len(methods)),
+              "forces": int(np.sum(np.isin(methods, ("roi", "fit", "fit-poor")))),
+              "unreadable": int(np.sum(np.isin(methods, ("roi-unreadable", "fit-failed", "fit-skipped")))),
+              "unloaded": int(np.sum(methods == "unloaded")),
+              "poor_fits": int(np.sum(methods == "fit-poor"))}
+    report.update(frame_info)
+    if settings["applied_load"] is not None:
+        top = np.asarray(contacts["other"]).astype(str) == "top"
+        report["top_wall_force_N"] = float(np.nansum(contacts["normal_N"][top].astype(float))) if top.any() else None
+        report["applied_load_N"] = settings["applied_load"]
+    return disks, contacts, report, fringe_image, [str(w.message) for w in caught]
+
+
+def _analyse_job(job):
+    """:func:`_analyse_one` in a worker: an InputError comes back as the frame's outcome."""
+    index, label, frame, frame_leak, settings = job
+    try:
+        return _analyse_one(index, label, frame, frame_leak, settings, 1)
+    except InputError as exc:
+        return InputError(str(exc))
+
+
+def _analysed(frames, settings, leak, jobs, parallel_frames):
+    """``(index, label, outcome)`` for each frame in order: the analysis's tuple, or the exception
+    (an unreadable frame, or the InputError its analysis raised)."""
+    if not parallel_frames:
+        for index, label, frame in frames:
+            if isinstance(frame, Exception):
+                yield index, label, frame
+                continue
+            try:
+                yield index, label, _analyse_one(index, label, frame, leak, settings, jobs)
+            except InputError as exc:
+                yield index, label, exc
+        return
+    import collections
+    from concurrent.futures import ProcessPoolExecutor
+
+    # At most 2 x jobs frames read ahead, so memory stays that of a few frames.
+    pending = collections.deque()
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        for index, label, frame in frames:
+            if isinstance(frame, Exception):
+                pending.append((index, label, frame))
+            else:
+                pending.append((index, label, pool.submit(_analyse_job, (index, label, frame, leak, settings))))
+            while len(pending) > 2 * jobs or (pending and not hasattr(pending[0][2], "result")):
+                yield _settled(pending.popleft())
+        while pending:
+            yield _settled(pending.popleft())
+
+
+def _settled(item):
+    index, label, outcome = item
+    return index, label, outcome.result() if hasattr(outcome, "result") else outcome
+
+
+def _frame_pictures(index, label, fringe_image, disks, contacts, report, *, forces_by, box_auto, box_px, box_tilt,
+                    segments, method, field, record):
+    """``[(relative path, png)]``: the frame's overlay, and with the fit its re-rendered fringes."""
+    frame_box = report.get("box_px") if box_auto else box_px
+    frame_tilt = report.get("box_tilt_deg", 0.0) if box_auto else box_tilt
+    stem = "".join(c if c.isalnum() or c in "-_" else "_" for c in Path(str(label)).stem)
+    name = f"frame_{index:04d}_{stem}.png"
+    pictures = [(Path("overlays") / name,
+                 _overlay_png(fringe_image, contacts, f"frame {index} ({label}): {forces_by}", box_px=frame_box,
+                              box_tilt_deg=frame_tilt, walls_px=segments, disks=disks))]
+    if method == "fit" and len(disks["disk"]):
+        # Each frame's re-rendered fringes and misfit, with the leak its fits used.
+        frame_leak = report.get("polariscope_leak") if report.get("polariscope_leak_applied") else None
+        pictures.append((Path("fits") / name,
+                         _refit_png(fringe_image, disks, contacts, field=field, thickness=record.thickness_m,
+                                    fringe_constant=record.fringe_constant_N_per_m, leak=frame_leak)))
+    return pictures
+
+
+def _borrow_leak(done, frames, settings, jobs, keep):
     """Frames whose own disks could not fix the polariscope's leak (too few above order 0.8)
     take the median of the leaks the batch's other frames estimated and applied, and are
-    analysed again with it: the leak belongs to the apparatus, and a weakly loaded frame,
-    where it cannot be estimated, is where it matters most."""
-    applied = [r["polariscope_leak"] for _, _, r, _ in done.values() if r.get("polariscope_leak_applied")]
-    weak = [i for i, (_, _, r, _) in done.items() if r.get("polariscope_leak") is None]
+    analysed again with it (read again from the file): the leak belongs to the apparatus, and a
+    weakly loaded frame, where it cannot be estimated, is where it matters most."""
+    applied = [r["polariscope_leak"] for _, _, r in done.values() if r.get("polariscope_leak_applied")]
+    weak = [i for i, (_, _, r) in done.items() if r.get("polariscope_leak") is None]
     if not applied or not weak:
         return
     borrowed = tuple(float(v) for v in np.median(np.array(applied), axis=0))
     for index in weak:
         reason = done[index][2]["polariscope_leak_source"]
         try:
-            disks, contacts, report, fringe_image = run_frame(index, frames[index][1], borrowed)
+            label, frame = frames.read(index)
+            if isinstance(frame, Exception):
+                raise frame
+            outcome = _analyse_one(index, label, frame, borrowed, settings, jobs)
         except InputError as exc:     # keep the frame's analysis without the leak
-            click.echo(f"frame {index} ({frames[index][0]}): not analysed again with the batch's leak: {exc}",
+            click.echo(f"frame {index} ({done[index][2]['label']}): not analysed again with the batch's leak: {exc}",
                        err=True)
             continue
+        report = outcome[2]
         report["polariscope_leak_source"] = f"{reason}; the median of the {len(applied)} other frames"
         report["polariscope_leak_disks"] = 0
-        done[index] = (disks, contacts, report, fringe_image)
-        tell(report)
+        keep(index, label, outcome)
 
 
 def _parse_leak(text):
@@ -240,7 +376,8 @@ def _concat(tables):
 @click.option("--applied-load", type=float, default=None,
               help="Known load on the top wall, N: reported beside the sum of the top-wall forces.")
 @click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True,
-              help="Processes for the per-disk fits of --method fit (same result for any number).")
+              help="Processes: a sequence's frames analysed that many at a time; one frame's disks fitted that "
+                   "many at a time (--method fit). The same result for any number.")
 @click.option("--polariscope-leak", "leak_text", default="auto", show_default=True, metavar="auto|none|K1,K2",
               help="With --method fit: the polariscope's first-order leak (an analyser or quarter-wave plate "
                    "slightly off adds sin(2 pi N) (k1 cos 2 theta + k2 sin 2 theta) to the fringes). 'auto' "
@@ -290,36 +427,13 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     leak = _parse_leak(leak_text)
     if method != "fit" and leak != "auto":
         raise UsageFailure("--polariscope-leak: only the full-field fit models the polariscope; add --method fit")
-    frames = list(plio.iter_frames(image_path))
-
-    def run_frame(index, frame, frame_leak):
-        """One frame's analysis: its tables, its report and its fringe channel (InputError as is)."""
-        disk_image = plio.select_channel(frame, disk_channel, name="--disk-channel")
-        fringe_image = plio.select_channel(frame, fringe_channel, name="--fringe-channel")
-        frame_info = {}
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always", RuntimeWarning)
-            disks, contacts = analyze_frame(
-                disk_image, fringe_image, radius_range=radius_range, pnd_N_per_m=pnd, field=field,
-                px_per_m=px_per_m, disk_diameter_m=disk_diameter, box_px=walls, box_tilt_deg=box_tilt,
-                walls_px=segments,
-                frame=index, gap_px=contact_gap, method=method, fringe_constant_N_per_m=record.fringe_constant_N_per_m,
-                thickness_m=record.thickness_m, jobs=jobs, leak=frame_leak, info=frame_info)
-        for w in caught:
-            click.echo(f"warning: {w.message}", err=True)
-        methods = contacts["method"].astype(str) if len(contacts["method"]) else np.array([])
-        report = {"frame": index, "label": frames[index][0], "disks": int(len(disks["disk"])),
-                  "contact_rows": int(len(methods)),
-                  "forces": int(np.sum(np.isin(methods, ("roi", "fit", "fit-poor")))),
-                  "unreadable": int(np.sum(np.isin(methods, ("roi-unreadable", "fit-failed", "fit-skipped")))),
-                  "unloaded": int(np.sum(methods == "unloaded")),
-                  "poor_fits": int(np.sum(methods == "fit-poor"))}
-        report.update(frame_info)
-        if applied_load is not None:
-            top = np.asarray(contacts["other"]).astype(str) == "top"
-            report["top_wall_force_N"] = float(np.nansum(contacts["normal_N"][top].astype(float))) if top.any() else None
-            report["applied_load_N"] = applied_load
-        return disks, contacts, report, fringe_image
+    settings = dict(disk_channel=disk_channel, fringe_channel=fringe_channel, radius_range=radius_range, pnd=pnd,
+                    field=field, px_per_m=px_per_m, disk_diameter=disk_diameter, walls=walls, box_tilt=box_tilt,
+                    segments=segments, contact_gap=contact_gap, method=method,
+                    fringe_constant=record.fringe_constant_N_per_m, thickness=record.thickness_m,
+                    applied_load=applied_load)
+    frames = _Frames(image_path)
+    forces_by = f"{'ROI' if method == 'roi' else 'full-field fit'} forces"
 
     def tell(report):
         if quiet:
@@ -340,29 +454,48 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
             click.echo(f"frame {index} ({label}): polariscope leak k1 {k1:+.3f}, k2 {k2:+.3f} "
                        f"({report['polariscope_leak_source']})", err=True)
 
-    done, failures = {}, []
-    for index, (label, frame) in enumerate(frames):
-        if isinstance(frame, Exception):
-            failures.append({"frame": index, "label": label, "error": str(frame)})
-            click.echo(f"frame {index} ({label}): skipped: {frame}", err=True)
+    # Only each frame's tables and report are kept, the first frame's channel for its pictures, and
+    # with --overlays all each frame's pictures as they are drawn: a sequence of thousands of frames
+    # is read one frame at a time (before, every frame and its fringe channel stayed in memory:
+    # 3.6 MB a PeGS frame, so 18 GB for 5,000).
+    done, failures, first, drawn = {}, [], {}, {}
+
+    def keep(index, label, outcome):
+        disks, contacts, report, fringe_image, messages = outcome
+        for message in messages:
+            click.echo(f"warning: {message}", err=True)
+        done[index] = (disks, contacts, report)
+        if not first or index <= first["index"]:
+            first.update(index=index, image=fringe_image)
+        if overlays == "all":
+            drawn[index] = _frame_pictures(index, label, fringe_image, disks, contacts, report, forces_by=forces_by,
+                                           box_auto=box_auto, box_px=box_px, box_tilt=box_tilt, segments=segments,
+                                           method=method, field=field, record=record)
+        tell(report)
+
+    def failed(index, label, exc, verb):
+        failures.append({"frame": index, "label": label, "error": str(exc)})
+        click.echo(f"frame {index} ({label}): {verb}: {exc}", err=True)
+
+    # One frame: its disks' fits in ``jobs`` processes. A sequence: ``jobs`` frames at once, each
+    # frame's fits in its process (the same result: each frame's analysis is its own).
+    parallel_frames = jobs > 1 and not frames.single
+    for index, label, outcome in _analysed(frames, settings, leak, jobs, parallel_frames):
+        if isinstance(outcome, Exception):
+            if frames.single and not isinstance(outcome, _Unreadable):
+                raise outcome
+            failed(index, label, outcome, "skipped" if isinstance(outcome, _Unreadable) else "failed")
             continue
-        try:
-            done[index] = run_frame(index, frame, leak)
-        except InputError as exc:
-            if len(frames) == 1:
-                raise
-            failures.append({"frame": index, "label": label, "error": str(exc)})
-            click.echo(f"frame {index} ({label}): failed: {exc}", err=True)
-            continue
-        tell(done[index][2])
+        keep(index, label, outcome)
     if method == "fit" and leak == "auto":
-        _borrow_leak(done, frames, run_frame, tell)
+        _borrow_leak(done, frames, settings, jobs, keep)
     reports = [done[i][2] for i in sorted(done)]
     all_disks = [done[i][0] for i in sorted(done)]
     all_contacts = [done[i][1] for i in sorted(done)]
     first_image = first_contacts = first_disks = first_leak = None
     if done:
-        first_disks, first_contacts, first_report, first_image = done[min(done)]
+        first_disks, first_contacts, first_report = done[min(done)]
+        first_image = first["image"]
         # The leak the first frame's fits used, if any (an estimate too small is not applied).
         if first_report.get("polariscope_leak_applied"):
             first_leak = first_report.get("polariscope_leak")
@@ -399,29 +532,13 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     outputs.add(out_dir / "contacts.csv", plio.encode_csv(contacts, TRACKED_CONTACT_COLUMNS).encode())
     first_box = reports[0].get("box_px") if box_auto else box_px
     first_tilt = reports[0].get("box_tilt_deg", 0.0) if box_auto else box_tilt
-    forces_by = f"{'ROI' if method == 'roi' else 'full-field fit'} forces"
     outputs.add(out_dir / "overlay.png", _overlay_png(first_image, first_contacts, f"{Path(image_path).name}: {forces_by}",
                                                       box_px=first_box, box_tilt_deg=first_tilt, walls_px=segments,
                                                       disks=first_disks))
-    if overlays == "all" and len(frames) > 1:
-        for index in sorted(done):
-            frame_disks, frame_contacts, frame_report, frame_image = done[index]
-            label = frames[index][0]
-            frame_box = frame_report.get("box_px") if box_auto else box_px
-            frame_tilt = frame_report.get("box_tilt_deg", 0.0) if box_auto else box_tilt
-            stem = "".join(c if c.isalnum() or c in "-_" else "_" for c in Path(str(label)).stem)
-            name = f"frame_{index:04d}_{stem}.png"
-            outputs.add(out_dir / "overlays" / name,
-                        _overlay_png(frame_image, frame_contacts, f"frame {index} ({label}): {forces_by}",
-                                     box_px=frame_box, box_tilt_deg=frame_tilt, walls_px=segments, disks=frame_disks))
-            if method == "fit" and len(frame_disks["disk"]):
-                # Each frame's re-rendered fringes and misfit, with the leak its fits used.
-                frame_leak = frame_report.get("polariscope_leak") if frame_report.get("polariscope_leak_applied") \
-                    else None
-                outputs.add(out_dir / "fits" / name,
-                            _refit_png(frame_image, frame_disks, frame_contacts, field=field,
-                                       thickness=record.thickness_m, fringe_constant=record.fringe_constant_N_per_m,
-                                       leak=frame_leak))
+    if overlays == "all" and not frames.single:
+        for index in sorted(drawn):
+            for relative, png in drawn[index]:
+                outputs.add(out_dir / relative, png)
     if method == "fit" and len(first_disks["disk"]):
         outputs.add(out_dir / "fit.png", _refit_png(first_image, first_disks, first_contacts, field=field,
                                                     thickness=record.thickness_m,

@@ -123,6 +123,48 @@ def test_analyze_a_sequence_follows_each_disk_as_one_particle(frame, tmp_path):
     assert [r["linked"] for r in summary["results"]["particle_linking"]] == [0, len(spec["disks"])]
 
 
+def test_a_sequence_is_read_a_frame_at_a_time_and_its_frames_analysed_in_parallel_alike(frame, tmp_path, monkeypatch):
+    # Four frames and an unreadable one. Serially, each frame is analysed before the next but one
+    # is read (a sequence of thousands must not be held in memory). With --jobs 2 the frames run
+    # two at a time, each in its own process, with the same tables and the bad frame reported.
+    from photolattice_cli import analyze as analyze_module
+
+    path, spec = frame
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    image = plio.read_image(path)
+    for k in range(4):
+        plio.write_image(folder / f"f{k}.png", np.roll(image, 3 * k, axis=1))
+    (folder / "f2b.png").write_bytes(b"not a png")
+    real_iter, real_one, read, seen = plio.iter_frames, analyze_module._analyse_one, [0], []
+
+    def counting(path):
+        for item in real_iter(path):
+            read[0] += 1
+            yield item
+
+    def watched(index, *args):
+        seen.append((index, read[0]))
+        return real_one(index, *args)
+
+    monkeypatch.setattr(analyze_module.plio, "iter_frames", counting)
+    monkeypatch.setattr(analyze_module, "_analyse_one", watched)
+    serial = tmp_path / "serial"
+    result = CliRunner().invoke(main, _args(folder, serial, spec))
+    assert result.exit_code == 0, result.output
+    assert [i for i, _ in seen] == [0, 1, 2, 4] and all(n <= i + 2 for i, n in seen)
+    monkeypatch.undo()
+    parallel = tmp_path / "parallel"
+    result = CliRunner().invoke(main, _args(folder, parallel, spec)[:-1] + ["--jobs", "2"])
+    assert result.exit_code == 0, result.output
+    assert "frame 3 (f2b.png): skipped" in result.output
+    for name in ("disks.csv", "contacts.csv"):
+        assert (serial / name).read_bytes() == (parallel / name).read_bytes()
+    summary = json.loads((parallel / "summary.json").read_text())
+    assert [f["frame"] for f in summary["results"]["frames"]] == [0, 1, 2, 4]
+    assert summary["results"]["failed_frames"][0]["label"] == "f2b.png"
+
+
 @pytest.mark.parametrize("extra, message", [
     (["--disk-channel", "red"], "--disk-channel"),
     (["--radius-range", "50", "20"], "--radius-range"),
