@@ -35,17 +35,39 @@ def select_channel(image, channel, *, name="channel"):
     return image[..., _RGB_INDEX[channel]]
 
 
-def _tiff_pages(path):
+def _tiff_frames(path):
+    """``(label, page)`` of each page of a TIFF, read one at a time (a stack of thousands of
+    camera frames is never in memory at once); through OpenCV, all at once, for what tifffile
+    cannot decode (LZW, deflate without imagecodecs)."""
     import tifffile
 
     try:
-        with tifffile.TiffFile(path) as tif:
-            return [page.asarray() for page in tif.pages]
-    except Exception:  # a codec tifffile lacks (LZW, deflate without imagecodecs), or a bad file
-        pages = read_tiff_pages_opencv(path)
-        if pages:
-            return pages
-        raise
+        tif = tifffile.TiffFile(path)
+    except Exception as exc:  # tifffile raises several types for corrupt files
+        yield from _opencv_tiff_frames(path, exc)
+        return
+    with tif:
+        count = len(tif.pages)
+        for k, page in enumerate(tif.pages):
+            label = path.name if count == 1 else f"{path.name}[{k}]"
+            try:
+                data = page.asarray()
+            except Exception as exc:
+                if k == 0:    # a codec it lacks: every page is in it
+                    yield from _opencv_tiff_frames(path, exc)
+                    return
+                yield label, InputError(f"image {path}: page {k} is not readable ({exc})")
+                continue
+            yield label, data
+
+
+def _opencv_tiff_frames(path, exc):
+    pages = read_tiff_pages_opencv(path)
+    if not pages:
+        yield path.name, InputError(f"image {path}: not a readable TIFF ({exc})")
+        return
+    for k, page in enumerate(pages):
+        yield (path.name if len(pages) == 1 else f"{path.name}[{k}]"), page
 
 
 def iter_frames(path):
@@ -70,16 +92,7 @@ def iter_frames(path):
 
 def _frames_of_file(path):
     if path.suffix.lower() in (".tif", ".tiff"):
-        try:
-            pages = _tiff_pages(path)
-        except Exception as exc:  # tifffile raises several types for corrupt files
-            yield path.name, InputError(f"image {path}: not a readable TIFF ({exc})")
-            return
-        if len(pages) == 1:
-            yield path.name, pages[0]
-        else:
-            for k, page in enumerate(pages):
-                yield f"{path.name}[{k}]", page
+        yield from _tiff_frames(path)
         return
     try:
         frame = read_image(path)

@@ -34,6 +34,25 @@ def test_tiff_single_and_multi_page_keep_depth(tmp_path, dtype):
     assert label == "one.tif" and frame.dtype == dtype
 
 
+def test_a_tiff_stack_is_read_a_page_at_a_time(tmp_path, monkeypatch):
+    # A camera's stack of thousands of pages must not be decoded at once: each page when asked.
+    pages = np.arange(5 * 6 * 7).reshape(5, 6, 7).astype(np.uint16)
+    tifffile.imwrite(tmp_path / "stack.tif", pages, photometric="minisblack")
+    decoded = []
+    real = tifffile.TiffPage.asarray
+
+    def counting(page, *args, **kwargs):
+        decoded.append(page.index)
+        return real(page, *args, **kwargs)
+
+    monkeypatch.setattr(tifffile.TiffPage, "asarray", counting)
+    frames = plio.iter_frames(tmp_path / "stack.tif")
+    label, first = next(frames)
+    assert label == "stack.tif[0]" and decoded == [0]
+    np.testing.assert_array_equal(first, pages[0])
+    assert [label for label, _ in frames] == [f"stack.tif[{k}]" for k in range(1, 5)] and decoded == list(range(5))
+
+
 def test_folder_of_frames_reports_a_bad_frame_and_goes_on(tmp_path):
     image = (np.arange(20 * 30) % 251).reshape(20, 30).astype(np.uint8)
     plio.write_image(tmp_path / "a.png", image)
