@@ -544,6 +544,12 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
                                                     thickness=record.thickness_m,
                                                     fringe_constant=record.fringe_constant_N_per_m, leak=first_leak))
     outputs.add(out_dir / "forces.png", _statistics_png(disks, contacts, Path(image_path).name, len(reports)))
+    if len(reports) > 1:
+        from photolattice.plot import plot_sequence
+
+        outputs.add(out_dir / "sequence.png", figure_png(
+            lambda axes: plot_sequence(disks, contacts, axes=axes, title=f"{Path(image_path).name}: forces by frame"),
+            figsize=(12, 4.5), ncols=2))
     outputs.add(out_dir / "summary.json", plio.encode_json(summary))
     outputs.commit()
     line = f"wrote {out_dir}: {len(reports)} frame(s), {int(sum(r['forces'] for r in reports))} forces in {elapsed:.2f} s"

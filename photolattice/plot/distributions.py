@@ -122,3 +122,65 @@ def plot_g2_against_pressure(disks, *, ax=None, title=None):
     ax.set_ylabel("G$^2$, px$^{-2}$")
     ax.set_title(title or f"G$^2$ against pressure: {int(use.sum())} disks, Spearman {rho:.2f}")
     return ax
+
+
+def sequence_series(disks, contacts):
+    """Per frame of a sequence: ``frame``, ``mean_force_N`` (one magnitude per contact),
+    ``top_wall_N`` (the normal forces on the top wall, NaN without top contacts), ``mean_g2`` and
+    ``mean_pressure_Pa`` (over the disks with each), as arrays in frame order."""
+    frames = np.unique(np.asarray(disks["frame"], dtype=np.int64))
+    c_frame = np.asarray(contacts["frame"], dtype=np.int64)
+    d_frame = np.asarray(disks["frame"], dtype=np.int64)
+    other = np.asarray(contacts["other"]).astype(str)
+    out = {k: np.full(len(frames), np.nan) for k in ("mean_force_N", "top_wall_N", "mean_g2", "mean_pressure_Pa")}
+    for i, f in enumerate(frames):
+        rows = c_frame == f
+        mine = {k: np.asarray(v)[rows] for k, v in contacts.items()}
+        forces = force_magnitudes(mine) if rows.any() else np.zeros(0)
+        if forces.size:
+            out["mean_force_N"][i] = float(np.mean(forces))
+        top = rows & (other == "top")
+        normal = np.asarray(contacts.get("normal_N", np.full(len(c_frame), np.nan)), dtype=float)[top]
+        if np.isfinite(normal).any():
+            out["top_wall_N"][i] = float(np.nansum(normal))
+        for key, column in (("mean_g2", "g2"), ("mean_pressure_Pa", "pressure_Pa")):
+            values = np.asarray(disks.get(column, np.full(len(d_frame), np.nan)), dtype=float)[d_frame == f]
+            if np.isfinite(values).any():
+                out[key][i] = float(np.nanmean(values))
+    return dict(frame=frames, **out)
+
+
+def plot_sequence(disks, contacts, *, axes=None, title=None):
+    """A sequence frame by frame: the mean contact force and the top wall's load (left), the
+    disks' mean G^2 and mean pressure (right, two scales).
+
+    Returns
+    -------
+    (Axes, Axes)
+    """
+    if axes is None:
+        import matplotlib.pyplot as plt
+
+        _, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    left, right = axes
+    series = sequence_series(disks, contacts)
+    frame = series["frame"]
+    left.plot(frame, series["mean_force_N"], "o-", label="mean contact force")
+    if np.isfinite(series["top_wall_N"]).any():
+        left.plot(frame, series["top_wall_N"], "s-", label="top wall (sum of normal forces)")
+    left.set_xlabel("frame")
+    left.set_ylabel("force, N")
+    left.legend(frameon=False)
+    left.set_title(title or "Forces through the sequence")
+    right.plot(frame, series["mean_g2"], "o-", color="tab:green", label="mean G$^2$")
+    right.set_xlabel("frame")
+    right.set_ylabel("mean G$^2$, px$^{-2}$", color="tab:green")
+    twin = right.twinx()
+    twin.plot(frame, series["mean_pressure_Pa"] / 1e3, "s--", color="tab:purple", label="mean pressure")
+    twin.set_ylabel("mean disk pressure from the forces, kPa", color="tab:purple")
+    right.set_title("G$^2$ and pressure through the sequence")
+    from matplotlib.ticker import MaxNLocator
+
+    for ax in (left, right):
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    return left, right

@@ -121,6 +121,11 @@ def test_analyze_a_sequence_follows_each_disk_as_one_particle(frame, tmp_path):
     assert walls > 0
     summary = json.loads((out / "summary.json").read_text())
     assert [r["linked"] for r in summary["results"]["particle_linking"]] == [0, len(spec["disks"])]
+    # A sequence also gets its frame-by-frame picture; one frame does not.
+    assert (out / "sequence.png").is_file()
+    assert not (tmp_path / "single").exists()
+    result = CliRunner().invoke(main, _args(path, tmp_path / "single", spec))
+    assert result.exit_code == 0 and not (tmp_path / "single" / "sequence.png").exists()
 
 
 def test_a_sequence_is_read_a_frame_at_a_time_and_its_frames_analysed_in_parallel_alike(frame, tmp_path, monkeypatch):

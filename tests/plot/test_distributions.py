@@ -8,7 +8,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from photolattice.plot import (force_magnitudes, plot_force_distribution, plot_force_distributions,  # noqa: E402
-                               plot_g2_against_pressure)
+                               plot_g2_against_pressure, plot_sequence, sequence_series)
 
 
 def _contacts(rng, n_pairs):
@@ -69,3 +69,21 @@ def test_two_distributions_share_one_axes_each_over_its_own_mean():
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert labels[1].startswith("predicted: 121 contacts") and f"{3 * np.mean(truth):.3g} N" in labels[1]
     plt.close(fig)
+
+
+def test_a_sequence_is_summed_frame_by_frame():
+    disks = {"frame": np.array([0, 0, 2, 2]), "g2": np.array([1.0, 3.0, 5.0, np.nan]),
+             "pressure_Pa": np.array([10.0, 30.0, 50.0, 70.0])}
+    contacts = {"frame": np.array([0, 0, 0, 2, 2]), "disk": np.array([0, 1, 0, 0, 1]),
+                "other": np.array(["1", "0", "top", "1", "0"], dtype=object),
+                "fx_N": np.array([3.0, -3.0, 0.0, 6.0, -6.0]), "fy_N": np.array([4.0, -4.0, 2.0, 8.0, -8.0]),
+                "normal_N": np.array([5.0, 5.0, 2.0, 10.0, 10.0])}
+    series = sequence_series(disks, contacts)
+    assert series["frame"].tolist() == [0, 2]
+    np.testing.assert_allclose(series["mean_force_N"], [3.5, 10.0])     # (5 + 2) / 2: the pair once
+    np.testing.assert_allclose(series["top_wall_N"], [2.0, np.nan])
+    np.testing.assert_allclose(series["mean_g2"], [2.0, 5.0])
+    np.testing.assert_allclose(series["mean_pressure_Pa"], [20.0, 60.0])
+    left, right = plot_sequence(disks, contacts)
+    np.testing.assert_allclose(left.lines[0].get_ydata(), [3.5, 10.0])
+    plt.close(left.figure)
