@@ -20,7 +20,8 @@ from ._figures import figure_png
 
 HEADLINE = ("matched_disks", "unmatched_disks", "matched_contacts", "matched_contacts_with_measured_force",
             "contacts_in_error_statistics", "magnitude_err_median", "magnitude_err_p90", "angle_err_deg_median",
-            "rank_correlation", "strong_chain_overlap", "measured_balance_median", "measured_balance_max",
+            "rank_correlation", "strong_chain_overlap", "measured_chains", "predicted_chains", "measured_chain_disks",
+            "predicted_chain_disks", "chain_disk_overlap", "measured_balance_median", "measured_balance_max",
             "alignment_rms_m")
 
 
@@ -155,8 +156,8 @@ def render_prediction(shape, disks_px, contacts_px, *, px_per_m, thickness_m, fr
 def build_report(outputs, out_dir, *, measured, predicted, image=None, material=None, field="light",
                  inputs=None, parameters=None, started=None):
     """Compare, then queue the matched table, metrics, pictures and report in ``outputs``."""
-    from photolattice.plot import (display_step, on_display_grid, plot_force_distributions, plot_force_vectors,
-                                   plot_overlay)
+    from photolattice.plot import (display_step, on_display_grid, plot_force_chains, plot_force_distributions,
+                                   plot_force_vectors, plot_overlay)
 
     m_disks, m_contacts, m_summary = measured
     p_disks, p_contacts, p_summary, step = predicted
@@ -174,6 +175,20 @@ def build_report(outputs, out_dir, *, measured, predicted, image=None, material=
     figures.append((figure_png(lambda axes: pair(*axes), ncols=2, figsize=(13, 6)),
                     "Measured (left) and predicted (right) force chains, line width proportional to "
                     "magnitude (the seed's Fig. 5.12 pair)."))
+
+    def chains(ax_left, ax_right):
+        chains_m, chains_p = comparison.chains
+        plot_force_chains(meas_d, chains_m, ax=ax_left,
+                          title=f"Measured force chains: {metrics['measured_chains']}, {metrics['measured_chain_disks']} disks")
+        plot_force_chains(p_disks, chains_p, ax=ax_right,
+                          title=f"Predicted force chains: {metrics['predicted_chains']}, "
+                                f"{metrics['predicted_chain_disks']} disks")
+
+    figures.append((figure_png(lambda axes: chains(*axes), ncols=2, figsize=(13, 6)),
+                    "Force chains as Peters et al. (2005) define them (disks above the mean major principal stress, "
+                    "each pointing its major direction within 45 deg at its chain neighbours, three disks at least), "
+                    f"measured (left) and predicted (right); their disks overlap by "
+                    f"{metrics['chain_disk_overlap']:.2f} (Jaccard, over the matched disks)."))
     d_px, c_px = predicted_in_pixels(comparison, p_disks, p_contacts)
     if image is not None:
         shown = image.astype(np.float64) / max(float(np.max(image)), 1e-12)

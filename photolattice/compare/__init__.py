@@ -5,8 +5,10 @@ disks and contacts and computes the frame's metrics; :mod:`.report` assembles th
 self-contained HTML page.
 """
 
+from .chains import chain_overlap, force_chains, major_principal_stresses
 from .matching import Alignment, Comparison, align_and_match_disks, compare_tables, frame_metrics
 from .report import figure_html, metrics_html, provenance_html, report_html, table_html
 
-__all__ = ["Alignment", "Comparison", "align_and_match_disks", "compare_tables", "figure_html", "frame_metrics",
-           "metrics_html", "provenance_html", "report_html", "table_html"]
+__all__ = ["Alignment", "Comparison", "align_and_match_disks", "chain_overlap", "compare_tables", "figure_html",
+           "force_chains", "frame_metrics", "major_principal_stresses", "metrics_html", "provenance_html", "report_html",
+           "table_html"]

@@ -11,7 +11,9 @@ The seed compares its measured and predicted force chains by eye (Part II 5.2, F
 4. per contact the magnitude and direction error of the measured force against the
    predicted one (forces turned into the predicted frame by the transform's rotation),
    and for the frame: Spearman rank correlation of the magnitudes, strong-chain overlap,
-   the measured side's force balance, and the wall loads of both.
+   the measured side's force balance, and the wall loads of both;
+5. force chains on each side as granular physics defines them (:mod:`.chains`, Peters et al.
+   2005), and the overlap of their disks.
 
 Knows the two halves only through their tables (ARCHITECTURE.md).
 """
@@ -24,6 +26,7 @@ from scipy.stats import spearmanr
 
 from .._shared.errors import InputError
 from .._shared.tables import WALLS
+from .chains import chain_overlap, force_chains
 
 #: Disks match when their aligned centres are within this fraction of the median radius.
 MATCH_RADIUS_FRACTION = 0.5
@@ -60,7 +63,8 @@ class Comparison:
     ``disk_pairs`` maps measured disk ids to predicted ones; ``contacts`` is the matched
     contacts table (one row per contact); the ``unmatched_*`` lists name what has no
     partner (contacts as ``"disk-other"``); ``metrics`` is :func:`frame_metrics`;
-    ``measured_in_m`` the measured disks and contacts moved into the predicted frame.
+    ``measured_in_m`` the measured disks and contacts moved into the predicted frame;
+    ``chains`` the force chain of each measured and each predicted disk (:func:`.chains.force_chains`).
     """
 
     alignment: Alignment
@@ -72,6 +76,7 @@ class Comparison:
     unmatched_predicted_contacts: list = field(default_factory=list)
     metrics: dict = field(default_factory=dict)
     measured_in_m: dict = field(default_factory=dict)
+    chains: tuple = ()
 
 
 def _umeyama(src, dst):
@@ -226,6 +231,14 @@ def compare_tables(measured_disks, measured_contacts, predicted_disks, predicted
                             unmatched_predicted_contacts=unmatched_pc)
     comparison.metrics = frame_metrics(comparison, measured_contacts, predicted_contacts)
     comparison.measured_in_m = _measured_in_metres(alignment, measured_disks, measured_contacts)
+    # Force chains as granular physics counts them (Peters et al. 2005), each side on its own.
+    chains_m = force_chains(measured_disks, measured_contacts)
+    chains_p = force_chains(predicted_disks, predicted_contacts)
+    comparison.metrics.update(
+        measured_chains=int(chains_m.max(initial=-1) + 1), predicted_chains=int(chains_p.max(initial=-1) + 1),
+        measured_chain_disks=int(np.sum(chains_m >= 0)), predicted_chain_disks=int(np.sum(chains_p >= 0)),
+        chain_disk_overlap=chain_overlap(chains_m, chains_p, pairs, id_m, id_p))
+    comparison.chains = (chains_m, chains_p)
     return comparison
 
 

@@ -188,3 +188,34 @@ def plot_overlay(image, contacts, *, ax=None, title=None, max_width=5.0, length_
         + (f", largest {mag[ok].max():.3g} N" if np.any(ok) else "")
     ax.set_title((title + "\n" if title else "") + label)
     return ax
+
+
+def plot_force_chains(disks, chain, *, ax=None, box=None, title=None):
+    """The disks of each force chain filled in its own colour, the others outlined.
+
+    Parameters
+    ----------
+    disks : dict of arrays
+        ``x_m, y_m, r_m``.
+    chain : (N,) int array
+        Each disk's chain (:func:`photolattice.compare.force_chains`; -1 for none).
+
+    Returns
+    -------
+    matplotlib Axes
+        Its second collection (after the outlines) holds the chain disks, in chain order.
+    """
+    from matplotlib.collections import PatchCollection
+    from matplotlib.patches import Circle
+
+    ax = _axes(ax)
+    _draw_disks(ax, disks, box)
+    chain = np.asarray(chain)
+    members = np.flatnonzero(chain >= 0)
+    members = members[np.argsort(chain[members], kind="stable")]
+    circles = [Circle((disks["x_m"][k], disks["y_m"][k]), disks["r_m"][k]) for k in members]
+    colours = [f"C{int(chain[k]) % 10}" for k in members]
+    ax.add_collection(PatchCollection(circles, facecolor=colours, edgecolor="0.2", linewidth=0.6, alpha=0.75))
+    count = int(chain.max(initial=-1) + 1)
+    ax.set_title(title or f"Force chains: {count}, {len(members)} disks")
+    return ax

@@ -70,6 +70,24 @@ def test_identical_packings_match_exactly_through_a_rotated_flipped_scaled_frame
     assert m["measured_balance_max"] < 1e-9
 
 
+def test_the_same_force_chains_are_found_through_the_frames_transform():
+    # 6 x 6 disks loaded 10-45 N from the bottom row up: the upper half is above the mean major
+    # stress, in six vertical chains of three; measured in pixels, turned, flipped and shuffled,
+    # the same six.
+    p_disks, p_contacts = _predicted(n_side=6)
+    m_disks, m_contacts = _measured_from(p_disks, p_contacts)
+    m = compare_tables(m_disks, m_contacts, p_disks, p_contacts).metrics
+    assert (m["measured_chains"], m["predicted_chains"]) == (6, 6)
+    assert m["measured_chain_disks"] == m["predicted_chain_disks"] == 18
+    assert m["chain_disk_overlap"] == pytest.approx(1.0)
+    # The measured forces on the disks of the predicted row 4 a fifth as strong: their two rows'
+    # chain disks drop out of the measured chains, and the overlap says how many.
+    row4 = m_disks["disk"][24:30]
+    weaker = dict(m_contacts, fy_N=np.where(np.isin(m_contacts["disk"], row4), 0.2, 1.0) * m_contacts["fy_N"])
+    m = compare_tables(m_disks, weaker, p_disks, p_contacts).metrics
+    assert m["measured_chain_disks"] < 18 and m["chain_disk_overlap"] == pytest.approx(m["measured_chain_disks"] / 18)
+
+
 def test_a_uniform_force_error_shows_as_the_median_magnitude_error():
     p_disks, p_contacts = _predicted()
     m_disks, m_contacts = _measured_from(p_disks, p_contacts, force_factor=1.1)
