@@ -320,6 +320,21 @@ def _linking_line(linking, n_particles):
     return line
 
 
+def _chains_by_frame(disks, contacts):
+    """Each disk's force chain in its frame (compare.force_chains: Peters et al. 2005; -1 for none)."""
+    from photolattice.compare import force_chains
+
+    chain = np.full(len(disks["disk"]), -1, dtype=np.int64)
+    d_frame = np.asarray(disks["frame"], dtype=np.int64)
+    c_frame = np.asarray(contacts["frame"], dtype=np.int64)
+    for f in np.unique(d_frame):
+        rows, c_rows = d_frame == f, c_frame == f
+        chain[rows] = force_chains({k: np.asarray(disks[k])[rows] for k in ("disk", "x_px", "y_px", "r_px")},
+                                   {k: np.asarray(contacts[k])[c_rows]
+                                    for k in ("disk", "other", "x_px", "y_px", "fx_N", "fy_N")})
+    return chain
+
+
 def _concat(tables):
     tables = [t for t in tables if len(next(iter(t.values()), []))]
     if not tables:
@@ -504,6 +519,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     disks = _concat(all_disks) or {c: np.array([]) for c in ("frame", "disk", "x_px", "y_px", "r_px", "x_m", "y_m", "r_m",
                                                                "g2") + STRESS_COLUMNS}
     contacts = _concat(all_contacts) or {c: np.array([]) for c in ANALYSIS_CONTACT_COLUMNS}
+    disks["chain"] = _chains_by_frame(disks, contacts)
     # Each frame numbers its disks afresh: ``particle`` is the same disk in every frame.
     particle, linking = link_disks(disks)
     disks = _with_column_after(disks, "disk", "particle", particle)

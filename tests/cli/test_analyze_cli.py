@@ -97,7 +97,7 @@ def test_analyze_a_sequence_follows_each_disk_as_one_particle(frame, tmp_path):
     path, spec = frame
     folder = _two_frames(path, tmp_path, lambda image: np.roll(image, 6, axis=1))
     out = tmp_path / "out"
-    result = CliRunner().invoke(main, _args(folder, out, spec)[:-1] + ["--box-auto"])
+    result = CliRunner().invoke(main, _args(folder, out, spec)[:-1] + ["--box-auto", "--method", "fit"])
     assert result.exit_code == 0, result.output
     assert f"particles: {len(spec['disks'])} disks followed through 2 frames" in result.output
     disks = plio.read_table(out / "disks.csv")
@@ -121,6 +121,19 @@ def test_analyze_a_sequence_follows_each_disk_as_one_particle(frame, tmp_path):
     assert walls > 0
     summary = json.loads((out / "summary.json").read_text())
     assert [r["linked"] for r in summary["results"]["particle_linking"]] == [0, len(spec["disks"])]
+    # Each frame's force chains, from that frame's rows alone (compare.force_chains on the written
+    # tables); the shifted copy has the same ones, disk by disk.
+    from photolattice.compare import force_chains
+
+    for f in (0, 1):
+        d, c = np.asarray(disks["frame"]) == f, np.asarray(contacts["frame"]) == f
+        expected = force_chains({k: np.asarray(v)[d] for k, v in disks.items()},
+                                {k: np.asarray(v)[c] for k, v in contacts.items()})
+        np.testing.assert_array_equal(np.asarray(disks["chain"])[d], expected)
+    chain_of = {(int(f), int(p)): int(c) for f, p, c in zip(disks["frame"], disks["particle"], disks["chain"])}
+    assert all(chain_of[(1, p)] == c for (f, p), c in chain_of.items() if f == 0)
+    # The scene's true forces give one chain of three disks; the fitted ones too (in both frames).
+    assert sorted(chain_of.values()).count(0) == 6 and max(chain_of.values()) == 0
     # A sequence also gets its frame-by-frame picture; one frame does not.
     assert (out / "sequence.png").is_file()
     assert not (tmp_path / "single").exists()
