@@ -324,7 +324,8 @@ def _check_scales(tasks, results, fringes, options):
     scale = np.array([r["scale"] for r in results], dtype=float)
     order = np.array([r.get("max_order", np.nan) for r in results], dtype=float)
     residual = np.array([r["residual"] for r in results], dtype=float)
-    fitted = np.array([bool(r["success"]) and np.all(np.isfinite(r["forces_N"])) for r in results])
+    # bool even when no disk was fitted (every one cut by the border): [] is a float array.
+    fitted = np.array([bool(r["success"]) and np.all(np.isfinite(r["forces_N"])) for r in results], dtype=bool)
     trusted = fitted & (order >= SCALE_ORDER) & (residual <= RETRY_RESIDUAL) & (scale > 0)
     if trusted.sum() < SCALE_MIN_DISKS:
         return results

@@ -536,3 +536,18 @@ def test_a_pulling_side_refitted_from_its_release_where_the_hold_alone_runs_off(
     assert magnitudes[:3] == pytest.approx(press, rel=0.05)
     assert magnitudes[3] < 0.05 * press
     assert not pipeline._pulls(task, out)
+
+
+def test_a_frame_whose_every_disk_is_cut_by_the_border_reports_them_all_skipped():
+    # A strip 140 px tall through a packing of r = 70-98 px disks: each disk found is cut by an
+    # edge, so none is fitted. Reported disk by disk, not a crash (pepe's noisy test circles,
+    # cut by their images' borders, met this with --method fit).
+    spec = synthetic_scene(6, 70.0, mean_force_N=60.0, rng=29)
+    image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02, rng=29)
+    strip = image[180:320]
+    disks, contacts = analyze_frame(strip, strip, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
+                                    px_per_m=spec["px_per_m"], box_px="auto", method="fit",
+                                    fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m, thickness_m=PSM1.thickness_m)
+    assert len(disks["disk"]) >= 1
+    assert set(np.asarray(contacts["method"]).astype(str)) == {"fit-skipped"}
+    assert np.all(np.isnan(np.asarray(contacts["fx_N"], float)))
