@@ -59,8 +59,8 @@ class _Unreadable(InputError):
 class _Frames:
     """The frames of IMAGE (a file, a multi-page TIFF or a folder), read one at a time.
 
-    ``single`` says whether IMAGE is one frame (known once its second frame is asked for); a
-    frame is read again by its index (:meth:`read`), for the frames analysed a second time.
+    ``single`` says whether IMAGE is one frame (known once its second frame is asked for); the
+    frames analysed a second time are read again by their indices (:meth:`again`).
     """
 
     def __init__(self, path):
@@ -84,12 +84,18 @@ class _Frames:
                 frame = _Unreadable(str(frame))
             yield index, label, frame
 
-    def read(self, index):
-        """``(label, frame)`` of frame ``index``, read again from the file."""
+    def again(self, indices):
+        """``(index, label, frame)`` of the frames ``indices``, read again in one pass over IMAGE
+        (the frames between are passed over; a long sequence is not read once per frame)."""
+        wanted = set(indices)
         for k, (label, frame) in enumerate(plio.iter_frames(self.path)):
-            if k == index:
-                return label, frame
-        raise InputError(f"{self.path}: has no frame {index} any more")
+            if k in wanted:
+                wanted.discard(k)
+                yield k, label, frame
+            if not wanted:
+                return
+        for k in sorted(wanted):
+            yield k, None, InputError(f"{self.path}: has no frame {k} any more")
 
 
 def _analyse_one(index, label, frame, frame_leak, settings, jobs):
@@ -195,10 +201,9 @@ def _borrow_leak(done, frames, settings, jobs, keep):
     if not applied or not weak:
         return
     borrowed = tuple(float(v) for v in np.median(np.array(applied), axis=0))
-    for index in weak:
+    for index, label, frame in frames.again(weak):
         reason = done[index][2]["polariscope_leak_source"]
         try:
-            label, frame = frames.read(index)
             if isinstance(frame, Exception):
                 raise frame
             outcome = _analyse_one(index, label, frame, borrowed, settings, jobs)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from photolattice import InputError
 from photolattice import io as plio
 from photolattice.analysis import ANALYSIS_CONTACT_COLUMNS, packing_box
 from photolattice.render import render_scene, scene_from_dict, synthetic_scene
@@ -399,3 +400,25 @@ def test_a_weak_frame_in_a_batch_takes_the_leak_the_other_frames_estimated(tmp_p
     assert weak["polariscope_leak_source"].startswith("not estimated")
     assert weak["polariscope_leak_source"].endswith("the median of the 1 other frames")
     assert weak["polariscope_leak"] == strong["polariscope_leak"]
+
+
+def test_frames_analysed_again_are_read_in_one_pass(tmp_path, monkeypatch):
+    # The weak frames of a long sequence take the batch's leak: they are read again together, in
+    # one pass over the folder, not the folder once per frame.
+    from photolattice_cli import analyze as analyze_module
+
+    for k in range(5):
+        plio.write_image(tmp_path / f"f{k}.png", np.full((8, 9), 10 * k, np.uint8))
+    passes = []
+    real = plio.iter_frames
+
+    def counting(path):
+        passes.append(path)
+        return real(path)
+
+    monkeypatch.setattr(analyze_module.plio, "iter_frames", counting)
+    frames = analyze_module._Frames(tmp_path)
+    again = list(frames.again([3, 1, 7]))
+    assert [(k, label, int(frame[0, 0])) for k, label, frame in again[:2]] == [(1, "f1.png", 10), (3, "f3.png", 30)]
+    assert again[2][0] == 7 and isinstance(again[2][2], InputError)     # no such frame: said, not skipped
+    assert len(passes) == 2            # the first look (frames 0 and 1) and the one pass again
