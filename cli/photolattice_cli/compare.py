@@ -179,7 +179,8 @@ def build_report(outputs, out_dir, *, measured, predicted, image=None, material=
     def chains(ax_left, ax_right):
         chains_m, chains_p = comparison.chains
         plot_force_chains(meas_d, chains_m, ax=ax_left,
-                          title=f"Measured force chains: {metrics['measured_chains']}, {metrics['measured_chain_disks']} disks")
+                          title=f"Measured force chains: {metrics['measured_chains']}, "
+                                f"{metrics['measured_chain_disks']} disks")
         plot_force_chains(p_disks, chains_p, ax=ax_right,
                           title=f"Predicted force chains: {metrics['predicted_chains']}, "
                                 f"{metrics['predicted_chain_disks']} disks")

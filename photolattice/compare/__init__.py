@@ -10,5 +10,5 @@ from .matching import Alignment, Comparison, align_and_match_disks, compare_tabl
 from .report import figure_html, metrics_html, provenance_html, report_html, table_html
 
 __all__ = ["Alignment", "Comparison", "align_and_match_disks", "chain_overlap", "compare_tables", "figure_html",
-           "force_chains", "frame_metrics", "major_principal_stresses", "metrics_html", "provenance_html", "report_html",
-           "table_html"]
+           "force_chains", "frame_metrics", "major_principal_stresses", "metrics_html", "provenance_html",
+           "report_html", "table_html"]

@@ -53,7 +53,8 @@ def test_g2_ranks_rendered_disks_as_their_pressures_do():
     pressure = []
     for d in disks:
         # The scene lists each contact once per side, the force acting on its disk.
-        on = np.array([(c["x_px"], c["y_px"], c["fx_N"], c["fy_N"]) for c in spec["contacts"] if c["disk"] == d["disk"]])
+        on = np.array([(c["x_px"], c["y_px"], c["fx_N"], c["fy_N"])
+                       for c in spec["contacts"] if c["disk"] == d["disk"]])
         stress = mean_disk_stress((d["x_px"], d["y_px"]), d["r_px"], 1.0, on[:, :2], on[:, 2:])
         pressure.append(-0.5 * np.trace(stress))
     assert spearmanr(g2, pressure).statistic > 0.85
