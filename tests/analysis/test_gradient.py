@@ -7,7 +7,8 @@ from scipy.stats import spearmanr
 from photolattice import InputError
 from photolattice.analysis import disk_gradient_squared, g2_pressure_rank_correlation, squared_gradient
 from photolattice.elastic import mean_disk_stress
-from photolattice.render import render_scene, scene_from_dict, synthetic_scene
+from photolattice.optics import load_material
+from photolattice.render import render_packing, render_scene, scene_from_dict, synthetic_scene
 
 
 @pytest.mark.parametrize("angle_deg", [0.0, 30.0, 45.0, 100.0])
@@ -66,3 +67,23 @@ def test_the_rank_correlation_needs_three_disks_with_a_pressure():
     assert g2_pressure_rank_correlation(disks) == pytest.approx(1.0)
     disks["pressure_Pa"][0] = np.nan
     assert g2_pressure_rank_correlation(disks) is None
+
+
+def test_g2_grows_as_the_fourth_power_of_a_small_load_and_keeps_growing():
+    # Below a fringe, I = sin^2(pi N) ~ (pi N)^2 with N proportional to the load P: |grad I|^2
+    # ~ 4 pi^4 N^2 |grad N|^2 grows as P^4, so doubling a small load multiplies G^2 by 16. A disk
+    # in diametral compression, dark field, noise-free (the Michell field through the renderer).
+    material = load_material("psm1")
+    r = 80.0
+    disks = {"disk": np.array([0]), "x_px": np.array([100.0]), "y_px": np.array([100.0]), "r_px": np.array([r])}
+
+    def g2_at(load):
+        contacts = {"disk": np.array([0, 0]), "x_px": np.array([100.0, 100.0]), "y_px": np.array([20.0, 180.0]),
+                    "fx_N": np.zeros(2), "fy_N": np.array([load, -load])}
+        image = render_packing((200, 200), disks, contacts, px_per_m=8000.0, thickness_m=material.thickness_m,
+                               fringe_constant_N_per_m=material.fringe_constant_N_per_m, field="dark")
+        return disk_gradient_squared(image, [100.0], [100.0], [r])[0]
+
+    assert g2_at(0.5) / g2_at(0.25) == pytest.approx(16.0, rel=0.02)
+    values = [g2_at(load) for load in (1.0, 4.0, 16.0, 64.0)]
+    assert all(b > a for a, b in zip(values, values[1:]))
