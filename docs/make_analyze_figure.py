@@ -20,6 +20,7 @@ from photolattice import io as plio  # noqa: E402
 from photolattice.analysis import analyze_frame  # noqa: E402
 from photolattice.optics import load_material  # noqa: E402
 from photolattice.plot import plot_overlay  # noqa: E402
+from readme_figure import save  # noqa: E402  (docs/, beside this script)
 
 
 def main():
@@ -42,9 +43,7 @@ def main():
     axes[1].set_ylabel("measured by the ROI method (N)")
     axes[1].set_title(f"median |error| {np.median(np.abs(measured / true - 1)):.1%} over {read.sum()} contact sides")
     axes[1].set_aspect("equal")
-    out = ROOT / "docs" / "images" / "analyze_fixture.png"
-    fig.savefig(out, bbox_inches="tight")
-    print(f"wrote {out}")
+    save(fig, "analyze_fixture.png")
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ sys.path.insert(0, str(ROOT))
 
 from photolattice import lattice  # noqa: E402
 from photolattice.plot import plot_contact_values, plot_force_vectors  # noqa: E402
+from readme_figure import save  # noqa: E402  (docs/, beside this script)
 
 
 def main():
@@ -30,9 +31,7 @@ def main():
     plot_contact_values(disks, contacts, "shear_ratio", ax=axes[1], box=packing.box, cmap="coolwarm",
                         vmin=0, vmax=0.5, label="shear ratio |S|/N",
                         title=f"Shear ratios (cf. Fig. 4.11a), CR = {lattice.constraint_ratio(state):.2f}")
-    out = ROOT / "docs" / "images" / "lattice_dense.png"
-    fig.savefig(out, bbox_inches="tight")
-    print(f"wrote {out}")
+    save(fig, "lattice_dense.png")
 
 
 if __name__ == "__main__":

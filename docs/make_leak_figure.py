@@ -19,6 +19,7 @@ sys.path.insert(0, str(ROOT))
 
 from photolattice.optics import load_material  # noqa: E402
 from photolattice.render import render_packing  # noqa: E402
+from readme_figure import save  # noqa: E402  (docs/, beside this script)
 
 #: The leak the four PeGS2 Step09 frames give (bench/RESULTS.md, session 31), about.
 LEAK = (-0.22, 0.16)
@@ -52,9 +53,7 @@ def main():
     for ax in axes:
         ax.set_axis_off()
     fig.suptitle("One disk, three contacts, orders below one: the leak is first order in N, the fringes second")
-    out = ROOT / "docs" / "images" / "polariscope_leak.png"
-    fig.savefig(out, bbox_inches="tight")
-    print(f"wrote {out}")
+    save(fig, "polariscope_leak.png")
 
 
 if __name__ == "__main__":

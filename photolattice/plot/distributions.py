@@ -19,13 +19,29 @@ def force_magnitudes(contacts):
     return f[np.isfinite(f)]
 
 
+def _over_frame_means(contacts):
+    """One magnitude per contact over the mean of its frame (``frame`` column; else all one frame),
+    and the frames' means."""
+    frames = np.asarray(contacts["frame"]) if "frame" in contacts else np.zeros(len(contacts["disk"]), dtype=int)
+    scaled, means = [], []
+    for f in np.unique(frames):
+        rows = frames == f
+        magnitudes = force_magnitudes({k: np.asarray(v)[rows] for k, v in contacts.items()})
+        if magnitudes.size and np.mean(magnitudes) > 0:
+            scaled.append(magnitudes / np.mean(magnitudes))
+            means.append(float(np.mean(magnitudes)))
+    return (np.concatenate(scaled) if scaled else np.zeros(0)), means
+
+
 def plot_force_distribution(contacts, *, ax=None, title=None, bins=20):
     """P(f / <f>) of the contacts' force magnitudes, log scale, with ``exp(-f / <f>)`` beside it.
 
     Parameters
     ----------
     contacts : dict of arrays
-        ``disk, other, fx_N, fy_N`` (a contacts table; every frame of a sequence pooled).
+        ``disk, other, fx_N, fy_N`` (a contacts table). With a ``frame`` column each frame's
+        forces are taken over that frame's own mean, then pooled: a loading sequence's frames
+        differ in load, not in the shape of their distributions.
     bins : int
         Histogram bins over 0 to the largest f / <f>.
 
@@ -36,22 +52,22 @@ def plot_force_distribution(contacts, *, ax=None, title=None, bins=20):
         to one).
     """
     ax = _axes(ax)
-    f = force_magnitudes(contacts)
-    mean = float(np.mean(f)) if f.size else 0.0
-    if mean <= 0:
+    x, means = _over_frame_means(contacts)
+    if not means:
         ax.text(0.5, 0.5, "no contact forces measured", ha="center", va="center", transform=ax.transAxes)
         ax.set_axis_off()
         return ax
-    x = f / mean
+    mean = f"<f> = {means[0]:.3g} N" if len(means) == 1 else \
+        f"{len(means)} frames, <f> = {min(means):.3g}-{max(means):.3g} N"
     heights, edges = np.histogram(x, bins=bins, range=(0.0, float(x.max())), density=True)
     ax.bar(edges[:-1], np.where(heights > 0, heights, np.nan), width=np.diff(edges), align="edge",
-           color="0.6", edgecolor="0.3", label=f"{f.size} contacts, <f> = {mean:.3g} N")
+           color="0.6", edgecolor="0.3", label=f"{x.size} contacts, {mean}")
     grid = np.linspace(0.0, float(x.max()), 200)
     ax.plot(grid, np.exp(-grid), "k--", lw=1, label="exp(-f / <f>)")
     ax.set_yscale("log")
     ax.set_xlabel("contact force / mean contact force")
     ax.set_ylabel("probability density")
-    ax.legend(frameon=False)
+    ax.legend(frameon=False, fontsize="small", loc="upper right")
     ax.set_title(title or "Contact force distribution")
     return ax
 

@@ -87,3 +87,18 @@ def test_a_sequence_is_summed_frame_by_frame():
     left, right = plot_sequence(disks, contacts)
     np.testing.assert_allclose(left.lines[0].get_ydata(), [3.5, 10.0])
     plt.close(left.figure)
+
+
+def test_a_sequences_frames_are_each_taken_over_their_own_mean():
+    # The same contacts at 1 x and 10 x the load: over their own means the two frames are one
+    # distribution, so the pooled histogram is that of one frame.
+    contacts, _ = _contacts(np.random.default_rng(9), 100)
+    one = dict(contacts, frame=np.zeros(len(contacts["disk"]), int))
+    loaded = dict(one, frame=np.ones(len(contacts["disk"]), int), fx_N=10 * contacts["fx_N"], fy_N=10 * contacts["fy_N"])
+    both = {k: np.concatenate([one[k], loaded[k]]) for k in one}
+    fig, (a, b) = plt.subplots(1, 2)
+    plot_force_distribution(one, ax=a, bins=10)
+    plot_force_distribution(both, ax=b, bins=10)
+    np.testing.assert_allclose([r.get_height() for r in a.containers[0]], [r.get_height() for r in b.containers[0]])
+    assert any("2 frames" in t.get_text() for t in b.get_legend().get_texts())
+    plt.close(fig)
