@@ -33,6 +33,31 @@ def _over_frame_means(contacts):
     return (np.concatenate(scaled) if scaled else np.zeros(0)), means
 
 
+def _mean_label(means):
+    """``<f> = ... N`` for one frame, the range of the frames' means for several."""
+    if len(means) == 1:
+        return f"<f> = {means[0]:.3g} N"
+    return f"{len(means)} frames, <f> = {min(means):.3g}-{max(means):.3g} N"
+
+
+def _said_empty(ax, text):
+    ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes)
+    ax.set_axis_off()
+    return ax
+
+
+def _finish_distribution(ax, top, title):
+    """``exp(-x)`` over 0..top, the log scale, the labels, the legend and the title."""
+    grid = np.linspace(0.0, top, 200)
+    ax.plot(grid, np.exp(-grid), "k--", lw=1, label="exp(-f / <f>)")
+    ax.set_yscale("log")
+    ax.set_xlabel("contact force / mean contact force")
+    ax.set_ylabel("probability density")
+    ax.legend(frameon=False, fontsize="small", loc="upper right")
+    ax.set_title(title)
+    return ax
+
+
 def plot_force_distribution(contacts, *, ax=None, title=None, bins=20):
     """P(f / <f>) of the contacts' force magnitudes, log scale, with ``exp(-f / <f>)`` beside it.
 
@@ -54,26 +79,16 @@ def plot_force_distribution(contacts, *, ax=None, title=None, bins=20):
     ax = _axes(ax)
     x, means = _over_frame_means(contacts)
     if not means:
-        ax.text(0.5, 0.5, "no contact forces measured", ha="center", va="center", transform=ax.transAxes)
-        ax.set_axis_off()
-        return ax
-    mean = f"<f> = {means[0]:.3g} N" if len(means) == 1 else \
-        f"{len(means)} frames, <f> = {min(means):.3g}-{max(means):.3g} N"
+        return _said_empty(ax, "no contact forces measured")
     heights, edges = np.histogram(x, bins=bins, range=(0.0, float(x.max())), density=True)
     ax.bar(edges[:-1], np.where(heights > 0, heights, np.nan), width=np.diff(edges), align="edge",
-           color="0.6", edgecolor="0.3", label=f"{x.size} contacts, {mean}")
-    grid = np.linspace(0.0, float(x.max()), 200)
-    ax.plot(grid, np.exp(-grid), "k--", lw=1, label="exp(-f / <f>)")
-    ax.set_yscale("log")
-    ax.set_xlabel("contact force / mean contact force")
-    ax.set_ylabel("probability density")
-    ax.legend(frameon=False, fontsize="small", loc="upper right")
-    ax.set_title(title or "Contact force distribution")
-    return ax
+           color="0.6", edgecolor="0.3", label=f"{x.size} contacts, {_mean_label(means)}")
+    return _finish_distribution(ax, float(x.max()), title or "Contact force distribution")
 
 
 def plot_force_distributions(tables, labels, *, ax=None, title=None, bins=20):
-    """P(f / <f>) of several contacts tables on one axes (each over its own mean), as step lines.
+    """P(f / <f>) of several contacts tables on one axes, as step lines; each table's frames are
+    taken over their own means, as in :func:`plot_force_distribution`.
 
     Parameters
     ----------
@@ -92,26 +107,17 @@ def plot_force_distributions(tables, labels, *, ax=None, title=None, bins=20):
     ax = _axes(ax)
     scaled = []
     for table, label in zip(tables, labels):
-        f = force_magnitudes(table)
-        if f.size and np.mean(f) > 0:
-            scaled.append((f / np.mean(f), f"{label}: {f.size} contacts, <f> = {np.mean(f):.3g} N"))
+        x, means = _over_frame_means(table)
+        if means:
+            scaled.append((x, f"{label}: {x.size} contacts, {_mean_label(means)}"))
     if not scaled:
-        ax.text(0.5, 0.5, "no contact forces", ha="center", va="center", transform=ax.transAxes)
-        ax.set_axis_off()
-        return ax
+        return _said_empty(ax, "no contact forces")
     top = max(float(x.max()) for x, _ in scaled)
     edges = np.linspace(0.0, top, bins + 1)
     for x, label in scaled:
         heights, _ = np.histogram(x, bins=edges, density=True)
         ax.step(edges, np.append(heights, heights[-1]), where="post", label=label)
-    grid = np.linspace(0.0, top, 200)
-    ax.plot(grid, np.exp(-grid), "k--", lw=1, label="exp(-f / <f>)")
-    ax.set_yscale("log")
-    ax.set_xlabel("contact force / mean contact force")
-    ax.set_ylabel("probability density")
-    ax.legend(frameon=False, fontsize="small")
-    ax.set_title(title or "Contact force distributions")
-    return ax
+    return _finish_distribution(ax, top, title or "Contact force distributions")
 
 
 def plot_g2_against_pressure(disks, *, ax=None, title=None):
@@ -127,9 +133,7 @@ def plot_g2_against_pressure(disks, *, ax=None, title=None):
     pressure = np.asarray(disks.get("pressure_Pa", []), dtype=float)
     use = np.isfinite(g2) & np.isfinite(pressure) if g2.size == pressure.size else np.zeros(0, dtype=bool)
     if use.sum() < 2:
-        ax.text(0.5, 0.5, "no disk with both G^2 and a pressure", ha="center", va="center", transform=ax.transAxes)
-        ax.set_axis_off()
-        return ax
+        return _said_empty(ax, "no disk with both G^2 and a pressure")
     from scipy.stats import spearmanr
 
     ax.scatter(pressure[use] / 1e3, g2[use], s=14, color="tab:blue")
