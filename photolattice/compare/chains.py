@@ -4,8 +4,8 @@ Peters, Muthuswamy, Wibowo and Tordesillas, Phys. Rev. E 72, 041307 (2005): a di
 force chain when its major principal stress (compressive) is above the mean over the packing,
 and two such disks in contact belong to one chain when each one's major principal direction
 points at the other (within 45 degrees of the line between their centres); a chain has at
-least three disks. Here a chain is a connected group of such links (the original follows the
-best-aligned neighbour and so keeps chains unbranched; a branching group stays one chain here).
+least three disks. As there, each disk links only to its best-aligned such neighbour on either
+end of its major direction, both ways, so a chain is a line of disks, never a branching network.
 
 A disk's stress is its Hill mean stress, ``sum x (x) F / (pi R^2 t)`` over its contacts; the
 thickness is common to every disk and leaves both tests unchanged, so it is not needed. The
@@ -94,7 +94,10 @@ def force_chains(disks, contacts, *, max_angle_deg=CHAIN_ANGLE_DEG, min_disks=CH
             k = parent[k]
         return k
 
-    linked = np.zeros(len(ids), dtype=bool)
+    # Each strong disk's best-aligned strong neighbour on either end of its major direction (the
+    # sign of d . b tells the ends apart); a link stands where each disk is the other's best on
+    # that end: every disk has at most two chain neighbours, and the chains stay lines.
+    best = {}
     for d, o in zip(np.asarray(contacts["disk"]).astype(np.int64), np.asarray(contacts["other"]).astype(str)):
         if not o.lstrip("-").isdigit() or int(o) not in row_of or int(d) not in row_of:
             continue
@@ -103,9 +106,18 @@ def force_chains(disks, contacts, *, max_angle_deg=CHAIN_ANGLE_DEG, min_disks=CH
             continue
         branch = np.array([x[b] - x[a], y[b] - y[a]])
         branch /= np.hypot(*branch)
-        if abs(direction[a] @ branch) >= cos_limit and abs(direction[b] @ branch) >= cos_limit:
-            parent[root(a)] = root(b)
-            linked[a] = linked[b] = True
+        along_a, along_b = direction[a] @ branch, direction[b] @ branch
+        if abs(along_a) < cos_limit or abs(along_b) < cos_limit:
+            continue
+        for here, there, along in ((a, b, along_a), (b, a, -along_b)):
+            end = (here, along > 0)
+            if end not in best or abs(along) > best[end][1]:
+                best[end] = (there, abs(along))
+    linked = np.zeros(len(ids), dtype=bool)
+    for (here, forward), (there, _) in best.items():
+        if here < there and any(best.get((there, side), (None,))[0] == here for side in (True, False)):
+            parent[root(here)] = root(there)
+            linked[here] = linked[there] = True
     groups = {}
     for k in np.flatnonzero(linked):
         groups.setdefault(root(k), []).append(k)

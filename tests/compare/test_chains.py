@@ -90,3 +90,21 @@ def test_the_overlap_counts_matched_chain_disks():
     assert chain_overlap(np.array([0, 0, 0, 0, -1]), np.array([0, 0, -1, -1, 1]), pairs, m_ids, p_ids) == \
         pytest.approx(2 / 5)
     assert np.isnan(chain_overlap(np.full(5, -1), np.full(5, -1), pairs, m_ids, p_ids))
+
+
+def test_the_dense_packings_chains_are_lines_not_one_network():
+    # Under the vertical load every hexagonal neighbour above and below lies 30 deg off the
+    # vertical major direction, so all of them pass the 45 deg test; each disk keeps only its
+    # best-aligned neighbour on either end, and the chains are lines of at most one disk per row
+    # (9 rows), not one network of most of the packing.
+    from photolattice.lattice import DiskMaterial, dense_packing, lattice_contact_table, lattice_disk_table
+    from photolattice.lattice import solve_vertical_load
+
+    state = solve_vertical_load(dense_packing(), DiskMaterial(50e9, 0.2, 0.5, 2.54e-3, "quartz"), 268.0)
+    disks, contacts = lattice_disk_table(state), lattice_contact_table(state)
+    chain = force_chains(disks, contacts)
+    sizes = np.bincount(chain[chain >= 0])
+    assert len(sizes) >= 5 and sizes.max() <= 9
+    for k in range(len(sizes)):
+        rows = np.round(disks["y_m"][chain == k] / disks["r_m"][0]).astype(int)
+        assert len(set(rows.tolist())) == sizes[k]        # one disk per row: a line up the packing
