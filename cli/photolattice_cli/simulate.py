@@ -11,6 +11,7 @@ import numpy as np
 from photolattice import InputError
 from photolattice import io as plio
 from photolattice import lattice
+from photolattice.compare import force_chains
 from photolattice.optics import load_material
 
 from ._errors import UsageFailure, user_errors
@@ -267,6 +268,8 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
         click.echo(f"warning: {w.message}", err=True)
     contacts = lattice.lattice_contact_table(state)
     disks = lattice.lattice_disk_table(state)
+    # The force chains as compare counts them (Peters et al. 2005), for the predicted side alone.
+    disks["chain"] = force_chains(disks, contacts)
     bars = lattice.lattice_bar_table(state)
     magnitude = np.hypot(contacts["normal_N"], contacts["shear_N"])
     walls = lattice.wall_force_sums(state)

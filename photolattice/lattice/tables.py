@@ -3,6 +3,7 @@
 import numpy as np
 
 from .._shared.tables import LATTICE_CONTACT_COLUMNS
+from ..elastic import mean_disk_stress
 from .contacts import WALL_CODES, WALL_NAMES
 from .model import OPEN_RTOL
 
@@ -91,7 +92,10 @@ def lattice_contact_table(state, *, step=0, shear_strain=0.0):
 
 
 def lattice_disk_table(state):
-    """``disk, x_m, y_m, r_m, contacts, sliding`` (closed and sliding contacts of each disk)."""
+    """``disk, x_m, y_m, r_m, contacts, sliding`` (closed and sliding contacts of each disk) and
+    each disk's mean stress from its contact forces, ``sxx_Pa, syy_Pa, sxy_Pa`` (tension
+    positive, y up) and ``pressure_Pa`` (compression positive): Hill's mean for one disk
+    (:func:`..elastic.mean_disk_stress`), the per-particle stress the analysis also reports."""
     contacts = state.lattice.contacts
     packing = state.packing
     states = contact_states(state)
@@ -102,8 +106,29 @@ def lattice_disk_table(state):
     sliding = states == "sliding"
     slide = np.bincount(contacts.disk[sliding], minlength=len(packing))
     slide += np.bincount(contacts.other[sliding & pair], minlength=len(packing))
-    return {"disk": packing.disk_id, "x_m": packing.x_m, "y_m": packing.y_m, "r_m": packing.r_m,
-            "contacts": count, "sliding": slide}
+    table = {"disk": packing.disk_id, "x_m": packing.x_m, "y_m": packing.y_m, "r_m": packing.r_m,
+             "contacts": count, "sliding": slide}
+    table.update(_disk_stresses(state))
+    return table
+
+
+def _disk_stresses(state):
+    rows = lattice_contact_table(state)
+    packing = state.packing
+    row_of = {int(d): k for k, d in enumerate(packing.disk_id)}
+    owner = np.array([row_of[int(d)] for d in rows["disk"]], dtype=np.int64)
+    points = np.column_stack([rows["x_m"], rows["y_m"]])
+    forces = np.column_stack([rows["fx_N"], rows["fy_N"]])
+    out = {c: np.zeros(len(packing)) for c in ("sxx_Pa", "syy_Pa", "sxy_Pa", "pressure_Pa")}
+    for k in range(len(packing)):
+        mine = owner == k
+        if not mine.any():
+            continue
+        stress = mean_disk_stress((packing.x_m[k], packing.y_m[k]), packing.r_m[k], state.material.thickness_m,
+                                  points[mine], forces[mine])
+        out["sxx_Pa"][k], out["syy_Pa"][k], out["sxy_Pa"][k] = stress[0, 0], stress[1, 1], stress[0, 1]
+        out["pressure_Pa"][k] = -0.5 * (stress[0, 0] + stress[1, 1])
+    return out
 
 
 def lattice_bar_table(state):

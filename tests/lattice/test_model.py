@@ -817,3 +817,23 @@ def test_an_analysis_runs_with_one_blas_thread_and_gives_the_caller_back_its_own
     solve_vertical_load(loose_packing(), QUARTZ, LOAD, progress=lambda *_: seen.append(set(blas.blas_thread_counts())))
     assert seen and all(s == {1} for s in seen)
     assert set(blas.blas_thread_counts()) == {2}
+
+
+@pytest.mark.parametrize("name", ["loose", "dense", "vacancies"])
+def test_the_disks_stresses_add_up_to_the_walls_hill_stress(name, request):
+    # Inside the box every contact force acts on two disks, equal and opposite at one point,
+    # and each disk balances: so sum over disks of pi R^2 t sigma_disk (each about its own
+    # centre) is the moment of the wall forces alone, sum x (x) F (Part I eq. 4.7).
+    from photolattice.lattice import lattice_disk_table
+
+    state = request.getfixturevalue(name)
+    disks, table = lattice_disk_table(state), lattice_contact_table(state)
+    volume = np.pi * disks["r_m"] ** 2 * QUARTZ.thickness_m
+    summed = np.array([[np.sum(volume * disks["sxx_Pa"]), np.sum(volume * disks["sxy_Pa"])],
+                       [np.sum(volume * disks["sxy_Pa"]), np.sum(volume * disks["syy_Pa"])]])
+    walls = np.isin(np.asarray(table["other"]).astype(str), ["top", "bottom", "left", "right"])
+    moment = np.column_stack([table["x_m"], table["y_m"]])[walls].T @ np.column_stack(
+        [table["fx_N"], table["fy_N"]])[walls]
+    np.testing.assert_allclose(summed, 0.5 * (moment + moment.T), rtol=0, atol=1e-9 * np.abs(moment).max())
+    # Under the vertical load every disk is compressed.
+    assert np.all(disks["pressure_Pa"][disks["contacts"] > 0] > 0)
