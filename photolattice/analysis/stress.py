@@ -2,13 +2,13 @@
 
 Granular physics reads a packing through its particles' stresses: the pressure each disk
 carries, and the major principal direction along which force chains run. The mean stress of a
-disk follows from its rim forces alone (:func:`..elastic.mean_disk_stress`, Hill; seed Part I
+disk follows from its rim forces alone (:func:`..elastic.mean_disk_stresses`, Hill; seed Part I
 eq. 4.7 for one disk), so every frame whose forces are measured gives it.
 """
 
 import numpy as np
 
-from ..elastic import mean_disk_stress
+from ..elastic import mean_disk_stresses
 
 #: The disks table's stress columns (image axes, y down; tension positive; pressure compression positive).
 STRESS_COLUMNS = ("sxx_Pa", "syy_Pa", "sxy_Pa", "pressure_Pa")
@@ -42,16 +42,17 @@ def disk_stresses(disks, contacts, *, px_per_m, thickness_m):
     if thickness_m is None or n == 0:
         return out
     row_of = {d: k for k, d in enumerate(disks["disk"])}
+    owner = np.array([row_of[d] for d in contacts["disk"]], dtype=np.int64)
     points = np.column_stack([np.asarray(contacts["x_px"], dtype=float), np.asarray(contacts["y_px"], dtype=float)])
     forces = np.column_stack([np.asarray(contacts["fx_N"], dtype=float), np.asarray(contacts["fy_N"], dtype=float)])
-    owner = np.array([row_of[d] for d in contacts["disk"]], dtype=np.int64)
-    for k in range(n):
-        mine = np.flatnonzero(owner == k)
-        if mine.size == 0 or not np.all(np.isfinite(forces[mine])):
-            continue
-        centre = np.array([disks["x_px"][k], disks["y_px"][k]], dtype=float) / px_per_m
-        stress = mean_disk_stress(centre, float(disks["r_px"][k]) / px_per_m, thickness_m,
-                                  points[mine] / px_per_m, forces[mine])
-        out["sxx_Pa"][k], out["syy_Pa"][k], out["sxy_Pa"][k] = stress[0, 0], stress[1, 1], stress[0, 1]
-        out["pressure_Pa"][k] = -0.5 * (stress[0, 0] + stress[1, 1])
+    measured = np.isfinite(forces).all(axis=1)
+    # A disk counts when it has contact rows and every one of them carries a force.
+    counted = (np.bincount(owner, minlength=n) > 0) & (np.bincount(owner, ~measured, minlength=n) == 0)
+    centres = np.column_stack([np.asarray(disks["x_px"], dtype=float), np.asarray(disks["y_px"], dtype=float)])
+    stress = mean_disk_stresses(centres / px_per_m, np.asarray(disks["r_px"], dtype=float) / px_per_m, thickness_m,
+                                owner[measured], points[measured] / px_per_m, forces[measured])
+    out["sxx_Pa"][counted] = stress[counted, 0, 0]
+    out["syy_Pa"][counted] = stress[counted, 1, 1]
+    out["sxy_Pa"][counted] = stress[counted, 0, 1]
+    out["pressure_Pa"][counted] = -0.5 * (stress[counted, 0, 0] + stress[counted, 1, 1])
     return out

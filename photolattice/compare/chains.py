@@ -38,18 +38,24 @@ def major_principal_stresses(disks, contacts):
     row_of = {int(d): k for k, d in enumerate(ids)}
     owner = np.array([row_of.get(int(d), -1) for d in np.asarray(contacts["disk"]).astype(np.int64)], dtype=np.int64)
     fx, fy = np.asarray(contacts["fx_N"], dtype=float), np.asarray(contacts["fy_N"], dtype=float)
-    sigma1 = np.full(len(ids), np.nan)
-    direction = np.full((len(ids), 2), np.nan)
-    for k in range(len(ids)):
-        mine = owner == k
-        if not mine.any() or not (np.all(np.isfinite(fx[mine])) and np.all(np.isfinite(fy[mine]))):
-            continue
-        arm = np.column_stack([cx[mine] - x[k], cy[mine] - y[k]])
-        moment = arm.T @ np.column_stack([fx[mine], fy[mine]])
-        # Compression positive: a force pushing into the disk at its rim gives +P R n n.
-        compressive = -0.5 * (moment + moment.T) / (r[k] * r[k])
-        values, vectors = np.linalg.eigh(compressive)
-        sigma1[k], direction[k] = values[1], vectors[:, 1]
+    n = len(ids)
+    mine = owner >= 0
+    measured = mine & np.isfinite(fx) & np.isfinite(fy)
+    # A disk counts when it has contact rows and every one of them carries a force.
+    counted = ((np.bincount(owner[mine], minlength=n) > 0)
+               & (np.bincount(owner[mine], ~measured[mine], minlength=n) == 0))
+    o = owner[measured]
+    arm = np.column_stack([cx[measured] - x[o], cy[measured] - y[o]])
+    force = np.column_stack([fx[measured], fy[measured]])
+    moment = np.empty((n, 2, 2))
+    for i in range(2):
+        for j in range(2):
+            moment[:, i, j] = np.bincount(o, arm[:, i] * force[:, j], minlength=n)
+    # Compression positive: a force pushing into the disk at its rim gives +P R n n.
+    compressive = -0.5 * (moment + moment.transpose(0, 2, 1)) / (r * r)[:, None, None]
+    values, vectors = np.linalg.eigh(compressive)
+    sigma1 = np.where(counted, values[:, 1], np.nan)
+    direction = np.where(counted[:, None], vectors[:, :, 1], np.nan)
     return sigma1, direction
 
 

@@ -264,8 +264,25 @@ def mean_disk_stress(center, radius, thickness, contact_points, forces):
     """
     center, radius, points, forces = _forces_and_points(center, radius, contact_points, forces)
     thickness = positive_number(thickness, "thickness")
-    moment = (points - center).T @ forces
-    return 0.5 * (moment + moment.T) / (np.pi * radius * radius * thickness)
+    return mean_disk_stresses(center[None, :], np.array([radius]), thickness, np.zeros(len(points), dtype=np.int64),
+                              points, forces)[0]
+
+
+def mean_disk_stresses(centers, radii, thickness, owner, contact_points, forces):
+    """:func:`mean_disk_stress` of many disks at once: ``(N, 2, 2)``, the force ``k`` acting on
+    disk ``owner[k]`` at ``contact_points[k]`` (a disk with no force gets zeros). The sums run
+    by ``np.bincount``, so a packing of 1e5 disks takes one pass over its contacts."""
+    centers = np.asarray(centers, dtype=np.float64).reshape(-1, 2)
+    radii = np.asarray(radii, dtype=np.float64)
+    owner = np.asarray(owner, dtype=np.int64)
+    arm = np.asarray(contact_points, dtype=np.float64).reshape(-1, 2) - centers[owner]
+    forces = np.asarray(forces, dtype=np.float64).reshape(-1, 2)
+    n = len(centers)
+    moment = np.empty((n, 2, 2))
+    for i in range(2):
+        for j in range(2):
+            moment[:, i, j] = np.bincount(owner, arm[:, i] * forces[:, j], minlength=n)
+    return 0.5 * (moment + moment.transpose(0, 2, 1)) / (np.pi * radii * radii * thickness)[:, None, None]
 
 
 def isochromatic_unit_fields(x, y, *, center, radius, thickness, contact_points):

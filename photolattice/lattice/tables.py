@@ -3,7 +3,7 @@
 import numpy as np
 
 from .._shared.tables import LATTICE_CONTACT_COLUMNS
-from ..elastic import mean_disk_stress
+from ..elastic import mean_disk_stresses
 from .contacts import WALL_CODES, WALL_NAMES
 from .model import OPEN_RTOL
 
@@ -117,18 +117,11 @@ def _disk_stresses(state):
     packing = state.packing
     row_of = {int(d): k for k, d in enumerate(packing.disk_id)}
     owner = np.array([row_of[int(d)] for d in rows["disk"]], dtype=np.int64)
-    points = np.column_stack([rows["x_m"], rows["y_m"]])
-    forces = np.column_stack([rows["fx_N"], rows["fy_N"]])
-    out = {c: np.zeros(len(packing)) for c in ("sxx_Pa", "syy_Pa", "sxy_Pa", "pressure_Pa")}
-    for k in range(len(packing)):
-        mine = owner == k
-        if not mine.any():
-            continue
-        stress = mean_disk_stress((packing.x_m[k], packing.y_m[k]), packing.r_m[k], state.material.thickness_m,
-                                  points[mine], forces[mine])
-        out["sxx_Pa"][k], out["syy_Pa"][k], out["sxy_Pa"][k] = stress[0, 0], stress[1, 1], stress[0, 1]
-        out["pressure_Pa"][k] = -0.5 * (stress[0, 0] + stress[1, 1])
-    return out
+    stress = mean_disk_stresses(np.column_stack([packing.x_m, packing.y_m]), packing.r_m, state.material.thickness_m,
+                                owner, np.column_stack([rows["x_m"], rows["y_m"]]),
+                                np.column_stack([rows["fx_N"], rows["fy_N"]]))
+    return {"sxx_Pa": stress[:, 0, 0], "syy_Pa": stress[:, 1, 1], "sxy_Pa": stress[:, 0, 1],
+            "pressure_Pa": -0.5 * (stress[:, 0, 0] + stress[:, 1, 1])}
 
 
 def lattice_bar_table(state):
