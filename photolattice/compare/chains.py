@@ -29,10 +29,10 @@ def _columns(disks, contacts):
             [np.asarray(contacts[f"{c}{unit}"], dtype=float) for c in "xy"])
 
 
-def major_principal_stresses(disks, contacts):
-    """Each disk's major principal (compressive) stress, per unit thickness and over pi, and its
-    direction: ``sigma1 (N,)`` (NaN for a disk with no contact row, or a row without a force) and
-    ``direction (N, 2)`` (unit vectors, sign arbitrary)."""
+def disk_moments(disks, contacts):
+    """Each disk's moment of its contact forces, ``sum (x_c - X) (x) F_c`` over its rows: ``moment
+    (N, 2, 2)``, and ``counted (N,)``, the disks with contact rows that all carry a force (NaN
+    rows leave a disk uncounted; its moment is then that of the rows with one)."""
     (x, y, r), (cx, cy) = _columns(disks, contacts)
     ids = np.asarray(disks["disk"]).astype(np.int64)
     row_of = {int(d): k for k, d in enumerate(ids)}
@@ -41,7 +41,6 @@ def major_principal_stresses(disks, contacts):
     n = len(ids)
     mine = owner >= 0
     measured = mine & np.isfinite(fx) & np.isfinite(fy)
-    # A disk counts when it has contact rows and every one of them carries a force.
     counted = ((np.bincount(owner[mine], minlength=n) > 0)
                & (np.bincount(owner[mine], ~measured[mine], minlength=n) == 0))
     o = owner[measured]
@@ -51,6 +50,15 @@ def major_principal_stresses(disks, contacts):
     for i in range(2):
         for j in range(2):
             moment[:, i, j] = np.bincount(o, arm[:, i] * force[:, j], minlength=n)
+    return moment, counted
+
+
+def major_principal_stresses(disks, contacts):
+    """Each disk's major principal (compressive) stress, per unit thickness and over pi, and its
+    direction: ``sigma1 (N,)`` (NaN for a disk with no contact row, or a row without a force) and
+    ``direction (N, 2)`` (unit vectors, sign arbitrary)."""
+    (_, _, r), _ = _columns(disks, contacts)
+    moment, counted = disk_moments(disks, contacts)
     # Compression positive: a force pushing into the disk at its rim gives +P R n n.
     compressive = -0.5 * (moment + moment.transpose(0, 2, 1)) / (r * r)[:, None, None]
     values, vectors = np.linalg.eigh(compressive)

@@ -27,6 +27,10 @@ from scipy.stats import spearmanr
 from .._shared.errors import InputError
 from .._shared.tables import WALLS
 from .chains import chain_overlap, force_chains
+from .network import NETWORK_COLUMNS, closed_contacts, contact_network
+
+#: The network measures given in the metrics beside each other (all of them under ``network``).
+NETWORK_HEADLINE = ("backbone_coordination", "rattlers", "fabric_anisotropy", "force_anisotropy", "stress_ratio")
 
 #: Disks match when their aligned centres are within this fraction of the median radius.
 MATCH_RADIUS_FRACTION = 0.5
@@ -64,7 +68,9 @@ class Comparison:
     contacts table (one row per contact); the ``unmatched_*`` lists name what has no
     partner (contacts as ``"disk-other"``); ``metrics`` is :func:`frame_metrics`;
     ``measured_in_m`` the measured disks and contacts moved into the predicted frame;
-    ``chains`` the force chain of each measured and each predicted disk (:func:`.chains.force_chains`).
+    ``chains`` the force chain of each measured and each predicted disk (:func:`.chains.force_chains`);
+    ``networks`` the measured (in the predicted frame) and the predicted contact network
+    (:func:`.network.contact_network`).
     """
 
     alignment: Alignment
@@ -77,6 +83,7 @@ class Comparison:
     metrics: dict = field(default_factory=dict)
     measured_in_m: dict = field(default_factory=dict)
     chains: tuple = ()
+    networks: tuple = ()
 
 
 def _umeyama(src, dst):
@@ -239,6 +246,16 @@ def compare_tables(measured_disks, measured_contacts, predicted_disks, predicted
         measured_chain_disks=int(np.sum(chains_m >= 0)), predicted_chain_disks=int(np.sum(chains_p >= 0)),
         chain_disk_overlap=chain_overlap(chains_m, chains_p, pairs, id_m, id_p))
     comparison.chains = (chains_m, chains_p)
+    # The two contact networks, the measured one in the predicted frame (so that their angles
+    # compare), the predicted one of its closed contacts.
+    network_m = contact_network(*comparison.measured_in_m)
+    network_p = contact_network(predicted_disks, closed_contacts(predicted_contacts))
+    comparison.networks = (network_m, network_p)
+    comparison.metrics["network"] = {side: {k: net[k] for k in NETWORK_COLUMNS}
+                                     for side, net in (("measured", network_m), ("predicted", network_p))}
+    for key in NETWORK_HEADLINE:
+        comparison.metrics[f"measured_{key}"] = network_m[key]
+        comparison.metrics[f"predicted_{key}"] = network_p[key]
     return comparison
 
 

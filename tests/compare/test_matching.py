@@ -135,3 +135,18 @@ def test_a_measured_straight_wall_contact_is_listed_as_unmatched():
     result = compare_tables(m_disks, m_contacts, p_disks, p_contacts)
     assert result.metrics["matched_contacts"] == 16 * 2 - 12 - 4
     assert sum(c.endswith("-wall1") for c in result.metrics["unmatched_measured_contacts"]) == 4
+
+
+def test_the_same_contact_network_is_found_through_the_frames_transform():
+    # Columns of disks pressed only vertically: every force-bearing disk pair is upright, a = 2
+    # at 90 degrees; the measured side, turned 2 degrees, flipped and in pixels, is moved back
+    # into the predicted frame, so its angles are the predicted ones too.
+    p_disks, p_contacts = _predicted(n_side=5)
+    m_disks, m_contacts = _measured_from(p_disks, p_contacts)
+    result = compare_tables(m_disks, m_contacts, p_disks, p_contacts)
+    measured, predicted = result.metrics["network"]["measured"], result.metrics["network"]["predicted"]
+    assert predicted["fabric_anisotropy"] == pytest.approx(2.0) and predicted["fabric_angle_deg"] == pytest.approx(90.0)
+    assert predicted["coordination"] == pytest.approx(2.0) and predicted["rattlers"] == 0
+    for key, value in predicted.items():
+        assert measured[key] == pytest.approx(value, rel=1e-9, abs=1e-6), key
+    assert result.metrics["measured_stress_ratio"] == pytest.approx(result.metrics["predicted_stress_ratio"])
