@@ -15,6 +15,7 @@ from photolattice.optics import load_material, material_from_dict, theoretical_p
 
 from ._errors import UsageFailure, user_errors
 from ._figures import figure_png
+from ._network import network_line, network_png, network_rows
 from ._options import leak_pair
 
 
@@ -351,8 +352,8 @@ def _concat(tables):
 @click.command("analyze")
 @click.argument("image_path", metavar="IMAGE", type=click.Path(path_type=Path))
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
-              help="Folder for disks.csv, contacts.csv, overlay.png, forces.png, summary.json (and fit.png with "
-                   "--method fit).")
+              help="Folder for disks.csv, contacts.csv, network.csv, overlay.png, forces.png, network.png, "
+                   "summary.json (and fit.png with --method fit).")
 @click.option("--material", default="psm1", show_default=True, help="Material preset name (or a JSON file).")
 @click.option("--material-file", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="Material JSON file (overrides --material).")
@@ -531,6 +532,22 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     contacts["particle"], contacts["other_particle"] = particle_columns(disks, contacts, particle)
     if len(linking) > 1 and not quiet:
         click.echo(_linking_line(linking, len(np.unique(particle))), err=True)
+    # Coordination, rattlers, fabric and stress of each frame's contact network (network.csv).
+    from photolattice.compare import NETWORK_COLUMNS
+
+    network, first_network = network_rows(disks, contacts, "frame", rose="first")
+    labels = {int(r["frame"]): str(r["label"]) for r in reports}
+    network = {"frame": network["frame"],
+               "label": np.array([labels.get(int(f), "") for f in network["frame"]], dtype=object),
+               **{k: network[k] for k in NETWORK_COLUMNS}}
+    for report in reports:
+        rows = np.flatnonzero(network["frame"] == report["frame"])
+        if rows.size:
+            report["network"] = {k: v[rows[0]].item() if hasattr(v[rows[0]], "item") else v[rows[0]]
+                                 for k, v in network.items() if k not in ("frame", "label")}
+    if len(reports) == 1 and "network" in reports[0] and not quiet:
+        click.echo(f"frame {reports[0]['frame']} ({reports[0]['label']}): {network_line(reports[0]['network'])} "
+                   "(network.csv)", err=True)
     elapsed = time.perf_counter() - start
     inputs = [image_path] if Path(image_path).is_file() else []
     summary = plio.provenance(
@@ -551,6 +568,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     outputs = plio.OutputSet()
     outputs.add(out_dir / "disks.csv", plio.encode_csv(disks).encode())
     outputs.add(out_dir / "contacts.csv", plio.encode_csv(contacts, TRACKED_CONTACT_COLUMNS).encode())
+    outputs.add(out_dir / "network.csv", plio.encode_csv(network).encode())
     first_box = reports[0].get("box_px") if box_auto else box_px
     first_tilt = reports[0].get("box_tilt_deg", 0.0) if box_auto else box_tilt
     outputs.add(out_dir / "overlay.png", _overlay_png(first_image, first_contacts, f"{Path(image_path).name}: {forces_by}",
@@ -565,6 +583,10 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
                                                     thickness=record.thickness_m,
                                                     fringe_constant=record.fringe_constant_N_per_m, leak=first_leak))
     outputs.add(out_dir / "forces.png", _statistics_png(disks, contacts, Path(image_path).name, len(reports)))
+    if first_network is not None:
+        which = Path(image_path).name if len(reports) == 1 else f"frame {int(network['frame'][0])}"
+        outputs.add(out_dir / "network.png", network_png(network, first_network, which=which,
+                                                         name=Path(image_path).name, y_down=True, x="frame"))
     if len(reports) > 1:
         from photolattice.plot import plot_sequence
 

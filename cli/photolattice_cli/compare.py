@@ -23,6 +23,10 @@ HEADLINE = ("matched_disks", "unmatched_disks", "matched_contacts", "matched_con
             "rank_correlation", "strong_chain_overlap", "measured_chains", "predicted_chains", "measured_chain_disks",
             "predicted_chain_disks", "chain_disk_overlap", "measured_balance_median", "measured_balance_max",
             "alignment_rms_m")
+#: The contact network's measures shown side by side (compare.network; all of them in metrics.json).
+NETWORK_SHOWN = ("disks", "rattlers", "contacts", "wall_contacts", "coordination", "backbone_coordination",
+                 "fabric_anisotropy", "fabric_angle_deg", "force_anisotropy", "force_angle_deg", "stress_ratio",
+                 "stress_angle_deg", "pressure_N_per_m")
 
 
 def _read(folder, name, what):
@@ -156,8 +160,8 @@ def render_prediction(shape, disks_px, contacts_px, *, px_per_m, thickness_m, fr
 def build_report(outputs, out_dir, *, measured, predicted, image=None, material=None, field="light",
                  inputs=None, parameters=None, started=None):
     """Compare, then queue the matched table, metrics, pictures and report in ``outputs``."""
-    from photolattice.plot import (display_step, on_display_grid, plot_force_chains, plot_force_distributions,
-                                   plot_force_vectors, plot_overlay)
+    from photolattice.plot import (display_step, on_display_grid, plot_contact_rose, plot_force_chains,
+                                   plot_force_distributions, plot_force_vectors, plot_overlay)
 
     m_disks, m_contacts, m_summary = measured
     p_disks, p_contacts, p_summary, step = predicted
@@ -235,6 +239,30 @@ def build_report(outputs, out_dir, *, measured, predicted, image=None, material=
                                                                    ax=ax), figsize=(6.5, 5)),
                     "The distributions of contact force magnitude, measured and predicted, each over its own mean "
                     "(a disk pair counted once), beside exp(-f / <f>)."))
+    network_m, network_p = comparison.networks
+
+    def roses(axes):
+        drawn = []
+        for ax, net, side in ((axes[0], network_m, "measured"), (axes[1], network_p, "predicted")):
+            drawn.append(plot_contact_rose(net["directions_deg"], anisotropy=net["fabric_anisotropy"],
+                                           angle_deg=net["fabric_angle_deg"], ax=ax,
+                                           title=f"{side}: force-bearing contact directions"))
+        for ax, net, side in ((axes[2], network_m, "measured"), (axes[3], network_p, "predicted")):
+            drawn.append(plot_contact_rose(net["directions_deg"], weights=net["normal_N"],
+                                           anisotropy=net["force_anisotropy"], angle_deg=net["force_angle_deg"],
+                                           ax=ax, label="normal force", title=f"{side}: weighted by normal force"))
+        # Each pair on one radial scale, so that the two sides compare by eye.
+        for pair in (drawn[:2], drawn[2:]):
+            top = max(ax.get_ylim()[1] for ax in pair)
+            for ax in pair:
+                ax.set_ylim(0, top)
+
+    figures.append((figure_png(roses, ncols=4, figsize=(21, 5.6)),
+                    "The roses of the force-bearing contacts' directions, measured (in the predicted frame) and "
+                    "predicted, by count and weighted by normal force, with Rothenburg and Bathurst's fit "
+                    "(1 + a cos 2 (theta - theta_a)) / (2 pi)."))
+    network_rows = {"measure": list(NETWORK_SHOWN), "measured": [network_m[k] for k in NETWORK_SHOWN],
+                    "predicted": [network_p[k] for k in NETWORK_SHOWN]}
     table = comparison.contacts
     lists = {k: metrics[k] for k in ("unmatched_measured_disks", "unmatched_predicted_disks",
                                      "unmatched_measured_contacts", "unmatched_predicted_contacts")}
@@ -249,6 +277,8 @@ def build_report(outputs, out_dir, *, measured, predicted, image=None, material=
         ("Metrics", metrics_html(metrics, HEADLINE)),
         ("Pictures", "".join(figure_html(png, caption) for png, caption in figures)),
         ("Wall loads (sum of normal forces)", table_html(walls)),
+        ("The contact network (force-bearing contacts: at least 5 % of the mean force; angles in the "
+         "predicted frame)", table_html(network_rows)),
         ("Per-contact comparison", table_html(table, ["disk", "other", "predicted_disk", "predicted_other",
                                                       "measured_N", "predicted_N", "magnitude_err",
                                                       "angle_err_deg", "method"])),

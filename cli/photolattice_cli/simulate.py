@@ -11,11 +11,12 @@ import numpy as np
 from photolattice import InputError
 from photolattice import io as plio
 from photolattice import lattice
-from photolattice.compare import force_chains
+from photolattice.compare import closed_contacts, force_chains
 from photolattice.optics import load_material
 
 from ._errors import UsageFailure, user_errors
 from ._figures import figure_png
+from ._network import network_line, network_png, network_rows
 
 PACKINGS = ("loose", "dense", "random")
 
@@ -270,6 +271,9 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
     disks = lattice.lattice_disk_table(state)
     # The force chains as compare counts them (Peters et al. 2005), for the predicted side alone.
     disks["chain"] = force_chains(disks, contacts)
+    # Coordination, rattlers, fabric and stress of the closed contacts' network.
+    network_table, network = network_rows({**disks, "step": np.zeros(len(disks["disk"]), dtype=np.int64)},
+                                          contacts, "step")
     bars = lattice.lattice_bar_table(state)
     magnitude = np.hypot(contacts["normal_N"], contacts["shear_N"])
     walls = lattice.wall_force_sums(state)
@@ -284,6 +288,7 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
         "bottom_over_applied": walls["bottom"] / vertical_load,
         "void_ratio": packing.void_ratio(),
         "dropped_floating_disks": dropped,
+        "network": {k: v[0].item() for k, v in network_table.items() if k != "step"},
         **state.report,
     }
     elapsed = time.perf_counter() - start
@@ -320,10 +325,10 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
                                            title=f"Shear stress ratios |S|/N (mu = {record.friction_coefficient:g}): {name}",
                                            label="shear ratio |S|/N", cmap="coolwarm", vmin=0,
                                            vmax=record.friction_coefficient)))
-        # Debonded contacts (3.3.2) carry only what their weak bars do: not contacts any more.
-        held = np.asarray(contacts["state"]).astype(str) != "debonded"
+        outputs.add(out_dir / "network.png", network_png(network_table, network, which=name, name=name,
+                                                         y_down=False))
         outputs.add(out_dir / "force_distribution.png", figure_png(
-            lambda ax: plot_force_distribution({k: np.asarray(v)[held] for k, v in contacts.items()}, ax=ax,
+            lambda ax: plot_force_distribution(closed_contacts(contacts), ax=ax,
                                                title=f"Contact force distribution: {name}"), figsize=(6.5, 5)))
     outputs.add(out_dir / "summary.json", plio.encode_json(summary))
     outputs.commit()
@@ -333,6 +338,8 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
     click.echo(f"wrote {out_dir}: {len(packing)} disks, {len(state.lattice.contacts)} contacts, max contact force "
                f"{results['max_contact_force_N']:.3f} N, CR {results['constraint_ratio']:.2f}, "
                f"bottom/applied {results['bottom_over_applied']:.6f}, in {elapsed:.2f} s")
+    if not quiet:
+        click.echo(f"contact network: {network_line(results['network'])} (summary.json: network)", err=True)
     if state.report.get("rounding_floor_solves"):
         click.echo(f"note: {state.report['rounding_floor_solves']} solve(s) ended at the rounding floor of this large "
                    f"lattice (relative residual up to {state.report['max_relative_residual']:.2g}, limit 1e-6) and were "

@@ -11,6 +11,7 @@ from photolattice import lattice
 
 from ._errors import ComputationFailure, UsageFailure
 from ._figures import figure_png
+from ._network import network_line, network_png, network_rows
 
 
 def _parse_strains(text):
@@ -86,6 +87,12 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
     contacts = _concat([s.table for s in steps])
     disks = _concat([lattice.step_disk_table(s, packing) for s in steps])
     last = steps[-1]
+    # Coordination, rattlers, fabric and stress of each step's closed contacts (network.csv).
+    from photolattice.compare import NETWORK_COLUMNS
+
+    network_tab, last_network = network_rows(disks, contacts, "step")
+    network_tab = {"step": network_tab["step"], "shear_strain": steps_tab["shear_strain"],
+                   **{k: network_tab[k] for k in NETWORK_COLUMNS}}
     bars = lattice.lattice_bar_table(last.state)
     mechanism_steps = [s for s in steps if s.mechanism]
     peak = int(np.nanargmax(steps_tab["ratio_vertical"])) if len(steps) > 1 else 0
@@ -111,6 +118,7 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
         "wall_normal_placements": int(np.sum(steps_tab["wall_normal_placements"])),
         "newton_placements": int(np.sum(steps_tab["newton_placements"])),
         "force_limit_refusals": int(np.sum(steps_tab["force_limit_refusals"])),
+        "network_at_last_step": {k: v[-1].item() for k, v in network_tab.items() if k not in ("step", "shear_strain")},
     }
     if mechanism_steps:
         m = mechanism_steps[0].measures
@@ -130,9 +138,13 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
     outputs.add(out_dir / "steps.csv", plio.encode_csv(steps_tab, lattice.STEP_COLUMNS).encode())
     outputs.add(out_dir / "contacts.csv", plio.encode_csv(contacts).encode())
     outputs.add(out_dir / "disks.csv", plio.encode_csv(disks).encode())
+    outputs.add(out_dir / "network.csv", plio.encode_csv(network_tab).encode())
     outputs.add(out_dir / "bars.csv", plio.encode_csv(bars).encode())
     if not no_plots:
         _pictures(outputs, out_dir, steps, steps_tab, contacts, disks, packing, wanted)
+        outputs.add(out_dir / "network.png", network_png(
+            network_tab, last_network, which=f"shear strain {100 * last.shear_strain:.4g} %", name=packing.name,
+            y_down=False, x="shear_strain", xlabel="shear strain (%)", x_scale=100.0))
     outputs.add(out_dir / "summary.json", plio.encode_json(summary))
     outputs.commit()
     first = results["first_mechanism_shear_strain"]
@@ -140,6 +152,9 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
                f"mechanism at {'none' if first is None else f'{100 * first:.4g} %'}, void ratio "
                f"{results['initial_void_ratio']:.3f} -> {results['final_void_ratio']:.3f}, in {elapsed:.1f} s")
     click.echo(message)
+    if not quiet:
+        line = network_line(results["network_at_last_step"])
+        click.echo(f"contact network at {100 * last.shear_strain:.4g} %: {line} (network.csv)", err=True)
     if results["extended_precision_solves"]:
         refined = np.flatnonzero(steps_tab["extended_precision_solves"] > 0)
         click.echo(f"note: {results['extended_precision_solves']} solve(s) in {len(refined)} step(s) (first: step "

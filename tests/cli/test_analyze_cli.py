@@ -42,8 +42,8 @@ def test_analyze_writes_tables_overlay_and_summary(frame, tmp_path):
     out = tmp_path / "out"
     result = CliRunner().invoke(main, _args(path, out, spec))
     assert result.exit_code == 0, result.output
-    assert sorted(p.name for p in out.iterdir()) == ["contacts.csv", "disks.csv", "forces.png", "overlay.png",
-                                                     "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["contacts.csv", "disks.csv", "forces.png", "network.csv",
+                                                     "network.png", "overlay.png", "summary.json"]
     contacts = plio.read_table(out / "contacts.csv")
     assert tuple(contacts) == ANALYSIS_CONTACT_COLUMNS + ("particle", "other_particle")
     assert set(np.asarray(contacts["method"]).astype(str)) <= {"roi", "roi-unreadable", "unloaded"}
@@ -52,6 +52,13 @@ def test_analyze_writes_tables_overlay_and_summary(frame, tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["parameters"]["pnd_source"] == "theoretical pi f_sigma / 2"
     assert summary["results"]["frames"][0]["disks"] == len(spec["disks"])
+    # The contact network: one row for the frame. Every disk-disk contact has a row on either
+    # side and a wall contact one, so the rows per disk are the geometric coordination number.
+    network = plio.read_table(out / "network.csv")
+    assert list(network["frame"]) == [0] and list(network["disks"]) == [len(spec["disks"])]
+    assert network["geometric_coordination"][0] == pytest.approx(len(contacts["disk"]) / len(disks["disk"]))
+    assert network["coordination"][0] <= network["geometric_coordination"][0]
+    assert summary["results"]["frames"][0]["network"]["disks"] == len(spec["disks"])
 
 
 def test_analyze_a_folder_reports_a_bad_frame_and_goes_on(frame, tmp_path):

@@ -49,9 +49,12 @@ def test_compare_writes_report_metrics_and_table(folders, tmp_path):
     assert metrics["matched_disks"] == 96 and metrics["unmatched_disks"] == 0
     assert 0.005 < metrics["magnitude_err_median"] < 0.02
     assert metrics["angle_err_deg_median"] < 1e-6
+    # The square packing's contact network on both sides: four contacts a disk.
+    assert metrics["network"]["measured"]["coordination"] == metrics["network"]["predicted"]["coordination"] == 4.0
     page = (out / "report.html").read_text()
     assert "data:image/png;base64," in page
     assert "http://" not in page and "https://" not in page
+    assert "The contact network" in page
     table = plio.read_table(out / "contacts.csv")
     assert len(table["disk"]) == metrics["matched_contacts"]
 

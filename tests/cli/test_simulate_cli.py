@@ -22,7 +22,7 @@ def test_simulate_loose_writes_tables_pictures_and_summary(runner, tmp_path):
     assert result.exit_code == 0, result.output
     names = sorted(p.name for p in out.iterdir())
     assert names == ["bars.csv", "contacts.csv", "disks.csv", "force_distribution.png", "force_vectors.png",
-                     "normal_forces.png", "shear_ratios.png", "summary.json"]
+                     "network.png", "normal_forces.png", "shear_ratios.png", "summary.json"]
     contacts = plio.read_table(out / "contacts.csv")
     assert tuple(contacts)[: len(LATTICE_CONTACT_COLUMNS)] == LATTICE_CONTACT_COLUMNS
     bottom = np.asarray(contacts["other"]).astype(str) == "bottom"
@@ -36,6 +36,14 @@ def test_simulate_loose_writes_tables_pictures_and_summary(runner, tmp_path):
     assert summary["parameters"]["vertical_load_N"] == 268.0
     bars = plio.read_table(out / "bars.csv")
     assert len(bars["bar"]) == results["bars"]
+    # The square packing's network: every disk has its four contacts (walls included), and the
+    # 88 horizontal and 84 vertical pairs give R = diag(88, 84) / 172, so a = 2 (88 - 84) / 172.
+    network = results["network"]
+    assert network["coordination"] == 4.0 and network["rattlers"] == 0 and network["contacts"] == 172
+    assert network["fabric_anisotropy"] == pytest.approx(8 / 172, rel=1e-9)
+    assert network["fabric_angle_deg"] == pytest.approx(0.0, abs=1e-9)
+    # Mirror-symmetric forces: the stress is upright.
+    assert network["stress_angle_deg"] == pytest.approx(90.0, abs=1e-6)
 
 
 def test_simulate_reads_a_disks_table_in_pixels_with_a_scale(runner, tmp_path):
@@ -114,7 +122,13 @@ def test_simulate_shear_writes_every_step_and_the_steps_table(runner, tmp_path):
     assert {"shear_ratios.png", "volume_change.png", "stresses.png", "force_vectors_0pct.png",
             "boundaries_0p01pct.png"} <= names
     assert any(n.startswith("framework_") for n in names)
+    # The contact network of every step.
+    network = plio.read_table(out / "network.csv")
+    assert list(network["step"]) == list(steps["step"])
+    assert np.allclose(network["shear_strain"], steps["shear_strain"])
+    assert "network.png" in names
     summary = json.loads((out / "summary.json").read_text())["results"]
+    assert summary["network_at_last_step"]["disks"] == 96
     assert summary["completed"] is True
     assert summary["first_mechanism_shear_strain"] is not None
 
