@@ -35,9 +35,24 @@ def _default(value):
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
+def _finite(value):
+    """``value`` with every NaN or infinite float (numpy's too) as None: JSON has no NaN, and
+    other readers (JavaScript, jq, R's jsonlite) refuse Python's bare ``NaN``."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _finite(value.tolist())
+    if isinstance(value, (float, np.floating)):
+        return float(value) if np.isfinite(value) else None
+    return value
+
+
 def encode_json(data):
-    """Indented JSON bytes; numpy scalars and arrays are converted."""
-    return (json.dumps(data, indent=2, default=_default) + "\n").encode()
+    """Indented JSON bytes, standard JSON: numpy scalars and arrays are converted, and a NaN or
+    infinite number is written as null."""
+    return (json.dumps(_finite(data), indent=2, default=_default, allow_nan=False) + "\n").encode()
 
 
 def write_json(path, data):
