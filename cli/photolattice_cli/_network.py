@@ -5,20 +5,22 @@ import numpy as np
 from ._figures import figure_png
 
 
-def network_rows(disks, contacts, by, *, rose="last"):
-    """:func:`photolattice.compare.network_table` grouped ``by`` frame or step, and the
-    :func:`~photolattice.compare.contact_network` of its ``rose`` (first or last) group, for its roses."""
+def network_rows(disks, contacts, by, *, rose="last", track=None):
+    """:func:`photolattice.compare.network_table` grouped ``by`` frame or step (with the contacts
+    made and broken between groups where ``track`` names the disks alike in each), whether each
+    disk row is a rattler, and the :func:`~photolattice.compare.contact_network` of the ``rose``
+    (first or last) group, for its roses."""
     from photolattice.compare import closed_contacts, contact_network, network_table
 
     contacts = closed_contacts(contacts)
-    table = network_table(disks, contacts, by=by)
-    last = None
+    table, rattler = network_table(disks, contacts, by=by, track=track, rattler_rows=True)
+    shown = None
     if len(table[by]):
         g = table[by][0 if rose == "first" else -1]
         d_rows, c_rows = np.asarray(disks[by]) == g, np.asarray(contacts[by]) == g
-        last = contact_network({k: np.asarray(v)[d_rows] for k, v in disks.items()},
-                               {k: np.asarray(v)[c_rows] for k, v in contacts.items()})
-    return table, last
+        shown = contact_network({k: np.asarray(v)[d_rows] for k, v in disks.items()},
+                                {k: np.asarray(v)[c_rows] for k, v in contacts.items()})
+    return table, rattler, shown
 
 
 def network_line(row):

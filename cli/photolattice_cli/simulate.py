@@ -272,8 +272,9 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
     # The force chains as compare counts them (Peters et al. 2005), for the predicted side alone.
     disks["chain"] = force_chains(disks, contacts)
     # Coordination, rattlers, fabric and stress of the closed contacts' network.
-    network_table, network = network_rows({**disks, "step": np.zeros(len(disks["disk"]), dtype=np.int64)},
-                                          contacts, "step")
+    network_table, rattler, network = network_rows({**disks, "step": np.zeros(len(disks["disk"]), dtype=np.int64)},
+                                                   contacts, "step")
+    disks["rattler"] = rattler.astype(np.int64)
     bars = lattice.lattice_bar_table(state)
     magnitude = np.hypot(contacts["normal_N"], contacts["shear_N"])
     walls = lattice.wall_force_sums(state)

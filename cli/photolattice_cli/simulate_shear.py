@@ -90,9 +90,10 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
     # Coordination, rattlers, fabric and stress of each step's closed contacts (network.csv).
     from photolattice.compare import NETWORK_COLUMNS
 
-    network_tab, last_network = network_rows(disks, contacts, "step")
+    network_tab, rattler, last_network = network_rows(disks, contacts, "step", track="disk")
+    disks["rattler"] = rattler.astype(np.int64)
     network_tab = {"step": network_tab["step"], "shear_strain": steps_tab["shear_strain"],
-                   **{k: network_tab[k] for k in NETWORK_COLUMNS}}
+                   **{k: network_tab[k] for k in NETWORK_COLUMNS + ("contacts_made", "contacts_broken")}}
     bars = lattice.lattice_bar_table(last.state)
     mechanism_steps = [s for s in steps if s.mechanism]
     peak = int(np.nanargmax(steps_tab["ratio_vertical"])) if len(steps) > 1 else 0
@@ -118,7 +119,8 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
         "wall_normal_placements": int(np.sum(steps_tab["wall_normal_placements"])),
         "newton_placements": int(np.sum(steps_tab["newton_placements"])),
         "force_limit_refusals": int(np.sum(steps_tab["force_limit_refusals"])),
-        "network_at_last_step": {k: v[-1].item() for k, v in network_tab.items() if k not in ("step", "shear_strain")},
+        "network_at_last_step": {k: v[-1].item() for k, v in network_tab.items()
+                                 if k not in ("step", "shear_strain", "contacts_made", "contacts_broken")},
     }
     if mechanism_steps:
         m = mechanism_steps[0].measures

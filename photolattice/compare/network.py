@@ -96,7 +96,8 @@ def contact_network(disks, contacts, *, force_floor=FORCE_FLOOR):
     dict
         :data:`NETWORK_COLUMNS` (floats; counts as ints); ``backbone``, an (N,) bool array (the
         disks that are not rattlers); ``directions_deg`` and ``normal_N``, the direction of each
-        force-bearing disk-disk contact (its centres' line, degrees in [0, 180)) and its normal force.
+        force-bearing disk-disk contact (its centres' line, degrees in [0, 180)) and its normal force;
+        ``pairs``, their disk ids (K, 2).
     """
     if not force_floor >= 0:
         raise ValueError(f"force_floor: must be >= 0, got {force_floor!r}")
@@ -181,6 +182,7 @@ def contact_network(disks, contacts, *, force_floor=FORCE_FLOOR):
         result["force_anisotropy"] = 2.0 * ratio
     result["directions_deg"] = np.degrees(np.arctan2(unit[use, 1], unit[use, 0])) % 180.0
     result["normal_N"] = normal[use]
+    result["pairs"] = np.column_stack([ids[pair_a[pair_bears]], ids[pair_b[pair_bears]]]).astype(np.int64)
 
     # The stress over the disks' own area, from the disks whose every contact row has a force.
     moment, counted = disk_moments(disks, contacts)
@@ -200,33 +202,62 @@ def contact_network(disks, contacts, *, force_floor=FORCE_FLOOR):
     return result
 
 
-def network_table(disks, contacts, *, by="frame", force_floor=FORCE_FLOOR):
+def network_table(disks, contacts, *, by="frame", force_floor=FORCE_FLOOR, track=None, rattler_rows=False):
     """:func:`contact_network` of every frame (or step) of the tables: one row each, in order.
+
+    Parameters
+    ----------
+    by : str
+        The column that groups the rows of both tables (``frame``, ``step``).
+    track : str, optional
+        A disks column that names each disk alike in every group (``particle`` of a tracked
+        sequence; ``disk`` of a simulation): the table then counts the force-bearing disk-disk
+        contacts each group made and broke since the one before (``contacts_made``,
+        ``contacts_broken``; NaN in the first).
+    rattler_rows : bool
+        Also return which rows of ``disks`` are rattlers.
 
     Returns
     -------
     dict of arrays
-        ``by`` and :data:`NETWORK_COLUMNS`.
+        ``by`` and :data:`NETWORK_COLUMNS` (and ``contacts_made, contacts_broken`` with ``track``);
+        with ``rattler_rows``, the table and an (N,) bool array over the disks' rows.
     """
     if by not in disks or by not in contacts:
         raise ValueError(f"network_table: both tables need a {by!r} column")
+    if track is not None and track not in disks:
+        raise ValueError(f"network_table: the disks table has no {track!r} column to track the disks by")
     # Each table sorted by its group once, so that a group is a slice (a shear test has a
     # thousand steps: a mask per step over every row would be quadratic).
-    sorted_tables = []
+    sorted_tables, orders = [], []
     for t in (disks, contacts):
         group = np.asarray(t[by])
         order = np.argsort(group, kind="stable")
+        orders.append(order)
         sorted_tables.append(({k: np.asarray(v)[order] for k, v in t.items()}, group[order]))
     groups = np.unique(sorted_tables[0][1])
-    rows = []
-    for g in groups:
-        parts = []
+    rows, rattler = [], np.zeros(len(orders[0]), dtype=bool)
+    made, broken = np.full(len(groups), np.nan), np.full(len(groups), np.nan)
+    before = None
+    for i, g in enumerate(groups):
+        parts, spans = [], []
         for t, group in sorted_tables:
             lo, hi = np.searchsorted(group, g, side="left"), np.searchsorted(group, g, side="right")
             parts.append({k: v[lo:hi] for k, v in t.items()})
-        rows.append(contact_network(*parts, force_floor=force_floor))
+            spans.append((lo, hi))
+        net = contact_network(*parts, force_floor=force_floor)
+        rows.append(net)
+        rattler[orders[0][spans[0][0]:spans[0][1]]] = ~net["backbone"]
+        if track is not None:
+            name = {int(d): int(n) for d, n in zip(parts[0]["disk"], parts[0][track])}
+            now = {tuple(sorted((name[int(a)], name[int(b)]))) for a, b in net["pairs"]}
+            if before is not None:
+                made[i], broken[i] = len(now - before), len(before - now)
+            before = now
     table = {by: groups}
     for key in NETWORK_COLUMNS:
         kind = np.int64 if key in ("disks", "rattlers", "contacts", "wall_contacts") else float
         table[key] = np.array([row[key] for row in rows], dtype=kind)
-    return table
+    if track is not None:
+        table["contacts_made"], table["contacts_broken"] = made, broken
+    return (table, rattler) if rattler_rows else table

@@ -142,6 +142,16 @@ def test_analyze_a_sequence_follows_each_disk_as_one_particle(frame, tmp_path):
     assert all(chain_of[(1, p)] == c for (f, p), c in chain_of.items() if f == 0)
     # The scene's true forces give one chain of three disks; the fitted ones too (in both frames).
     assert sorted(chain_of.values()).count(0) == 6 and max(chain_of.values()) == 0
+    # The shifted copy is the same packing: the same contact network, no contact made or broken
+    # between the frames, and the same rattlers, particle by particle.
+    network = plio.read_table(out / "network.csv")
+    assert list(network["frame"]) == [0, 1] and list(network["label"]) == ["a.png", "b.png"]
+    assert network["contacts"][0] == network["contacts"][1]
+    assert np.isnan(network["contacts_made"][0])
+    assert (network["contacts_made"][1], network["contacts_broken"][1]) == (0, 0)
+    rattler_of = {(int(f), int(p)): int(r) for f, p, r in zip(disks["frame"], disks["particle"], disks["rattler"])}
+    assert all(rattler_of[(1, p)] == r for (f, p), r in rattler_of.items() if f == 0)
+    assert sum(rattler_of.values()) == 2 * network["rattlers"][0]
     # A sequence also gets its frame-by-frame picture; one frame does not.
     assert (out / "sequence.png").is_file()
     assert not (tmp_path / "single").exists()

@@ -125,6 +125,8 @@ def test_simulate_shear_writes_every_step_and_the_steps_table(runner, tmp_path):
     # The contact network of every step.
     network = plio.read_table(out / "network.csv")
     assert list(network["step"]) == list(steps["step"])
+    assert np.isnan(network["contacts_made"][0]) and np.all(network["contacts_made"][1:] >= 0)
+    assert set(np.unique(disks["rattler"])) <= {0, 1}
     assert np.allclose(network["shear_strain"], steps["shear_strain"])
     assert "network.png" in names
     summary = json.loads((out / "summary.json").read_text())["results"]

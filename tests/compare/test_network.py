@@ -54,6 +54,16 @@ def _square(n_side, force=2.0, radius=1.0):
     return disks, contacts
 
 
+def _square_with_a_dangling_line():
+    """A loaded 3 x 3 square packing and a line of two disks (9, 10) off its top right disk."""
+    disks, contacts = _square(3)
+    for key, value in (("disk", [9, 10]), ("x_m", [7.0, 9.0]), ("y_m", [5.0, 5.0]), ("r_m", [1.0, 1.0])):
+        disks[key] = np.concatenate([disks[key], value])
+    _press(disks, contacts, 8, 9, 2.0)
+    _press(disks, contacts, 9, 10, 2.0)
+    return disks, contacts
+
+
 def _pairs(angles_deg, forces, radius=1.0):
     """Separate pairs of touching disks, one pair per angle, pressed by its force; no walls."""
     centres = []
@@ -129,14 +139,8 @@ def test_tangential_forces_enter_the_stress_not_the_fabric():
 
 
 def test_rattlers_are_taken_out_until_none_is_left():
-    # A loaded square packing and a dangling line of two disks off its top right disk: the end
-    # disk has one contact; once it is out, so has the one between.
-    disks, contacts = _square(3)
-    for key, value in (("disk", [9, 10]), ("x_m", [7.0, 9.0]), ("y_m", [5.0, 5.0]), ("r_m", [1.0, 1.0])):
-        disks[key] = np.concatenate([disks[key], value])
-    _press(disks, contacts, 8, 9, 2.0)
-    _press(disks, contacts, 9, 10, 2.0)
-    net = contact_network(disks, contacts)
+    # The end disk of the dangling line has one contact; once it is out, so has the one between.
+    net = contact_network(*_square_with_a_dangling_line())
     assert net["rattlers"] == 2
     assert list(np.flatnonzero(~net["backbone"])) == [9, 10]
     assert net["contacts"] == 14 and net["coordination"] == pytest.approx((2 * 14 + 12) / 11)
@@ -232,3 +236,50 @@ def test_lattice_packing_stress_is_its_disks_hill_stresses():
     # Mirror symmetry of the packing under vertical load: the stress and the fabric are upright.
     assert net["stress_angle_deg"] == pytest.approx(90.0, abs=1e-6)
     assert net["force_angle_deg"] == pytest.approx(90.0, abs=1e-6)
+
+
+def _frames(*frames):
+    """Frames (disks, contacts) stacked into one pair of tables with a ``frame`` column."""
+    disks = {k: np.concatenate([np.asarray(d[k]) for d, _ in frames]) for k in frames[0][0]}
+    contacts = {k: np.concatenate([np.asarray(c[k]) for _, c in frames]) for k in frames[0][1]}
+    disks["frame"] = np.repeat(np.arange(len(frames)), [len(d["disk"]) for d, _ in frames])
+    contacts["frame"] = np.repeat(np.arange(len(frames)), [len(c["disk"]) for _, c in frames])
+    return disks, contacts
+
+
+def _renumbered(disks, contacts, new_id):
+    """The same frame with its disks numbered ``new_id[old]`` (as a new frame of a sequence is)."""
+    other = [str(new_id[int(o)]) if o.lstrip("-").isdigit() else o for o in np.asarray(contacts["other"]).astype(str)]
+    return (dict(disks, disk=new_id[np.asarray(disks["disk"])], particle=np.asarray(disks["disk"])),
+            dict(contacts, disk=new_id[np.asarray(contacts["disk"])], other=other))
+
+
+def test_contacts_made_and_broken_follow_the_particles_not_the_disk_numbers():
+    first = _square(3)
+    first = (dict(first[0], particle=first[0]["disk"]), first[1])
+    weak_d, weak_c = _square(3)
+    for k in (0, 1):    # the pair 0-1 drops under the force floor
+        weak_c["fx_N"][k] *= 0.01
+        weak_c["fy_N"][k] *= 0.01
+    shuffle = np.random.default_rng(2).permutation(9)
+    second = _renumbered(weak_d, weak_c, shuffle)
+    third = _renumbered(*_square(3), np.roll(np.arange(9), 4))
+    disks, contacts = _frames(first, second, third)
+    table = network_table(disks, contacts, track="particle")
+    assert np.isnan(table["contacts_made"][0]) and np.isnan(table["contacts_broken"][0])
+    assert (table["contacts_made"][1], table["contacts_broken"][1]) == (0, 1)
+    assert (table["contacts_made"][2], table["contacts_broken"][2]) == (1, 0)
+    # Without the particles, the renumbered frames' disk ids would name other pairs.
+    by_disk = network_table(disks, contacts, track="disk")
+    assert by_disk["contacts_made"][1] > 0
+    with pytest.raises(ValueError, match="particle"):
+        network_table({k: v for k, v in disks.items() if k != "particle"}, contacts, track="particle")
+
+
+def test_rattler_rows_line_up_with_the_disks_table():
+    disks, contacts = _frames(_square(3), _square_with_a_dangling_line())
+    order = np.random.default_rng(5).permutation(len(disks["disk"]))
+    shuffled = {k: np.asarray(v)[order] for k, v in disks.items()}
+    _, rattler = network_table(shuffled, contacts, rattler_rows=True)
+    flagged = {(int(f), int(d)) for f, d in zip(shuffled["frame"][rattler], shuffled["disk"][rattler])}
+    assert flagged == {(1, 9), (1, 10)}
