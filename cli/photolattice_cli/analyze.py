@@ -335,7 +335,8 @@ def _chains_by_frame(disks, contacts):
     c_frame = np.asarray(contacts["frame"], dtype=np.int64)
     for f in np.unique(d_frame):
         rows, c_rows = d_frame == f, c_frame == f
-        chain[rows] = force_chains({k: np.asarray(disks[k])[rows] for k in ("disk", "x_px", "y_px", "r_px")},
+        columns = [k for k in ("disk", "x_px", "y_px", "r_px", "cut_by_border") if k in disks]
+        chain[rows] = force_chains({k: np.asarray(disks[k])[rows] for k in columns},
                                    {k: np.asarray(contacts[k])[c_rows]
                                     for k in ("disk", "other", "x_px", "y_px", "fx_N", "fy_N")})
     return chain
@@ -523,7 +524,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     if not reports:
         raise UsageFailure(f"{image_path}: no frame could be analysed ({failures[0]['error'] if failures else 'none'})")
     disks = _concat(all_disks) or {c: np.array([]) for c in ("frame", "disk", "x_px", "y_px", "r_px", "x_m", "y_m", "r_m",
-                                                               "g2") + STRESS_COLUMNS}
+                                                               "g2", "cut_by_border") + STRESS_COLUMNS}
     contacts = _concat(all_contacts) or {c: np.array([]) for c in ANALYSIS_CONTACT_COLUMNS}
     disks["chain"] = _chains_by_frame(disks, contacts)
     # Each frame numbers its disks afresh: ``particle`` is the same disk in every frame.

@@ -398,3 +398,12 @@ def detect_disks(image, radius_range, *, min_support=0.35, sensitivity=22, n_ray
         "edge_support": arr[:, 3],
         "edge_residual_px": arr[:, 4],
     }
+
+
+def cut_by_border(x_px, y_px, r_px, shape):
+    """Which disks reach past the image border (a pixel centre's half-pixel included): their
+    contacts beyond the frame are unknown, so neither their load nor their contact count is
+    measured. (N,) bool."""
+    height, width = shape[:2]
+    x, y, r = (np.asarray(v, dtype=float) for v in (x_px, y_px, r_px))
+    return (np.minimum(x - r, y - r) < -0.5) | (x + r > width - 0.5) | (y + r > height - 0.5)

@@ -11,7 +11,7 @@ from .._shared.validation import choice, positive_number
 from ..elastic import normal_tangential
 from ..optics import leak_coefficients
 from .contacts import box_tilt, find_contacts, packing_box, wall_segments
-from .disks import detect_disks
+from .disks import cut_by_border, detect_disks
 from .fit import fit_disk_forces
 from .gradient import disk_gradient_squared, g2_pressure_rank_correlation
 from .stress import STRESS_COLUMNS, disk_stresses
@@ -174,6 +174,7 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         warnings.warn(f"frame {frame}: no disks found in the radius range {tuple(radius_range)} px; "
                       "check --radius-range and --disk-channel", RuntimeWarning, stacklevel=2)
         disks.update(x_m=np.array([]), y_m=np.array([]), r_m=np.array([]), g2=np.array([]),
+                     cut_by_border=np.array([], dtype=np.int64),
                      **{c: np.array([]) for c in STRESS_COLUMNS})
         return disks, {c: np.array([]) for c in ANALYSIS_CONTACT_COLUMNS}
     disks.update(x_m=disks["x_px"] / scale, y_m=disks["y_px"] / scale, r_m=disks["r_px"] / scale)
@@ -181,6 +182,7 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     if fringes.shape != np.asarray(disk_image).shape[:2]:
         raise InputError("fringe and disk channels differ in shape")
     disks["g2"] = disk_gradient_squared(fringes, disks["x_px"], disks["y_px"], disks["r_px"])
+    disks["cut_by_border"] = cut_by_border(disks["x_px"], disks["y_px"], disks["r_px"], fringes.shape).astype(np.int64)
     if auto_box:
         box_tilt_deg = box_tilt(disks)
         box_px = packing_box(disks, box_tilt_deg)
@@ -564,13 +566,12 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
     index = {d: k for k, d in enumerate(disks["disk"])}
     row_of = {str(d): k for d, k in index.items()}
     tasks, task_rows = [], []
-    height, width = fringes.shape
+    cut = cut_by_border(disks["x_px"], disks["y_px"], disks["r_px"], fringes.shape)
     for disk in np.unique(contacts["disk"]):
         rows = np.flatnonzero(contacts["disk"] == disk)
         d = index[disk]
         centre = np.array([disks["x_px"][d], disks["y_px"][d]])
-        r = float(disks["r_px"][d])
-        if min(centre[0] - r, centre[1] - r) < -0.5 or centre[0] + r > width - 0.5 or centre[1] + r > height - 0.5:
+        if cut[d]:
             # Cut by the image border: contacts beyond it are unknown, so no balanced set of
             # the visible ones is its load. Not fitted; its pairs take their other sides' fits.
             contacts["method"][rows] = "fit-skipped"

@@ -20,7 +20,7 @@ def disk_stresses(disks, contacts, *, px_per_m, thickness_m):
     Parameters
     ----------
     disks : dict of (N,) arrays
-        ``disk, x_px, y_px, r_px`` of the frame.
+        ``disk, x_px, y_px, r_px`` of the frame (and ``cut_by_border``, if known).
     contacts : dict of (M,) arrays
         ``disk, x_px, y_px, fx_N, fy_N``: the force on ``disk`` at each of its contacts (walls
         included), image axes.
@@ -35,7 +35,8 @@ def disk_stresses(disks, contacts, *, px_per_m, thickness_m):
         :data:`STRESS_COLUMNS`: ``sxx_Pa, syy_Pa, sxy_Pa`` in image axes (y down, so ``sxy``
         has the opposite sign of a y-up frame's), tension positive; ``pressure_Pa``
         ``-(sxx + syy) / 2``, compression positive. NaN for a disk with no contact rows or
-        with a row whose force was not measured (``roi-unreadable``, ``fit-failed``).
+        with a row whose force was not measured (``roi-unreadable``, ``fit-failed``), and for a
+        disk cut by the image border (a true ``cut_by_border``).
     """
     n = len(disks["disk"])
     out = {c: np.full(n, np.nan) for c in STRESS_COLUMNS}
@@ -46,8 +47,11 @@ def disk_stresses(disks, contacts, *, px_per_m, thickness_m):
     points = np.column_stack([np.asarray(contacts["x_px"], dtype=float), np.asarray(contacts["y_px"], dtype=float)])
     forces = np.column_stack([np.asarray(contacts["fx_N"], dtype=float), np.asarray(contacts["fy_N"], dtype=float)])
     measured = np.isfinite(forces).all(axis=1)
-    # A disk counts when it has contact rows and every one of them carries a force.
+    # A disk counts when it has contact rows and every one of them carries a force, and it is
+    # whole in the frame (one cut by the border has contacts beyond it, whose forces are unknown).
     counted = (np.bincount(owner, minlength=n) > 0) & (np.bincount(owner, ~measured, minlength=n) == 0)
+    if "cut_by_border" in disks:
+        counted &= ~np.asarray(disks["cut_by_border"]).astype(bool)
     centres = np.column_stack([np.asarray(disks["x_px"], dtype=float), np.asarray(disks["y_px"], dtype=float)])
     stress = mean_disk_stresses(centres / px_per_m, np.asarray(disks["r_px"], dtype=float) / px_per_m, thickness_m,
                                 owner[measured], points[measured] / px_per_m, forces[measured])

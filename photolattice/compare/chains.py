@@ -32,7 +32,8 @@ def _columns(disks, contacts):
 def disk_moments(disks, contacts):
     """Each disk's moment of its contact forces, ``sum (x_c - X) (x) F_c`` over its rows: ``moment
     (N, 2, 2)``, and ``counted (N,)``, the disks with contact rows that all carry a force (NaN
-    rows leave a disk uncounted; its moment is then that of the rows with one)."""
+    rows leave a disk uncounted; its moment is then that of the rows with one), not cut by the
+    image border (a true ``cut_by_border``, where the table has it)."""
     (x, y, r), (cx, cy) = _columns(disks, contacts)
     ids = np.asarray(disks["disk"]).astype(np.int64)
     row_of = {int(d): k for k, d in enumerate(ids)}
@@ -43,6 +44,9 @@ def disk_moments(disks, contacts):
     measured = mine & np.isfinite(fx) & np.isfinite(fy)
     counted = ((np.bincount(owner[mine], minlength=n) > 0)
                & (np.bincount(owner[mine], ~measured[mine], minlength=n) == 0))
+    if "cut_by_border" in disks:
+        # Cut by the image border: contacts beyond the frame, whose forces are unknown.
+        counted &= ~np.asarray(disks["cut_by_border"]).astype(bool)
     o = owner[measured]
     arm = np.column_stack([cx[measured] - x[o], cy[measured] - y[o]])
     force = np.column_stack([fx[measured], fy[measured]])

@@ -264,8 +264,11 @@ def _measured_in_metres(alignment, disks, contacts):
     xy = alignment.points(disks["x_px"], disks["y_px"])
     c_xy = alignment.points(contacts["x_px"], contacts["y_px"])
     f = alignment.vectors(contacts["fx_N"], contacts["fy_N"])
-    return ({"disk": np.asarray(disks["disk"]), "x_m": xy[:, 0], "y_m": xy[:, 1],
-             "r_m": alignment.scale * np.asarray(disks["r_px"], float)},
+    moved = {"disk": np.asarray(disks["disk"]), "x_m": xy[:, 0], "y_m": xy[:, 1],
+             "r_m": alignment.scale * np.asarray(disks["r_px"], float)}
+    if "cut_by_border" in disks:
+        moved["cut_by_border"] = np.asarray(disks["cut_by_border"])
+    return (moved,
             {"disk": np.asarray(contacts["disk"]), "other": np.asarray(contacts["other"]).astype(str),
              "x_m": c_xy[:, 0], "y_m": c_xy[:, 1], "fx_N": f[:, 0], "fy_N": f[:, 1]})
 

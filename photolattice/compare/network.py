@@ -22,7 +22,10 @@ model predicts for the same packing:
   ratio is half the force-weighted fabric's anisotropy exactly (the stress-force-fabric relation).
 
 A contact bears force when its force is at least :data:`FORCE_FLOOR` of the frame's mean contact
-force: the threshold below which the full-field fit's targets count a contact as unloaded.
+force: the threshold below which the full-field fit's targets count a contact as unloaded. A disk
+cut by the image border (a ``cut_by_border`` column, as an analysis gives it) has contacts beyond
+the frame: its neighbours' contacts with it count, but it is not counted in the coordination
+numbers or the stress, nor ever taken for a rattler.
 Angles are in degrees in [0, 180), from the table's x axis towards its y axis (image tables: y
 down, so clockwise on screen; lattice tables: y up). Only each table's own columns are used, in
 metres where both tables have them, else in pixels; the stresses are in N/m where the disks
@@ -39,9 +42,9 @@ FORCE_FLOOR = 0.05
 BACKBONE_CONTACTS = 2
 
 #: The columns of :func:`network_table`, after the grouping column.
-NETWORK_COLUMNS = ("disks", "rattlers", "contacts", "wall_contacts", "coordination", "backbone_coordination",
-                   "geometric_coordination", "fabric_anisotropy", "fabric_angle_deg", "force_anisotropy",
-                   "force_angle_deg", "pressure_N_per_m", "shear_stress_N_per_m", "stress_ratio",
+NETWORK_COLUMNS = ("disks", "border_disks", "rattlers", "contacts", "wall_contacts", "coordination",
+                   "backbone_coordination", "geometric_coordination", "fabric_anisotropy", "fabric_angle_deg",
+                   "force_anisotropy", "force_angle_deg", "pressure_N_per_m", "shear_stress_N_per_m", "stress_ratio",
                    "stress_angle_deg")
 
 
@@ -141,25 +144,40 @@ def contact_network(disks, contacts, *, force_floor=FORCE_FLOOR):
     pair_bears = np.isfinite(pair_force) & (pair_force >= floor)
     wall_bears = np.isfinite(wall_force) & (wall_force >= floor)
 
+    # Disks cut by the image border have contacts beyond the frame: their neighbours keep their
+    # contacts with them, but they are neither rattlers nor in the averages.
+    cut = (np.asarray(disks["cut_by_border"]).astype(bool) if "cut_by_border" in disks
+           else np.zeros(n, dtype=bool))
+    whole = ~cut
+
+    def per_disk(pairs_mask, walls_mask):
+        return (np.bincount(pair_a[pairs_mask], minlength=n) + np.bincount(pair_b[pairs_mask], minlength=n)
+                + np.bincount(wall_disk[walls_mask], minlength=n))
+
     # Rattlers: too few force-bearing contacts to be held; taking one out can leave a neighbour
     # with too few, so they are taken out until none is left.
     backbone = np.ones(n, dtype=bool)
     while True:
         live_pairs = pair_bears & backbone[pair_a] & backbone[pair_b]
         live_walls = wall_bears & backbone[wall_disk]
-        count = (np.bincount(pair_a[live_pairs], minlength=n) + np.bincount(pair_b[live_pairs], minlength=n)
-                 + np.bincount(wall_disk[live_walls], minlength=n))
-        out = backbone & (count < BACKBONE_CONTACTS)
+        out = backbone & whole & (per_disk(live_pairs, live_walls) < BACKBONE_CONTACTS)
         if not out.any():
             break
         backbone &= ~out
-    result = {"disks": n, "rattlers": int(n - backbone.sum()), "contacts": int(pair_bears.sum()),
-              "wall_contacts": int(wall_bears.sum()), "backbone": backbone}
+    result = {"disks": n, "border_disks": int(cut.sum()), "rattlers": int(n - backbone.sum()),
+              "contacts": int(pair_bears.sum()), "wall_contacts": int(wall_bears.sum()), "backbone": backbone}
     nan = float("nan")
-    result["coordination"] = (2.0 * pair_bears.sum() + wall_bears.sum()) / n if n else nan
-    result["geometric_coordination"] = (2.0 * len(pair_keys) + len(wall_keys)) / n if n else nan
-    kept = int(backbone.sum())
-    result["backbone_coordination"] = (2.0 * live_pairs.sum() + live_walls.sum()) / kept if kept else nan
+
+    def mean_count(disk_mask, pairs_mask, walls_mask):
+        # The mean contacts per disk over the whole disks of ``disk_mask``.
+        counted = disk_mask & whole
+        total = per_disk(pairs_mask, walls_mask)[counted].sum()
+        return float(total) / counted.sum() if counted.any() else nan
+
+    every = np.ones(n, dtype=bool)
+    result["coordination"] = mean_count(every, pair_bears, wall_bears)
+    result["geometric_coordination"] = mean_count(every, np.ones(len(pair_keys), bool), np.ones(len(wall_keys), bool))
+    result["backbone_coordination"] = mean_count(backbone, live_pairs, live_walls)
 
     # Fabric and force-weighted fabric over the force-bearing disk-disk contacts; n from the
     # centres, and each side's normal force (its force pushes its disk away from the other).
@@ -185,7 +203,7 @@ def contact_network(disks, contacts, *, force_floor=FORCE_FLOOR):
     result["pairs"] = np.column_stack([ids[pair_a[pair_bears]], ids[pair_b[pair_bears]]]).astype(np.int64)
 
     # The stress over the disks' own area, from the disks whose every contact row has a force.
-    moment, counted = disk_moments(disks, contacts)
+    moment, counted = disk_moments(disks, contacts)      # whole disks only
     per_metre = _units_per_metre(disks, contacts)
     for key in ("pressure_N_per_m", "shear_stress_N_per_m", "stress_ratio", "stress_angle_deg"):
         result[key] = nan
@@ -256,7 +274,7 @@ def network_table(disks, contacts, *, by="frame", force_floor=FORCE_FLOOR, track
             before = now
     table = {by: groups}
     for key in NETWORK_COLUMNS:
-        kind = np.int64 if key in ("disks", "rattlers", "contacts", "wall_contacts") else float
+        kind = np.int64 if key in ("disks", "border_disks", "rattlers", "contacts", "wall_contacts") else float
         table[key] = np.array([row[key] for row in rows], dtype=kind)
     if track is not None:
         table["contacts_made"], table["contacts_broken"] = made, broken

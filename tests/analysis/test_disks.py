@@ -120,3 +120,13 @@ def test_the_ray_helpers_give_numpys_numbers():
         if n >= 2:
             profiles = rng.random((6, n))
             np.testing.assert_array_equal(_ray_gradient(profiles, 0.25), np.gradient(profiles, 0.25, axis=1))
+
+
+def test_a_disk_is_cut_by_the_border_once_it_reaches_past_the_outer_pixels_edge():
+    from photolattice.analysis.disks import cut_by_border
+
+    # A 100 x 200 image (height, width): pixel centres 0..199 across, edges at -0.5 and 199.5.
+    x = np.array([10.0, 9.9, 100.0, 100.0, 189.0, 189.1, 100.0, 100.0])
+    y = np.array([50.0, 50.0, 10.0, 9.9, 50.0, 50.0, 89.0, 89.1])
+    cut = cut_by_border(x, y, np.full(8, 10.5), (100, 200))
+    np.testing.assert_array_equal(cut, [False, True, False, True, False, True, False, True])

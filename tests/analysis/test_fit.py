@@ -386,6 +386,8 @@ def test_a_disk_cut_by_the_image_border_is_skipped_and_its_pairs_take_the_other_
                                     thickness_m=PSM1.thickness_m)
     outside = {d for d, x, r in zip(disks["disk"], disks["x_px"], disks["r_px"]) if x - r < -0.5}
     assert outside
+    # The disks table says which they are.
+    assert {int(d) for d, c in zip(disks["disk"], disks["cut_by_border"]) if c} == outside
     method = np.asarray(contacts["method"]).astype(str)
     note = np.asarray(contacts["fit_note"]).astype(str)
     skipped = np.isin(contacts["disk"], list(outside))

@@ -26,6 +26,9 @@ def test_a_disk_in_diametral_compression_carries_p_over_pi_r_t():
     np.testing.assert_allclose(out["pressure_Pa"][0], P / (np.pi * r * t))
     assert np.all(np.isnan(out["pressure_Pa"][1:]))
     assert np.all(np.isnan(disk_stresses(disks, contacts, px_per_m=scale, thickness_m=None)["sxx_Pa"]))
+    # The same disk 0 cut by the image border: its contacts beyond the frame are unknown.
+    cut = dict(disks, cut_by_border=np.array([1, 0, 0]))
+    assert np.all(np.isnan(disk_stresses(cut, contacts, px_per_m=scale, thickness_m=t)["pressure_Pa"]))
 
 
 def test_fitted_frames_give_each_disk_its_true_stress():

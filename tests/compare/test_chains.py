@@ -108,3 +108,13 @@ def test_the_dense_packings_chains_are_lines_not_one_network():
     for k in range(len(sizes)):
         rows = np.round(disks["y_m"][chain == k] / disks["r_m"][0]).astype(int)
         assert len(set(rows.tolist())) == sizes[k]        # one disk per row: a line up the packing
+
+
+def test_a_disk_cut_by_the_border_has_no_stress_and_no_chain():
+    # The column's second disk cut by the image border: its stress is unknown, so the column
+    # breaks into pieces shorter than a chain.
+    disks, contacts = _column_and_side_disks()
+    disks["cut_by_border"] = (disks["disk"] == 1).astype(int)
+    sigma1, _ = major_principal_stresses(disks, contacts)
+    assert np.isnan(sigma1[1]) and np.isfinite(sigma1[[0, 2, 3]]).all()
+    assert force_chains(disks, contacts).tolist() == [-1] * 6

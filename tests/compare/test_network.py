@@ -283,3 +283,21 @@ def test_rattler_rows_line_up_with_the_disks_table():
     _, rattler = network_table(shuffled, contacts, rattler_rows=True)
     flagged = {(int(f), int(d)) for f, d in zip(shuffled["frame"][rattler], shuffled["disk"][rattler])}
     assert flagged == {(1, 9), (1, 10)}
+
+
+def test_disks_cut_by_the_border_are_neither_counted_nor_rattlers():
+    # The square packing with its corner disk 2 cut by the image border: the eight whole disks
+    # keep four contacts each (the cut one's included); the stress is theirs alone.
+    disks, contacts = _square(3, force=2.0, radius=0.5e-3)
+    disks["cut_by_border"] = (disks["disk"] == 2).astype(int)
+    net = contact_network(disks, contacts)
+    assert net["border_disks"] == 1 and net["rattlers"] == 0
+    assert net["coordination"] == pytest.approx(4.0) == net["backbone_coordination"]
+    assert net["pressure_N_per_m"] == pytest.approx(2 * 2.0 / (np.pi * 0.5e-3), rel=1e-12)
+    # A line of two disks off the top right one, the first of them cut by the border: the end
+    # disk, held by it alone, is a rattler; the cut one, whose other contacts are unseen, is not.
+    disks, contacts = _square_with_a_dangling_line()
+    disks["cut_by_border"] = (disks["disk"] == 9).astype(int)
+    net = contact_network(disks, contacts)
+    assert net["rattlers"] == 1 and list(np.flatnonzero(~net["backbone"])) == [10]
+    assert net["coordination"] == pytest.approx((4 * 9 + 1 + 1) / 10)
