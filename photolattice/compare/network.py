@@ -86,7 +86,8 @@ def contact_network(disks, contacts, *, force_floor=FORCE_FLOOR):
     Parameters
     ----------
     disks : dict of (N,) arrays
-        ``disk`` and ``x_m, y_m, r_m`` (or ``x_px, y_px, r_px``).
+        ``disk`` and ``x_m, y_m, r_m`` (or ``x_px, y_px, r_px``); ``cut_by_border`` if some may
+        reach past the image border.
     contacts : dict of (M,) arrays
         ``disk, other, fx_N, fy_N`` and ``x_m, y_m`` (or ``x_px, y_px``): the force on ``disk`` at
         each contact, one row per disk side (a disk-disk contact has two; ``other`` a disk id or a
