@@ -534,14 +534,12 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     if len(linking) > 1 and not quiet:
         click.echo(_linking_line(linking, len(np.unique(particle))), err=True)
     # Coordination, rattlers, fabric and stress of each frame's contact network (network.csv).
-    from photolattice.compare import NETWORK_COLUMNS
-
     network, rattler, first_network = network_rows(disks, contacts, "frame", rose="first", track="particle")
     disks = _with_column_after(disks, "chain", "rattler", rattler.astype(np.int64))
     labels = {int(r["frame"]): str(r["label"]) for r in reports}
     network = {"frame": network["frame"],
                "label": np.array([labels.get(int(f), "") for f in network["frame"]], dtype=object),
-               **{k: network[k] for k in NETWORK_COLUMNS + ("contacts_made", "contacts_broken")}}
+               **{k: v for k, v in network.items() if k != "frame"}}
     for report in reports:
         rows = np.flatnonzero(network["frame"] == report["frame"])
         if rows.size:

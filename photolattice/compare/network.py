@@ -233,13 +233,17 @@ def network_table(disks, contacts, *, by="frame", force_floor=FORCE_FLOOR, track
         sequence; ``disk`` of a simulation): the table then counts the force-bearing disk-disk
         contacts each group made and broke since the one before (``contacts_made``,
         ``contacts_broken``; NaN in the first).
+
+        Where the disks table has a ``chain`` column (:func:`.chains.force_chains`), also each
+        group's ``chains``, the disks in them (``chain_disks``) and the ``longest_chain``'s disks.
     rattler_rows : bool
         Also return which rows of ``disks`` are rattlers.
 
     Returns
     -------
     dict of arrays
-        ``by`` and :data:`NETWORK_COLUMNS` (and ``contacts_made, contacts_broken`` with ``track``);
+        ``by`` and :data:`NETWORK_COLUMNS` (and ``contacts_made, contacts_broken`` with ``track``;
+        ``chains, chain_disks, longest_chain`` with a ``chain`` column);
         with ``rattler_rows``, the table and an (N,) bool array over the disks' rows.
     """
     if by not in disks or by not in contacts:
@@ -279,4 +283,17 @@ def network_table(disks, contacts, *, by="frame", force_floor=FORCE_FLOOR, track
         table[key] = np.array([row[key] for row in rows], dtype=kind)
     if track is not None:
         table["contacts_made"], table["contacts_broken"] = made, broken
+    if "chain" in disks:
+        # The force chains the disks table numbers (chains.force_chains: 0 the longest, -1 none).
+        sorted_disks, group = sorted_tables[0]
+        table["chains"], table["chain_disks"], table["longest_chain"] = (np.zeros(len(groups), dtype=np.int64)
+                                                                         for _ in range(3))
+        for i, g in enumerate(groups):
+            lo, hi = np.searchsorted(group, g, side="left"), np.searchsorted(group, g, side="right")
+            chain = np.asarray(sorted_disks["chain"][lo:hi]).astype(np.int64)
+            chain = chain[chain >= 0]
+            if chain.size:
+                counts = np.bincount(chain)
+                table["chains"][i], table["chain_disks"][i], table["longest_chain"][i] = (
+                    int(np.sum(counts > 0)), int(chain.size), int(counts.max()))
     return (table, rattler) if rattler_rows else table

@@ -152,6 +152,7 @@ def test_analyze_a_sequence_follows_each_disk_as_one_particle(frame, tmp_path):
     rattler_of = {(int(f), int(p)): int(r) for f, p, r in zip(disks["frame"], disks["particle"], disks["rattler"])}
     assert all(rattler_of[(1, p)] == r for (f, p), r in rattler_of.items() if f == 0)
     assert sum(rattler_of.values()) == 2 * network["rattlers"][0]
+    assert list(network["chains"]) == [1, 1] and list(network["longest_chain"]) == [3, 3]
     # A sequence also gets its frame-by-frame picture; one frame does not.
     assert (out / "sequence.png").is_file()
     assert not (tmp_path / "single").exists()

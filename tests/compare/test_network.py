@@ -301,3 +301,15 @@ def test_disks_cut_by_the_border_are_neither_counted_nor_rattlers():
     net = contact_network(disks, contacts)
     assert net["rattlers"] == 1 and list(np.flatnonzero(~net["backbone"])) == [10]
     assert net["coordination"] == pytest.approx((4 * 9 + 1 + 1) / 10)
+
+
+def test_the_force_chains_of_each_frame_are_counted():
+    a, ca = _square(3)
+    b, cb = _square(3)
+    a["chain"] = np.array([0, -1, 1, 0, -1, 1, 0, -1, -1])
+    b["chain"] = np.full(9, -1)
+    disks, contacts = _frames((a, ca), (b, cb))
+    table = network_table(disks, contacts)
+    assert list(table["chains"]) == [2, 0] and list(table["chain_disks"]) == [5, 0]
+    assert list(table["longest_chain"]) == [3, 0]
+    assert "chains" not in network_table({k: v for k, v in disks.items() if k != "chain"}, contacts)
