@@ -261,7 +261,7 @@ def build_report(outputs, out_dir, *, measured, predicted, image=None, material=
                     "The roses of the force-bearing contacts' directions, measured (in the predicted frame) and "
                     "predicted, by count and weighted by normal force, with Rothenburg and Bathurst's fit "
                     "(1 + a cos 2 (theta - theta_a)) / (2 pi)."))
-    network_rows = {"measure": list(NETWORK_SHOWN), "measured": [network_m[k] for k in NETWORK_SHOWN],
+    network_side_by_side = {"measure": list(NETWORK_SHOWN), "measured": [network_m[k] for k in NETWORK_SHOWN],
                     "predicted": [network_p[k] for k in NETWORK_SHOWN]}
     table = comparison.contacts
     lists = {k: metrics[k] for k in ("unmatched_measured_disks", "unmatched_predicted_disks",
@@ -278,7 +278,7 @@ def build_report(outputs, out_dir, *, measured, predicted, image=None, material=
         ("Pictures", "".join(figure_html(png, caption) for png, caption in figures)),
         ("Wall loads (sum of normal forces)", table_html(walls)),
         ("The contact network (force-bearing contacts: at least 5 % of the mean force; angles in the "
-         "predicted frame)", table_html(network_rows)),
+         "predicted frame)", table_html(network_side_by_side)),
         ("Per-contact comparison", table_html(table, ["disk", "other", "predicted_disk", "predicted_other",
                                                       "measured_N", "predicted_N", "magnitude_err",
                                                       "angle_err_deg", "method"])),
