@@ -1,0 +1,66 @@
+"""Column-dict tables to CSV and back: exact text, round trips, and bad files."""
+
+import numpy as np
+import pytest
+
+from photolattice import InputError
+from photolattice.io import encode_csv, read_table, write_table
+
+
+def _mixed():
+    return {"frame": np.array([0, 0, 1], dtype=np.int64),
+            "x_px": np.array([1.5, np.nan, 0.1 + 0.2]),
+            "r32": np.array([0.1, 2.0, -3.25], dtype=np.float32),
+            "other": np.array(["3", "top", "wall, 1"], dtype=object),
+            "note": np.array([None, float("nan"), 'say "hi"'], dtype=object),
+            "mixed": np.array([np.float64(2.5), np.int64(7), "x"], dtype=object),
+            "flag": np.array([True, False, True]),
+            "name": np.array(["a", "b", "c"])}
+
+
+def test_the_text_is_exact():
+    text = encode_csv(_mixed())
+    assert text.splitlines() == [
+        "frame,x_px,r32,other,note,mixed,flag,name",
+        "0,1.5,0.10000000149011612,3,,2.5,True,a",
+        '0,,2.0,top,,7,False,b',
+        '1,0.30000000000000004,-3.25,"wall, 1","say ""hi""",x,True,c',
+    ]
+    assert encode_csv(_mixed(), ["name", "frame"]).splitlines() == ["name,frame", "a,0", "b,0", "c,1"]
+
+
+def test_a_table_comes_back_as_it_went(tmp_path):
+    rng = np.random.default_rng(1)
+    table = {"step": np.arange(500) // 7, "value": rng.standard_normal(500) * 10.0 ** rng.integers(-20, 20, 500),
+             "state": rng.choice(["bonded", "sliding", "debonded"], 500).astype(object),
+             "other": rng.choice(["top", "12", "bottom", "5"], 500).astype(object)}
+    table["value"][::13] = np.nan
+    write_table(tmp_path / "t.csv", table)
+    back = read_table(tmp_path / "t.csv")
+    assert list(back) == list(table)
+    assert back["step"].dtype == np.int64 and np.array_equal(back["step"], table["step"])
+    assert back["value"].dtype == np.float64
+    np.testing.assert_array_equal(back["value"], table["value"])     # bit for bit, NaN where NaN
+    assert list(back["state"]) == list(table["state"]) and list(back["other"]) == list(table["other"])
+
+
+def test_columns_are_typed_as_their_values_allow(tmp_path):
+    path = tmp_path / "t.csv"
+    path.write_text("a,b,c,d\n1,1.5,x,\n2,,y,3\n")
+    t = read_table(path)
+    assert t["a"].dtype == np.int64 and list(t["a"]) == [1, 2]
+    assert t["b"].dtype == np.float64 and t["b"][0] == 1.5 and np.isnan(t["b"][1])
+    assert t["c"].dtype == object and list(t["c"]) == ["x", "y"]
+    assert t["d"].dtype == np.float64 and np.isnan(t["d"][0]) and t["d"][1] == 3.0
+
+
+def test_empty_and_ragged_files_are_refused(tmp_path):
+    empty, ragged = tmp_path / "e.csv", tmp_path / "r.csv"
+    empty.write_text("")
+    ragged.write_text("a,b\n1,2\n3\n")
+    with pytest.raises(InputError, match="empty"):
+        read_table(empty)
+    with pytest.raises(InputError, match="numbers of fields"):
+        read_table(ragged)
+    with pytest.raises(InputError, match="cannot read"):
+        read_table(tmp_path / "missing.csv")
