@@ -242,25 +242,20 @@ def build_report(outputs, out_dir, *, measured, predicted, image=None, material=
     network_m, network_p = comparison.networks
 
     def roses(axes):
-        drawn = []
-        for ax, net, side in ((axes[0], network_m, "measured"), (axes[1], network_p, "predicted")):
-            drawn.append(plot_contact_rose(net["directions_deg"], anisotropy=net["fabric_anisotropy"],
-                                           angle_deg=net["fabric_angle_deg"], ax=ax,
-                                           title=f"{side}: force-bearing contact directions"))
-        for ax, net, side in ((axes[2], network_m, "measured"), (axes[3], network_p, "predicted")):
-            drawn.append(plot_contact_rose(net["directions_deg"], weights=net["normal_N"],
-                                           anisotropy=net["force_anisotropy"], angle_deg=net["force_angle_deg"],
-                                           ax=ax, label="normal force", title=f"{side}: weighted by normal force"))
-        # Each pair on one radial scale, so that the two sides compare by eye.
-        for pair in (drawn[:2], drawn[2:]):
-            top = max(ax.get_ylim()[1] for ax in pair)
-            for ax in pair:
-                ax.set_ylim(0, top)
+        # Measured as bars, predicted as an outline over them, by count and by normal force.
+        for ax, weighted in zip(axes, (False, True)):
+            for net, side, outline in ((network_m, "measured", False), (network_p, "predicted", True)):
+                key = "force" if weighted else "fabric"
+                ax = plot_contact_rose(net["directions_deg"], weights=net["normal_N"] if weighted else None,
+                                       anisotropy=net[f"{key}_anisotropy"], angle_deg=net[f"{key}_angle_deg"], ax=ax,
+                                       label=side, outline=outline, color="tab:red" if outline else None,
+                                       title="weighted by normal force" if weighted else
+                                       "force-bearing contact directions")
 
-    figures.append((figure_png(roses, ncols=4, figsize=(21, 5.6)),
-                    "The roses of the force-bearing contacts' directions, measured (in the predicted frame) and "
-                    "predicted, by count and weighted by normal force, with Rothenburg and Bathurst's fit "
-                    "(1 + a cos 2 (theta - theta_a)) / (2 pi)."))
+    figures.append((figure_png(roses, ncols=2, figsize=(11, 5.6)),
+                    "The roses of the force-bearing contacts' directions, measured (bars, in the predicted frame) "
+                    "and predicted (red outline), by count and weighted by normal force, each with Rothenburg and "
+                    "Bathurst's fit (1 + a cos 2 (theta - theta_a)) / (2 pi) (measured black, predicted red dashed)."))
     network_side_by_side = {"measure": list(NETWORK_SHOWN), "measured": [network_m[k] for k in NETWORK_SHOWN],
                     "predicted": [network_p[k] for k in NETWORK_SHOWN]}
     table = comparison.contacts

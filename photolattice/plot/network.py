@@ -24,7 +24,7 @@ def _polar(ax):
 
 
 def plot_contact_rose(directions_deg, *, weights=None, anisotropy=None, angle_deg=None, bins=None, y_down=False,
-                      ax=None, title=None, label="contacts"):
+                      ax=None, title=None, label="contacts", outline=False, color=None):
     """The rose of contact directions.
 
     Parameters
@@ -42,6 +42,11 @@ def plot_contact_rose(directions_deg, *, weights=None, anisotropy=None, angle_de
         rose looks as the frame does.
     ax : Axes, optional
         A polar axes (any other is replaced by a polar one in its place).
+    label : str
+        The legend's name for the rose.
+    outline, color : bool, str, optional
+        The rose as a closed outline instead of bars (a second rose drawn over a first: measured
+        and predicted on one axes), and its colour (with the fitted curve in it).
 
     Returns
     -------
@@ -62,12 +67,22 @@ def plot_contact_rose(directions_deg, *, weights=None, anisotropy=None, angle_de
     # A density over the whole circle: each contact once on either end, so half its weight per end.
     density = counts / (2.0 * total * width) if total > 0 else np.zeros(bins)
     centres = np.arange(bins) * width
-    ax.bar(np.concatenate([centres, centres + np.pi]), np.concatenate([density, density]), width=width * 0.95,
-           color="tab:blue" if weights is None else "tab:orange", alpha=0.6, edgecolor="none", label=label)
+    heights = np.concatenate([density, density])
+    if outline:
+        # Each bin's arc at its height, joined bin to bin round the circle.
+        edges = np.concatenate([centres, centres + np.pi]) - width / 2
+        angles = np.stack([edges, edges + width], axis=1).ravel()
+        ax.plot(np.append(angles, angles[0]), np.append(np.repeat(heights, 2), heights[0]), color=color or "k",
+                linewidth=1.6, label=label)
+    else:
+        ax.bar(np.concatenate([centres, centres + np.pi]), heights, width=width * 0.95,
+               color=color or ("tab:blue" if weights is None else "tab:orange"), alpha=0.6, edgecolor="none",
+               label=label)
     if anisotropy is not None and angle_deg is not None and np.isfinite(anisotropy) and np.isfinite(angle_deg):
         curve = np.linspace(0.0, 2 * np.pi, 361)
-        ax.plot(curve, (1 + anisotropy * np.cos(2 * (curve - np.radians(angle_deg)))) / (2 * np.pi), color="k",
-                linewidth=1.2, label=f"a = {anisotropy:.2f} at {angle_deg:.0f}$^\\circ$")
+        ax.plot(curve, (1 + anisotropy * np.cos(2 * (curve - np.radians(angle_deg)))) / (2 * np.pi),
+                color=color if outline and color else "k", linestyle="--" if outline else "-", linewidth=1.2,
+                label=f"{label}: a = {anisotropy:.2f} at {angle_deg:.0f}$^\\circ$")
     if y_down:
         ax.set_theta_direction(-1)
     ax.set_yticklabels([])

@@ -57,3 +57,18 @@ def test_the_series_draws_every_measure_along_x():
     assert len(ax.get_lines()) == 2 and len(twin.get_lines()) == 3
     np.testing.assert_allclose(ax.get_lines()[0].get_xdata(), [0.0, 1.0, 2.0])
     plt.close(ax.figure)
+
+
+def test_an_outline_rose_drawn_over_bars_has_their_heights():
+    rng = np.random.default_rng(8)
+    directions = rng.uniform(0, 180, 300)
+    fig, ax = plt.subplots()
+    polar = plot_contact_rose(directions, ax=ax, bins=12)
+    polar = plot_contact_rose(directions, ax=polar, bins=12, outline=True, color="tab:red", label="predicted")
+    heights, _ = _heights(polar)
+    outline = polar.get_lines()[0]
+    assert outline.get_color() == "tab:red"
+    # Each bin's arc at its bar's height, both ends of it, closed round the circle.
+    np.testing.assert_allclose(outline.get_ydata()[:-1], np.repeat(heights, 2))
+    assert outline.get_ydata()[-1] == outline.get_ydata()[0]
+    plt.close(fig)
