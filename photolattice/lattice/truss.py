@@ -109,11 +109,13 @@ def build_lattice(packing, contacts: Contacts):
     pair = contacts.other >= 0
 
     xy, kind = [], []
+    made = [0]     # nodes so far (summing xy's lengths at every call was quadratic in the disks)
 
     def new_nodes(points, what):
-        start = sum(len(p) for p in xy)
+        start = made[0]
         xy.append(np.asarray(points, dtype=np.float64).reshape(-1, 2))
         kind.append(np.full(len(xy[-1]), what))
+        made[0] += len(xy[-1])
         return start + np.arange(len(xy[-1]))
 
     contact_nodes = np.full((k_contacts, 2), -1, dtype=np.int64)
