@@ -5,15 +5,15 @@ import numpy as np
 from ._figures import figure_png
 
 
-def network_rows(disks, contacts, by, *, rose="last", track=None):
+def network_rows(disks, contacts, by, *, rose="last", track=None, groups=None):
     """:func:`photolattice.compare.network_table` grouped ``by`` frame or step (with the contacts
     made and broken between groups where ``track`` names the disks alike in each), whether each
     disk row is a rattler, and the :func:`~photolattice.compare.contact_network` of the ``rose``
-    (first or last) group, for its roses."""
+    (first or last) group, for its roses; ``groups`` as network_table takes them."""
     from photolattice.compare import closed_contacts, contact_network, network_table
 
     contacts = closed_contacts(contacts)
-    table, rattler = network_table(disks, contacts, by=by, track=track, rattler_rows=True)
+    table, rattler = network_table(disks, contacts, by=by, track=track, rattler_rows=True, groups=groups)
     shown = None
     if len(table[by]):
         g = table[by][0 if rose == "first" else -1]
@@ -24,10 +24,18 @@ def network_rows(disks, contacts, by, *, rose="last", track=None):
 
 
 def network_line(row):
-    """One line on a packing's contact network."""
-    return (f"Z {row['coordination']:.2f} ({row['backbone_coordination']:.2f} without {int(row['rattlers'])} "
-            f"rattler(s)), fabric anisotropy {row['fabric_anisotropy']:.2f} at {row['fabric_angle_deg']:.0f} deg, "
-            f"stress ratio {row['stress_ratio']:.2f} at {row['stress_angle_deg']:.0f} deg")
+    """One line on a packing's contact network (what it has: a frame may have no contacts)."""
+    if not row["contacts"] and not row["wall_contacts"]:
+        return f"no force-bearing contacts among its {int(row['disks'])} disk(s)"
+    parts = [f"Z {row['coordination']:.2f}"]
+    if row["rattlers"]:
+        parts[0] += f" ({row['backbone_coordination']:.2f} without {int(row['rattlers'])} rattler(s))"
+    finite = np.isfinite
+    if finite(row["fabric_anisotropy"]):
+        parts.append(f"fabric anisotropy {row['fabric_anisotropy']:.2f} at {row['fabric_angle_deg']:.0f} deg")
+    if finite(row["stress_ratio"]):
+        parts.append(f"stress ratio {row['stress_ratio']:.2f} at {row['stress_angle_deg']:.0f} deg")
+    return ", ".join(parts)
 
 
 def network_png(table, network, *, which, name, y_down, x=None, xlabel=None, x_scale=1.0):

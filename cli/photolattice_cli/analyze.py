@@ -534,7 +534,9 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     if len(linking) > 1 and not quiet:
         click.echo(_linking_line(linking, len(np.unique(particle))), err=True)
     # Coordination, rattlers, fabric and stress of each frame's contact network (network.csv).
-    network, rattler, first_network = network_rows(disks, contacts, "frame", rose="first", track="particle")
+    # One row per analysed frame, a frame without disks too.
+    network, rattler, first_network = network_rows(disks, contacts, "frame", rose="first", track="particle",
+                                                   groups=sorted(int(r["frame"]) for r in reports))
     disks = _with_column_after(disks, "chain", "rattler", rattler.astype(np.int64))
     labels = {int(r["frame"]): str(r["label"]) for r in reports}
     network = {"frame": network["frame"],
@@ -583,7 +585,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
                                                     thickness=record.thickness_m,
                                                     fringe_constant=record.fringe_constant_N_per_m, leak=first_leak))
     outputs.add(out_dir / "forces.png", _statistics_png(disks, contacts, Path(image_path).name, len(reports)))
-    if first_network is not None:
+    if first_network is not None and (len(first_network["directions_deg"]) or len(reports) > 1):
         which = Path(image_path).name if len(reports) == 1 else f"frame {int(network['frame'][0])}"
         outputs.add(out_dir / "network.png", network_png(network, first_network, which=which,
                                                          name=Path(image_path).name, y_down=True, x="frame"))

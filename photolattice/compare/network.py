@@ -221,7 +221,8 @@ def contact_network(disks, contacts, *, force_floor=FORCE_FLOOR):
     return result
 
 
-def network_table(disks, contacts, *, by="frame", force_floor=FORCE_FLOOR, track=None, rattler_rows=False):
+def network_table(disks, contacts, *, by="frame", force_floor=FORCE_FLOOR, track=None, rattler_rows=False,
+                  groups=None):
     """:func:`contact_network` of every frame (or step) of the tables: one row each, in order.
 
     Parameters
@@ -238,6 +239,9 @@ def network_table(disks, contacts, *, by="frame", force_floor=FORCE_FLOOR, track
         group's ``chains``, the disks in them (``chain_disks``) and the ``longest_chain``'s disks.
     rattler_rows : bool
         Also return which rows of ``disks`` are rattlers.
+    groups : array, optional
+        The frames (steps) to give a row, in order; default those of the disks table. A frame
+        with no disk (an analysed frame where none was found) gets its row of zeros and NaN.
 
     Returns
     -------
@@ -258,7 +262,7 @@ def network_table(disks, contacts, *, by="frame", force_floor=FORCE_FLOOR, track
         order = np.argsort(group, kind="stable")
         orders.append(order)
         sorted_tables.append(({k: np.asarray(v)[order] for k, v in t.items()}, group[order]))
-    groups = np.unique(sorted_tables[0][1])
+    groups = np.unique(sorted_tables[0][1]) if groups is None else np.asarray(groups)
     rows, rattler = [], np.zeros(len(orders[0]), dtype=bool)
     made, broken = np.full(len(groups), np.nan), np.full(len(groups), np.nan)
     before = None

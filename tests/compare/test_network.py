@@ -313,3 +313,10 @@ def test_the_force_chains_of_each_frame_are_counted():
     assert list(table["chains"]) == [2, 0] and list(table["chain_disks"]) == [5, 0]
     assert list(table["longest_chain"]) == [3, 0]
     assert "chains" not in network_table({k: v for k, v in disks.items() if k != "chain"}, contacts)
+
+
+def test_a_frame_without_disks_gets_its_row_when_asked_for():
+    disks, contacts = _frames(_square(3))
+    table = network_table(disks, contacts, groups=[0, 1])
+    assert list(table["frame"]) == [0, 1] and list(table["disks"]) == [9, 0]
+    assert table["contacts"][1] == 0 and np.isnan(table["coordination"][1]) and np.isnan(table["stress_ratio"][1])
