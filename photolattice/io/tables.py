@@ -25,6 +25,10 @@ def _format(value):
     return str(value)
 
 
+#: Rows formatted at a time by :func:`encode_csv`.
+ROWS_PER_BLOCK = 50_000
+
+
 @contextlib.contextmanager
 def _without_cyclic_gc():
     """The cyclic garbage collector paused: a table of half a million rows makes millions of
@@ -56,12 +60,17 @@ def _column_text(column):
 def encode_csv(table, columns=None):
     """CSV text of a column-dict table; ``columns`` fixes the order (default: dict order)."""
     columns = list(table) if columns is None else list(columns)
-    table_length({c: table[c] for c in columns})
+    n = table_length({c: table[c] for c in columns})
+    arrays = [np.asarray(table[c]) for c in columns]
     out = _io.StringIO()
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(columns)
+    # A block of rows at a time: each column's text for the block, then its rows (the text of a
+    # whole shear run's table at once held 370 MB more than the CSV itself).
     with _without_cyclic_gc():
-        writer.writerows(zip(*(_column_text(np.asarray(table[c])) for c in columns)))
+        for start in range(0, n, ROWS_PER_BLOCK):
+            block = slice(start, start + ROWS_PER_BLOCK)
+            writer.writerows(zip(*(_column_text(a[block]) for a in arrays)))
     return out.getvalue()
 
 

@@ -64,3 +64,13 @@ def test_empty_and_ragged_files_are_refused(tmp_path):
         read_table(ragged)
     with pytest.raises(InputError, match="cannot read"):
         read_table(tmp_path / "missing.csv")
+
+
+def test_a_table_longer_than_a_block_is_written_whole(monkeypatch):
+    from photolattice.io import tables
+
+    table = {"i": np.arange(10), "x": np.arange(10) / 4, "s": np.array(list("abcdefghij"), dtype=object)}
+    whole = encode_csv(table)
+    monkeypatch.setattr(tables, "ROWS_PER_BLOCK", 3)
+    assert encode_csv(table) == whole
+    assert whole.splitlines()[-1] == "9,2.25,j" and len(whole.splitlines()) == 11
