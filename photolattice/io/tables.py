@@ -4,6 +4,7 @@ import contextlib
 import csv
 import gc
 import io as _io
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -94,20 +95,68 @@ def _convert(values):
         return np.array(values, dtype=object)
 
 
-def read_table(path):
-    """Read a CSV file into a column-dict table; numeric columns become int64 or float64."""
-    path = Path(path)
+def _open(path):
     try:
-        text = path.read_text()
+        return open(path, newline="")
     except OSError as exc:
         raise InputError(f"table {path}: cannot read ({exc.strerror})") from None
+
+
+def _row_blocks(path, width):
+    """The rows after the header, ROWS_PER_BLOCK at a time, each block as its columns (tuples of
+    fields); the file streamed, not held whole."""
+    with _open(path) as handle:
+        reader = csv.reader(handle)
+        next(reader, None)
+        while True:
+            block = list(itertools.islice(reader, ROWS_PER_BLOCK))
+            if not block:
+                return
+            if any(len(r) != width for r in block):
+                raise InputError(f"table {path}: rows have different numbers of fields than the header")
+            yield list(zip(*block))
+
+
+def read_table(path):
+    """Read a CSV file into a column-dict table; numeric columns become int64 or float64.
+
+    A column is int64 when every field is an integer, float64 when every field is a number (an
+    empty field NaN), else text (object). The file is streamed a block of rows at a time and each
+    block's columns converted at once, so that neither the file's text nor its fields' strings
+    all live together (a shear run's 85 MB contacts.csv peaked at 887 MB read whole); a column
+    whose blocks turn out numeric in some and text in others is read again for its text.
+    """
+    path = Path(path)
     with _without_cyclic_gc():
-        rows = list(csv.reader(_io.StringIO(text)))
-        if not rows:
+        with _open(path) as handle:
+            header = next(csv.reader(handle), None)
+        if header is None:
             raise InputError(f"table {path}: empty file; expected a header row")
-        header, body = rows[0], rows[1:]
-        if any(len(r) != len(header) for r in body):
-            raise InputError(f"table {path}: rows have different numbers of fields than the header")
-        columns = list(zip(*body)) if body else [()] * len(header)
-        del rows, body
-        return {name: _convert(list(values)) for name, values in zip(header, columns)}
+        blocks = [[] for _ in header]
+        for columns in _row_blocks(path, len(header)):
+            for parts, values in zip(blocks, columns):
+                parts.append(_convert(list(values)))
+        table = {}
+        mixed = []
+        for k, (name, parts) in enumerate(zip(header, blocks)):
+            kinds = {part.dtype.kind for part in parts}
+            if not parts:
+                table[name] = np.array([], dtype=np.int64)
+            elif kinds == {"i"}:
+                table[name] = np.concatenate(parts)
+            elif kinds <= {"i", "f"}:
+                table[name] = np.concatenate([part.astype(np.float64) for part in parts])
+            elif kinds == {"O"}:
+                table[name] = np.concatenate(parts)
+            else:
+                mixed.append(k)
+            blocks[k] = None
+        if mixed:
+            # Text in some blocks, numbers in others: the column is text, every field as written.
+            fields = {k: [] for k in mixed}
+            for columns in _row_blocks(path, len(header)):
+                for k in mixed:
+                    fields[k].extend(columns[k])
+            for k in mixed:
+                table[header[k]] = np.array(fields[k], dtype=object)
+        return {name: table[name] for name in header}

@@ -74,3 +74,26 @@ def test_a_table_longer_than_a_block_is_written_whole(monkeypatch):
     monkeypatch.setattr(tables, "ROWS_PER_BLOCK", 3)
     assert encode_csv(table) == whole
     assert whole.splitlines()[-1] == "9,2.25,j" and len(whole.splitlines()) == 11
+
+
+@pytest.mark.parametrize("block", [1, 2, 3, 50_000])
+def test_a_file_read_in_blocks_types_each_column_as_a_whole(tmp_path, monkeypatch, block):
+    from photolattice.io import tables
+
+    path = tmp_path / "t.csv"
+    path.write_text("i,f,mixed,late_text,empty\n1,1,1,1,\n2,,2,2.5,\n3,2.5,top,3,\n4,4,3,x,\n")
+    monkeypatch.setattr(tables, "ROWS_PER_BLOCK", block)
+    t = read_table(path)
+    assert t["i"].dtype == np.int64 and list(t["i"]) == [1, 2, 3, 4]
+    assert t["f"].dtype == np.float64 and np.isnan(t["f"][1]) and list(t["f"][[0, 2, 3]]) == [1.0, 2.5, 4.0]
+    # Text anywhere makes the whole column text, each field as the file wrote it.
+    assert t["mixed"].dtype == object and list(t["mixed"]) == ["1", "2", "top", "3"]
+    assert t["late_text"].dtype == object and list(t["late_text"]) == ["1", "2.5", "3", "x"]
+    assert t["empty"].dtype == np.float64 and np.all(np.isnan(t["empty"]))
+    ragged = tmp_path / "r.csv"
+    ragged.write_text("a,b\n1,2\n3,4\n5,6\n7\n")
+    with pytest.raises(InputError, match="numbers of fields"):
+        read_table(ragged)
+    header_only = tmp_path / "h.csv"
+    header_only.write_text("a,b\n")
+    assert {k: v.dtype for k, v in read_table(header_only).items()} == {"a": np.int64, "b": np.int64}
