@@ -333,9 +333,9 @@ def _chains_by_frame(disks, contacts):
     chain = np.full(len(disks["disk"]), -1, dtype=np.int64)
     d_frame = np.asarray(disks["frame"], dtype=np.int64)
     c_frame = np.asarray(contacts["frame"], dtype=np.int64)
+    columns = [k for k in ("disk", "x_px", "y_px", "r_px", "cut_by_border") if k in disks]
     for f in np.unique(d_frame):
         rows, c_rows = d_frame == f, c_frame == f
-        columns = [k for k in ("disk", "x_px", "y_px", "r_px", "cut_by_border") if k in disks]
         chain[rows] = force_chains({k: np.asarray(disks[k])[rows] for k in columns},
                                    {k: np.asarray(contacts[k])[c_rows]
                                     for k in ("disk", "other", "x_px", "y_px", "fx_N", "fy_N")})

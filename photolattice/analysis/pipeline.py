@@ -566,7 +566,7 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
     index = {d: k for k, d in enumerate(disks["disk"])}
     row_of = {str(d): k for d, k in index.items()}
     tasks, task_rows = [], []
-    cut = cut_by_border(disks["x_px"], disks["y_px"], disks["r_px"], fringes.shape)
+    cut = np.asarray(disks["cut_by_border"]).astype(bool)     # analyze_frame's, from the fringes' shape
     for disk in np.unique(contacts["disk"]):
         rows = np.flatnonzero(contacts["disk"] == disk)
         d = index[disk]
