@@ -86,7 +86,8 @@ def plot_contact_rose(directions_deg, *, weights=None, anisotropy=None, angle_de
     if y_down:
         ax.set_theta_direction(-1)
     ax.set_yticklabels([])
-    ax.legend(loc="lower left", bbox_to_anchor=(-0.15, -0.18), frameon=False, fontsize="small")
+    # Below the rose, clear of its angle labels.
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), frameon=False, fontsize="small", ncol=2)
     if title:
         ax.set_title(title, fontsize="medium")
     return ax
