@@ -88,12 +88,10 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
     disks = _concat([lattice.step_disk_table(s, packing) for s in steps])
     last = steps[-1]
     # Coordination, rattlers, fabric and stress of each step's closed contacts (network.csv).
-    from photolattice.compare import NETWORK_COLUMNS
-
     network_tab, rattler, last_network = network_rows(disks, contacts, "step", track="disk")
     disks["rattler"] = rattler.astype(np.int64)
     network_tab = {"step": network_tab["step"], "shear_strain": steps_tab["shear_strain"],
-                   **{k: network_tab[k] for k in NETWORK_COLUMNS + ("contacts_made", "contacts_broken")}}
+                   **{k: v for k, v in network_tab.items() if k != "step"}}
     bars = lattice.lattice_bar_table(last.state)
     mechanism_steps = [s for s in steps if s.mechanism]
     peak = int(np.nanargmax(steps_tab["ratio_vertical"])) if len(steps) > 1 else 0
