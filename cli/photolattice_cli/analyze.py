@@ -16,7 +16,7 @@ from photolattice.optics import load_material, material_from_dict, theoretical_p
 from ._errors import UsageFailure, user_errors
 from ._figures import figure_png
 from ._network import network_line, network_png, network_rows
-from ._options import leak_pair
+from ._options import frame_selection, leak_pair
 
 
 def _overlay_png(image, contacts, title, box_px=None, box_tilt_deg=0.0, walls_px=None, disks=None):
@@ -58,20 +58,26 @@ class _Unreadable(InputError):
 
 
 class _Frames:
-    """The frames of IMAGE (a file, a multi-page TIFF or a folder), read one at a time.
+    """The frames of IMAGE (a file, a multi-page TIFF, a video or a folder), or those of them
+    ``selection`` (``--frames``) keeps, read one at a time, each with its number in IMAGE.
 
-    ``single`` says whether IMAGE is one frame (known once its second frame is asked for); the
-    frames analysed a second time are read again by their indices (:meth:`again`).
+    ``single`` says whether one frame is analysed (known once a second is asked for); the
+    frames analysed a second time are read again by their numbers (:meth:`again`).
     """
 
-    def __init__(self, path):
+    def __init__(self, path, selection=None):
         self.path = path
         self._first_two = []
-        iterator = plio.iter_frames(path)
+        iterator = plio.iter_indexed_frames(path, selection)
         for item in iterator:
             self._first_two.append(item)
             if len(self._first_two) == 2:
                 break
+        if not self._first_two:
+            if selection is None:   # pragma: no cover - every input gives a frame or an error for one
+                raise UsageFailure(f"{path}: holds no frames")
+            raise UsageFailure(f"--frames {selection}: selects none of the {plio.count_frames(path)} frame(s) of "
+                               f"{path} (numbered from 0)")
         self._rest = iterator
         self.single = len(self._first_two) == 1
 
@@ -80,21 +86,18 @@ class _Frames:
         def numbered():
             yield from self._first_two
             yield from self._rest
-        for index, (label, frame) in enumerate(numbered()):
+        for index, label, frame in numbered():
             if isinstance(frame, Exception):
                 frame = _Unreadable(str(frame))
             yield index, label, frame
 
     def again(self, indices):
         """``(index, label, frame)`` of the frames ``indices``, read again in one pass over IMAGE
-        (the frames between are passed over; a long sequence is not read once per frame)."""
+        (the frames between are passed over undecoded; a long sequence is not read once per frame)."""
         wanted = set(indices)
-        for k, (label, frame) in enumerate(plio.iter_frames(self.path)):
-            if k in wanted:
-                wanted.discard(k)
-                yield k, label, frame
-            if not wanted:
-                return
+        for k, label, frame in plio.iter_indexed_frames(self.path, wanted):
+            wanted.discard(k)
+            yield k, label, frame
         for k in sorted(wanted):
             yield k, None, InputError(f"{self.path}: has no frame {k} any more")
 
@@ -409,13 +412,17 @@ def _concat(tables):
               help="overlay.png (and fit.png) of the first frame only, or also one per frame of a sequence "
                    "(overlays/frame_NNNN_NAME.png, each with its own walls; with --method fit also "
                    "fits/frame_NNNN_NAME.png).")
+@click.option("--frames", "frames_text", default=None, metavar="START:STOP[:STEP]",
+              help="Only these frames of a multi-page TIFF, video or folder, numbered from 0 as in Python "
+                   "(STOP left out; e.g. 0:1000:10, 500:, or one frame's number); the tables keep each frame's "
+                   "own number.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress messages.")
 @user_errors
 def analyze_command(image_path, out_dir, material, material_file, fringe_constant, thickness, pnd,
                     disk_diameter, px_per_m, radius_range, field, method, disk_channel, fringe_channel,
                     box_px, box_tilt, box_auto, walls_px, contact_gap, applied_load, jobs, leak_text, overlays,
-                    quiet):
-    """Measure contact forces in IMAGE (a file, a multi-page TIFF or a folder of frames)."""
+                    frames_text, quiet):
+    """Measure contact forces in IMAGE (a file, a multi-page TIFF, a video or a folder of frames)."""
     start = time.perf_counter()
     record = load_material(str(material_file) if material_file else material)
     if fringe_constant is not None or thickness is not None:
@@ -454,7 +461,8 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
                     segments=segments, contact_gap=contact_gap, method=method,
                     fringe_constant=record.fringe_constant_N_per_m, thickness=record.thickness_m,
                     applied_load=applied_load)
-    frames = _Frames(image_path)
+    selection = frame_selection(frames_text)
+    frames = _Frames(image_path, selection)
     forces_by = f"{'ROI' if method == 'roi' else 'full-field fit'} forces"
 
     def tell(report):
@@ -563,7 +571,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
          "box_tilt_deg": None if box_auto else (box_tilt if box_px else None),
          "walls_px": segments,
          "contact_gap_px": contact_gap, "jobs": jobs, "polariscope_leak": leak_text,
-         "applied_load_N": applied_load},
+         "applied_load_N": applied_load, "frames": None if selection is None else str(selection)},
         inputs=inputs, timings={"total": elapsed},
         results={"frames": reports, "failed_frames": failures, "particle_linking": linking},
     )

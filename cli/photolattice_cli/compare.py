@@ -311,7 +311,7 @@ def _overlay_predicted(ax, contacts_px, shape):
 @click.argument("measured_dir", type=click.Path(file_okay=False, path_type=Path))
 @click.argument("predicted_dir", type=click.Path(file_okay=False, path_type=Path))
 @click.option("--image", type=click.Path(exists=True, path_type=Path), default=None,
-              help="The measured frame: the file, multi-page TIFF or folder of frames the analysis read (with "
+              help="The measured frame: the file, multi-page TIFF, video or folder of frames the analysis read (with "
                    "--frame, that frame of it; default: the image named in the measured summary.json, if present).")
 @click.option("--frame", type=int, default=None,
               help="The measured frame to compare, of an analysis of a sequence (default: its first).")
@@ -335,11 +335,17 @@ def compare_command(measured_dir, predicted_dir, image, frame, step, shear_strai
         image = Path(params["image"])      # the analysed file, multi-page TIFF or folder
     shown = None
     if image is not None:
-        frames = list(plio.iter_frames(image))
         index = 0 if frame is None else frame
-        if index >= len(frames) or isinstance(frames[index][1], Exception):
-            raise InputError(f"--image {image}: cannot read frame {index} of it as an image")
-        shown = frames[index][1]
+        # Only that frame is decoded (a film or a stack of thousands is passed over up to it).
+        found = [f for _, _, f in plio.iter_indexed_frames(image, [index])]
+        if not found:
+            # Past its end, or a file that gives no frame at all (then its first entry says why).
+            first = [f for _, _, f in plio.iter_indexed_frames(image, [0])]
+            found = first if first and isinstance(first[0], Exception) else []
+        if not found or isinstance(found[0], Exception):
+            why = f" ({found[0]})" if found else f" (it has {plio.count_frames(image)} frame(s), numbered from 0)"
+            raise InputError(f"--image {image}: cannot read frame {index} of it as an image{why}")
+        shown = found[0]
         if shown.ndim == 3:
             # The channel the analysis read its fringes from (PeGS frames: green), so the frame
             # and the predicted fringes are the same kind of picture (gray: the channels' mean).

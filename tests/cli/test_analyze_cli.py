@@ -173,10 +173,10 @@ def test_a_sequence_is_read_a_frame_at_a_time_and_its_frames_analysed_in_paralle
     for k in range(4):
         plio.write_image(folder / f"f{k}.png", np.roll(image, 3 * k, axis=1))
     (folder / "f2b.png").write_bytes(b"not a png")
-    real_iter, real_one, read, seen = plio.iter_frames, analyze_module._analyse_one, [0], []
+    real_iter, real_one, read, seen = plio.iter_indexed_frames, analyze_module._analyse_one, [0], []
 
-    def counting(path):
-        for item in real_iter(path):
+    def counting(path, frames=None):
+        for item in real_iter(path, frames):
             read[0] += 1
             yield item
 
@@ -184,7 +184,7 @@ def test_a_sequence_is_read_a_frame_at_a_time_and_its_frames_analysed_in_paralle
         seen.append((index, read[0]))
         return real_one(index, *args)
 
-    monkeypatch.setattr(analyze_module.plio, "iter_frames", counting)
+    monkeypatch.setattr(analyze_module.plio, "iter_indexed_frames", counting)
     monkeypatch.setattr(analyze_module, "_analyse_one", watched)
     serial = tmp_path / "serial"
     result = CliRunner().invoke(main, _args(folder, serial, spec))
@@ -428,15 +428,59 @@ def test_frames_analysed_again_are_read_in_one_pass(tmp_path, monkeypatch):
     for k in range(5):
         plio.write_image(tmp_path / f"f{k}.png", np.full((8, 9), 10 * k, np.uint8))
     passes = []
-    real = plio.iter_frames
+    real = plio.iter_indexed_frames
 
-    def counting(path):
+    def counting(path, frames=None):
         passes.append(path)
-        return real(path)
+        return real(path, frames)
 
-    monkeypatch.setattr(analyze_module.plio, "iter_frames", counting)
+    monkeypatch.setattr(analyze_module.plio, "iter_indexed_frames", counting)
     frames = analyze_module._Frames(tmp_path)
     again = list(frames.again([3, 1, 7]))
     assert [(k, label, int(frame[0, 0])) for k, label, frame in again[:2]] == [(1, "f1.png", 10), (3, "f3.png", 30)]
     assert again[2][0] == 7 and isinstance(again[2][2], InputError)     # no such frame: said, not skipped
     assert len(passes) == 2            # the first look (frames 0 and 1) and the one pass again
+
+
+def test_analyze_a_video_as_its_frames_and_a_selection_of_them(frame, tmp_path):
+    # A lossless film of three states of the packing gives the tables a folder of the same
+    # frames as grey PNGs gives (the video's RGB frames read as the grey ones, v / 255); with
+    # --frames, only the frames chosen, each under its own number.
+    import cv2
+
+    path, spec = frame
+    image = np.round(plio.read_image(path) / 257.0).astype(np.uint8)
+    states = [np.roll(image, 4 * k, axis=1) for k in range(3)]
+    folder = tmp_path / "pngs"
+    folder.mkdir()
+    film = tmp_path / "run.avi"
+    writer = cv2.VideoWriter(str(film), cv2.VideoWriter_fourcc(*"FFV1"), 5.0, image.shape[::-1])
+    if not writer.isOpened():
+        pytest.skip("this OpenCV cannot write FFV1 video")
+    for k, state in enumerate(states):
+        plio.write_image(folder / f"f{k}.png", state)
+        writer.write(cv2.cvtColor(state, cv2.COLOR_GRAY2BGR))
+    writer.release()
+    results = {}
+    for name, source, extra in (("pngs", folder, []), ("video", film, []), ("some", film, ["--frames", "1:"])):
+        out = tmp_path / name
+        result = CliRunner().invoke(main, _args(source, out, spec) + extra)
+        assert result.exit_code == 0, result.output
+        results[name] = out
+    for table in ("disks.csv", "contacts.csv"):
+        assert (results["pngs"] / table).read_bytes() == (results["video"] / table).read_bytes()
+    summary = json.loads((results["video"] / "summary.json").read_text())
+    assert [f["label"] for f in summary["results"]["frames"]] == ["run.avi[0]", "run.avi[1]", "run.avi[2]"]
+    some = plio.read_table(results["some"] / "contacts.csv")
+    every = plio.read_table(results["video"] / "contacts.csv")
+    assert sorted(set(np.asarray(some["frame"]).tolist())) == [1, 2]
+    later = np.asarray(every["frame"]) >= 1
+    np.testing.assert_array_equal(np.asarray(some["fx_N"], float), np.asarray(every["fx_N"], float)[later])
+    summary = json.loads((results["some"] / "summary.json").read_text())
+    assert summary["parameters"]["frames"] == "1:"
+    assert list(plio.read_table(results["some"] / "network.csv")["frame"]) == [1, 2]
+    # A selection past the film's end, and one that is not a selection: exit 2, nothing written.
+    for frames, message in (("5:", "selects none of the 3 frame(s)"), ("1-3", "whole numbers")):
+        out = tmp_path / f"bad{frames}"
+        result = CliRunner().invoke(main, _args(film, out, spec) + ["--frames", frames])
+        assert result.exit_code == 2 and message in result.output and not out.exists()

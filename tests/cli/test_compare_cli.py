@@ -184,6 +184,23 @@ def test_compare_takes_the_chosen_frame_of_a_sequence_and_the_analysis_fringe_ch
                                        "--out", str(tmp_path / "cmp1b")])
     assert result.exit_code == 0, result.output
     assert np.all(seen["image"] == 150)
+    # A lossless film of the same two frames: frame 1 of it alone is read.
+    film = tmp_path / "run.mkv"
+    writer = cv2.VideoWriter(str(film), cv2.VideoWriter_fourcc(*"FFV1"), 5.0, (width, height))
+    if writer.isOpened():
+        for k in range(2):
+            writer.write(cv2.imread(str(frames / f"f{k}.png")))
+        writer.release()
+        seen.clear()
+        result = CliRunner().invoke(main, ["compare", str(sequence), str(predicted), "--frame", "1", "--image",
+                                           str(film), "--out", str(tmp_path / "cmp1c")])
+        assert result.exit_code == 0, result.output
+        assert np.all(seen["image"] == 150)
+        film.write_bytes(b"not a film")
+        result = CliRunner().invoke(main, ["compare", str(sequence), str(predicted), "--frame", "1", "--image",
+                                           str(film), "--out", str(tmp_path / "cmp1d")])
+        assert result.exit_code == 2 and "cannot read frame 1" in result.output and "cannot open it" in result.output
+        assert not (tmp_path / "cmp1d").exists()
     result = CliRunner().invoke(main, ["compare", str(sequence), str(predicted), "--frame", "4", "--out",
                                        str(tmp_path / "cmp4")])
     assert result.exit_code == 2 and "has frames 0, 1" in result.output

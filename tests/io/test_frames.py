@@ -12,9 +12,16 @@ def test_select_channel_keeps_depth_and_order():
     assert plio.select_channel(rgb, "red").dtype == np.uint16
     assert plio.select_channel(rgb, "green")[0, 0] == 2000
     assert plio.select_channel(rgb, "blue")[0, 0] == 30000
-    assert plio.select_channel(rgb, "gray")[0, 0] == pytest.approx((100 + 2000 + 30000) / 3)
+    # The mean of an integer frame's channels in [0, 1], the scale a float frame is read in.
+    assert plio.select_channel(rgb, "gray")[0, 0] == pytest.approx((100 + 2000 + 30000) / 3 / 65535)
     grey = np.ones((4, 5), dtype=np.uint8)
     assert plio.select_channel(grey, "gray") is grey
+    # A grey frame stored as RGB (a video's, many cameras' PNGs): exactly the grey values / 255.
+    values = np.arange(256, dtype=np.uint8).reshape(16, 16)
+    as_rgb = plio.select_channel(np.dstack([values] * 3), "gray")
+    assert as_rgb.dtype == np.float64 and np.array_equal(as_rgb, values.astype(np.float64) / 255.0)
+    floats = np.full((2, 3, 3), 0.25)
+    assert np.array_equal(plio.select_channel(floats, "gray"), np.full((2, 3), 0.25))
     with pytest.raises(InputError, match="--fringe-channel: the frame is grey"):
         plio.select_channel(grey, "green", name="--fringe-channel")
     with pytest.raises(InputError, match="one of red, green, blue, gray"):
@@ -34,10 +41,11 @@ def test_tiff_single_and_multi_page_keep_depth(tmp_path, dtype):
     assert label == "one.tif" and frame.dtype == dtype
 
 
-def test_a_tiff_stack_is_read_a_page_at_a_time(tmp_path, monkeypatch):
-    # A camera's stack of thousands of pages must not be decoded at once: each page when asked.
-    pages = np.arange(5 * 6 * 7).reshape(5, 6, 7).astype(np.uint16)
-    tifffile.imwrite(tmp_path / "stack.tif", pages, photometric="minisblack")
+def _stack_counting_decodes(path, n_pages, monkeypatch):
+    """A uint16 stack of ``n_pages`` pages at ``path``, its pages, and the list of the pages
+    tifffile decodes from then on (in order)."""
+    pages = np.arange(n_pages * 6 * 7).reshape(n_pages, 6, 7).astype(np.uint16)
+    tifffile.imwrite(path, pages, photometric="minisblack")
     decoded = []
     real = tifffile.TiffPage.asarray
 
@@ -46,6 +54,12 @@ def test_a_tiff_stack_is_read_a_page_at_a_time(tmp_path, monkeypatch):
         return real(page, *args, **kwargs)
 
     monkeypatch.setattr(tifffile.TiffPage, "asarray", counting)
+    return pages, decoded
+
+
+def test_a_tiff_stack_is_read_a_page_at_a_time(tmp_path, monkeypatch):
+    # A camera's stack of thousands of pages must not be decoded at once: each page when asked.
+    pages, decoded = _stack_counting_decodes(tmp_path / "stack.tif", 5, monkeypatch)
     frames = plio.iter_frames(tmp_path / "stack.tif")
     label, first = next(frames)
     assert label == "stack.tif[0]" and decoded == [0]
@@ -121,3 +135,48 @@ def test_lzw_compressed_tiffs_are_read_without_imagecodecs(tmp_path):
     assert np.array_equal(plio.read_image(colour), rgb)
     # What this test is about: the files are ones tifffile alone cannot read here.
     assert compressed_only_with_imagecodecs
+
+
+def test_a_selection_keeps_each_frames_number_and_decodes_no_other(tmp_path, monkeypatch):
+    pages, decoded = _stack_counting_decodes(tmp_path / "stack.tif", 6, monkeypatch)
+    chosen = list(plio.iter_indexed_frames(tmp_path / "stack.tif", plio.FrameSelection.parse("1:6:2")))
+    assert [(k, label) for k, label, _ in chosen] == [(1, "stack.tif[1]"), (3, "stack.tif[3]"), (5, "stack.tif[5]")]
+    assert decoded == [1, 3, 5]
+    np.testing.assert_array_equal(chosen[1][2], pages[3])
+    assert plio.count_frames(tmp_path / "stack.tif") == 6 and decoded == [1, 3, 5]
+    # Frame numbers run on across a folder's files; a file outside the selection is not opened,
+    # and reading stops after the last frame selected.
+    folder = tmp_path / "folder"
+    folder.mkdir()
+    for k in range(4):
+        plio.write_image(folder / f"f{k}.png", np.full((3, 4), k, np.uint8))
+    opened = []
+    from photolattice.io import frames as frames_module
+
+    real_read = frames_module.read_image
+    monkeypatch.setattr(frames_module, "read_image", lambda path: opened.append(path.name) or real_read(path))
+    got = list(plio.iter_indexed_frames(folder, plio.FrameSelection.parse("1:3")))
+    assert [(k, label, int(f[0, 0])) for k, label, f in got] == [(1, "f1.png", 1), (2, "f2.png", 2)]
+    assert opened == ["f1.png", "f2.png"]
+    assert [k for k, _, _ in plio.iter_indexed_frames(folder, [3, 0])] == [0, 3]
+    assert [label for label, _ in plio.iter_frames(folder, plio.FrameSelection.parse("2"))] == ["f2.png"]
+
+
+@pytest.mark.parametrize("text, start, stop, step", [
+    ("0:100:10", 0, 100, 10), ("500:", 500, None, 1), ("::5", 0, None, 5), (":3", 0, 3, 1), ("7", 7, 8, 1),
+])
+def test_frame_selections_read_as_python_slices(text, start, stop, step):
+    selection = plio.FrameSelection.parse(text)
+    assert (selection.start, selection.stop, selection.step) == (start, stop, step)
+    upto = 30 if stop is None else stop + 5
+    assert [k for k in range(upto + 600) if k in selection] == list(range(upto + 600))[slice(start, stop, step)]
+    assert plio.FrameSelection.parse(str(selection)).__dict__ == selection.__dict__
+
+
+@pytest.mark.parametrize("text, message", [
+    ("a:b", "whole numbers"), ("1:2:3:4", "START:STOP"), ("", "START:STOP"), ("5:5", "must be past START"),
+    ("::0", "STEP must be at least 1"), ("-3:", ">= 0"), ("-1", ">= 0"),
+])
+def test_bad_frame_selections_say_what_is_expected(text, message):
+    with pytest.raises(InputError, match=message):
+        plio.FrameSelection.parse(text)
