@@ -44,6 +44,8 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
               parameters, started, mechanism_at_flow_load, pairs=None):
     """Run the test, write its tables and pictures (also when a step fails), and report."""
     wanted = _parse_strains(picture_strains)
+    # Bad strains or increments are said before anything is printed or computed.
+    lattice.check_shear_inputs(shear_strain, elastic_increment, mechanism_increment)
     steps = []
     failure = None
     if not quiet:

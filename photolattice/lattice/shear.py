@@ -208,7 +208,9 @@ class ShearStep:
     floating: list = field(default_factory=list)
 
 
-def _check_inputs(shear_strain, elastic_increment, mechanism_increment):
+def check_shear_inputs(shear_strain, elastic_increment=ELASTIC_INCREMENT, mechanism_increment=MECHANISM_INCREMENT):
+    """Raise InputError if :func:`simple_shear` cannot take these strains and increments (what it
+    checks when its first step is asked for; a caller that prints before that checks first)."""
     for name, value in (("shear_strain", shear_strain), ("elastic_increment", elastic_increment),
                         ("mechanism_increment", mechanism_increment)):
         if not isinstance(value, (int, float)) or not np.isfinite(value):
@@ -299,7 +301,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         A step whose lattice cannot be solved (singular, or no load path left); the steps
         already yielded stand.
     """
-    _check_inputs(shear_strain, elastic_increment, mechanism_increment)
+    check_shear_inputs(shear_strain, elastic_increment, mechanism_increment)
     whole = isinstance(elastic_per_step, (int, np.integer)) and not isinstance(elastic_per_step, bool)
     if not whole or elastic_per_step < 0:
         raise InputError(f"elastic_per_step: must be a whole number >= 0, got {elastic_per_step!r}")

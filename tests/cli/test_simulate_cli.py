@@ -172,12 +172,17 @@ def test_simulate_shear_passes_the_flow_load_rule(runner, tmp_path, monkeypatch,
     assert json.loads((out / "summary.json").read_text())["parameters"]["mechanism_at_flow_load"] is expected
 
 
-@pytest.mark.parametrize("strain, message", [("-0.1", "must be >= 0"), ("5", "more than this model can take")])
-def test_simulate_shear_refuses_bad_strain_and_writes_nothing(runner, tmp_path, strain, message):
+@pytest.mark.parametrize("strain, extra, message", [
+    ("-0.1", [], "must be >= 0"), ("5", [], "more than this model can take"),
+    ("0.5", ["--elastic-increment", "0.3"], "0 < elastic < mechanism"),
+])
+def test_simulate_shear_refuses_bad_strain_and_writes_nothing(runner, tmp_path, strain, extra, message):
     out = tmp_path / "bad"
-    result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", strain, "--out", str(out)])
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", strain, "--out", str(out)] + extra)
     assert result.exit_code == 2
     assert message in result.output
+    # Said before the test is announced or its progress bar drawn.
+    assert "simple shear to" not in result.output and "simple shear" not in result.output.split("Error")[0]
     assert not out.exists()
 
 
