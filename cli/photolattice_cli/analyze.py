@@ -102,6 +102,23 @@ class _Frames:
             yield k, None, InputError(f"{self.path}: has no frame {k} any more")
 
 
+def _frame_rate(path, given):
+    """``(frames per second, where it came from)``: ``--frame-rate``, a video's header, or none."""
+    if given is not None:
+        if not (given > 0 and np.isfinite(given)):
+            raise UsageFailure(f"--frame-rate: must be a number of frames per second > 0, got {given:g}")
+        return float(given), "given (--frame-rate)"
+    path = Path(path)
+    if path.is_file() and path.suffix.lower() in plio.VIDEO_SUFFIXES:
+        try:
+            rate = plio.video_frame_rate(path)
+        except InputError:   # an unreadable film is reported with its frames
+            return None, None
+        if rate is not None:
+            return rate, "the video's header"
+    return None, None
+
+
 def _analyse_one(index, label, frame, frame_leak, settings, jobs):
     """One frame's analysis: its tables, its report, its fringe channel and the warnings it gave
     (InputError as is). A module-level function: frames of a sequence run in worker processes."""
@@ -416,12 +433,15 @@ def _concat(tables):
               help="Only these frames of a multi-page TIFF, video or folder, numbered from 0 as in Python "
                    "(STOP left out; e.g. 0:1000:10, 500:, or one frame's number); the tables keep each frame's "
                    "own number.")
+@click.option("--frame-rate", type=float, default=None, metavar="HZ",
+              help="Frames per second of a sequence, for each frame's time (time_s in network.csv and "
+                   "summary.json); default: a video's own rate, none for images.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress messages.")
 @user_errors
 def analyze_command(image_path, out_dir, material, material_file, fringe_constant, thickness, pnd,
                     disk_diameter, px_per_m, radius_range, field, method, disk_channel, fringe_channel,
                     box_px, box_tilt, box_auto, walls_px, contact_gap, applied_load, jobs, leak_text, overlays,
-                    frames_text, quiet):
+                    frames_text, frame_rate, quiet):
     """Measure contact forces in IMAGE (a file, a multi-page TIFF, a video or a folder of frames)."""
     start = time.perf_counter()
     record = load_material(str(material_file) if material_file else material)
@@ -462,6 +482,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
                     fringe_constant=record.fringe_constant_N_per_m, thickness=record.thickness_m,
                     applied_load=applied_load)
     selection = frame_selection(frames_text)
+    frame_rate, frame_rate_source = _frame_rate(image_path, frame_rate)
     frames = _Frames(image_path, selection)
     forces_by = f"{'ROI' if method == 'roi' else 'full-field fit'} forces"
 
@@ -547,14 +568,18 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
                                                    groups=sorted(int(r["frame"]) for r in reports))
     disks = _with_column_after(disks, "chain", "rattler", rattler.astype(np.int64))
     labels = {int(r["frame"]): str(r["label"]) for r in reports}
+    timing = {} if frame_rate is None else {"time_s": np.asarray(network["frame"], dtype=np.float64) / frame_rate}
     network = {"frame": network["frame"],
                "label": np.array([labels.get(int(f), "") for f in network["frame"]], dtype=object),
-               **{k: v for k, v in network.items() if k != "frame"}}
+               **timing, **{k: v for k, v in network.items() if k != "frame"}}
+    if frame_rate is not None:
+        for report in reports:
+            report["time_s"] = report["frame"] / frame_rate
     for report in reports:
         rows = np.flatnonzero(network["frame"] == report["frame"])
         if rows.size:
             report["network"] = {k: v[rows[0]].item() if hasattr(v[rows[0]], "item") else v[rows[0]]
-                                 for k, v in network.items() if k not in ("frame", "label")}
+                                 for k, v in network.items() if k not in ("frame", "label", "time_s")}
     if len(reports) == 1 and "network" in reports[0] and not quiet:
         click.echo(f"frame {reports[0]['frame']} ({reports[0]['label']}): {network_line(reports[0]['network'])} "
                    "(network.csv)", err=True)
@@ -571,7 +596,8 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
          "box_tilt_deg": None if box_auto else (box_tilt if box_px else None),
          "walls_px": segments,
          "contact_gap_px": contact_gap, "jobs": jobs, "polariscope_leak": leak_text,
-         "applied_load_N": applied_load, "frames": None if selection is None else str(selection)},
+         "applied_load_N": applied_load, "frames": None if selection is None else str(selection),
+         "frame_rate_hz": frame_rate, "frame_rate_source": frame_rate_source},
         inputs=inputs, timings={"total": elapsed},
         results={"frames": reports, "failed_frames": failures, "particle_linking": linking},
     )

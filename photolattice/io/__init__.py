@@ -7,7 +7,7 @@ from .frames import CHANNELS, FrameSelection, count_frames, iter_frames, iter_in
 from .tables import encode_csv, read_table, write_table
 from .jsonio import encode_json, read_json, write_json
 from .provenance import file_sha256, provenance
-from .video import VIDEO_SUFFIXES
+from .video import VIDEO_SUFFIXES, video_frame_rate
 
 __all__ = [
     "atomic_write_bytes",
@@ -29,6 +29,7 @@ __all__ = [
     "read_table",
     "select_channel",
     "VIDEO_SUFFIXES",
+    "video_frame_rate",
     "write_checkpoint",
     "write_image",
     "write_json",

@@ -54,6 +54,16 @@ def video_frame_count(path):
         capture.release()
 
 
+def video_frame_rate(path):
+    """Frames per second as the video's header gives it, or None where it gives none."""
+    capture = _open(Path(path))
+    try:
+        rate = float(capture.get(cv2.CAP_PROP_FPS))
+    finally:
+        capture.release()
+    return rate if rate > 0 and rate == rate and rate < 1e7 else None
+
+
 def video_frames(path, first_index, wanted):
     """``(label, frame)`` of every frame of the video at ``path``, in order.
 

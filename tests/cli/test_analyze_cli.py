@@ -478,7 +478,19 @@ def test_analyze_a_video_as_its_frames_and_a_selection_of_them(frame, tmp_path):
     np.testing.assert_array_equal(np.asarray(some["fx_N"], float), np.asarray(every["fx_N"], float)[later])
     summary = json.loads((results["some"] / "summary.json").read_text())
     assert summary["parameters"]["frames"] == "1:"
-    assert list(plio.read_table(results["some"] / "network.csv")["frame"]) == [1, 2]
+    network = plio.read_table(results["some"] / "network.csv")
+    assert list(network["frame"]) == [1, 2]
+    # Each frame's time from the film's own rate (5 per second); images have none unless given.
+    assert summary["parameters"]["frame_rate_hz"] == pytest.approx(5.0)
+    np.testing.assert_allclose(network["time_s"], [0.2, 0.4])
+    assert [f["time_s"] for f in summary["results"]["frames"]] == pytest.approx([0.2, 0.4])
+    assert "time_s" not in plio.read_table(results["pngs"] / "network.csv")
+    out = tmp_path / "rated"
+    result = CliRunner().invoke(main, _args(folder, out, spec) + ["--frames", "2", "--frame-rate", "1000"])
+    assert result.exit_code == 0, result.output
+    np.testing.assert_allclose(plio.read_table(out / "network.csv")["time_s"], [0.002])
+    result = CliRunner().invoke(main, _args(folder, tmp_path / "norate", spec) + ["--frame-rate", "0"])
+    assert result.exit_code == 2 and "--frame-rate" in result.output and not (tmp_path / "norate").exists()
     # A selection past the film's end, and one that is not a selection: exit 2, nothing written.
     for frames, message in (("5:", "selects none of the 3 frame(s)"), ("1-3", "whole numbers")):
         out = tmp_path / f"bad{frames}"

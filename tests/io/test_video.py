@@ -34,6 +34,7 @@ def test_a_lossless_video_is_read_back_pixel_for_pixel_in_rgb_order(tmp_path, fr
     for (_, _, frame), written in zip(got, frames):
         assert frame.dtype == np.uint8 and np.array_equal(frame, written)
     assert plio.count_frames(path) == 7
+    assert plio.video_frame_rate(path) == pytest.approx(10.0)
     assert np.array_equal(plio.select_channel(got[2][2], "red"), frames[2][..., 0])
 
 
