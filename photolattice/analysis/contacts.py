@@ -5,10 +5,11 @@ detection scatters radii by a fraction of a pixel), or a little more when both r
 strong fringes at the contact (a radius misread must not hide a loaded contact). A
 contact so loaded that its fringes are finer than the blur shows as a flat grey patch:
 its shift from the rim's level marks it loaded too. A candidate is
-*loaded* when the fringe pattern just inside the rim at the contact is busier
+*loaded* when the fringe pattern inside the rim at the contact is busier
 than the disk's rim elsewhere: the mean squared intensity gradient in a small
-patch at the contact, on either side, exceeds ``evidence_ratio`` times the median
-of the same measure at rim points away from every contact. Touching but unloaded
+patch at the contact, just inside the rim or deeper (where a strong contact's crowded
+fringes open out), on either side, exceeds ``evidence_ratio`` times the median
+of the same measure at rim points away from every contact, at the same depth. Touching but unloaded
 neighbours are kept (with zero force); disks that do not touch never make a contact.
 """
 
@@ -26,6 +27,18 @@ log = logging.getLogger(__name__)
 #: Patch radius and depth below the rim, as fractions of the disk radius.
 PATCH_RADIUS = 0.08
 PATCH_DEPTH = 0.12
+#: A second, deeper probe, for contacts whose energy grows inwards. Near a strongly loaded
+#: contact on a small disk the fringes crowd closer than the blur (the Flamant order grows as
+#: 1 / distance) and the shallow patch sees a flat grey, while the rim elsewhere, reached by
+#: the disk's own fringe lobes, is busy: a 22 N contact of a 2.54 mm PSM-1 disk seen at 70 px a
+#: radius showed 0.26 of the baseline at PATCH_DEPTH and was taken as unloaded (zero force, and
+#: the fit, started from zero, settled at half the force). At DEEP_PATCH_DEPTH its fringes are
+#: a few pixels apart: 4.2 x.
+DEEP_PATCH_DEPTH = 0.3
+#: How many times the shallow patch's energy the deep one's must be for the deep probe to
+#: count: 12 at those crowded contacts, 1.1-2.8 where a weak contact's disk is fringed deeper
+#: by its other contacts (PeGS Step09-0002), which the shallow probe judges as before.
+CROWDED_FACTOR = 5.0
 #: Shift of the mean level from the unloaded rim's, as a fraction of the frame's contrast,
 #: that marks a contact whose fringes are too fine to resolve.
 LEVEL_SHIFT = 0.25
@@ -38,6 +51,30 @@ def _gradient_energy(image, sigma):
     gy *= gy
     gx += gy
     return gx
+
+
+def _probe_evidence(energy, image, centres, r, disk_idx, nrm, point, depth, patch, floor):
+    """Per contact row: the gradient energy in a patch ``depth`` r inside the rim at the
+    contact over its disk's median at that depth on the rim elsewhere (36 points at least
+    0.6 rad from each of its contacts), the energy itself, and ``(the image's mean there, per
+    disk its median elsewhere)``."""
+    n = len(r)
+    probe = point - nrm * (depth * r[disk_idx])[:, None]
+    at_contact = _patch_mean(energy, probe[:, 0], probe[:, 1], patch)
+    level_at_contact = _patch_mean(image, probe[:, 0], probe[:, 1], patch)
+    angles = np.arange(36) * np.pi / 18
+    ring = np.stack([np.cos(angles), np.sin(angles)], axis=1)
+    baseline = np.zeros(n)
+    level_baseline = np.zeros(n)
+    for k in range(n):
+        mine = nrm[disk_idx == k]
+        away = ring if len(mine) == 0 else ring[np.min(np.arccos(np.clip(ring @ mine.T, -1, 1)), axis=1) > 0.6]
+        if len(away) == 0:
+            away = ring
+        pts = centres[k] + (1 - depth) * r[k] * away
+        baseline[k] = np.median(_patch_mean(energy, pts[:, 0], pts[:, 1], patch))
+        level_baseline[k] = np.median(_patch_mean(image, pts[:, 0], pts[:, 1], patch))
+    return at_contact / np.maximum(baseline[disk_idx], floor), at_contact, (level_at_contact, level_baseline)
 
 
 def _patch_mean(energy, x, y, radius):
@@ -377,27 +414,20 @@ def find_contacts(disks, image, *, gap_px=None, box_px=None, box_tilt_deg=0.0, w
     nrm = np.array([row[2] for row in rows])
     point = centres[disk_idx] + r[disk_idx, None] * nrm
 
-    # Evidence: gradient energy just inside the rim at the contact against the rim elsewhere.
+    # Evidence: gradient energy just inside the rim at the contact against the same depth of the
+    # rim elsewhere. A point load's fringes thin out away from it, so its energy falls inwards;
+    # where it is many times higher deeper in (CROWDED_FACTOR), the fringes nearest the contact
+    # are too fine to resolve, and the deeper probe (DEEP_PATCH_DEPTH, against the rim
+    # elsewhere at its depth) speaks for it.
     energy = _gradient_energy(image, max(1.0, 0.01 * float(np.median(r))))
-    depth = PATCH_DEPTH * r[disk_idx]
-    probe = point - nrm * depth[:, None]
     patch = max(2.0, PATCH_RADIUS * float(np.median(r)))
-    at_contact = _patch_mean(energy, probe[:, 0], probe[:, 1], patch)
-    angles = np.arange(36) * np.pi / 18
-    ring = np.stack([np.cos(angles), np.sin(angles)], axis=1)
-    level_at_contact = _patch_mean(image, probe[:, 0], probe[:, 1], patch)
-    baseline = np.zeros(n)
-    level_baseline = np.zeros(n)
-    for k in range(n):
-        mine = nrm[disk_idx == k]
-        away = ring if len(mine) == 0 else ring[np.min(np.arccos(np.clip(ring @ mine.T, -1, 1)), axis=1) > 0.6]
-        if len(away) == 0:
-            away = ring
-        pts = centres[k] + (1 - PATCH_DEPTH) * r[k] * away
-        baseline[k] = np.median(_patch_mean(energy, pts[:, 0], pts[:, 1], patch))
-        level_baseline[k] = np.median(_patch_mean(image, pts[:, 0], pts[:, 1], patch))
     floor = 1e-12 + 1e-6 * float(np.max(energy))
-    evidence = at_contact / np.maximum(baseline[disk_idx], floor)
+    evidence, shallow, (level_at_contact, level_baseline) = _probe_evidence(
+        energy, image, centres, r, disk_idx, nrm, point, PATCH_DEPTH, patch, floor)
+    deep_evidence, deep, _ = _probe_evidence(energy, image, centres, r, disk_idx, nrm, point, DEEP_PATCH_DEPTH,
+                                             patch, floor)
+    crowded = deep > CROWDED_FACTOR * shallow
+    evidence = np.where(crowded, np.maximum(evidence, deep_evidence), evidence)
     # Fringes finer than the optical blur wash out into a flat grey: no gradient left, but
     # the level is far from that of the unloaded rim. Such a contact counts as loaded too.
     low, high = np.percentile(image, [1, 99])     # one partition of the frame for both

@@ -408,3 +408,52 @@ def test_straight_walls_are_checked(walls, message):
     with pytest.raises(InputError, match=message):
         analyze_frame(np.zeros((50, 50)), np.zeros((50, 50)), radius_range=(5, 10), pnd_N_per_m=1.0, px_per_m=1.0,
                       walls_px=walls)
+
+
+def _square_of_small_disks(vertical_N, horizontal_N):
+    """Two by two 2.54 mm PSM-1 disks seen at 70 px a radius, each column carrying
+    ``vertical_N`` between the platen and the floor and each row ``horizontal_N`` between the
+    side walls (every disk balanced); light field, blur 0.8 px, noise 1 %."""
+    r, margin = 70.0, 30.0
+    px_per_m = r / 1.27e-3
+    centres = [(margin + r + 2 * r * i, margin + r + 2 * r * j) for j in range(2) for i in range(2)]
+    disks = [{"disk": k, "x_px": x, "y_px": y, "r_px": r} for k, (x, y) in enumerate(centres)]
+    contacts = []
+    for k, (x, y) in enumerate(centres):
+        i, j = k % 2, k // 2
+        for dx, dy, force, other in ((0, -1, vertical_N, "top" if j == 0 else k - 2),
+                                     (0, 1, vertical_N, "bottom" if j == 1 else k + 2),
+                                     (-1, 0, horizontal_N, "left" if i == 0 else k - 1),
+                                     (1, 0, horizontal_N, "right" if i == 1 else k + 1)):
+            contacts.append({"disk": k, "other": other, "x_px": x + dx * r, "y_px": y + dy * r,
+                             "fx_N": -dx * force, "fy_N": -dy * force})
+    side = 4 * r + 2 * margin
+    scene = {"shape": [int(side), int(side)], "px_per_m": px_per_m, "material": "psm1", "field": "light",
+             "disks": disks, "contacts": contacts}
+    image = render_scene(scene_from_dict(scene), bit_depth=16, blur_px=0.8, noise=0.01, rim_px=2.0, rng=100)
+    return image, px_per_m, (margin, side - margin, margin, side - margin)
+
+
+def test_a_contact_whose_fringes_crowd_past_the_blur_is_still_loaded_and_fitted():
+    # 22 N on a 2.54 mm PSM-1 disk: the fringes within 0.12 r of the contact are finer than the
+    # blur (a flat grey), and the disk's fringe lobes busy its rim elsewhere. Read just inside
+    # the rim alone, the contact looked unloaded (0.26 of the rim's energy): zero ROI force, and
+    # the fit, started from zero, settled at half the force. Deeper in, its fringes open out.
+    image, px_per_m, box = _square_of_small_disks(22.3, 2.1)
+    psm1 = load_material("psm1")
+    options = dict(radius_range=(56, 87.5), pnd_N_per_m=psm1.pnd_N_per_m, field="light", px_per_m=px_per_m,
+                   box_px=box, fringe_constant_N_per_m=psm1.fringe_constant_N_per_m, thickness_m=psm1.thickness_m)
+    disks, contacts = analyze_frame(image, image, method="fit", **options)
+    row_of = {d: k for k, d in enumerate(disks["disk"])}
+    centre_y = np.array([disks["y_px"][row_of[d]] for d in contacts["disk"]])
+    vertical = np.abs(np.asarray(contacts["y_px"], float) - centre_y) > 35.0     # above or below its centre
+    magnitude = np.hypot(contacts["fx_N"].astype(float), contacts["fy_N"].astype(float))
+    assert len(disks["disk"]) == 4 and vertical.sum() == 8 and len(magnitude) == 16
+    np.testing.assert_allclose(magnitude[vertical], 22.3, rtol=0.03)
+    np.testing.assert_allclose(magnitude[~vertical], 2.1, rtol=0.15)
+    roi_disks, roi_contacts = analyze_frame(image, image, method="roi", **options)
+    methods = np.asarray(roi_contacts["method"]).astype(str)
+    row_of = {d: k for k, d in enumerate(roi_disks["disk"])}
+    centre_y = np.array([roi_disks["y_px"][row_of[d]] for d in roi_contacts["disk"]])
+    roi_vertical = np.abs(np.asarray(roi_contacts["y_px"], float) - centre_y) > 35.0
+    assert roi_vertical.sum() == 8 and not np.any(methods[roi_vertical] == "unloaded")
