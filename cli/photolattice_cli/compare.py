@@ -317,14 +317,31 @@ def _overlay_predicted(ax, contacts_px, shape):
               help="The measured frame to compare, of an analysis of a sequence (default: its first).")
 @click.option("--step", type=int, default=None, help="Predicted step to compare (default: the first).")
 @click.option("--shear-strain", type=float, default=None, help="Predicted step nearest this shear strain.")
+@click.option("--sequence", "sequence", type=float, nargs=2, default=None, metavar="GAMMA0 DGAMMA",
+              help="Compare every measured frame, frame f at shear strain GAMMA0 + f DGAMMA, with the predicted "
+                   "step nearest that strain (a filmed shear test against simulate --shear-strain): "
+                   "sequence.csv, sequence.png and report.html.")
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path),
               help="Folder for report.html, metrics.json, contacts.csv and the pictures.")
 @user_errors
-def compare_command(measured_dir, predicted_dir, image, frame, step, shear_strain, out_dir):
+def compare_command(measured_dir, predicted_dir, image, frame, step, shear_strain, sequence, out_dir):
     """Match a measured frame against a lattice prediction and write a side-by-side report."""
     from photolattice.optics import load_material
 
     started = time.perf_counter()
+    if sequence is not None:
+        given = [name for name, value in (("--frame", frame), ("--step", step), ("--shear-strain", shear_strain),
+                                          ("--image", image)) if value is not None]
+        if given:
+            raise InputError(f"--sequence compares every frame with the step at its strain: leave out {', '.join(given)}")
+        if not all(np.isfinite(sequence)) or sequence[1] <= 0:
+            raise InputError(f"--sequence: need a shear strain GAMMA0 and a strain per frame DGAMMA > 0, got "
+                             f"{sequence[0]:g} {sequence[1]:g}")
+        from .compare_sequence import run_sequence
+
+        run_sequence(measured_dir, predicted_dir, out_dir, start_strain=float(sequence[0]),
+                     strain_per_frame=float(sequence[1]), read=_read, summary_of=_summary, started=started)
+        return
     if step is not None and shear_strain is not None:
         raise InputError("--step and --shear-strain: give one of them, not both")
     m_disks, m_contacts, m_summary, frame = load_measured(measured_dir, frame)

@@ -128,3 +128,36 @@ def plot_network_series(table, x="frame", *, ax=None, title=None, xlabel=None, x
 
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     return ax, twin
+
+
+def plot_sequence_comparison(table, *, axes=None, title=None):
+    """A measured sequence against its prediction, frame by frame along the shear strain (%):
+    the mean force of the matched contacts, the backbone coordination number, the fabric and
+    force anisotropies and the stress ratio, measured as points, predicted as a line.
+
+    ``table`` is :func:`photolattice.compare.compare_sequence`'s. Returns the four axes.
+    """
+    import matplotlib.pyplot as plt
+
+    if axes is None:
+        _, axes = plt.subplots(1, 4, figsize=(16, 4.2))
+    compared = np.isfinite(np.asarray(table["step_shear_strain"], dtype=float))
+    strain = 100.0 * np.asarray(table["shear_strain"], dtype=float)[compared]
+    panels = (("mean_force_N", "mean force of the matched contacts (N)", None),
+              ("backbone_coordination", "Z, backbone (rattlers out)", None),
+              ("fabric_anisotropy", "anisotropy", "fabric a"),
+              ("stress_ratio", "stress ratio $\\tau$ / P", None))
+    for ax, (name, ylabel, label) in zip(axes, panels):
+        pairs = [(name, label)] + ([("force_anisotropy", "force-weighted")] if name == "fabric_anisotropy" else [])
+        for (key, text), color in zip(pairs, ("tab:blue", "tab:orange")):
+            measured = np.asarray(table[f"measured_{key}"], dtype=float)[compared]
+            predicted = np.asarray(table[f"predicted_{key}"], dtype=float)[compared]
+            prefix = f"{text}: " if text else ""
+            ax.plot(strain, predicted, "-", color=color, label=prefix + "predicted")
+            ax.plot(strain, measured, "o", color=color, ms=4, label=prefix + "measured")
+        ax.set_xlabel("shear strain (%)")
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        ax.legend(frameon=False, fontsize="small")
+    axes[0].set_title(title or "Measured (points) and predicted (lines)", loc="left")
+    return axes

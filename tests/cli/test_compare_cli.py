@@ -205,3 +205,71 @@ def test_compare_takes_the_chosen_frame_of_a_sequence_and_the_analysis_fringe_ch
                                        str(tmp_path / "cmp4")])
     assert result.exit_code == 2 and "has frames 0, 1" in result.output
     assert not (tmp_path / "cmp4").exists()
+
+
+def _measured_sequence(predicted, steps, folder, scale=8000.0):
+    """Frames 0, 1, ... made from the predicted ``steps`` in image pixels (y down), as an
+    analysis of a filmed test would give them."""
+    disks = plio.read_table(predicted / "disks.csv")
+    contacts = plio.read_table(predicted / "contacts.csv")
+    top = float(np.max(disks["y_m"] + disks["r_m"]))
+    tables = {"disks": [], "contacts": []}
+    for frame, step in enumerate(steps):
+        d_rows = np.asarray(disks["step"]) == step
+        c_rows = np.asarray(contacts["step"]) == step
+        d = {k: np.asarray(v)[d_rows] for k, v in disks.items()}
+        c = {k: np.asarray(v)[c_rows] for k, v in contacts.items()}
+        tables["disks"].append({"frame": np.full(len(d["disk"]), frame), "disk": d["disk"],
+                                "x_px": d["x_m"] * scale + 20, "y_px": (top - d["y_m"]) * scale + 20,
+                                "r_px": d["r_m"] * scale})
+        tables["contacts"].append({"frame": np.full(len(c["disk"]), frame), "disk": c["disk"], "other": c["other"],
+                                   "x_px": c["x_m"] * scale + 20, "y_px": (top - c["y_m"]) * scale + 20,
+                                   "fx_N": c["fx_N"], "fy_N": -np.asarray(c["fy_N"], float),
+                                   "method": ["fit"] * len(c["disk"])})
+    folder.mkdir()
+    for name, parts in tables.items():
+        plio.write_table(folder / f"{name}.csv", {k: np.concatenate([p[k] for p in parts]) for k in parts[0]})
+    return folder
+
+
+def test_compare_a_sequence_frame_by_frame_against_the_steps_at_their_strains(sheared_loose, tmp_path):
+    # A "filmed" shear test made from the predicted steps 0, 10, 20, 30 in pixels (one frame per
+    # 1e-4 of strain), and a fifth frame past the prediction's end: each of the four is matched
+    # with the step at its strain and agrees with it exactly; the fifth is said and skipped.
+    predicted = sheared_loose
+    measured = _measured_sequence(predicted, [0, 10, 20, 30, 30], tmp_path / "measured")
+    out = tmp_path / "sequence"
+    result = CliRunner().invoke(main, ["compare", str(measured), str(predicted), "--sequence", "0", "1e-4",
+                                       "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "4 of 5 frames compared" in result.output and "skipped: frame 4" in result.output
+    assert sorted(p.name for p in out.iterdir()) == ["report.html", "sequence.csv", "sequence.png", "summary.json"]
+    table = plio.read_table(out / "sequence.csv")
+    assert list(table["frame"]) == [0, 1, 2, 3, 4] and list(table["step"]) == [0, 10, 20, 30, -1]
+    np.testing.assert_allclose(table["step_shear_strain"][:4], [0.0, 1e-4, 2e-4, 3e-4], atol=1e-12)
+    assert "beyond the prediction" in str(table["error"][4])
+    assert list(table["matched_disks"][:4]) == [96] * 4
+    np.testing.assert_allclose(table["magnitude_err_median"][:4], 0.0, atol=1e-9)
+    for name in ("mean_force_N", "backbone_coordination", "fabric_anisotropy", "force_anisotropy", "stress_ratio"):
+        np.testing.assert_allclose(table[f"measured_{name}"][:4], table[f"predicted_{name}"][:4], rtol=1e-9, atol=1e-12)
+    # The sheared steps differ from the unsheared one: the comparison follows the test.
+    assert table["predicted_mean_force_N"][3] != table["predicted_mean_force_N"][0]
+    # Options that name one frame or step do not go with --sequence; nor a strain per frame <= 0.
+    for extra, message in ((["--frame", "1"], "leave out --frame"), (["--step", "2"], "leave out --step")):
+        bad = tmp_path / "bad"
+        result = CliRunner().invoke(main, ["compare", str(measured), str(predicted), "--sequence", "0", "1e-4",
+                                           "--out", str(bad)] + extra)
+        assert result.exit_code == 2 and message in result.output and not bad.exists()
+    result = CliRunner().invoke(main, ["compare", str(measured), str(predicted), "--sequence", "0", "0",
+                                       "--out", str(tmp_path / "bad0")])
+    assert result.exit_code == 2 and "DGAMMA > 0" in result.output
+
+
+@pytest.fixture(scope="module")
+def sheared_loose(tmp_path_factory):
+    """A simulate output of the loose packing sheared to 0.03 % (31 steps)."""
+    out = tmp_path_factory.mktemp("shear") / "predicted"
+    result = CliRunner().invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.0003", "--no-plots",
+                                       "--out", str(out), "-q"])
+    assert result.exit_code == 0, result.output
+    return out
