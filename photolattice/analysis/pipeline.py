@@ -36,6 +36,9 @@ FLAT_START = 0.1
 PULL_TOL = 1e-3
 #: Random force sets tried for a disk whose first fit stays poor (fit.fit_disk_forces ``search``).
 SEARCH_SETS = 1000
+#: A disk still poor after the search from the frame's typical force is searched again from its
+#: one-fringe force (one_fringe_force) when the two are at least this factor apart.
+ONE_FRINGE_APART = 3.0
 #: A fit whose relative residual is above this is reported as ``fit-poor``: its fringes miss
 #: the image by more than their own contrast. A disk fitted with no fringes (all forces ~0)
 #: has the image's own scatter as its misfit, a residual of 1; the margin keeps such disks,
@@ -261,6 +264,16 @@ def _resolve_components(contacts, disks):
 _WORKER = {}
 
 
+def one_fringe_force(radius_m, fringe_constant_N_per_m):
+    """The contact force that puts fringe order 1 half a radius in from the contact, N.
+
+    Flamant's point load on a half-plane: sigma_1 - sigma_2 = 2 P cos(theta) / (pi t r), so the
+    order 2 P / (pi r f_sigma) on the load's line is 1 at r = R / 2 when P = pi R f_sigma / 4.
+    The scale of a disk's forces where no reading gives one.
+    """
+    return float(np.pi * radius_m * fringe_constant_N_per_m / 4.0)
+
+
 def _init_worker(fringes, options):
     _WORKER["fringes"] = fringes
     _WORKER["options"] = options
@@ -276,20 +289,26 @@ def _inward_normals(centre, points):
 def _fit_one(task):
     """One disk's fit (a worker's job): from the ROI start, then by a global search when poor."""
     fringes, options = _WORKER["fringes"], _WORKER["options"]
-    centre, radius, points, start, doubtful, typical = task
+    centre, radius, points, start, doubtful, typical, one_fringe = task
     result = fit_disk_forces(fringes, centre, radius, points, start, uncertain=doubtful, **options)
     if result["residual"] > RETRY_RESIDUAL:
         # A poor fit: the start's relative magnitudes are wrong, not only its overall scale (a
         # strong chain whose ROI readings saturated, or contacts read as unloaded), so wider
         # scaled restarts do not help (they were tried: held-out p90 24-65 %). A random search
         # over the normal forces, from at least the frame's typical force, finds the basin.
+        # Where it does not and the ROI's typical force is far from the disk's one-fringe force
+        # (the ROI method misreads crowded fringes), the search is made again from that.
         inward = _inward_normals(centre, points)
-        weak = np.hypot(start[:, 0], start[:, 1]) < typical
-        floored = np.where(weak[:, None], typical * inward, start)
-        rescan = fit_disk_forces(fringes, centre, radius, points, floored, search=SEARCH_SETS, restarts=(1.0,),
-                                 accept_residual=RETRY_RESIDUAL, **options)
-        if rescan["residual"] < result["residual"]:
-            result = rescan
+        for attempt, level in enumerate((typical, one_fringe)):
+            if attempt and (result["residual"] <= RETRY_RESIDUAL
+                            or (typical > 0 and abs(np.log(one_fringe / typical)) < np.log(ONE_FRINGE_APART))):
+                break
+            weak = np.hypot(start[:, 0], start[:, 1]) < level
+            floored = np.where(weak[:, None], level * inward, start)
+            rescan = fit_disk_forces(fringes, centre, radius, points, floored, search=SEARCH_SETS, restarts=(1.0,),
+                                     accept_residual=RETRY_RESIDUAL, **options)
+            if rescan["residual"] < result["residual"]:
+                result = rescan
     return result
 
 
@@ -562,7 +581,15 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
     methods = contacts["method"].astype(str)
     read = methods == "roi"
     magnitudes = np.hypot(contacts["fx_N"][read].astype(float), contacts["fy_N"][read].astype(float))
-    typical = float(np.median(magnitudes)) if len(magnitudes) else 1.0
+    if len(magnitudes):
+        typical = float(np.median(magnitudes))
+    else:
+        # No force read (every contact unreadable, or so crowded that it looked unloaded): the
+        # force that puts one fringe half a radius from a contact (Flamant, 2 P / (pi r f_sigma)
+        # = 1 at r = R / 2), the scale at which the searches for a disk's forces look. It was
+        # 1 N: the loose packing of 2.54 mm PSM-1 disks under 402 N (33 N a column) kept every
+        # force at zero.
+        typical = one_fringe_force(float(np.median(disks["r_px"])) / px_per_m, fringe_constant)
     index = {d: k for k, d in enumerate(disks["disk"])}
     row_of = {str(d): k for d, k in index.items()}
     tasks, task_rows = [], []
@@ -589,8 +616,9 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
         start[unread] = FLAT_START * typical * inward[unread]
         # ROI readings whose fringe count was ambiguous are guesses too.
         doubtful = unread | ((methods[rows] == "roi") & (contacts["ambiguous"][rows].astype(int) == 1))
-        tasks.append((centre, _touching_radius(disks, row_of, d, contacts["other"][rows]), points, start, doubtful,
-                      typical))
+        radius = _touching_radius(disks, row_of, d, contacts["other"][rows])
+        tasks.append((centre, radius, points, start, doubtful, typical, one_fringe_force(radius / px_per_m,
+                                                                                        fringe_constant)))
         task_rows.append(rows)
     options = dict(field=field, fringe_constant_N_per_m=fringe_constant, thickness_m=thickness, px_per_m=px_per_m)
     # An estimate of the leak starts from the first fits' Jacobians in it (at the ideal polariscope);

@@ -104,8 +104,9 @@ def test_a_disk_read_as_unloaded_is_recovered_by_the_rescan(frame):
     pipeline._init_worker(image, dict(field="light", fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
                                       thickness_m=PSM1.thickness_m, px_per_m=spec["px_per_m"]))
     centre = np.array([strongest["x_px"], strongest["y_px"]])
+    one_fringe = pipeline.one_fringe_force(strongest["r_px"] / spec["px_per_m"], PSM1.fringe_constant_N_per_m)
     out = pipeline._fit_one((centre, strongest["r_px"], points, np.zeros_like(forces),
-                             np.zeros(len(points), dtype=bool), 40.0))
+                             np.zeros(len(points), dtype=bool), 40.0, one_fringe))
     big = np.hypot(*forces.T) > 0.05 * np.hypot(*forces.T).max()
     error = np.hypot(*(out["forces_N"][big] - forces[big]).T) / np.hypot(*forces[big].T)
     assert out["residual"] < 0.1

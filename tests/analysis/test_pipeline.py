@@ -434,12 +434,15 @@ def _square_of_small_disks(vertical_N, horizontal_N):
     return image, px_per_m, (margin, side - margin, margin, side - margin)
 
 
-def test_a_contact_whose_fringes_crowd_past_the_blur_is_still_loaded_and_fitted():
+@pytest.mark.parametrize("vertical_N, horizontal_N", [(22.3, 2.1), (33.5, 3.15)])
+def test_a_contact_whose_fringes_crowd_past_the_blur_is_still_loaded_and_fitted(vertical_N, horizontal_N):
     # 22 N on a 2.54 mm PSM-1 disk: the fringes within 0.12 r of the contact are finer than the
     # blur (a flat grey), and the disk's fringe lobes busy its rim elsewhere. Read just inside
     # the rim alone, the contact looked unloaded (0.26 of the rim's energy): zero ROI force, and
     # the fit, started from zero, settled at half the force. Deeper in, its fringes open out.
-    image, px_per_m, box = _square_of_small_disks(22.3, 2.1)
+    # At 33.5 N the whole disk is as busy as its contacts and none looks loaded: the fit's search
+    # then looks at the disk's one-fringe force (it looked at 1 N, and every force stayed 0).
+    image, px_per_m, box = _square_of_small_disks(vertical_N, horizontal_N)
     psm1 = load_material("psm1")
     options = dict(radius_range=(56, 87.5), pnd_N_per_m=psm1.pnd_N_per_m, field="light", px_per_m=px_per_m,
                    box_px=box, fringe_constant_N_per_m=psm1.fringe_constant_N_per_m, thickness_m=psm1.thickness_m)
@@ -449,11 +452,25 @@ def test_a_contact_whose_fringes_crowd_past_the_blur_is_still_loaded_and_fitted(
     vertical = np.abs(np.asarray(contacts["y_px"], float) - centre_y) > 35.0     # above or below its centre
     magnitude = np.hypot(contacts["fx_N"].astype(float), contacts["fy_N"].astype(float))
     assert len(disks["disk"]) == 4 and vertical.sum() == 8 and len(magnitude) == 16
-    np.testing.assert_allclose(magnitude[vertical], 22.3, rtol=0.03)
-    np.testing.assert_allclose(magnitude[~vertical], 2.1, rtol=0.15)
+    np.testing.assert_allclose(magnitude[vertical], vertical_N, rtol=0.03)
+    np.testing.assert_allclose(magnitude[~vertical], horizontal_N, rtol=0.15)
+    if vertical_N > 30:
+        return      # the ROI method reads no contact so crowded as loaded (the seed's 0.1 d ROI)
     roi_disks, roi_contacts = analyze_frame(image, image, method="roi", **options)
     methods = np.asarray(roi_contacts["method"]).astype(str)
     row_of = {d: k for k, d in enumerate(roi_disks["disk"])}
     centre_y = np.array([roi_disks["y_px"][row_of[d]] for d in roi_contacts["disk"]])
     roi_vertical = np.abs(np.asarray(roi_contacts["y_px"], float) - centre_y) > 35.0
     assert roi_vertical.sum() == 8 and not np.any(methods[roi_vertical] == "unloaded")
+
+
+def test_the_one_fringe_force_puts_order_one_half_a_radius_in():
+    # Flamant: sigma_1 - sigma_2 = 2 P / (pi t r) on the load's line; order (sigma_1 - sigma_2) t / f.
+    from photolattice.analysis.pipeline import one_fringe_force
+    from photolattice.elastic import half_plane_stress, principal_stress_difference
+
+    radius, f_sigma, t = 1.27e-3, 16111.7, 6.35e-3
+    force = one_fringe_force(radius, f_sigma)
+    sxx, syy, sxy = half_plane_stress(np.array([0.0]), np.array([radius / 2]), load_point=np.array([0.0, 0.0]),
+                                      force=np.array([0.0, force]), thickness=t)
+    assert principal_stress_difference(sxx, syy, sxy)[0] * t / f_sigma == pytest.approx(1.0, rel=1e-9)
