@@ -299,9 +299,11 @@ def _fit_one(task):
         # Where it does not and the ROI's typical force is far from the disk's one-fringe force
         # (the ROI method misreads crowded fringes), the search is made again from that.
         inward = _inward_normals(centre, points)
-        for attempt, level in enumerate((typical, one_fringe)):
-            if attempt and (result["residual"] <= RETRY_RESIDUAL
-                            or (typical > 0 and abs(np.log(one_fringe / typical)) < np.log(ONE_FRINGE_APART))):
+        levels = [typical]
+        if typical <= 0 or abs(np.log(one_fringe / typical)) >= np.log(ONE_FRINGE_APART):
+            levels.append(one_fringe)
+        for level in levels:
+            if result["residual"] <= RETRY_RESIDUAL:
                 break
             weak = np.hypot(start[:, 0], start[:, 1]) < level
             floored = np.where(weak[:, None], level * inward, start)

@@ -24,10 +24,24 @@ SEQUENCE_COLUMNS = (("frame", "shear_strain", "step", "step_shear_strain", "matc
                     + ("error",))
 
 
-def _rows_of(table, column, value):
-    keys = np.asarray(table[column]).astype(np.int64)
-    rows = keys == value
-    return {k: np.asarray(v)[rows] for k, v in table.items()}
+class _Groups:
+    """The rows of a table by the value of one integer column, sorted once (a sequence of
+    thousands of frames is not scanned once per frame)."""
+
+    def __init__(self, table, column):
+        self.table = {k: np.asarray(v) for k, v in table.items()}
+        keys = self.table[column].astype(np.int64)
+        order = np.argsort(keys, kind="stable")
+        values, starts = np.unique(keys[order], return_index=True)
+        ends = np.append(starts[1:], len(order))
+        self.rows = {int(v): order[a:b] for v, a, b in zip(values, starts, ends)}
+
+    def __contains__(self, value):
+        return int(value) in self.rows
+
+    def __getitem__(self, value):
+        rows = self.rows.get(int(value), np.array([], dtype=np.int64))
+        return {k: v[rows] for k, v in self.table.items()}
 
 
 def nearest_steps(step_strains, strains):
@@ -73,21 +87,23 @@ def compare_sequence(measured_disks, measured_contacts, predicted_disks, predict
         if column not in table:
             raise InputError(f"compare_sequence: the {name} have no {column!r} column: a sequence compares "
                              "an analysis of several frames with a shear test's steps")
-    step_ids = np.unique(np.asarray(predicted_contacts["step"]).astype(np.int64))
-    contact_steps = np.asarray(predicted_contacts["step"]).astype(np.int64)
-    strain_column = np.asarray(predicted_contacts["shear_strain"], dtype=np.float64)
-    step_strains = np.array([strain_column[contact_steps == s][0] for s in step_ids])
+    # Each step's strain from its first contact row.
+    step_ids, first = np.unique(np.asarray(predicted_contacts["step"]).astype(np.int64), return_index=True)
+    step_strains = np.asarray(predicted_contacts["shear_strain"], dtype=np.float64)[first]
     order = np.argsort(step_strains, kind="stable")
     step_ids, step_strains = step_ids[order], step_strains[order]
     frames = sorted(int(f) for f in frame_strains)
-    present = set(np.asarray(measured_disks["frame"]).astype(np.int64).tolist())
+    m_disks, m_contacts = _Groups(measured_disks, "frame"), _Groups(measured_contacts, "frame")
+    p_contacts = _Groups(predicted_contacts, "step")
+    # A vertical-load prediction's disks have no step: the same at each.
+    p_disks = _Groups(predicted_disks, "step") if "step" in predicted_disks else None
     strains = np.array([float(frame_strains[f]) for f in frames])
     chosen = nearest_steps(step_strains, strains)
     rows = {c: [] for c in SEQUENCE_COLUMNS}
     for k, (frame, strain, at) in enumerate(zip(frames, strains, chosen)):
         row = dict.fromkeys(SEQUENCE_COLUMNS, np.nan)
         row.update(frame=frame, shear_strain=strain, step=-1, error="")
-        if frame not in present:
+        if frame not in m_disks:
             row["error"] = f"frame {frame}: not in the measured tables"
         elif at < 0:
             row["error"] = (f"frame {frame}: its shear strain {strain:.4g} is beyond the prediction "
@@ -96,12 +112,8 @@ def compare_sequence(measured_disks, measured_contacts, predicted_disks, predict
             step = int(step_ids[at])
             row.update(step=step, step_shear_strain=float(step_strains[at]))
             try:
-                comparison = compare_tables(_rows_of(measured_disks, "frame", frame),
-                                            _rows_of(measured_contacts, "frame", frame),
-                                            # A vertical-load prediction's disks have no step: the same at each.
-                                            _rows_of(predicted_disks, "step", step) if "step" in predicted_disks
-                                            else predicted_disks,
-                                            _rows_of(predicted_contacts, "step", step))
+                comparison = compare_tables(m_disks[frame], m_contacts[frame],
+                                            predicted_disks if p_disks is None else p_disks[step], p_contacts[step])
             except InputError as exc:
                 row["error"] = f"frame {frame}: {exc}"
             else:
