@@ -45,22 +45,23 @@ def _open(path):
     return capture
 
 
-def video_frame_count(path):
-    """The number of frames the video's header lists (0 where it lists none)."""
+def _header(path, prop):
+    """One property of the video's header (``cv2.CAP_PROP_*``), as OpenCV reads it."""
     capture = _open(Path(path))
     try:
-        return max(int(capture.get(cv2.CAP_PROP_FRAME_COUNT)), 0)
+        return float(capture.get(prop))
     finally:
         capture.release()
+
+
+def video_frame_count(path):
+    """The number of frames the video's header lists (0 where it lists none)."""
+    return max(int(_header(path, cv2.CAP_PROP_FRAME_COUNT)), 0)
 
 
 def video_frame_rate(path):
     """Frames per second as the video's header gives it, or None where it gives none."""
-    capture = _open(Path(path))
-    try:
-        rate = float(capture.get(cv2.CAP_PROP_FPS))
-    finally:
-        capture.release()
+    rate = _header(path, cv2.CAP_PROP_FPS)
     return rate if rate > 0 and rate == rate and rate < 1e7 else None
 
 
