@@ -8,7 +8,7 @@ import numpy as np
 from .._shared.errors import InputError
 from .._shared.tables import CONTACT_COLUMNS
 from .._shared.validation import choice, positive_number
-from ..elastic import normal_tangential
+from ..elastic import equilibrium_matrix, normal_tangential
 from ..optics import leak_coefficients
 from .contacts import box_tilt, find_contacts, packing_box, wall_segments
 from .disks import cut_by_border, detect_disks
@@ -39,6 +39,19 @@ SEARCH_SETS = 1000
 #: A disk still poor after the search from the frame's typical force is searched again from its
 #: one-fringe force (one_fringe_force) when the two are at least this factor apart.
 ONE_FRINGE_APART = 3.0
+#: A disk still poor after its own searches and the scale check is refitted from its good
+#: neighbours' forces on it (Newton's third law, _from_neighbours), its other contacts taking
+#: what balances them, along their normals where balance allows: a tangential force costs this
+#: many times a normal one of the same size in that completion (at 10, two contacts balancing
+#: 67 N and 6.3 N on a square's disk took 3.3 N of shear to shorten their normal forces).
+TANGENTIAL_COST = 1e4
+#: The pushes, in fractions of the frame's typical force, that _from_neighbours adds along the
+#: normals of the contacts its balance leaves slack, each a start of its own (a factor of 3
+#: apart: a side force's basin spans about 4, 0.3-1.4 x its value, on the square below).
+NEIGHBOUR_PUSHES = (0.1, 0.3, 1.0)
+#: At most this many passes of _from_neighbours: a disk fitted well in one is a neighbour to
+#: start from in the next.
+NEIGHBOUR_PASSES = 3
 #: A fit whose relative residual is above this is reported as ``fit-poor``: its fringes miss
 #: the image by more than their own contrast. A disk fitted with no fringes (all forces ~0)
 #: has the image's own scatter as its misfit, a residual of 1; the margin keeps such disks,
@@ -474,13 +487,89 @@ def _apply_leak(tasks, results, fringes, options, leak, mapper, done=()):
     return _check_scales(tasks, out, fringes, leaky)
 
 
-def _fitted(tasks, fringes, options, leak, info, mapper):
+def _balancing_rest(centre, points, forces, known):
+    """``forces`` with its unknown rows (``~known``) replaced by the forces that balance the
+    known ones, least in ``sum N^2 + TANGENTIAL_COST T^2`` over the unknown contacts (normal N
+    and tangential T): a contact pushes along its normal unless balance asks otherwise."""
+    out = np.where(known[:, None], forces, 0.0)
+    unknown = np.flatnonzero(~known)
+    if not len(unknown):
+        return out
+    inward = _inward_normals(centre, points[unknown])
+    tangent = np.column_stack([-inward[:, 1], inward[:, 0]])
+    constraints = equilibrium_matrix(centre, points)
+    columns = np.column_stack([2 * unknown, 2 * unknown + 1])
+    # Forces on the unknown contacts in the weighted coordinates z = (N, sqrt(c) T).
+    on_normal = np.einsum("rkc,kc->rk", constraints[:, columns], inward)
+    on_tangent = np.einsum("rkc,kc->rk", constraints[:, columns], tangent) / np.sqrt(TANGENTIAL_COST)
+    z = np.linalg.lstsq(np.hstack([on_normal, on_tangent]), -constraints @ out.ravel(), rcond=None)[0]
+    n, t = z[:len(unknown)], z[len(unknown):] / np.sqrt(TANGENTIAL_COST)
+    out[unknown] = n[:, None] * inward + t[:, None] * tangent
+    return out
+
+
+def _from_neighbours(tasks, results, mates, options, mapper):
+    """Refit each disk whose fit is still poor from its well-fitted neighbours' forces on it.
+
+    Newton's third law: where disk m fitted well, its contact with disk j puts minus its force
+    on j. A poor disk (relative residual above RETRY_RESIDUAL) whose every own search missed
+    the basin (a 2 x 2 square of 2.54 mm PSM-1 disks under 67 N a column: one disk of four
+    fitted at 0.77, then flat, where its three neighbours fitted at 0.11) starts again from
+    those forces, its other contacts balancing them (_balancing_rest), and keeps the refit when
+    its RMS intensity misfit is lower. A disk fitted well so takes its part in the next pass,
+    up to NEIGHBOUR_PASSES; a disk is tried again only when it has a new good neighbour.
+    ``mates[j]`` lists ``(i, m, q)``: contact i of disk j is contact q of disk m. Each pass
+    starts from the fits before it: the same for any jobs.
+    """
+    out, tried = list(results), {}
+    for _ in range(NEIGHBOUR_PASSES):
+        todo, items = [], []
+        for j, (task, result) in enumerate(zip(tasks, out)):
+            if not (result["success"] and result["residual"] > RETRY_RESIDUAL):
+                continue
+            centre, _, points = task[:3]
+            forces, known = np.zeros_like(points), np.zeros(len(points), dtype=bool)
+            for i, m, q in mates[j]:
+                mate = out[m]
+                if mate["success"] and mate["residual"] <= RETRY_RESIDUAL and np.all(np.isfinite(mate["forces_N"][q])):
+                    forces[i], known[i] = -mate["forces_N"][q], True
+            if not known.any() or tried.get(j) == tuple(np.flatnonzero(known)):
+                continue
+            tried[j] = tuple(np.flatnonzero(known))
+            balanced = _balancing_rest(centre, points, forces, known)
+            # More starts: the same with a push added along the normals of the contacts that
+            # the balance leaves slack, at each of NEIGHBOUR_PUSHES x the task's typical force.
+            # From the balance alone, the square's two lower disks under 100 N a column (side
+            # forces 9.4 N, started at 0) settled at a residual of 0.76 with none; from side
+            # forces of 3-13 N they find them (0.14), from 2 N or 16 N they do not.
+            inward = _inward_normals(centre, points)
+            slack = ~known & (np.sum(balanced * inward, axis=1) < task[5])
+            starts = [balanced] + [np.where(slack[:, None], balanced + level * task[5] * inward, balanced)
+                                   for level in (NEIGHBOUR_PUSHES if slack.any() else ())]
+            todo.append((j, len(starts)))
+            items += [(task, start, options) for start in starts]
+        if not todo:
+            break
+        fits, improved = iter(mapper(_refit_one, items)), list(out)
+        for j, count in todo:
+            kept = [f for f in (next(fits) for _ in range(count)) if f["success"]]
+            best = min(kept, key=_rms_misfit) if kept else None
+            if best is not None and _rms_misfit(best) < _rms_misfit(out[j]):
+                improved[j] = best
+        out = improved
+    return out
+
+
+def _fitted(tasks, fringes, options, leak, info, mapper, mates):
     """Every disk's fit: the first pass (``mapper`` runs it over the disks, in a pool or not),
-    the scale check, and the polariscope's leak, estimated (``leak='auto'``), given or not
+    the scale check, the poor disks refitted from their neighbours (``mates``, see
+    _from_neighbours), and the polariscope's leak, estimated (``leak='auto'``), given or not
     (None, or in the first fits already when given); what was done goes into ``info``. Last,
     the disks with a side that pulls are refitted with their contacts held to pushing."""
     given = None if isinstance(leak, str) else leak
     results = _check_scales(tasks, mapper(_fit_one, tasks), fringes, dict(options, leak=given))
+    first = dict(options, leak=given, with_leak_jacobian=isinstance(leak, str))
+    results = _from_neighbours(tasks, results, mates, first, mapper)
     if isinstance(leak, str):
         estimate, used, fitted = _estimate_leak(tasks, results, options, mapper)
         info.update(polariscope_leak=list(estimate) if estimate is not None else None, polariscope_leak_disks=used,
@@ -622,6 +711,13 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
         tasks.append((centre, radius, points, start, doubtful, typical, one_fringe_force(radius / px_per_m,
                                                                                         fringe_constant)))
         task_rows.append(rows)
+    # Which contact of which fitted disk is each disk-disk contact's other side.
+    side = {(str(contacts["disk"][row]), str(contacts["other"][row])): (j, i)
+            for j, rows in enumerate(task_rows) for i, row in enumerate(rows)}
+    mates = [[] for _ in tasks]
+    for (d, o), (j, i) in side.items():
+        if (o, d) in side:
+            mates[j].append((i, *side[(o, d)]))
     options = dict(field=field, fringe_constant_N_per_m=fringe_constant, thickness_m=thickness, px_per_m=px_per_m)
     # An estimate of the leak starts from the first fits' Jacobians in it (at the ideal polariscope);
     # a leak given is in the first fits already.
@@ -634,10 +730,11 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
             def mapper(function, items):
                 return list(pool.map(function, items, chunksize=max(1, len(items) // (4 * jobs))))
 
-            results = _fitted(tasks, fringes, options, leak, info, mapper)
+            results = _fitted(tasks, fringes, options, leak, info, mapper, mates)
     else:
         _init_worker(fringes, first)
-        results = _fitted(tasks, fringes, options, leak, info, lambda function, items: [function(i) for i in items])
+        results = _fitted(tasks, fringes, options, leak, info, lambda function, items: [function(i) for i in items],
+                          mates)
     for rows, result in zip(task_rows, results):
         forces = result["forces_N"]
         ok = result["success"] and np.all(np.isfinite(forces))

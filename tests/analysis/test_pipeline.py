@@ -434,7 +434,7 @@ def _square_of_small_disks(vertical_N, horizontal_N):
     return image, px_per_m, (margin, side - margin, margin, side - margin)
 
 
-@pytest.mark.parametrize("vertical_N, horizontal_N", [(22.3, 2.1), (33.5, 3.15)])
+@pytest.mark.parametrize("vertical_N, horizontal_N", [(22.3, 2.1), (33.5, 3.15), (67.0, 6.3), (100.0, 9.4)])
 def test_a_contact_whose_fringes_crowd_past_the_blur_is_still_loaded_and_fitted(vertical_N, horizontal_N):
     # 22 N on a 2.54 mm PSM-1 disk: the fringes within 0.12 r of the contact are finer than the
     # blur (a flat grey), and the disk's fringe lobes busy its rim elsewhere. Read just inside
@@ -442,6 +442,8 @@ def test_a_contact_whose_fringes_crowd_past_the_blur_is_still_loaded_and_fitted(
     # the fit, started from zero, settled at half the force. Deeper in, its fringes open out.
     # At 33.5 N the whole disk is as busy as its contacts and none looks loaded: the fit's search
     # then looks at the disk's one-fringe force (it looked at 1 N, and every force stayed 0).
+    # At 67 and 100 N one or two disks of four missed their basin in every own search (fitted
+    # flat, or at a residual of 0.54): they are refitted from their neighbours' forces on them.
     image, px_per_m, box = _square_of_small_disks(vertical_N, horizontal_N)
     psm1 = load_material("psm1")
     options = dict(radius_range=(56, 87.5), pnd_N_per_m=psm1.pnd_N_per_m, field="light", px_per_m=px_per_m,
@@ -474,3 +476,25 @@ def test_the_one_fringe_force_puts_order_one_half_a_radius_in():
     sxx, syy, sxy = half_plane_stress(np.array([0.0]), np.array([radius / 2]), load_point=np.array([0.0, 0.0]),
                                       force=np.array([0.0, force]), thickness=t)
     assert principal_stress_difference(sxx, syy, sxy)[0] * t / f_sigma == pytest.approx(1.0, rel=1e-9)
+
+
+def test_the_contacts_a_neighbour_does_not_give_balance_the_ones_it_does_along_their_normals():
+    # _from_neighbours' start: the forces known from neighbours (Newton's third law) kept, the
+    # rest of the disk's contacts balancing them, pushing along their normals where they can.
+    from photolattice.analysis.pipeline import _balancing_rest
+    from photolattice.elastic import equilibrium_matrix
+
+    centre = np.array([100.0, 100.0])
+    points = np.array([[100.0, 30.0], [30.0, 100.0], [170.0, 100.0], [100.0, 170.0]])   # top, left, right, bottom
+    known_forces = np.array([[0.0, 67.0], [6.3, 0.0], [0.0, 0.0], [0.0, 0.0]])            # pushes in, from above and the left
+    known = np.array([True, True, False, False])
+    forces = _balancing_rest(centre, points, known_forces, known)
+    np.testing.assert_array_equal(forces[known], known_forces[known])
+    np.testing.assert_allclose(equilibrium_matrix(centre, points) @ forces.ravel(), 0.0, atol=1e-9)
+    np.testing.assert_allclose(forces[2], [-6.3, 0.0], atol=0.01)       # the right wall pushes back
+    np.testing.assert_allclose(forces[3], [0.0, -67.0], atol=0.01)      # and the floor up
+    # An oblique known force: the unknown contacts balance it, with as little shear as they can.
+    oblique = _balancing_rest(centre, points, np.array([[5.0, 67.0], [0, 0], [0, 0], [0, 0]]),
+                              np.array([True, False, False, False]))
+    np.testing.assert_allclose(equilibrium_matrix(centre, points) @ oblique.ravel(), 0.0, atol=1e-9)
+    assert abs(oblique[3, 0]) < abs(oblique[3, 1]) / 10
