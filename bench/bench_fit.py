@@ -74,7 +74,7 @@ def synthetic_frame(seed, n_disks=20, rotate_deg=None, leak=None, mean_force_N=6
     return spec, image
 
 
-def fit_frame(spec, image, method="fit", info=None, leak="auto", box_auto=False):
+def fit_frame(spec, image, method="fit", info=None, leak="auto", box_auto=False, blur_px=0.0):
     """``analyze_frame(..., method=method)`` on a synthetic frame, walls at the scene's box
     (or its turned walls, ``spec["walls_px"]``), or found from the disks (``box_auto``:
     ``box_px="auto"``, the box turned to the packing's tilt)."""
@@ -85,11 +85,11 @@ def fit_frame(spec, image, method="fit", info=None, leak="auto", box_auto=False)
         walls = dict(box_px="auto")
     return analyze_frame(image, image, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
                          px_per_m=spec["px_per_m"], method=method, fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
-                         thickness_m=PSM1.thickness_m, info=info, leak=leak, **walls)
+                         thickness_m=PSM1.thickness_m, info=info, leak=leak, blur_px=blur_px, **walls)
 
 
 def run(seed, n_disks=20, repeat=1, rotate_deg=None, leak=None, analysis_leak="auto", mean_force_N=60.0,
-        box_auto=False):
+        box_auto=False, blur_px=0.0):
     """Errors and time of one frame; the time is the best of ``repeat`` identical analyses
     (the machine's timing scatters by +-30 % from run to run; the result does not change)."""
     spec, image = synthetic_frame(seed, n_disks, rotate_deg, leak, mean_force_N)
@@ -97,7 +97,7 @@ def run(seed, n_disks=20, repeat=1, rotate_deg=None, leak=None, analysis_leak="a
     for _ in range(max(int(repeat), 1)):
         start = time.perf_counter()
         info = {}
-        disks, contacts = fit_frame(spec, image, info=info, leak=analysis_leak, box_auto=box_auto)
+        disks, contacts = fit_frame(spec, image, info=info, leak=analysis_leak, box_auto=box_auto, blur_px=blur_px)
         elapsed = min(elapsed, time.perf_counter() - start)
         # The same analysis up to the fit's start (detection, contacts, ROI readings): the
         # difference is the fit stage, the part that pepe and PeGS time per particle.
@@ -134,6 +134,8 @@ def main():
     parser.add_argument("--box-auto", action="store_true",
                         help="find the walls from the disks (box_px='auto', turned to the packing's tilt) "
                              "instead of giving the scene's")
+    parser.add_argument("--blur-px", type=float, default=0.0,
+                        help="fit with this camera blur given (the frames are rendered with 0.8 px)")
     parser.add_argument("--mean-force", type=float, default=60.0,
                         help="the scenes' mean contact force, N (60: orders up to several fringes; 5: below one)")
     args = parser.parse_args()
@@ -142,7 +144,7 @@ def main():
     for seed in args.seeds:
         row = run(seed, repeat=args.repeat, rotate_deg=args.rotate, leak=args.leak,
                   analysis_leak=None if args.no_leak else (tuple(args.given_leak) if args.given_leak else "auto"),
-                  mean_force_N=args.mean_force, box_auto=args.box_auto)
+                  mean_force_N=args.mean_force, box_auto=args.box_auto, blur_px=args.blur_px)
         rows.append(row)
         print(f"seed {seed}: {row['disks']} disks, forces for {row['share']:.2f} of loaded contacts, median "
               f"{100 * row['median']:.2f} %, p90 {100 * row['p90']:.2f} %, direction {row['angle']:.2f} deg; "

@@ -133,7 +133,7 @@ def _analyse_one(index, label, frame, frame_leak, settings, jobs):
             box_px=settings["walls"], box_tilt_deg=settings["box_tilt"], walls_px=settings["segments"], frame=index,
             gap_px=settings["contact_gap"], method=settings["method"],
             fringe_constant_N_per_m=settings["fringe_constant"], thickness_m=settings["thickness"], jobs=jobs,
-            leak=frame_leak, info=frame_info)
+            leak=frame_leak, blur_px=settings["blur_px"], info=frame_info)
     methods = contacts["method"].astype(str) if len(contacts["method"]) else np.array([])
     report = {"frame": index, "label": label, "disks": int(len(disks["disk"])),
               "contact_rows": int(len(methods)),
@@ -194,7 +194,7 @@ def _settled(item):
 
 
 def _frame_pictures(index, label, fringe_image, disks, contacts, report, *, forces_by, box_auto, box_px, box_tilt,
-                    segments, method, field, record):
+                    segments, method, field, record, blur_px=0.0):
     """``[(relative path, png)]``: the frame's overlay, and with the fit its re-rendered fringes."""
     frame_box = report.get("box_px") if box_auto else box_px
     frame_tilt = report.get("box_tilt_deg", 0.0) if box_auto else box_tilt
@@ -208,7 +208,8 @@ def _frame_pictures(index, label, fringe_image, disks, contacts, report, *, forc
         frame_leak = report.get("polariscope_leak") if report.get("polariscope_leak_applied") else None
         pictures.append((Path("fits") / name,
                          _refit_png(fringe_image, disks, contacts, field=field, thickness=record.thickness_m,
-                                    fringe_constant=record.fringe_constant_N_per_m, leak=frame_leak)))
+                                    fringe_constant=record.fringe_constant_N_per_m, leak=frame_leak,
+                                    blur_px=blur_px)))
     return pictures
 
 
@@ -250,9 +251,9 @@ def _parse_leak(text):
                            f"got {text!r}") from None
 
 
-def _refit_png(image, disks, contacts, *, field, thickness, fringe_constant, leak=None):
+def _refit_png(image, disks, contacts, *, field, thickness, fringe_constant, leak=None, blur_px=0.0):
     """The frame beside the image rendered (Michell) from the fitted per-disk forces (with the
-    polariscope leak the fits used, if any)."""
+    polariscope leak and the camera blur the fits used, if any)."""
     from photolattice.plot import display_step, on_display_grid
     from photolattice.render import render_packing
 
@@ -274,7 +275,7 @@ def _refit_png(image, disks, contacts, *, field, thickness, fringe_constant, lea
     step = display_step(image.shape)
     image, (shown_disks, shown_contacts) = on_display_grid(image, (shown_disks, shown_contacts), step)
     rendered = render_packing(image.shape, shown_disks, shown_contacts, px_per_m=scale / step, thickness_m=thickness,
-                              fringe_constant_N_per_m=fringe_constant, field=field, leak=leak)
+                              fringe_constant_N_per_m=fringe_constant, field=field, leak=leak, blur_px=blur_px / step)
     frame = image.astype(np.float64) / max(float(np.max(image)), 1e-12)
     misfit = _misfit_map(frame, rendered, shown_disks)
     finite = misfit[np.isfinite(misfit)]
@@ -285,6 +286,8 @@ def _refit_png(image, disks, contacts, *, field, thickness, fringe_constant, lea
         note = f", {poor} of them poor fits" if poor else ""
         if leak is not None:
             note += f"; polariscope leak k1 {leak[0]:+.3f}, k2 {leak[1]:+.3f}"
+        if blur_px > 0:
+            note += f"; camera blur {blur_px:g} px"
         axes[0].set_title(f"frame (left) and the fringes of the fitted forces (right): {int(keep_disk.sum())} "
                           f"disks{note}", fontsize=9)
         shown = axes[1].imshow(misfit, cmap="RdBu", vmin=-limit, vmax=limit, interpolation="nearest")
@@ -425,6 +428,10 @@ def _concat(tables):
                    "slightly off adds sin(2 pi N) (k1 cos 2 theta + k2 sin 2 theta) to the fringes). 'auto' "
                    "estimates it per frame from the fringed disks (summary.json gives it); 'none' takes the "
                    "polariscope as ideal; K1,K2 gives a calibrated one.")
+@click.option("--blur-px", type=float, default=0.0, show_default=True, metavar="SIGMA",
+              help="With --method fit: the camera's blur, a Gaussian's standard deviation in pixels. The fitted "
+                   "fringes then fade where they are finer than the camera resolves, as near strongly loaded "
+                   "contacts (orders of several fringes on small disks); 0 fits ideal pixels.")
 @click.option("--overlays", type=click.Choice(["first", "all"]), default="first", show_default=True,
               help="overlay.png (and fit.png) of the first frame only, or also one per frame of a sequence "
                    "(overlays/frame_NNNN_NAME.png, each with its own walls; with --method fit also "
@@ -440,8 +447,8 @@ def _concat(tables):
 @user_errors
 def analyze_command(image_path, out_dir, material, material_file, fringe_constant, thickness, pnd,
                     disk_diameter, px_per_m, radius_range, field, method, disk_channel, fringe_channel,
-                    box_px, box_tilt, box_auto, walls_px, contact_gap, applied_load, jobs, leak_text, overlays,
-                    frames_text, frame_rate, quiet):
+                    box_px, box_tilt, box_auto, walls_px, contact_gap, applied_load, jobs, leak_text, blur_px,
+                    overlays, frames_text, frame_rate, quiet):
     """Measure contact forces in IMAGE (a file, a multi-page TIFF, a video or a folder of frames)."""
     start = time.perf_counter()
     record = load_material(str(material_file) if material_file else material)
@@ -476,11 +483,15 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     leak = _parse_leak(leak_text)
     if method != "fit" and leak != "auto":
         raise UsageFailure("--polariscope-leak: only the full-field fit models the polariscope; add --method fit")
+    if not (np.isfinite(blur_px) and blur_px >= 0):
+        raise UsageFailure(f"--blur-px: must be a number of pixels >= 0, got {blur_px:g}")
+    if blur_px > 0 and method != "fit":
+        raise UsageFailure("--blur-px: only the full-field fit models the camera's blur; add --method fit")
     settings = dict(disk_channel=disk_channel, fringe_channel=fringe_channel, radius_range=radius_range, pnd=pnd,
                     field=field, px_per_m=px_per_m, disk_diameter=disk_diameter, walls=walls, box_tilt=box_tilt,
                     segments=segments, contact_gap=contact_gap, method=method,
                     fringe_constant=record.fringe_constant_N_per_m, thickness=record.thickness_m,
-                    applied_load=applied_load)
+                    applied_load=applied_load, blur_px=float(blur_px))
     selection = frame_selection(frames_text)
     frame_rate, frame_rate_source = _frame_rate(image_path, frame_rate)
     frames = _Frames(image_path, selection)
@@ -521,7 +532,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
         if overlays == "all":
             drawn[index] = _frame_pictures(index, label, fringe_image, disks, contacts, report, forces_by=forces_by,
                                            box_auto=box_auto, box_px=box_px, box_tilt=box_tilt, segments=segments,
-                                           method=method, field=field, record=record)
+                                           method=method, field=field, record=record, blur_px=blur_px)
         tell(report)
 
     def failed(index, label, exc, verb):
@@ -595,7 +606,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
          "box_px": "auto" if box_auto else (list(box_px) if box_px else None),
          "box_tilt_deg": None if box_auto else (box_tilt if box_px else None),
          "walls_px": segments,
-         "contact_gap_px": contact_gap, "jobs": jobs, "polariscope_leak": leak_text,
+         "contact_gap_px": contact_gap, "jobs": jobs, "polariscope_leak": leak_text, "blur_px": blur_px,
          "applied_load_N": applied_load, "frames": None if selection is None else str(selection),
          "frame_rate_hz": frame_rate, "frame_rate_source": frame_rate_source},
         inputs=inputs, timings={"total": elapsed},
@@ -617,7 +628,8 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     if method == "fit" and len(first_disks["disk"]):
         outputs.add(out_dir / "fit.png", _refit_png(first_image, first_disks, first_contacts, field=field,
                                                     thickness=record.thickness_m,
-                                                    fringe_constant=record.fringe_constant_N_per_m, leak=first_leak))
+                                                    fringe_constant=record.fringe_constant_N_per_m, leak=first_leak,
+                                                    blur_px=blur_px))
     outputs.add(out_dir / "forces.png", _statistics_png(disks, contacts, Path(image_path).name, len(reports)))
     if first_network is not None and (len(first_network["directions_deg"]) or len(reports) > 1):
         which = Path(image_path).name if len(reports) == 1 else f"frame {int(network['frame'][0])}"

@@ -8,7 +8,8 @@ construction and there are 2K - 3 unknowns. The model image is the Michell stres
 polariscope, ``I = a + b cos^2(pi N)`` (light field; ``sin^2`` dark), with the disk's
 intensity offset a and scale b solved linearly for each trial (variable projection); an
 imperfect polariscope's first-order leak ``b sin(2 pi N) (k1 cos 2 theta + k2 sin 2 theta)``
-is in the model when given (``leak``; the pipeline estimates it per frame).
+is in the model when given (``leak``; the pipeline estimates it per frame), and so is a
+camera's blur (``blur_px``: the fringes' contrast falls as exp(-2 pi^2 sigma^2 |grad N|^2)).
 The residual runs over the pixels inside the rim, leaving out a small neighbourhood of
 each contact (where the point-force solution is singular and real contacts are
 Hertzian). The initial guess comes from the ROI method; a scan of its overall magnitude
@@ -26,7 +27,8 @@ from scipy.fft import irfft2, next_fast_len, rfft2
 
 from .._shared.periodic import cos_2pi, sin_2pi
 from .._shared.validation import choice, positive_number
-from ..elastic import equilibrium_matrix, isochromatic_unit_fields, project_to_equilibrium
+from ..elastic import (equilibrium_matrix, isochromatic_unit_fields, isochromatic_unit_gradients,
+                       project_to_equilibrium)
 from ..optics import leak_coefficients
 
 
@@ -242,7 +244,7 @@ def disk_pixels(shape, center_px, radius_px, contact_px, *, rim=0.05, exclusion=
 def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *, field="light",
                     fringe_constant_N_per_m, thickness_m, px_per_m, stride=None, restarts=(1.0,),
                     uncertain=None, search=0, accept_residual=None, fixed_scale=None, leak=None,
-                    with_leak_jacobian=False, push_only=False):
+                    with_leak_jacobian=False, push_only=False, blur_px=0.0):
     """Contact forces of one disk fitted to its fringe pattern.
 
     Parameters
@@ -281,6 +283,12 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         field; ``cos^2`` light), theta the isoclinic angle (:func:`..optics.intensity`). A frame
         property, which the pipeline estimates (``analyze_frame(..., leak="auto")``); None for
         an ideal polariscope.
+    blur_px : float
+        The camera's blur, the standard deviation of a Gaussian in pixels (0: ideal pixels).
+        The model's fringes then lose contrast where they are fine,
+        ``1/2 +- 1/2 cos(2 pi N) exp(-2 pi^2 sigma^2 |grad N|^2)`` (:func:`..optics.blur_attenuation`,
+        the order's gradient from :func:`..elastic.isochromatic_unit_gradients`): near a strong
+        contact, where the image shows grey, the model no longer draws fringes.
     push_only : bool
         Hold every contact to pushing: a residual row per contact against a normal force that
         pulls (signed so that the disk's contacts push overall, the sign the fit takes anyway),
@@ -301,6 +309,7 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     """
     field = choice(field, "field", ("light", "dark"))
     leak = None if leak is None else leak_coefficients(leak)
+    blur = positive_number(blur_px, "blur_px", allow_zero=True)
     fsig = positive_number(fringe_constant_N_per_m, "fringe_constant_N_per_m")
     t = positive_number(thickness_m, "thickness_m")
     scale = positive_number(px_per_m, "px_per_m")
@@ -331,9 +340,29 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     diff_fields = basis.T @ unit_difference                      # (m, n)
     shear_fields = basis.T @ unit_shear
     to_order = t / fsig
+    # The blur's exponent per squared order gradient (per metre): -2 pi^2 sigma^2, sigma in m.
+    blur_rate = -2.0 * np.pi ** 2 * (blur / scale) ** 2
+    if blur > 0:
+        # dD/dx, dD/dy, dT/dx, dT/dy of each basis set (4, m, n).
+        gradient_fields = np.stack([basis.T @ g for g in isochromatic_unit_gradients(
+            x_m, y_m, center=center_m, radius=radius_m, thickness=t, contact_points=points_m)])
 
     def order_of(difference, shear2):
         return to_order * np.sqrt(difference * difference + shear2 * shear2)
+
+    def stress_gradient(difference, shear2, gradients):
+        """dS/dx and dS/dy of S = |(D, T)| from D, T and their gradients (4, ...), S floored."""
+        magnitude = np.sqrt(difference * difference + shear2 * shear2)
+        magnitude = np.maximum(magnitude, 1e-6 * max(float(np.max(magnitude)), 1e-300))
+        return ((difference * gradients[0] + shear2 * gradients[2]) / magnitude,
+                (difference * gradients[1] + shear2 * gradients[3]) / magnitude, magnitude)
+
+    def attenuation_of(difference, shear2, gradients):
+        """The blur's contrast factor per pixel (None without blur)."""
+        if blur == 0:
+            return None
+        sx, sy, _ = stress_gradient(difference, shear2, gradients)
+        return np.exp(blur_rate * to_order * to_order * (sx * sx + sy * sy))
 
     last = {}
 
@@ -345,17 +374,31 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         difference, shear2 = p @ diff_fields, p @ shear_fields
         result = difference, shear2, order_of(difference, shear2)
         last["p"], last["orders"] = np.array(p, copy=True), result
+        if blur > 0:
+            last["gradients"] = gradient_fields.transpose(0, 2, 1) @ p     # (4, n)
+            last["attenuation"] = attenuation_of(difference, shear2, last["gradients"])
         return result
 
-    def shape_of(order, direction=None):
-        # cos^2(pi N) = (1 + cos 2 pi N) / 2 (light), sin^2(pi N) = (1 - cos 2 pi N) / 2 (dark);
-        # with a leak, plus sin(2 pi N) times its isoclinic factor ``direction``
-        # (k1 cos 2 theta + k2 sin 2 theta, :func:`_leak_direction`).
+    def attenuation(p):
+        orders(p)
+        return last.get("attenuation")
+
+    def wave_of(order, direction=None):
+        # cos^2(pi N) = (1 + cos 2 pi N) / 2 (light), sin^2(pi N) = (1 - cos 2 pi N) / 2 (dark):
+        # the part +-cos(2 pi N) / 2 about the mean grey; with a leak, plus sin(2 pi N) times
+        # its isoclinic factor ``direction`` (k1 cos 2 theta + k2 sin 2 theta, _leak_direction).
         wave = cos_2pi(order)
         wave *= 0.5 if field == "light" else -0.5
-        wave += 0.5
         if direction is not None:
             wave += sin_2pi(order) * direction
+        return wave
+
+    def shape_of(order, direction=None, contrast=None):
+        # The model image: the mean grey plus the wave, its contrast lowered by a blur.
+        wave = wave_of(order, direction)
+        if contrast is not None:
+            wave *= contrast
+        wave += 0.5
         return wave
 
     def direction_of(difference, shear2, order):
@@ -364,7 +407,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     def model_shape(p):
         difference, shear2, order = orders(p)
         if last.get("shape_for") is not order:   # the image of the orders in hand, once
-            last["shape_for"], last["shape"] = order, shape_of(order, direction_of(difference, shear2, order))
+            last["shape_for"], last["shape"] = order, shape_of(order, direction_of(difference, shear2, order),
+                                                               attenuation(p))
         return last["shape"]
 
     values_mean = float(np.mean(values))
@@ -416,6 +460,30 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
             wave_over = sin_2pi(order) / magnitude
             along_difference += turn * difference + wave_over * (leak[0] - g * difference / magnitude)
             along_shear += turn * shear2 + wave_over * (leak[1] - g * shear2 / magnitude)
+        if blur > 0:
+            # s = 1/2 + m W (W the wave, m the blur's contrast): ds = m dW + W dm, and
+            # dm = m c d|grad S|^2 (c = -2 pi^2 sigma^2 (t/f)^2), grad S = (D grad D + T grad T) / S:
+            # d|grad S|^2 = 2 grad S . d grad S, whose parts fall on the fields dD_j, dT_j and
+            # their gradients' fields.
+            m = attenuation(p)
+            gradients = last["gradients"]
+            sx, sy, floored = stress_gradient(difference, shear2, gradients)
+            g2 = sx * sx + sy * sy
+            k_blur = 2.0 * blur_rate * to_order * to_order * (shape - 0.5)     # 2 c W m
+            along_difference *= m
+            along_shear *= m
+            # (g2 / S) (D / S), not g2 D / S^2: S^2 underflows where every force is 0.
+            along_difference += k_blur * ((sx * gradients[0] + sy * gradients[1] - g2 * difference / floored)
+                                          / floored)
+            along_shear += k_blur * ((sx * gradients[2] + sy * gradients[3] - g2 * shear2 / floored) / floored)
+            d_shapes = np.multiply(diff_fields, along_difference)
+            d_shapes += shear_fields * along_shear
+            for field_of_gradient, weight_of in zip(gradient_fields, (k_blur * difference * sx / floored,
+                                                                     k_blur * difference * sy / floored,
+                                                                     k_blur * shear2 * sx / floored,
+                                                                     k_blur * shear2 * sy / floored)):
+                d_shapes += field_of_gradient * weight_of
+            return projected_columns(d_shapes, shape, amplitude, fun)
         d_shapes = np.multiply(diff_fields, along_difference)     # ds_j, (m, n)
         d_shapes += shear_fields * along_shear
         return projected_columns(d_shapes, shape, amplitude, fun)
@@ -444,6 +512,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         ``sin(2 pi N) cos 2 theta`` and ``sin(2 pi N) sin 2 theta``, projected as the forces' are."""
         difference, shear2, order, magnitude, shape, amplitude, fun = state_at(p)
         wave = sin_2pi(order)
+        if blur > 0:
+            wave *= attenuation(p)
         return projected_columns(np.vstack([wave * difference / magnitude, wave * shear2 / magnitude]), shape,
                                  amplitude, fun)
 
@@ -458,7 +528,10 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
             trial = candidates[first:first + chunk]
             difference, shear2 = trial @ diff_fields[:, sub], trial @ shear_fields[:, sub]
             order = order_of(difference, shear2)
-            shape = shape_of(order, direction_of(difference, shear2, order))
+            contrast = None
+            if blur > 0:
+                contrast = attenuation_of(difference, shear2, [trial @ g[:, sub] for g in gradient_fields])
+            shape = shape_of(order, direction_of(difference, shear2, order), contrast)
             costs[first:first + chunk] = _batch_sum_of_squares(shape, sub_centred, fixed_scale)
         return costs
 
@@ -491,11 +564,18 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     sub_order, sub_values = order0[sub], values[sub]
     sub_direction = None if direction0 is None else direction0[sub]
     sub_centred = sub_values - float(np.mean(sub_values))
-    coarse = _batch_sum_of_squares(shape_of(trials[:, None] * sub_order[None, :], sub_direction), sub_centred,
-                                   fixed_scale)
+    # A blur's contrast at the scale s is m0^(s^2) (the gradient scales with the forces).
+    contrast0 = attenuation(p0)
+    log_contrast0 = None if contrast0 is None else np.log(np.maximum(contrast0, 1e-300))
+
+    def scaled_contrast(factors, where):
+        return None if log_contrast0 is None else np.exp(factors[:, None] ** 2 * log_contrast0[None, where])
+
+    coarse = _batch_sum_of_squares(shape_of(trials[:, None] * sub_order[None, :], sub_direction,
+                                            scaled_contrast(trials, sub)), sub_centred, fixed_scale)
     kept = np.argsort(coarse)[:SCAN_KEEP]
-    costs = _batch_sum_of_squares(shape_of(trials[kept, None] * order0[None, :], direction0), values_centred,
-                                  fixed_scale)
+    costs = _batch_sum_of_squares(shape_of(trials[kept, None] * order0[None, :], direction0,
+                                           scaled_contrast(trials[kept], slice(None))), values_centred, fixed_scale)
     best_scale = float(trials[kept[int(np.argmin(costs))]])
     starts = [factor * p0 for factor in best_scale * np.asarray(restarts)]
     if search > 0:

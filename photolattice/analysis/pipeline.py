@@ -96,7 +96,8 @@ def pixel_scale(disks, *, px_per_m=None, disk_diameter_m=None):
 def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field="light", px_per_m=None,
                   disk_diameter_m=None, box_px=None, box_tilt_deg=0.0, walls_px=None, frame=0, evidence_ratio=3.0,
                   gap_px=None,
-                  method="roi", fringe_constant_N_per_m=None, thickness_m=None, jobs=1, leak="auto", info=None):
+                  method="roi", fringe_constant_N_per_m=None, thickness_m=None, jobs=1, leak="auto", blur_px=0.0,
+                  info=None):
     """Disks, contacts and ROI forces of one frame.
 
     Parameters
@@ -133,6 +134,12 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         law); ``fx_raw_N, fy_raw_N`` keep the per-disk result.
     jobs : int
         Processes for the per-disk fits (the result does not depend on it).
+    blur_px : float
+        With ``fit``: the camera's blur, a Gaussian's standard deviation in pixels
+        (:func:`.fit.fit_disk_forces`); 0 fits ideal pixels. Not estimated: on PeGS Step09 a
+        blur lowers every disk's misfit (0.085 -> 0.071 at 2 px) while its pairs' two sides
+        agree less (0.213 -> 0.236), so the misfit cannot tell the camera's blur from what else
+        the point-force model misses near a contact.
     leak : 'auto', None or (float, float)
         With ``fit``: the polariscope's first-order leak (:func:`..optics.intensity`, the term
         ``sin(2 pi N) (k1 cos 2 theta + k2 sin 2 theta)`` of an analyser or quarter-wave plate
@@ -251,7 +258,7 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
                 for c, v in out.items()}
     if method == "fit" and len(contacts["disk"]):
         _fit_all(contacts, disks, fringes, field=field, fringe_constant=fringe_constant_N_per_m,
-                 thickness=thickness_m, px_per_m=scale, jobs=int(jobs), leak=leak, info=info)
+                 thickness=thickness_m, px_per_m=scale, jobs=int(jobs), leak=leak, blur_px=blur_px, info=info)
     _resolve_components(contacts, disks)
     disks.update(disk_stresses(disks, contacts, px_per_m=scale, thickness_m=thickness_m))
     info["g2_pressure_rank_correlation"] = g2_pressure_rank_correlation(disks)
@@ -663,7 +670,8 @@ def _touching_radius(disks, row_of, d, others):
     return float(np.median(implied)) if implied else r
 
 
-def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_per_m, jobs=1, leak="auto", info=None):
+def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_per_m, jobs=1, leak="auto", blur_px=0.0,
+             info=None):
     """Replace the ROI forces by full-field fits, disk by disk (``jobs`` processes), then reconcile.
 
     ``leak``: 'auto' (estimated from the frame's fringed disks, :func:`_estimate_leak`), None
@@ -718,7 +726,8 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
     for (d, o), (j, i) in side.items():
         if (o, d) in side:
             mates[j].append((i, *side[(o, d)]))
-    options = dict(field=field, fringe_constant_N_per_m=fringe_constant, thickness_m=thickness, px_per_m=px_per_m)
+    options = dict(field=field, fringe_constant_N_per_m=fringe_constant, thickness_m=thickness, px_per_m=px_per_m,
+                   blur_px=blur_px)
     # An estimate of the leak starts from the first fits' Jacobians in it (at the ideal polariscope);
     # a leak given is in the first fits already.
     first = dict(options, with_leak_jacobian=True) if isinstance(leak, str) else dict(options, leak=leak)

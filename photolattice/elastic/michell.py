@@ -285,6 +285,18 @@ def mean_disk_stresses(centers, radii, thickness, owner, contact_points, forces)
     return 0.5 * (moment + moment.transpose(0, 2, 1)) / (np.pi * radii * radii * thickness)[:, None, None]
 
 
+def _unit_field_inputs(x, y, center, radius, thickness, contact_points):
+    """The checked inputs of the unit fields: rim points, x, y (float), their broadcast shape,
+    the radius and the thickness."""
+    center = as_float_array(center, "center", shape=(2,))
+    radius = positive_number(radius, "radius")
+    thickness = positive_number(thickness, "thickness")
+    points, _ = rim_points(center, radius, as_float_array(contact_points, "contact_points").reshape(-1, 2))
+    x = np.asarray(x, dtype=np.float64)
+    y = np.asarray(y, dtype=np.float64)
+    return points, x, y, np.broadcast_shapes(x.shape, y.shape), radius, thickness
+
+
 def isochromatic_unit_fields(x, y, *, center, radius, thickness, contact_points):
     """What the isochromatics see of a unit force at each rim point: ``sxx - syy`` and
     ``2 sxy`` of a unit force along x, then along y, at each of the K points.
@@ -302,13 +314,7 @@ def isochromatic_unit_fields(x, y, *, center, radius, thickness, contact_points)
         Rows 2k and 2k + 1 belong to the x and y unit forces at point k (N per length unit
         squared per N), over the broadcast shape of x and y.
     """
-    center = as_float_array(center, "center", shape=(2,))
-    radius = positive_number(radius, "radius")
-    thickness = positive_number(thickness, "thickness")
-    points, _ = rim_points(center, radius, as_float_array(contact_points, "contact_points").reshape(-1, 2))
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    shape = np.broadcast_shapes(x.shape, y.shape)
+    points, x, y, shape, radius, thickness = _unit_field_inputs(x, y, center, radius, thickness, contact_points)
     difference = np.empty((2 * len(points),) + shape)
     shear = np.empty((2 * len(points),) + shape)
     floor = (1e-9 * radius) ** 2
@@ -327,6 +333,40 @@ def isochromatic_unit_fields(x, y, *, center, radius, thickness, contact_points)
         shear[2 * k] = -rx * b
         shear[2 * k + 1] = -ry * b
     return difference, shear
+
+
+def isochromatic_unit_gradients(x, y, *, center, radius, thickness, contact_points):
+    """The spatial gradients of :func:`isochromatic_unit_fields`: d/dx and d/dy of
+    ``sxx - syy`` and of ``2 sxy`` for the unit forces along x, then y, at each rim point.
+
+    In complex form the Flamant fields are ``W = D + i T = -(2/(pi t)) (F.r) / conj(z)^2``,
+    z = (x - px) + i (y - py): for F = e_x ``W = -s rx zb^-2`` (s = 2/(pi t), zb = conj z), so
+    ``dW/dx = -s (zb^-2 - 2 rx zb^-3)`` and ``dW/dy = -s (2 i rx zb^-3)``; for F = e_y
+    ``dW/dx = s 2 ry zb^-3`` and ``dW/dy = -s (zb^-2 + 2 i ry zb^-3)``. What the fit's model of
+    a camera's blur needs (the fringe order's gradient, :func:`..optics.blur_attenuation`).
+
+    Returns
+    -------
+    d_difference_dx, d_difference_dy, d_shear_dx, d_shear_dy : (2K, ...) ndarray
+        Rows as in :func:`isochromatic_unit_fields`, per length unit.
+    """
+    points, x, y, shape, radius, thickness = _unit_field_inputs(x, y, center, radius, thickness, contact_points)
+    along_x = np.empty((2 * len(points),) + shape, dtype=np.complex128)
+    along_y = np.empty_like(along_x)
+    scale = 2.0 / (np.pi * thickness)
+    floor = 1e-9 * radius
+    for k, (px, py) in enumerate(points):
+        rx = x - px
+        ry = y - py
+        zb = rx - 1j * ry
+        zb = np.where(np.abs(zb) < floor, floor, zb)
+        inv2 = 1.0 / (zb * zb)
+        inv3 = inv2 / zb
+        along_x[2 * k] = -scale * (inv2 - 2.0 * rx * inv3)
+        along_y[2 * k] = -scale * (2j * rx * inv3)
+        along_x[2 * k + 1] = scale * 2.0 * ry * inv3
+        along_y[2 * k + 1] = -scale * (inv2 + 2j * ry * inv3)
+    return along_x.real, along_y.real, along_x.imag, along_y.imag
 
 
 def principal_stress_difference(sxx, syy, sxy):

@@ -6,13 +6,14 @@ from .stress_optic import (
     stress_difference_from_order,
     theoretical_pnd,
 )
-from .polariscope import FIELDS, intensity, leak_coefficients
+from .polariscope import FIELDS, blur_attenuation, intensity, leak_coefficients
 from .materials import Material, list_materials, load_material, material_from_dict
 from .calibration import fsigma_from_series, pnd_from_half_plane
 
 __all__ = [
     "FIELDS",
     "Material",
+    "blur_attenuation",
     "fringe_order",
     "fsigma_from_series",
     "fringe_order_field",

@@ -63,3 +63,19 @@ def leak_coefficients(leak):
     if np.max(np.abs(values)) >= 1:
         raise InputError(f"leak: |k1| and |k2| must be below 1 (a first-order correction), got {leak!r}")
     return float(values[0]), float(values[1])
+
+
+def blur_attenuation(order_gradient_squared, blur_px):
+    """The factor by which a Gaussian blur of ``blur_px`` (standard deviation, px) lowers the
+    contrast of fringes whose order changes by ``sqrt(order_gradient_squared)`` per pixel.
+
+    Where the order is locally linear, N = N0 + g . x, the fringes ``cos(2 pi N)`` are a plane
+    wave of frequency |g| (cycles per pixel), and a Gaussian of standard deviation sigma passes
+    that wave times its Fourier transform there: ``exp(-2 pi^2 sigma^2 |g|^2)``. The blurred
+    image is ``a + b (1/2 +- 1/2 cos(2 pi N) m)``: fringes finer than a few sigma fade to the
+    mean grey near a strong contact, as a camera sees them.
+    """
+    sigma = float(blur_px)
+    if not np.isfinite(sigma) or sigma < 0:
+        raise InputError(f"blur_px: expected a number >= 0 (px), got {blur_px!r}")
+    return np.exp(-2.0 * np.pi ** 2 * sigma * sigma * np.asarray(order_gradient_squared, dtype=np.float64))

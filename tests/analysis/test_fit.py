@@ -298,9 +298,11 @@ def test_levenberg_marquardt_says_when_its_budget_runs_out():
     assert not out.success and "budget" in out.message
 
 
-@pytest.mark.parametrize("field, fixed_scale, leak", [("light", None, None), ("dark", None, None), ("light", 0.8, None),
-                                                      ("dark", None, (-0.2, 0.15)), ("light", 0.8, (0.1, -0.3))])
-def test_the_fits_jacobian_is_the_derivative_of_its_residual(frame, monkeypatch, field, fixed_scale, leak):
+@pytest.mark.parametrize("field, fixed_scale, leak, blur", [("light", None, None, 0.0), ("dark", None, None, 0.0),
+                                                            ("light", 0.8, None, 0.0), ("dark", None, (-0.2, 0.15), 0.0),
+                                                            ("light", 0.8, (0.1, -0.3), 0.0), ("light", None, None, 0.8),
+                                                            ("dark", 0.8, (-0.2, 0.15), 1.5)])
+def test_the_fits_jacobian_is_the_derivative_of_its_residual(frame, monkeypatch, field, fixed_scale, leak, blur):
     """The variable-projection Jacobian handed to the solver, against central differences of
     the residual it is handed with (a step of 1e-3 of the unknowns: the float32 cosines put
     ~1e-7 of noise on the residual, which smaller steps would amplify)."""
@@ -323,7 +325,7 @@ def test_the_fits_jacobian_is_the_derivative_of_its_residual(frame, monkeypatch,
     forces = np.array([[c["fx_N"], c["fy_N"]] for c in mine])
     fit_disk_forces(image, (d["x_px"], d["y_px"]), d["r_px"], points, 1.1 * forces, field=field,
                     fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m, thickness_m=PSM1.thickness_m,
-                    px_per_m=spec["px_per_m"], fixed_scale=fixed_scale, leak=leak)
+                    px_per_m=spec["px_per_m"], fixed_scale=fixed_scale, leak=leak, blur_px=blur)
     residual, jacobian, x = captured[0]
     assert len(x) >= 3
     analytic = jacobian(x).copy()

@@ -498,3 +498,28 @@ def test_the_contacts_a_neighbour_does_not_give_balance_the_ones_it_does_along_t
                               np.array([True, False, False, False]))
     np.testing.assert_allclose(equilibrium_matrix(centre, points) @ oblique.ravel(), 0.0, atol=1e-9)
     assert abs(oblique[3, 0]) < abs(oblique[3, 1]) / 10
+
+
+def test_with_the_camera_blur_given_the_fit_matches_fringes_finer_than_the_blur():
+    # 100 N a column on the square: near the contacts the fringes are finer than the render's
+    # 0.8 px blur (ndimage's Gaussian over point samples), which the ideal model draws at full
+    # contrast. With blur_px the model fades them (exp(-2 pi^2 sigma^2 |grad N|^2), from the
+    # analytic gradients): the misfit falls to the image's noise and the side forces come closer.
+    image, px_per_m, box = _square_of_small_disks(100.0, 9.4)
+    psm1 = load_material("psm1")
+    options = dict(radius_range=(56, 87.5), pnd_N_per_m=psm1.pnd_N_per_m, field="light", px_per_m=px_per_m,
+                   box_px=box, fringe_constant_N_per_m=psm1.fringe_constant_N_per_m, thickness_m=psm1.thickness_m)
+    results = {}
+    for blur in (0.0, 0.8):
+        disks, contacts = analyze_frame(image, image, method="fit", blur_px=blur, **options)
+        row_of = {d: k for k, d in enumerate(disks["disk"])}
+        centre_y = np.array([disks["y_px"][row_of[d]] for d in contacts["disk"]])
+        vertical = np.abs(np.asarray(contacts["y_px"], float) - centre_y) > 35.0
+        magnitude = np.hypot(contacts["fx_N"].astype(float), contacts["fy_N"].astype(float))
+        results[blur] = (np.asarray(contacts["residual"], float), magnitude, vertical)
+    residual, magnitude, vertical = results[0.8]
+    assert residual.max() < 0.05 < 0.1 < results[0.0][0].min()
+    np.testing.assert_allclose(magnitude[vertical], 100.0, rtol=1e-3)
+    np.testing.assert_allclose(magnitude[~vertical], 9.4, rtol=0.015)
+    ideal_side = np.abs(results[0.0][1][~results[0.0][2]] / 9.4 - 1).max()
+    assert np.abs(magnitude[~vertical] / 9.4 - 1).max() < ideal_side

@@ -208,6 +208,8 @@ def test_a_sequence_is_read_a_frame_at_a_time_and_its_frames_analysed_in_paralle
     (["--method", "fit", "--polariscope-leak", "0.1"], "--polariscope-leak"),
     (["--method", "fit", "--polariscope-leak", "0.1,x"], "--polariscope-leak"),
     (["--polariscope-leak", "0.1,0.1"], "--method fit"),
+    (["--blur-px", "0.8"], "--method fit"),
+    (["--method", "fit", "--blur-px", "-1"], "--blur-px"),
 ])
 def test_analyze_usage_errors_exit_2_and_write_nothing(frame, tmp_path, extra, message):
     path, spec = frame
@@ -280,6 +282,17 @@ def test_analyze_takes_the_polariscope_leak_given(frame, tmp_path, leak, source)
     report = json.loads((out / "summary.json").read_text())["results"]["frames"][0]
     assert report["polariscope_leak_source"].startswith(source)
     assert report["polariscope_leak"] == (None if leak == "none" else [-0.1, 0.05])
+
+
+def test_analyze_fits_with_the_camera_blur_given_and_says_so(frame, tmp_path):
+    path, spec = frame
+    out = tmp_path / "out"
+    height, width = spec["shape"]
+    result = CliRunner().invoke(main, _args(path, out, spec) + ["--method", "fit", "--box", "12", str(width - 12), "12",
+                                                                str(height - 12), "--blur-px", "0.8"])
+    assert result.exit_code == 0, result.output
+    assert json.loads((out / "summary.json").read_text())["parameters"]["blur_px"] == 0.8
+    assert (out / "fit.png").stat().st_size > 0
 
 
 def test_analyze_box_auto_puts_walls_along_the_disks_and_refuses_a_box_beside_it(frame, tmp_path):

@@ -203,3 +203,25 @@ def test_unit_fields_superpose_to_disk_stress(seed, k):
     np.testing.assert_allclose(forces.ravel() @ difference, sxx - syy, atol=1e-10 * scale)
     np.testing.assert_allclose(forces.ravel() @ shear, 2 * sxy, atol=1e-10 * scale)
     assert difference.shape == shear.shape == (2 * k, 200)
+
+
+def test_the_isochromatic_gradients_are_the_fields_own_derivatives():
+    # The closed form (complex Flamant, d/dx and d/dy of -(2/(pi t)) (F.r) / conj(z)^2) against
+    # central differences of isochromatic_unit_fields, on a disk with three contacts.
+    from photolattice.elastic import isochromatic_unit_gradients
+
+    rng = np.random.default_rng(1)
+    R, center = 0.01, (0.001, -0.002)
+    points = np.array([[center[0] + R, center[1]], [center[0], center[1] + R],
+                       [center[0] - 0.6 * R, center[1] - 0.8 * R]])
+    x = center[0] + rng.uniform(-0.7, 0.7, 50) * R
+    y = center[1] + rng.uniform(-0.7, 0.7, 50) * R
+    options = dict(center=center, radius=R, thickness=0.006, contact_points=points)
+    h = 1e-7
+    plus_x, minus_x = isochromatic_unit_fields(x + h, y, **options), isochromatic_unit_fields(x - h, y, **options)
+    plus_y, minus_y = isochromatic_unit_fields(x, y + h, **options), isochromatic_unit_fields(x, y - h, **options)
+    numeric = [(plus_x[0] - minus_x[0]) / (2 * h), (plus_y[0] - minus_y[0]) / (2 * h),
+               (plus_x[1] - minus_x[1]) / (2 * h), (plus_y[1] - minus_y[1]) / (2 * h)]
+    for closed, difference in zip(isochromatic_unit_gradients(x, y, **options), numeric):
+        assert closed.shape == (6, 50)
+        np.testing.assert_allclose(closed, difference, rtol=0, atol=1e-6 * np.abs(difference).max())

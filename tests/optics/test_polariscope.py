@@ -72,3 +72,32 @@ def test_leak_input_is_checked():
             leak_coefficients(bad)
     with pytest.raises(InputError, match="isoclinic"):
         intensity([0.5], "dark", leak=(0.1, 0.0))
+
+
+@pytest.mark.parametrize("spacing_px, sigma_px", [(4.0, 0.8), (2.5, 0.8), (6.0, 1.5)])
+def test_blur_attenuation_is_the_contrast_a_gaussian_blur_leaves_on_straight_fringes(spacing_px, sigma_px):
+    # Fringes of a linear order N = x / spacing, blurred by a Gaussian: their contrast away
+    # from the ends is the attenuation's exp(-2 pi^2 sigma^2 |grad N|^2). Sampled 16 times a
+    # pixel, so the sampled kernel is the continuous blur of an optical system (at one sample
+    # a pixel its spectrum aliases: 0.143 where the lens gives 0.132 at 2.5 px).
+    from scipy import ndimage
+
+    from photolattice.optics import blur_attenuation
+
+    fine = 16
+    x = np.arange(400 * fine, dtype=float) / fine
+    blurred = ndimage.gaussian_filter1d(np.cos(2 * np.pi * x / spacing_px), sigma_px * fine, truncate=8.0)
+    middle = slice(100 * fine, 300 * fine)
+    phase = 2 * np.pi * x[middle] / spacing_px
+    basis = np.column_stack([np.cos(phase), np.sin(phase)])
+    contrast = float(np.hypot(*np.linalg.lstsq(basis, blurred[middle], rcond=None)[0]))
+    expected = blur_attenuation(1.0 / spacing_px ** 2, sigma_px)
+    assert contrast == pytest.approx(float(expected), rel=1e-3)
+    assert blur_attenuation(0.3, 0.0) == 1.0
+
+
+def test_blur_attenuation_rejects_a_negative_blur():
+    from photolattice.optics import blur_attenuation
+
+    with pytest.raises(InputError, match="blur_px"):
+        blur_attenuation(0.1, -1.0)
