@@ -50,6 +50,9 @@ SEARCH_STARTS = 3
 #: trials were 580 kB). The same sums either way.
 SEARCH_COARSE_STEP = 12
 SEARCH_KEEP = 50
+#: The overall scales at which each of the search's SEARCH_KEEP best sets is scored again (a
+#: factor of 1.07 apart, within 0.6-1.6 of its drawn size), before the local fits start.
+SEARCH_SCALES = np.geomspace(0.6, 1.6, 15)
 SEARCH_PIXEL_STEP = 3
 SEARCH_CHUNK_VALUES = 16384
 #: The scan of a start's overall scale scores its trials on every SCAN_PIXEL_STEP-th fitted
@@ -591,6 +594,16 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         if SEARCH_KEEP < search:
             kept = np.argsort(costs)[:SEARCH_KEEP]
             candidates, costs = candidates[kept], search_costs(candidates[kept], SEARCH_PIXEL_STEP)
+        # Each kept set at its best overall scale (SEARCH_SCALES): at orders of several fringes
+        # a set of the right proportions is in its basin only within a few per cent of the
+        # right size, which the random magnitudes seldom hit (the 2 x 2 square at 134 N a
+        # column: every disk ended flat or poor without this, every one within 0.05 % with it
+        # and the blur given).
+        scaled = (candidates[:, None, :] * SEARCH_SCALES[None, :, None]).reshape(-1, candidates.shape[1])
+        scaled_costs = search_costs(scaled, SEARCH_PIXEL_STEP).reshape(len(candidates), len(SEARCH_SCALES))
+        at_best = np.argmin(scaled_costs, axis=1)
+        candidates = candidates * SEARCH_SCALES[at_best][:, None]
+        costs = scaled_costs[np.arange(len(candidates)), at_best]
         starts = [candidates[j] for j in np.argsort(costs)[:SEARCH_STARTS]] + starts
     fit_residual, fit_jacobian = residual, jacobian
     if push_only:

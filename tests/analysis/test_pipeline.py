@@ -523,3 +523,22 @@ def test_with_the_camera_blur_given_the_fit_matches_fringes_finer_than_the_blur(
     np.testing.assert_allclose(magnitude[~vertical], 9.4, rtol=0.015)
     ideal_side = np.abs(results[0.0][1][~results[0.0][2]] / 9.4 - 1).max()
     assert np.abs(magnitude[~vertical] / 9.4 - 1).max() < ideal_side
+
+
+def test_a_square_at_eight_fringes_is_found_by_the_search_at_each_sets_best_scale():
+    # 134 N a column (order about 8 at the centres), the blur given: the random search's sets
+    # were never within the few per cent of the right size that their basin allows, and every
+    # disk ended flat or poor. Each kept set is now scored at its best overall scale.
+    image, px_per_m, box = _square_of_small_disks(134.0, 12.6)
+    psm1 = load_material("psm1")
+    disks, contacts = analyze_frame(image, image, method="fit", blur_px=0.8, radius_range=(56, 87.5),
+                                    pnd_N_per_m=psm1.pnd_N_per_m, field="light", px_per_m=px_per_m, box_px=box,
+                                    fringe_constant_N_per_m=psm1.fringe_constant_N_per_m, thickness_m=psm1.thickness_m)
+    row_of = {d: k for k, d in enumerate(disks["disk"])}
+    centre_y = np.array([disks["y_px"][row_of[d]] for d in contacts["disk"]])
+    vertical = np.abs(np.asarray(contacts["y_px"], float) - centre_y) > 35.0
+    magnitude = np.hypot(contacts["fx_N"].astype(float), contacts["fy_N"].astype(float))
+    assert vertical.sum() == 8 and len(magnitude) == 16
+    np.testing.assert_allclose(magnitude[vertical], 134.0, rtol=2e-3)
+    np.testing.assert_allclose(magnitude[~vertical], 12.6, rtol=0.02)
+    assert np.all(np.asarray(contacts["residual"], float) < 0.05)
