@@ -479,16 +479,14 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
             along_difference += k_blur * ((sx * gradients[0] + sy * gradients[1] - g2 * difference / floored)
                                           / floored)
             along_shear += k_blur * ((sx * gradients[2] + sy * gradients[3] - g2 * shear2 / floored) / floored)
-            d_shapes = np.multiply(diff_fields, along_difference)
-            d_shapes += shear_fields * along_shear
+        d_shapes = np.multiply(diff_fields, along_difference)     # ds_j, (m, n)
+        d_shapes += shear_fields * along_shear
+        if blur > 0:
             for field_of_gradient, weight_of in zip(gradient_fields, (k_blur * difference * sx / floored,
                                                                      k_blur * difference * sy / floored,
                                                                      k_blur * shear2 * sx / floored,
                                                                      k_blur * shear2 * sy / floored)):
                 d_shapes += field_of_gradient * weight_of
-            return projected_columns(d_shapes, shape, amplitude, fun)
-        d_shapes = np.multiply(diff_fields, along_difference)     # ds_j, (m, n)
-        d_shapes += shear_fields * along_shear
         return projected_columns(d_shapes, shape, amplitude, fun)
 
     def projected_columns(d_shapes, shape, amplitude, fun):
