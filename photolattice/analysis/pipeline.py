@@ -567,6 +567,14 @@ def _from_neighbours(tasks, results, mates, options, mapper):
     return out
 
 
+def _first_pass_options(options, leak):
+    """The first fits' options: an estimate of the leak (``leak='auto'``) starts from their
+    Jacobians in it, at the ideal polariscope; a leak given (or None) is in them already."""
+    if isinstance(leak, str):
+        return dict(options, leak=None, with_leak_jacobian=True)
+    return dict(options, leak=leak)
+
+
 def _fitted(tasks, fringes, options, leak, info, mapper, mates):
     """Every disk's fit: the first pass (``mapper`` runs it over the disks, in a pool or not),
     the scale check, the poor disks refitted from their neighbours (``mates``, see
@@ -575,8 +583,7 @@ def _fitted(tasks, fringes, options, leak, info, mapper, mates):
     the disks with a side that pulls are refitted with their contacts held to pushing."""
     given = None if isinstance(leak, str) else leak
     results = _check_scales(tasks, mapper(_fit_one, tasks), fringes, dict(options, leak=given))
-    first = dict(options, leak=given, with_leak_jacobian=isinstance(leak, str))
-    results = _from_neighbours(tasks, results, mates, first, mapper)
+    results = _from_neighbours(tasks, results, mates, _first_pass_options(options, leak), mapper)
     if isinstance(leak, str):
         estimate, used, fitted = _estimate_leak(tasks, results, options, mapper)
         info.update(polariscope_leak=list(estimate) if estimate is not None else None, polariscope_leak_disks=used,
@@ -728,9 +735,7 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
             mates[j].append((i, *side[(o, d)]))
     options = dict(field=field, fringe_constant_N_per_m=fringe_constant, thickness_m=thickness, px_per_m=px_per_m,
                    blur_px=blur_px)
-    # An estimate of the leak starts from the first fits' Jacobians in it (at the ideal polariscope);
-    # a leak given is in the first fits already.
-    first = dict(options, with_leak_jacobian=True) if isinstance(leak, str) else dict(options, leak=leak)
+    first = _first_pass_options(options, leak)
     if jobs > 1 and len(tasks) > 1:
         from concurrent.futures import ProcessPoolExecutor
 
