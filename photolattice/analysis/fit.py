@@ -360,12 +360,14 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         return ((difference * gradients[0] + shear2 * gradients[2]) / magnitude,
                 (difference * gradients[1] + shear2 * gradients[3]) / magnitude, magnitude)
 
+    def contrast_from(stress_slope):
+        """The blur's contrast factor per pixel from ``stress_gradient``'s (dS/dx, dS/dy, S)."""
+        sx, sy, _ = stress_slope
+        return np.exp(blur_rate * to_order * to_order * (sx * sx + sy * sy))
+
     def attenuation_of(difference, shear2, gradients):
         """The blur's contrast factor per pixel (None without blur)."""
-        if blur == 0:
-            return None
-        sx, sy, _ = stress_gradient(difference, shear2, gradients)
-        return np.exp(blur_rate * to_order * to_order * (sx * sx + sy * sy))
+        return None if blur == 0 else contrast_from(stress_gradient(difference, shear2, gradients))
 
     last = {}
 
@@ -378,8 +380,10 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         result = difference, shear2, order_of(difference, shear2)
         last["p"], last["orders"] = np.array(p, copy=True), result
         if blur > 0:
+            # The gradients and grad S, kept for the Jacobian at the same point.
             last["gradients"] = gradient_fields.transpose(0, 2, 1) @ p     # (4, n)
-            last["attenuation"] = attenuation_of(difference, shear2, last["gradients"])
+            last["stress_slope"] = stress_gradient(difference, shear2, last["gradients"])
+            last["attenuation"] = contrast_from(last["stress_slope"])
         return result
 
     def attenuation(p):
@@ -470,7 +474,7 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
             # their gradients' fields.
             m = attenuation(p)
             gradients = last["gradients"]
-            sx, sy, floored = stress_gradient(difference, shear2, gradients)
+            sx, sy, floored = last["stress_slope"]
             g2 = sx * sx + sy * sy
             k_blur = 2.0 * blur_rate * to_order * to_order * (shape - 0.5)     # 2 c W m
             along_difference *= m
