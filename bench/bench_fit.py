@@ -18,6 +18,8 @@ as that time less the same analysis with ``method="roi"``. Run from the reposito
     python bench/bench_fit.py --no-leak        # analysed as an ideal polariscope (no leak estimate)
     python bench/bench_fit.py --mean-force 5 --leak -0.2 0.15 --given-leak -0.2 0.15
                                                # weak frames (below one fringe), the leak given
+    python bench/bench_fit.py --mean-force 480 --supersample 4 --blur-px 0.8
+                                               # 8 x the load, pixels that integrate, the blur given
 
 Each frame's polariscope leak is estimated and, when not negligible, applied (the pipeline's
 ``leak="auto"``); the line ends with what was estimated.
@@ -61,16 +63,19 @@ def frame_errors(spec, contacts):
     return fitted[loaded].mean(), rel, angle
 
 
-def synthetic_frame(seed, n_disks=20, rotate_deg=None, leak=None, mean_force_N=60.0):
+def synthetic_frame(seed, n_disks=20, rotate_deg=None, leak=None, mean_force_N=60.0, supersample=1):
     """The held-out synthetic scene of ``seed`` and its rendered frame; with ``rotate_deg``,
     the scene turned by that angle and its walls as segments (``spec["walls_px"]``); with
-    ``leak``, rendered through a polariscope with that first-order leak (render_packing)."""
+    ``leak``, rendered through a polariscope with that first-order leak (render_packing);
+    with ``supersample`` s, each pixel the mean of s x s samples (a camera's pixels integrate
+    the light over their area; at 1 the intensity at the pixel's centre, which aliases where
+    a fringe is narrower than two pixels: at 8 x the load, next to the strongest contacts)."""
     spec = synthetic_scene(n_disks, 70.0, mean_force_N=mean_force_N, rng=seed)
     if rotate_deg is not None:
         spec, walls = rotated_scene(spec, rotate_deg)
         spec["walls_px"] = walls          # the scene reader ignores keys it does not know
     image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02,
-                         vignetting=0.3, rng=seed, leak=leak)
+                         vignetting=0.3, rng=seed, leak=leak, supersample=supersample)
     return spec, image
 
 
@@ -89,10 +94,10 @@ def fit_frame(spec, image, method="fit", info=None, leak="auto", box_auto=False,
 
 
 def run(seed, n_disks=20, repeat=1, rotate_deg=None, leak=None, analysis_leak="auto", mean_force_N=60.0,
-        box_auto=False, blur_px=0.0):
+        box_auto=False, blur_px=0.0, supersample=1):
     """Errors and time of one frame; the time is the best of ``repeat`` identical analyses
     (the machine's timing scatters by +-30 % from run to run; the result does not change)."""
-    spec, image = synthetic_frame(seed, n_disks, rotate_deg, leak, mean_force_N)
+    spec, image = synthetic_frame(seed, n_disks, rotate_deg, leak, mean_force_N, supersample)
     elapsed = roi_elapsed = np.inf
     for _ in range(max(int(repeat), 1)):
         start = time.perf_counter()
@@ -138,13 +143,17 @@ def main():
                         help="fit with this camera blur given (the frames are rendered with 0.8 px)")
     parser.add_argument("--mean-force", type=float, default=60.0,
                         help="the scenes' mean contact force, N (60: orders up to several fringes; 5: below one)")
+    parser.add_argument("--supersample", type=int, default=1, metavar="S",
+                        help="render each pixel as the mean of S x S samples, as a camera's pixels integrate "
+                             "(1: the pixel's centre, the held-out frames of the targets)")
     args = parser.parse_args()
     print(machine_line(), flush=True)
     rows = []
     for seed in args.seeds:
         row = run(seed, repeat=args.repeat, rotate_deg=args.rotate, leak=args.leak,
                   analysis_leak=None if args.no_leak else (tuple(args.given_leak) if args.given_leak else "auto"),
-                  mean_force_N=args.mean_force, box_auto=args.box_auto, blur_px=args.blur_px)
+                  mean_force_N=args.mean_force, box_auto=args.box_auto, blur_px=args.blur_px,
+                  supersample=args.supersample)
         rows.append(row)
         print(f"seed {seed}: {row['disks']} disks, forces for {row['share']:.2f} of loaded contacts, median "
               f"{100 * row['median']:.2f} %, p90 {100 * row['p90']:.2f} %, direction {row['angle']:.2f} deg; "
