@@ -2,6 +2,7 @@
 
 import numbers
 import warnings
+from typing import NamedTuple
 
 import numpy as np
 
@@ -13,6 +14,7 @@ from ..optics import leak_coefficients
 from .contacts import box_tilt, find_contacts, packing_box, wall_segments
 from .disks import cut_by_border, detect_disks
 from .fit import fit_disk_forces
+from .fringe_density import density_forces, mean_gradient_energy
 from .gradient import disk_gradient_squared, g2_pressure_rank_correlation
 from .stress import STRESS_COLUMNS, disk_stresses
 from .preprocess import to_float_image
@@ -39,6 +41,15 @@ SEARCH_SETS = 1000
 #: A disk still poor after the search from the frame's typical force is searched again from its
 #: one-fringe force (one_fringe_force) when the two are at least this factor apart.
 ONE_FRINGE_APART = 3.0
+#: A disk still poor after its searches is fitted once more from the density of its fringes
+#: (fringe_density.density_forces) when its fit reaches at least DENSITY_MIN_ORDER fringes or its
+#: image is at least DENSITY_BUSY x as busy as the frame's quietest disk's
+#: (fringe_density.mean_gradient_energy). Below a few fringes the density map is the fringes' own
+#: oscillation, not their spacing, and an unloaded disk (fitted flat, rightly) shows the noise
+#: alone; but a heavy disk greyed by the blur can be fitted flat too (held-out frames at 8 x
+#: their load: unloaded disks 1.8-3.6e-4, the ~2,000 N disks 1.4-2.6e-2, 2 % noise).
+DENSITY_MIN_ORDER = 5.0
+DENSITY_BUSY = 10.0
 #: A disk still poor after its own searches and the scale check is refitted from its good
 #: neighbours' forces on it (Newton's third law, _from_neighbours), its other contacts taking
 #: what balances them, along their normals where balance allows: a tangential force costs this
@@ -284,6 +295,20 @@ def _resolve_components(contacts, disks):
 _WORKER = {}
 
 
+class _DiskTask(NamedTuple):
+    """One disk's fit (_fit_one): its centre, touching radius and contact points (px), the
+    starting forces, which of them are guesses, the frame's typical force, the disk's one-fringe
+    force (N), and whether its image is busy (DENSITY_BUSY)."""
+    centre: np.ndarray
+    radius: float
+    points: np.ndarray
+    start: np.ndarray
+    doubtful: np.ndarray
+    typical: float
+    one_fringe: float
+    busy: bool = False
+
+
 def one_fringe_force(radius_m, fringe_constant_N_per_m):
     """The contact force that puts fringe order 1 half a radius in from the contact, N.
 
@@ -307,9 +332,10 @@ def _inward_normals(centre, points):
 
 
 def _fit_one(task):
-    """One disk's fit (a worker's job): from the ROI start, then by a global search when poor."""
+    """One disk's fit (a worker's job): from the ROI start, then by a global search when poor,
+    then from the density of its fringes when still poor and fringed or busy."""
     fringes, options = _WORKER["fringes"], _WORKER["options"]
-    centre, radius, points, start, doubtful, typical, one_fringe = task
+    centre, radius, points, start, doubtful, typical, one_fringe, busy = _DiskTask(*task)
     result = fit_disk_forces(fringes, centre, radius, points, start, uncertain=doubtful, **options)
     if result["residual"] > RETRY_RESIDUAL:
         # A poor fit: the start's relative magnitudes are wrong, not only its overall scale (a
@@ -331,6 +357,20 @@ def _fit_one(task):
                                      accept_residual=RETRY_RESIDUAL, **options)
             if rescan["residual"] < result["residual"]:
                 result = rescan
+        if result["residual"] > RETRY_RESIDUAL and (busy or result.get("max_order", 0.0) >= DENSITY_MIN_ORDER):
+            # Still poor: at tens of fringes the misfit's basins are a few per cent wide in the
+            # forces' proportions, and the searches' sets seldom land in one (the held-out
+            # frames at 8 x their load: a chain of ~2,000 N contacts along a wall, the typical
+            # force 165 N). The density of the fringes is smooth in the forces, and its fit
+            # (fringe_density) brings them within a few per cent: a start for one more fit.
+            dense = density_forces(fringes, centre, radius, points, max(levels),
+                                   fringe_constant_N_per_m=options["fringe_constant_N_per_m"],
+                                   thickness_m=options["thickness_m"], px_per_m=options["px_per_m"],
+                                   blur_px=options.get("blur_px", 0.0))
+            if dense is not None:
+                refit = fit_disk_forces(fringes, centre, radius, points, dense["forces_N"], **options)
+                if refit["residual"] < result["residual"]:
+                    result = refit
     return result
 
 
@@ -723,9 +763,15 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
         # ROI readings whose fringe count was ambiguous are guesses too.
         doubtful = unread | ((methods[rows] == "roi") & (contacts["ambiguous"][rows].astype(int) == 1))
         radius = _touching_radius(disks, row_of, d, contacts["other"][rows])
-        tasks.append((centre, radius, points, start, doubtful, typical, one_fringe_force(radius / px_per_m,
-                                                                                        fringe_constant)))
+        tasks.append(_DiskTask(centre, radius, points, start, doubtful, typical,
+                               one_fringe_force(radius / px_per_m, fringe_constant)))
         task_rows.append(rows)
+    # How busy each disk's image is against the frame's quietest (DENSITY_BUSY): the density's
+    # start is tried on a poor disk fitted flat only where its image is busy.
+    energy = np.array([mean_gradient_energy(fringes, *task[:3]) for task in tasks])
+    quiet = np.nanmin(energy) if np.any(np.isfinite(energy)) else np.nan
+    tasks = [task._replace(busy=bool(np.isfinite(quiet) and e >= DENSITY_BUSY * quiet))
+             for task, e in zip(tasks, energy)]
     # Which contact of which fitted disk is each disk-disk contact's other side.
     side = {(str(contacts["disk"][row]), str(contacts["other"][row])): (j, i)
             for j, rows in enumerate(task_rows) for i, row in enumerate(rows)}
