@@ -48,7 +48,7 @@ DENSITY_SETS = 2000
 DENSITY_RANGE = (0.1, 30.0)
 DENSITY_STARTS = 2
 #: A local fit of the map stops after DENSITY_EVALUATIONS x the unknowns evaluations (MINPACK's
-#: own default; at 20 x (unknowns + 1) one of the held-out frames at 8 x its load stopped short).
+#: own default; 20 x (unknowns + 1) gave the same errors on the held-out frames at 8 x their load).
 DENSITY_EVALUATIONS = 100
 #: Trials are scored on every DENSITY_SCORE_STEP-th pixel; the local fits use all of them.
 DENSITY_SCORE_STEP = 2
