@@ -24,6 +24,8 @@ out the blur's own gradient and the smoothing's spread, and the fringes' phase.
 The forces are balanced by construction, as in the fit (the same basis of balanced sets).
 """
 
+from types import SimpleNamespace
+
 import numpy as np
 from scipy import ndimage, optimize
 
@@ -148,10 +150,40 @@ def density_forces(image, center_px, radius_px, contact_px, level_N, *, fringe_c
         its spread about its mean) and ``pixels``; None where the disk has too few pixels clear
         of its rim and contacts, or fewer than two contacts.
     """
+    problem = _density_map(image, center_px, radius_px, contact_px, fringe_constant_N_per_m=fringe_constant_N_per_m,
+                           thickness_m=thickness_m, px_per_m=px_per_m, blur_px=blur_px, stride=stride)
+    if problem is None:
+        return None
+    level = positive_number(level_N, "level_N")
+    k = len(problem.inward)
+    rng = np.random.default_rng(0)
+    magnitudes = level * np.exp(rng.uniform(*np.log(DENSITY_RANGE), size=(int(sets), k)))
+    candidates = (magnitudes[:, :, None] * problem.inward[None]).reshape(len(magnitudes), -1) @ problem.basis
+    scored = slice(None, None, DENSITY_SCORE_STEP)
+    values = problem.values[scored]
+    chunk = max(1, 32768 // max(len(values), 1))
+    costs = np.concatenate([_gain_and_constant_cost(problem.model(candidates[i:i + chunk], scored, fast=True), values)
+                            for i in range(0, len(candidates), chunk)])
+    best = None
+    for j in np.argsort(costs)[:DENSITY_STARTS]:
+        fitted = optimize.least_squares(problem.misfit, candidates[j], jac=problem.jacobian, method="lm",
+                                        x_scale="jac", max_nfev=DENSITY_EVALUATIONS * len(candidates[j]))
+        if best is None or fitted.cost < best.cost:
+            best = fitted
+    forces = (problem.basis @ best.x).reshape(-1, 2)
+    if np.sum(forces * problem.inward) < 0:        # the density does not see the forces' sign either
+        forces = -forces
+    return dict(forces_N=forces, cost=float(2.0 * best.cost), pixels=len(problem.values))
+
+
+def _density_map(image, center_px, radius_px, contact_px, *, fringe_constant_N_per_m, thickness_m, px_per_m,
+                 blur_px=0.0, stride=2):
+    """The density fit of one disk: its map's pixels and values, the balanced basis, the
+    contacts' inward normals, the model (many coordinate sets at once), and the misfit and its
+    Jacobian in the basis coordinates (one set); None where density_forces returns None."""
     fsig = positive_number(fringe_constant_N_per_m, "fringe_constant_N_per_m")
     t = positive_number(thickness_m, "thickness_m")
     scale = positive_number(px_per_m, "px_per_m")
-    level = positive_number(level_N, "level_N")
     blur = positive_number(blur_px, "blur_px", allow_zero=True)
     points_px = np.asarray(contact_px, dtype=np.float64).reshape(-1, 2)
     k = len(points_px)
@@ -161,7 +193,8 @@ def density_forces(image, center_px, radius_px, contact_px, level_N, *, fringe_c
         return None
     energy, (x0, y0) = smoothed_gradient_energy(image, center, radius_px)
     values = energy[ys - y0, xs - x0]
-    spread = float(np.sum((values - values.mean()) ** 2))
+    values_centred = values - values.mean()
+    spread = float(values_centred @ values_centred)
     if spread <= 0:
         return None
 
@@ -174,41 +207,59 @@ def density_forces(image, center_px, radius_px, contact_px, level_N, *, fringe_c
     basis = _balanced_basis(np.zeros(2), points_m)
     geometry = dict(center=(0.0, 0.0), radius=radius_m, thickness=t, contact_points=points_m)
     unit_difference, unit_shear = isochromatic_unit_fields(x_m, y_m, **geometry)
+    # D = sxx - syy, T = 2 sxy and their x and y gradients, per basis set (m, n) each.
     fields = [basis.T @ unit_difference, basis.T @ unit_shear]
     fields += [basis.T @ g for g in isochromatic_unit_gradients(x_m, y_m, **geometry)]
     per_px = t / fsig / scale       # fringes per pixel per (stress gradient per metre)
+    blur_rate = 4.0 * np.pi ** 2 * blur ** 2
 
-    def model(coordinates, columns=slice(None), fast=False):
+    def orders(coordinates, columns=slice(None)):
         d, s, ddx, ddy, dsx, dsy = (coordinates @ f[:, columns] for f in fields)
         magnitude = np.maximum(np.hypot(d, s), 1e-300)
-        order_x = per_px * (d * ddx + s * dsx) / magnitude
-        order_y = per_px * (d * ddy + s * dsy) / magnitude
-        return gradient_energy_response(order_x, order_y, blur, fast=fast)
+        return d, s, ddx, ddy, dsx, dsy, magnitude, (per_px * (d * ddx + s * dsx) / magnitude,
+                                                       per_px * (d * ddy + s * dsy) / magnitude)
+
+    def model(coordinates, columns=slice(None), fast=False):
+        return gradient_energy_response(*orders(coordinates, columns)[-1], blur, fast=fast)
+
+    def fitted(coordinates):
+        shape = model(coordinates[None])[0]
+        centred = shape - shape.mean()
+        cross, norm = float(centred @ values_centred), max(float(centred @ centred), 1e-300)
+        return centred, norm, max(cross, 0.0) / norm
+
+    def misfit(coordinates):
+        centred, _, gain = fitted(coordinates)
+        return (gain * centred - values_centred) / np.sqrt(spread)
+
+    def jacobian(coordinates):
+        # The variable-projection Jacobian, as the fit's (fit.fit_disk_forces): with the gain g
+        # and the constant re-solved, d r / d p_j = P (g dG_j) - (dG_j . r) G_c / |G_c|^2, P the
+        # projection off the constant and G. dG_j = dR/dN_x dN_x/dp_j + dR/dN_y dN_y/dp_j, with
+        # R = m^2 (1 - cx^2 cy^2) / 4 (cx = cos 2 pi N_x), so dR/dN_x = pi m^2 cx sx cy^2
+        # - 2 blur_rate N_x R, and N_x = k (D D_x + T T_x) / S, S = |(D, T)|.
+        d, s, ddx, ddy, dsx, dsy, magnitude, (order_x, order_y) = orders(coordinates[None])
+        centred, norm, gain = fitted(coordinates)
+        if gain == 0.0:
+            return np.zeros((len(values), len(coordinates)))
+        cx, sx = np.cos(2 * np.pi * order_x), np.sin(2 * np.pi * order_x)
+        cy, sy = np.cos(2 * np.pi * order_y), np.sin(2 * np.pi * order_y)
+        contrast = np.exp(-blur_rate * (order_x * order_x + order_y * order_y)) if blur > 0 else 1.0
+        response = contrast * (1.0 - cx * cx * cy * cy) / 4.0
+        along_x = np.pi * contrast * cx * sx * cy * cy - 2.0 * blur_rate * order_x * response
+        along_y = np.pi * contrast * cy * sy * cx * cx - 2.0 * blur_rate * order_y * response
+        D, T, DX, DY, TX, TY = fields
+        d_magnitude = (d * D + s * T) / magnitude                      # (m, n)
+        u_x, u_y = d * ddx + s * dsx, d * ddy + s * dsy
+        d_order_x = per_px * ((D * ddx + d * DX + T * dsx + s * TX) - u_x * d_magnitude / magnitude) / magnitude
+        d_order_y = per_px * ((D * ddy + d * DY + T * dsy + s * TY) - u_y * d_magnitude / magnitude) / magnitude
+        d_shape = along_x * d_order_x + along_y * d_order_y          # (m, n)
+        d_centred = d_shape - d_shape.mean(axis=1, keepdims=True)
+        residual = gain * centred - values_centred
+        projected = gain * (d_centred - np.outer(d_centred @ centred / norm, centred))
+        columns = projected - np.outer(d_centred @ residual / norm, centred)
+        return columns.T / np.sqrt(spread)
 
     inward = center - points_px
     inward /= np.hypot(inward[:, 0], inward[:, 1])[:, None]
-    rng = np.random.default_rng(0)
-    magnitudes = level * np.exp(rng.uniform(*np.log(DENSITY_RANGE), size=(int(sets), k)))
-    candidates = (magnitudes[:, :, None] * inward[None]).reshape(len(magnitudes), -1) @ basis
-    scored = slice(None, None, DENSITY_SCORE_STEP)
-    chunk = max(1, 32768 // max(len(values[scored]), 1))
-    costs = np.concatenate([_gain_and_constant_cost(model(candidates[i:i + chunk], scored, fast=True), values[scored])
-                            for i in range(0, len(candidates), chunk)])
-
-    def misfit(coordinates):
-        shape = model(coordinates[None])[0]
-        centred = shape - shape.mean()
-        values_centred = values - values.mean()
-        gain = max(float(centred @ values_centred), 0.0) / max(float(centred @ centred), 1e-300)
-        return (gain * centred - values_centred) / np.sqrt(spread)
-
-    best = None
-    for j in np.argsort(costs)[:DENSITY_STARTS]:
-        fitted = optimize.least_squares(misfit, candidates[j], method="lm", x_scale="jac",
-                                        max_nfev=DENSITY_EVALUATIONS * len(candidates[j]))
-        if best is None or fitted.cost < best.cost:
-            best = fitted
-    forces = (basis @ best.x).reshape(-1, 2)
-    if np.sum(forces * inward) < 0:        # the density does not see the forces' sign either
-        forces = -forces
-    return dict(forces_N=forces, cost=float(2.0 * best.cost), pixels=len(values))
+    return SimpleNamespace(values=values, basis=basis, inward=inward, model=model, misfit=misfit, jacobian=jacobian)

@@ -131,3 +131,18 @@ def test_a_disk_with_too_little_room_clear_of_its_rim_and_contacts_gets_no_densi
     points = np.array([[30.0, 20.0], [30.0, 40.0], [20.0, 30.0], [40.0, 30.0]])
     assert density_forces(image, (30.0, 30.0), 10.0, points, 10.0, fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
                           thickness_m=PSM1.thickness_m, px_per_m=1e4) is None
+
+
+@pytest.mark.parametrize("blur", [0.0, 0.8])
+def test_the_density_misfits_jacobian_is_its_derivative(heavy_frame, blur):
+    from photolattice.analysis.fringe_density import _density_map
+    spec, image = heavy_frame
+    centre, radius, points, truth = _disk(spec, 9)
+    problem = _density_map(to_float_image(image), centre, radius, points, fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
+                           thickness_m=PSM1.thickness_m, px_per_m=spec["px_per_m"], blur_px=blur)
+    p = problem.basis.T @ (0.9 * truth.ravel())
+    analytic = problem.jacobian(p)
+    step = 1e-5 * np.abs(p).max()
+    numeric = np.column_stack([(problem.misfit(p + step * e) - problem.misfit(p - step * e)) / (2 * step)
+                               for e in np.eye(len(p))])
+    np.testing.assert_allclose(analytic, numeric, rtol=0, atol=1e-4 * np.abs(numeric).max())
