@@ -149,9 +149,9 @@ def _levenberg_marquardt(residual, jacobian, x0, *, tol, max_nfev):
     return SimpleNamespace(x=x, cost=cost, fun=fun, jac=jac, success=success, message=message)
 
 
-def _batch_sum_of_squares(shapes, values_centred, fixed_scale=None):
-    """Sum of squared misfits ``a + b shape - values`` (a and b at their best) of each row of a
-    stack of model images (m, n).
+def _batch_sum_of_squares(shapes, values_centred, fixed_scale=None, nonnegative=False):
+    """Sum of squared misfits ``a + b shape - values`` (a and b at their best; with
+    ``nonnegative``, b >= 0) of each row of a stack of model images (m, n).
 
     With a at its best the misfit is ``b s_c - y_c`` (s_c, y_c the centred shape and values),
     so its sum of squares is ``b^2 |s_c|^2 - 2 b s_c.y_c + |y_c|^2``, and with b at its best
@@ -167,6 +167,8 @@ def _batch_sum_of_squares(shapes, values_centred, fixed_scale=None):
         amplitude = float(fixed_scale)
         return np.maximum(amplitude * amplitude * spread - 2.0 * amplitude * cross + total, 0.0)
     amplitude = np.where(spread > 1e-300, cross / np.maximum(spread, 1e-300), 0.0)
+    if nonnegative:
+        amplitude = np.maximum(amplitude, 0.0)
     return np.maximum(total - amplitude * cross, 0.0)
 
 

@@ -32,7 +32,7 @@ from scipy import ndimage, optimize
 from .._shared.periodic import cos_2pi
 from .._shared.validation import positive_number
 from ..elastic import isochromatic_unit_fields, isochromatic_unit_gradients
-from .fit import _balanced_basis
+from .fit import _balanced_basis, _batch_sum_of_squares, disk_pixels
 from .gradient import squared_gradient
 
 #: The image's squared gradient is smoothed by a Gaussian of this standard deviation, px: an
@@ -79,18 +79,13 @@ def gradient_energy_response(order_x, order_y, blur_px=0.0, *, fast=False):
 
 def density_pixels(shape, center_px, radius_px, contact_px, stride):
     """Pixel centres where the density map is fitted (see DENSITY_RIM, DENSITY_EXCLUSION)."""
-    cx, cy = center_px
     r = float(radius_px)
     margin = 3.0 * DENSITY_SMOOTH_PX + 1.0
-    inner = min((1.0 - DENSITY_RIM) * r, r - margin)
-    clear = max(DENSITY_EXCLUSION * r, margin)
-    y0, y1 = max(int(cy - r), 0), min(int(cy + r) + 1, shape[0])
-    x0, x1 = max(int(cx - r), 0), min(int(cx + r) + 1, shape[1])
-    yy, xx = np.mgrid[y0:y1:stride, x0:x1:stride]
-    keep = (xx - cx) ** 2 + (yy - cy) ** 2 <= max(inner, 0.0) ** 2
-    for px, py in np.asarray(contact_px, dtype=np.float64).reshape(-1, 2):
-        keep &= (xx - px) ** 2 + (yy - py) ** 2 > clear ** 2
-    return xx[keep].astype(int), yy[keep].astype(int)
+    if margin >= r:
+        return np.empty(0, dtype=int), np.empty(0, dtype=int)
+    xs, ys = disk_pixels(shape, center_px, r, contact_px, rim=max(DENSITY_RIM, margin / r),
+                         exclusion=max(DENSITY_EXCLUSION, margin / r), stride=stride)
+    return xs.astype(int), ys.astype(int)
 
 
 def smoothed_gradient_energy(image, center_px, radius_px):
@@ -115,17 +110,6 @@ def mean_gradient_energy(image, center_px, radius_px, contact_px, stride=2):
         return float("nan")
     energy, (x0, y0) = smoothed_gradient_energy(image, center_px, radius_px)
     return float(np.mean(energy[ys - y0, xs - x0]))
-
-
-def _gain_and_constant_cost(model, values):
-    """Least-squares misfit of ``alpha model + c`` to values, alpha >= 0 and c at their best, for
-    each row of a stack of model maps (m, n)."""
-    centred = model - model.mean(axis=-1, keepdims=True)
-    values_centred = values - values.mean()
-    spread = np.einsum("ij,ij->i", centred, centred)
-    cross = centred @ values_centred
-    gain = np.maximum(cross, 0.0) / np.maximum(spread, 1e-300)
-    return np.maximum(values_centred @ values_centred - gain * cross, 0.0)
 
 
 def density_forces(image, center_px, radius_px, contact_px, level_N, *, fringe_constant_N_per_m, thickness_m,
@@ -161,9 +145,11 @@ def density_forces(image, center_px, radius_px, contact_px, level_N, *, fringe_c
     candidates = (magnitudes[:, :, None] * problem.inward[None]).reshape(len(magnitudes), -1) @ problem.basis
     scored = slice(None, None, DENSITY_SCORE_STEP)
     values = problem.values[scored]
+    values = values - values.mean()
     chunk = max(1, 32768 // max(len(values), 1))
-    costs = np.concatenate([_gain_and_constant_cost(problem.model(candidates[i:i + chunk], scored, fast=True), values)
-                            for i in range(0, len(candidates), chunk)])
+    # The gain b^2 / 8 held >= 0: a map anticorrelated with the image's is no density at all.
+    costs = np.concatenate([_batch_sum_of_squares(problem.model(candidates[i:i + chunk], scored, fast=True), values,
+                                                  nonnegative=True) for i in range(0, len(candidates), chunk)])
     best = None
     for j in np.argsort(costs)[:DENSITY_STARTS]:
         fitted = optimize.least_squares(problem.misfit, candidates[j], jac=problem.jacobian, method="lm",
@@ -222,14 +208,21 @@ def _density_map(image, center_px, radius_px, contact_px, *, fringe_constant_N_p
     def model(coordinates, columns=slice(None), fast=False):
         return gradient_energy_response(*orders(coordinates, columns)[-1], blur, fast=fast)
 
+    last = {}
+
     def fitted(coordinates):
-        shape = model(coordinates[None])[0]
-        centred = shape - shape.mean()
-        cross, norm = float(centred @ values_centred), max(float(centred @ centred), 1e-300)
-        return centred, norm, max(cross, 0.0) / norm
+        """At one coordinate set: its orders' terms, the model map, centred, its |.|^2 and the
+        gain (>= 0), kept for the Jacobian that the local fit asks for at the same point."""
+        if last.get("at") is None or not np.array_equal(last["at"], coordinates):
+            terms = orders(coordinates[None])
+            shape = gradient_energy_response(*terms[-1], blur)[0]
+            centred = shape - shape.mean()
+            cross, norm = float(centred @ values_centred), max(float(centred @ centred), 1e-300)
+            last.update(at=np.array(coordinates, copy=True), state=(terms, shape, centred, norm, max(cross, 0.0) / norm))
+        return last["state"]
 
     def misfit(coordinates):
-        centred, _, gain = fitted(coordinates)
+        _, _, centred, _, gain = fitted(coordinates)
         return (gain * centred - values_centred) / np.sqrt(spread)
 
     def jacobian(coordinates):
@@ -238,14 +231,12 @@ def _density_map(image, center_px, radius_px, contact_px, *, fringe_constant_N_p
         # projection off the constant and G. dG_j = dR/dN_x dN_x/dp_j + dR/dN_y dN_y/dp_j, with
         # R = m^2 (1 - cx^2 cy^2) / 4 (cx = cos 2 pi N_x), so dR/dN_x = pi m^2 cx sx cy^2
         # - 2 blur_rate N_x R, and N_x = k (D D_x + T T_x) / S, S = |(D, T)|.
-        d, s, ddx, ddy, dsx, dsy, magnitude, (order_x, order_y) = orders(coordinates[None])
-        centred, norm, gain = fitted(coordinates)
+        (d, s, ddx, ddy, dsx, dsy, magnitude, (order_x, order_y)), response, centred, norm, gain = fitted(coordinates)
         if gain == 0.0:
             return np.zeros((len(values), len(coordinates)))
         cx, sx = np.cos(2 * np.pi * order_x), np.sin(2 * np.pi * order_x)
         cy, sy = np.cos(2 * np.pi * order_y), np.sin(2 * np.pi * order_y)
         contrast = np.exp(-blur_rate * (order_x * order_x + order_y * order_y)) if blur > 0 else 1.0
-        response = contrast * (1.0 - cx * cx * cy * cy) / 4.0
         along_x = np.pi * contrast * cx * sx * cy * cy - 2.0 * blur_rate * order_x * response
         along_y = np.pi * contrast * cy * sy * cx * cx - 2.0 * blur_rate * order_y * response
         D, T, DX, DY, TX, TY = fields
