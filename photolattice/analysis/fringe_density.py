@@ -66,7 +66,7 @@ def gradient_energy_response(order_x, order_y, blur_px=0.0, *, fast=False):
     (sin^2 u = (1 - cos 2u) / 2, and cos(2a + 2b) + cos(2a - 2b) = 2 cos 2a cos 2b), which takes
     two cosines where the formula takes four sines. ``fast`` takes them by
     :func:`.._shared.periodic.cos_2pi` (to 1e-6; enough to rank trials), else in float64: the
-    local fit differentiates this by finite differences, which 1e-6 would swamp."""
+    local fit stops on relative changes of its misfit near 1e-8, which 1e-6 noise would swamp."""
     if fast:
         cos_x, cos_y = cos_2pi(order_x), cos_2pi(order_y)
     else:
@@ -130,9 +130,9 @@ def density_forces(image, center_px, radius_px, contact_px, level_N, *, fringe_c
     Returns
     -------
     dict or None
-        ``forces_N`` (K, 2), balanced and compressive overall, ``cost`` (the map's misfit over
-        its spread about its mean) and ``pixels``; None where the disk has too few pixels clear
-        of its rim and contacts, or fewer than two contacts.
+        ``forces_N`` (K, 2), balanced and compressive overall, ``cost`` (the map's sum of
+        squared misfits over its sum of squares about its mean) and ``pixels``; None where the
+        disk has too few pixels clear of its rim and contacts, or fewer than two contacts.
     """
     problem = _density_map(image, center_px, radius_px, contact_px, fringe_constant_N_per_m=fringe_constant_N_per_m,
                            thickness_m=thickness_m, px_per_m=px_per_m, blur_px=blur_px, stride=stride)
