@@ -13,10 +13,11 @@ camera's blur (``blur_px``: the fringes' contrast falls as exp(-2 pi^2 sigma^2 |
 The residual runs over the pixels inside the rim, leaving out a small neighbourhood of
 each contact (where the point-force solution is singular and real contacts are
 Hertzian). The initial guess comes from the ROI method; a scan of its overall magnitude
-guards against the neighbouring fringe-count minima, and a random search over the normal
-forces (``search``, used by the pipeline for disks whose first fit stays poor) against
-starts in no useful basin. The ideal image cannot tell a force set from its reverse (a leak
-can, weakly); the compressive one is returned.
+(12 % apart, and 1 % apart where the pattern reaches order 4) guards against the
+neighbouring fringe-count minima, and a random search over the normal forces (``search``,
+used by the pipeline for disks whose first fit stays poor) against starts in no useful basin.
+The ideal image cannot tell a force set from its reverse (a leak can, weakly); the
+compressive one is returned.
 """
 
 import functools
@@ -59,6 +60,16 @@ SEARCH_CHUNK_VALUES = 16384
 #: pixel, then the best SCAN_KEEP again on all of them.
 SCAN_PIXEL_STEP = 4
 SCAN_KEEP = 4
+#: The scan again at these scales, 1 % apart over the same range: at tens of fringes a basin is
+#: a few per cent wide in the overall scale (session 40: a disk of the held-out frames at 8 x the
+#: load, started 3 % off its truth by the fringe density, ended 3-5 % high at a negative
+#: intensity scale from the coarse scan's best; from the fine scan's at the truth).
+FINE_SCAN = np.geomspace(0.25, 6.0, 320)
+#: ... where the start's largest fitted order at the coarse scan's best scale is at least this: a scale
+#: error e moves the fringes at order N by e N, half a fringe when e = 1 / (2 N), which is the
+#: coarse step (12 %) at N = 4. Below it the coarse best is inside its basin (and on PeGS Step09,
+#: orders below 1, the fine scan everywhere moved the two sides' pooled agreement 0.213 -> 0.228).
+FINE_SCAN_MIN_ORDER = 4.0
 #: Tolerances of the local fits (MINPACK's ftol, xtol, gtol). A fit's cost at its optimum is
 #: about n s^2 / 2 (n pixels, s the misfit per pixel) and the forces' own statistical spread
 #: moves it by about m s^2 / 2 (m unknowns), a relative 1e-3 for 5 unknowns and 3,500 pixels:
@@ -578,12 +589,21 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     def scaled_contrast(factors, where):
         return None if log_contrast0 is None else np.exp(factors[:, None] ** 2 * log_contrast0[None, where])
 
-    coarse = _batch_sum_of_squares(shape_of(trials[:, None] * sub_order[None, :], sub_direction,
-                                            scaled_contrast(trials, sub)), sub_centred, fixed_scale)
-    kept = np.argsort(coarse)[:SCAN_KEEP]
-    costs = _batch_sum_of_squares(shape_of(trials[kept, None] * order0[None, :], direction0,
-                                           scaled_contrast(trials[kept], slice(None))), values_centred, fixed_scale)
-    best_scale = float(trials[kept[int(np.argmin(costs))]])
+    def best_of(trials):
+        coarse = _batch_sum_of_squares(shape_of(trials[:, None] * sub_order[None, :], sub_direction,
+                                                scaled_contrast(trials, sub)), sub_centred, fixed_scale)
+        kept = np.argsort(coarse)[:SCAN_KEEP]
+        costs = _batch_sum_of_squares(shape_of(trials[kept, None] * order0[None, :], direction0,
+                                               scaled_contrast(trials[kept], slice(None))), values_centred,
+                                      fixed_scale)
+        return float(trials[kept[int(np.argmin(costs))]])
+
+    best_scale = best_of(trials)
+    # The trials are 12 % apart; at tens of fringes a basin is a few per cent wide in the
+    # overall scale, and the trials can miss it whole. Where the pattern reaches
+    # FINE_SCAN_MIN_ORDER the scan is made again over the same range 1 % apart.
+    if best_scale * float(np.max(order0, initial=0.0)) >= FINE_SCAN_MIN_ORDER:
+        best_scale = best_of(FINE_SCAN)
     starts = [factor * p0 for factor in best_scale * np.asarray(restarts)]
     if search > 0:
         level = max(float(np.max(np.hypot(*start.T))), 1e-6)

@@ -556,3 +556,33 @@ def test_a_frame_whose_every_disk_is_cut_by_the_border_reports_them_all_skipped(
     assert len(disks["disk"]) >= 1
     assert set(np.asarray(contacts["method"]).astype(str)) == {"fit-skipped"}
     assert np.all(np.isnan(np.asarray(contacts["fx_N"], float)))
+
+
+@pytest.mark.parametrize("factors", [(1.0, 0.973, 0.974, 1.025), (1.0, 0.97, 0.97, 0.97), (1.0, 0.95, 0.95, 0.95)])
+def test_a_start_a_few_per_cent_off_at_tens_of_fringes_finds_its_basin(factors, monkeypatch):
+    # Seed 20 of the benchmark's frames at 8 x the load (the blur given): a disk pressed by 1,656,
+    # 1,558 and 706 N, tens of fringes, where a basin is a few per cent wide in the overall scale.
+    # The first start is what the fringe density gave it (session 40). The scan's trials 12 %
+    # apart missed the basin from each start (3-16 % off at residual 0.14-0.44, some at a
+    # negative intensity scale); the scan again 1 % apart finds it.
+    import photolattice.analysis.fit as fit_module
+
+    spec, image = synthetic_frame(20, mean_force_N=480.0)
+    disk = min(spec["disks"], key=lambda d: np.hypot(d["x_px"] - 720.0, d["y_px"] - 389.0))
+    rows = [c for c in spec["contacts"] if c["disk"] == disk["disk"]]
+    points = np.array([[c["x_px"], c["y_px"]] for c in rows])
+    truth = np.array([[c["fx_N"], c["fy_N"]] for c in rows])
+    assert np.round(np.hypot(*truth.T)).tolist() == [0.0, 1656.0, 1558.0, 706.0]
+
+    def fit(start):
+        return fit_disk_forces(image.astype(float) / 65535, (disk["x_px"], disk["y_px"]), disk["r_px"], points,
+                               start, fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
+                               thickness_m=PSM1.thickness_m, px_per_m=spec["px_per_m"], blur_px=0.8)
+
+    start = truth * np.asarray(factors)[:, None]
+    result = fit(start)
+    np.testing.assert_allclose(result["forces_N"], truth, atol=0.002 * 1656.0)
+    assert result["residual"] < 0.07 and result["scale"] > 0
+    monkeypatch.setattr(fit_module, "FINE_SCAN_MIN_ORDER", np.inf)
+    coarse_only = fit(start)
+    assert np.abs(coarse_only["forces_N"] - truth).max() > 0.02 * 1656.0
