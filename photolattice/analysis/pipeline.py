@@ -9,6 +9,7 @@ import numpy as np
 from .._shared.errors import InputError
 from .._shared.tables import CONTACT_COLUMNS
 from .._shared.validation import choice, positive_number
+from .blur import estimate_blur_px
 from ..elastic import equilibrium_matrix, normal_tangential
 from ..optics import leak_coefficients
 from .contacts import box_tilt, find_contacts, packing_box, wall_segments
@@ -145,12 +146,14 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         law); ``fx_raw_N, fy_raw_N`` keep the per-disk result.
     jobs : int
         Processes for the per-disk fits (the result does not depend on it).
-    blur_px : float
+    blur_px : float or 'auto'
         With ``fit``: the camera's blur, a Gaussian's standard deviation in pixels
-        (:func:`.fit.fit_disk_forces`); 0 fits ideal pixels. Not estimated: on PeGS Step09 a
-        blur lowers every disk's misfit (0.085 -> 0.071 at 2 px) while its pairs' two sides
-        agree less (0.213 -> 0.236), so the misfit cannot tell the camera's blur from what else
-        the point-force model misses near a contact.
+        (:func:`.fit.fit_disk_forces`); 0 fits ideal pixels. ``'auto'`` measures it from the
+        disks' outer edges (:func:`.blur.estimate_blur_px`: the fringe channel's, else the disk
+        channel's), not from the fit's misfit: on PeGS Step09 a blur lowers every disk's misfit
+        (0.085 -> 0.071 at 2 px) while its pairs' two sides agree less (0.213 -> 0.236), so the
+        misfit cannot tell the camera's blur from what else the point-force model misses near a
+        contact. A frame whose edges show no step is fitted with 0, with a warning.
     leak : 'auto', None or (float, float)
         With ``fit``: the polariscope's first-order leak (:func:`..optics.intensity`, the term
         ``sin(2 pi N) (k1 cos 2 theta + k2 sin 2 theta)`` of an analyser or quarter-wave plate
@@ -161,7 +164,8 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         Filled with frame-level results: ``polariscope_leak`` ([k1, k2] or None),
         ``polariscope_leak_applied`` (whether the fits used it), ``polariscope_leak_disks`` (the
         disks it was estimated from) and ``polariscope_leak_source`` (what was done, in words);
-        with ``box_px='auto'`` also ``box_px`` and ``box_tilt_deg``, the box found.
+        with ``box_px='auto'`` also ``box_px`` and ``box_tilt_deg``, the box found; with ``fit``
+        ``blur_px`` (the blur the fits used) and ``blur_px_source``.
 
     Returns
     -------
@@ -190,6 +194,13 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     info = {} if info is None else info
     if method == "fit" and (fringe_constant_N_per_m is None or thickness_m is None):
         raise InputError("method fit: needs the fringe constant and the thickness (the material)")
+    auto_blur = isinstance(blur_px, str)
+    if auto_blur and blur_px != "auto":
+        raise InputError(f"blur_px: expected a number of pixels >= 0 or 'auto', got {blur_px!r}")
+    if auto_blur and method != "fit":
+        raise InputError("blur_px='auto': only the full-field fit models the camera's blur; use method='fit'")
+    if not auto_blur:
+        blur_px = positive_number(blur_px, "blur_px", allow_zero=True)
     auto_box = isinstance(box_px, str)
     if auto_box and box_px != "auto":
         raise InputError(f"box_px: expected (left, right, top, bottom) in px or 'auto', got {box_px!r}")
@@ -267,6 +278,8 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         out["fit_note"].append("")
     contacts = {c: np.array(v, dtype=object if c in ("other", "method", "fit_note") else None)
                 for c, v in out.items()}
+    if method == "fit":
+        blur_px = _frame_blur(blur_px, fringes, disk_image, fringe_image, disks, frame, info)
     if method == "fit" and len(contacts["disk"]):
         _fit_all(contacts, disks, fringes, field=field, fringe_constant=fringe_constant_N_per_m,
                  thickness=thickness_m, px_per_m=scale, jobs=int(jobs), leak=leak, blur_px=blur_px, info=info)
@@ -274,6 +287,33 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
     disks.update(disk_stresses(disks, contacts, px_per_m=scale, thickness_m=thickness_m))
     info["g2_pressure_rank_correlation"] = g2_pressure_rank_correlation(disks)
     return disks, contacts
+
+
+def _frame_blur(blur_px, fringes, disk_image, fringe_image, disks, frame, info):
+    """The blur the frame's fits use (px): as given, or measured from the disks' edges; ``info``
+    says which."""
+    if blur_px != "auto":
+        info.update(blur_px=float(blur_px), blur_px_source="given")
+        return float(blur_px)
+    channels = [("fringe channel", fringes)]
+    if not np.array_equal(np.asarray(disk_image), np.asarray(fringe_image)):
+        channels.append(("disk channel", to_float_image(disk_image)))
+    reasons = []
+    for name, channel in channels:
+        edges = {}
+        try:
+            sigma = estimate_blur_px(channel, disks["x_px"], disks["y_px"], disks["r_px"], info=edges)
+        except InputError as exc:
+            reasons.append(f"{name}: {exc}")
+            continue
+        info.update(blur_px=sigma, blur_px_source=(
+            f"measured on the {name}'s disk edges ({edges['blur_sectors']} stretches of {edges['blur_disks']} "
+            f"disks, interquartile range {edges['blur_spread_px']:.2f} px)"))
+        return sigma
+    warnings.warn(f"frame {frame}: blur 'auto' fitted with no blur (0 px): " + "; ".join(reasons),
+                  RuntimeWarning, stacklevel=3)
+    info.update(blur_px=0.0, blur_px_source="not measurable (no disk edge against the background); 0 used")
+    return 0.0
 
 
 def _resolve_components(contacts, disks):
