@@ -209,7 +209,7 @@ def _frame_pictures(index, label, fringe_image, disks, contacts, report, *, forc
         pictures.append((Path("fits") / name,
                          _refit_png(fringe_image, disks, contacts, field=field, thickness=record.thickness_m,
                                     fringe_constant=record.fringe_constant_N_per_m, leak=frame_leak,
-                                    blur_px=blur_px)))
+                                    blur_px=_used_blur(report, blur_px))))
     return pictures
 
 
@@ -237,6 +237,25 @@ def _borrow_leak(done, frames, settings, jobs, keep):
         report["polariscope_leak_source"] = f"{reason}; the median of the {len(applied)} other frames"
         report["polariscope_leak_disks"] = 0
         keep(index, label, outcome)
+
+
+def _parse_blur(text):
+    """--blur-px: a number of pixels >= 0 or 'auto' -> what analyze_frame's ``blur_px`` takes."""
+    value = str(text).strip().lower()
+    if value == "auto":
+        return "auto"
+    try:
+        sigma = float(value)
+    except ValueError:
+        sigma = float("nan")
+    if not (np.isfinite(sigma) and sigma >= 0):
+        raise UsageFailure(f"--blur-px: expected a number of pixels >= 0 or auto, got {text!r}")
+    return sigma
+
+
+def _used_blur(report, blur_px):
+    """The blur a frame's fits used: its measured one under 'auto', else the given one."""
+    return float(report.get("blur_px", 0.0)) if blur_px == "auto" else float(blur_px)
 
 
 def _parse_leak(text):
@@ -428,10 +447,11 @@ def _concat(tables):
                    "slightly off adds sin(2 pi N) (k1 cos 2 theta + k2 sin 2 theta) to the fringes). 'auto' "
                    "estimates it per frame from the fringed disks (summary.json gives it); 'none' takes the "
                    "polariscope as ideal; K1,K2 gives a calibrated one.")
-@click.option("--blur-px", type=float, default=0.0, show_default=True, metavar="SIGMA",
+@click.option("--blur-px", "blur_text", default="0", show_default=True, metavar="SIGMA|auto",
               help="With --method fit: the camera's blur, a Gaussian's standard deviation in pixels. The fitted "
                    "fringes then fade where they are finer than the camera resolves, as near strongly loaded "
-                   "contacts (orders of several fringes on small disks); 0 fits ideal pixels.")
+                   "contacts (orders of several fringes on small disks); 0 fits ideal pixels. 'auto' measures "
+                   "it per frame from the disks' edges against the background (summary.json gives it).")
 @click.option("--overlays", type=click.Choice(["first", "all"]), default="first", show_default=True,
               help="overlay.png (and fit.png) of the first frame only, or also one per frame of a sequence "
                    "(overlays/frame_NNNN_NAME.png, each with its own walls; with --method fit also "
@@ -447,7 +467,7 @@ def _concat(tables):
 @user_errors
 def analyze_command(image_path, out_dir, material, material_file, fringe_constant, thickness, pnd,
                     disk_diameter, px_per_m, radius_range, field, method, disk_channel, fringe_channel,
-                    box_px, box_tilt, box_auto, walls_px, contact_gap, applied_load, jobs, leak_text, blur_px,
+                    box_px, box_tilt, box_auto, walls_px, contact_gap, applied_load, jobs, leak_text, blur_text,
                     overlays, frames_text, frame_rate, quiet):
     """Measure contact forces in IMAGE (a file, a multi-page TIFF, a video or a folder of frames)."""
     start = time.perf_counter()
@@ -483,15 +503,14 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     leak = _parse_leak(leak_text)
     if method != "fit" and leak != "auto":
         raise UsageFailure("--polariscope-leak: only the full-field fit models the polariscope; add --method fit")
-    if not (np.isfinite(blur_px) and blur_px >= 0):
-        raise UsageFailure(f"--blur-px: must be a number of pixels >= 0, got {blur_px:g}")
-    if blur_px > 0 and method != "fit":
+    blur_px = _parse_blur(blur_text)
+    if blur_px != 0 and method != "fit":
         raise UsageFailure("--blur-px: only the full-field fit models the camera's blur; add --method fit")
     settings = dict(disk_channel=disk_channel, fringe_channel=fringe_channel, radius_range=radius_range, pnd=pnd,
                     field=field, px_per_m=px_per_m, disk_diameter=disk_diameter, walls=walls, box_tilt=box_tilt,
                     segments=segments, contact_gap=contact_gap, method=method,
                     fringe_constant=record.fringe_constant_N_per_m, thickness=record.thickness_m,
-                    applied_load=applied_load, blur_px=float(blur_px))
+                    applied_load=applied_load, blur_px=blur_px)
     selection = frame_selection(frames_text)
     frame_rate, frame_rate_source = _frame_rate(image_path, frame_rate)
     frames = _Frames(image_path, selection)
@@ -511,6 +530,9 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
             click.echo(f"frame {index} ({label}): the disks' G^2 ranks them as their pressures do with a Spearman "
                        f"correlation of {report['g2_pressure_rank_correlation']:.2f} (disks.csv: g2, pressure_Pa)",
                        err=True)
+        if blur_px == "auto" and "blur_px" in report:
+            click.echo(f"frame {index} ({label}): camera blur {report['blur_px']:.2f} px, "
+                       f"{report['blur_px_source']}", err=True)
         if method == "fit" and report.get("polariscope_leak") is not None:
             k1, k2 = report["polariscope_leak"]
             click.echo(f"frame {index} ({label}): polariscope leak k1 {k1:+.3f}, k2 {k2:+.3f} "
@@ -629,7 +651,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
         outputs.add(out_dir / "fit.png", _refit_png(first_image, first_disks, first_contacts, field=field,
                                                     thickness=record.thickness_m,
                                                     fringe_constant=record.fringe_constant_N_per_m, leak=first_leak,
-                                                    blur_px=blur_px))
+                                                    blur_px=_used_blur(first_report, blur_px)))
     outputs.add(out_dir / "forces.png", _statistics_png(disks, contacts, Path(image_path).name, len(reports)))
     if first_network is not None and (len(first_network["directions_deg"]) or len(reports) > 1):
         which = Path(image_path).name if len(reports) == 1 else f"frame {int(network['frame'][0])}"

@@ -210,6 +210,8 @@ def test_a_sequence_is_read_a_frame_at_a_time_and_its_frames_analysed_in_paralle
     (["--polariscope-leak", "0.1,0.1"], "--method fit"),
     (["--blur-px", "0.8"], "--method fit"),
     (["--method", "fit", "--blur-px", "-1"], "--blur-px"),
+    (["--method", "fit", "--blur-px", "sharp"], "--blur-px"),
+    (["--blur-px", "auto"], "--method fit"),
 ])
 def test_analyze_usage_errors_exit_2_and_write_nothing(frame, tmp_path, extra, message):
     path, spec = frame
@@ -293,6 +295,23 @@ def test_analyze_fits_with_the_camera_blur_given_and_says_so(frame, tmp_path):
     assert result.exit_code == 0, result.output
     assert json.loads((out / "summary.json").read_text())["parameters"]["blur_px"] == 0.8
     assert (out / "fit.png").stat().st_size > 0
+
+
+def test_analyze_measures_the_camera_blur_with_auto_and_reports_it_per_frame(frame, tmp_path):
+    path, spec = frame
+    out = tmp_path / "out"
+    height, width = spec["shape"]
+    args = _args(path, out, spec)
+    args.remove("-q")
+    result = CliRunner().invoke(main, args + ["--method", "fit", "--box", "12", str(width - 12), "12",
+                                              str(height - 12), "--blur-px", "auto"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["parameters"]["blur_px"] == "auto"
+    frame_report = summary["results"]["frames"][0]
+    assert frame_report["blur_px"] == pytest.approx(0.8, abs=0.1)      # rendered with 0.8 px
+    assert "disk edges" in frame_report["blur_px_source"]
+    assert "camera blur 0." in result.output
 
 
 def test_analyze_box_auto_puts_walls_along_the_disks_and_refuses_a_box_beside_it(frame, tmp_path):
