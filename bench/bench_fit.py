@@ -20,6 +20,8 @@ as that time less the same analysis with ``method="roi"``. Run from the reposito
                                                # weak frames (below one fringe), the leak given
     python bench/bench_fit.py --mean-force 480 --supersample 4 --blur-px 0.8
                                                # 8 x the load, pixels that integrate, the blur given
+    python bench/bench_fit.py --mean-force 480 --blur-px auto
+                                               # the blur measured from each frame's disk edges
 
 Each frame's polariscope leak is estimated and, when not negligible, applied (the pipeline's
 ``leak="auto"``); the line ends with what was estimated.
@@ -115,6 +117,7 @@ def run(seed, n_disks=20, repeat=1, rotate_deg=None, leak=None, analysis_leak="a
                 p90=np.percentile(rel, 90), angle=np.nanmedian(angle), seconds=elapsed,
                 per_disk=elapsed / n, fit_per_disk=max(elapsed - roi_elapsed, 0.0) / n,
                 leak=info.get("polariscope_leak"), leak_source=info.get("polariscope_leak_source"),
+                blur=info.get("blur_px"),
                 box_tilt_deg=info.get("box_tilt_deg"))
 
 
@@ -139,8 +142,9 @@ def main():
     parser.add_argument("--box-auto", action="store_true",
                         help="find the walls from the disks (box_px='auto', turned to the packing's tilt) "
                              "instead of giving the scene's")
-    parser.add_argument("--blur-px", type=float, default=0.0,
-                        help="fit with this camera blur given (the frames are rendered with 0.8 px)")
+    parser.add_argument("--blur-px", default="0", metavar="SIGMA|auto",
+                        help="fit with this camera blur given (the frames are rendered with 0.8 px), or "
+                             "'auto': measured from each frame's disk edges")
     parser.add_argument("--mean-force", type=float, default=60.0,
                         help="the scenes' mean contact force, N (60: orders up to several fringes; 5: below one)")
     parser.add_argument("--supersample", type=int, default=1, metavar="S",
@@ -152,14 +156,16 @@ def main():
     for seed in args.seeds:
         row = run(seed, repeat=args.repeat, rotate_deg=args.rotate, leak=args.leak,
                   analysis_leak=None if args.no_leak else (tuple(args.given_leak) if args.given_leak else "auto"),
-                  mean_force_N=args.mean_force, box_auto=args.box_auto, blur_px=args.blur_px,
+                  mean_force_N=args.mean_force, box_auto=args.box_auto,
+                  blur_px=args.blur_px if args.blur_px == "auto" else float(args.blur_px),
                   supersample=args.supersample)
         rows.append(row)
         print(f"seed {seed}: {row['disks']} disks, forces for {row['share']:.2f} of loaded contacts, median "
               f"{100 * row['median']:.2f} %, p90 {100 * row['p90']:.2f} %, direction {row['angle']:.2f} deg; "
               f"{row['seconds']:.2f} s ({1000 * row['per_disk']:.0f} ms per disk, of which the fit stage "
               f"{1000 * row['fit_per_disk']:.0f}); leak {_leak_text(row)}"
-              + (f"; box tilt {row['box_tilt_deg']:+.2f} deg" if args.box_auto else ""), flush=True)
+              + (f"; box tilt {row['box_tilt_deg']:+.2f} deg" if args.box_auto else "")
+              + (f"; blur measured {row['blur']:.3f} px" if args.blur_px == "auto" else ""), flush=True)
     keys = ("share", "median", "p90", "angle", "per_disk", "fit_per_disk")
     lo = {k: min(r[k] for r in rows) for k in keys}
     hi = {k: max(r[k] for r in rows) for k in keys}

@@ -17,6 +17,7 @@ repository root:
     python bench/real_fit_pegs.py               # the four Step09 frames
     python bench/real_fit_pegs.py --pegs-copy   # and the PeGS repository's copy of Step09-0001
     python bench/real_fit_pegs.py --large       # the large frame (no target)
+    python bench/real_fit_pegs.py --blur-px auto  # the camera's blur measured from the disks' edges
 
 The large PeGS2 frame (186 disks, r ~ 117-148 px, fringes and disks both in the red channel,
 dark field, seen obliquely) has no target of its own. Its hopper's two sides are given as
@@ -43,14 +44,14 @@ DATA = ROOT.parent / "shared" / "data" / "real" / "pegs2"
 PX_PER_M = 74 / 0.0077
 
 
-def fit_frame(frame, *, material="psm1", gap_px=None, leak="auto", info=None):
+def fit_frame(frame, *, material="psm1", gap_px=None, leak="auto", info=None, blur_px=0.0):
     """Disks and contacts of one frame by the full-field fit (walls at the disks' bounding box)."""
     record = load_material(material)
     red, green = frame[..., 0], frame[..., 1]
     return analyze_frame(red, green, radius_range=(40, 85), pnd_N_per_m=record.pnd_N_per_m, field="dark",
                          px_per_m=PX_PER_M, gap_px=gap_px, box_px="auto", method="fit",
                          fringe_constant_N_per_m=record.fringe_constant_N_per_m, thickness_m=record.thickness_m,
-                         leak=leak, info=info)
+                         leak=leak, info=info, blur_px=blur_px)
 
 
 #: The large frame's disks: r ~ 117-148 px by the reference circles. Its scale is not given
@@ -65,14 +66,14 @@ LARGE_PX_PER_M = 124 / 0.0077
 LARGE_WALLS_PX = [(-194.0, 1418.0, 2602.0, 3806.0), (3245.0, 3735.0, 5639.0, 1029.0)]
 
 
-def fit_large_frame(frame, *, material="psm1", gap_px=None, leak="auto", info=None):
+def fit_large_frame(frame, *, material="psm1", gap_px=None, leak="auto", info=None, blur_px=0.0):
     """Disks and contacts of the large frame by the full-field fit (red channel for both)."""
     record = load_material(material)
     red = frame[..., 0]
     return analyze_frame(red, red, radius_range=LARGE_RADIUS_RANGE, pnd_N_per_m=record.pnd_N_per_m,
                          field="dark", px_per_m=LARGE_PX_PER_M, gap_px=gap_px, walls_px=LARGE_WALLS_PX,
                          method="fit", fringe_constant_N_per_m=record.fringe_constant_N_per_m,
-                         thickness_m=record.thickness_m, leak=leak, info=info)
+                         thickness_m=record.thickness_m, leak=leak, info=info, blur_px=blur_px)
 
 
 def two_sided_agreement(contacts, *, with_magnitude=False, with_parts=False, methods=("fit",)):
@@ -153,7 +154,11 @@ def main():
     parser.add_argument("--pegs-copy", action="store_true",
                         help="also the PeGS repository's own copy of Step09-0001 (../shared/data/real/pegs/: "
                              "the same frame, cropped and encoded anew), outside the pooled figure")
+    parser.add_argument("--blur-px", default="0", metavar="SIGMA|auto",
+                        help="the camera's blur given to the fits, px, or 'auto': measured from each frame's "
+                             "disk edges (default 0: ideal pixels)")
     args = parser.parse_args()
+    blur_px = args.blur_px if args.blur_px == "auto" else float(args.blur_px)
     rows = []
     names = ["large_188disks.jpg"] if args.large else [f"Step09-000{k}.jpg" for k in (1, 2, 3, 4)]
     paths = [DATA / name for name in names]
@@ -167,7 +172,8 @@ def main():
         start = time.perf_counter()
         fit = fit_large_frame if args.large else fit_frame
         info = {}
-        disks, contacts = fit(frame, gap_px=args.gap_px, leak=None if args.no_leak else "auto", info=info)
+        disks, contacts = fit(frame, gap_px=args.gap_px, leak=None if args.no_leak else "auto", info=info,
+                              blur_px=blur_px)
         elapsed = time.perf_counter() - start
         agreement, magnitude, magnitude_part, angle = two_sided_agreement(contacts, with_magnitude=True,
                                                                            with_parts=True)
@@ -202,7 +208,8 @@ def main():
                "max_disk_residual": round(float(np.max(finite)), 3) if len(finite) else None,
                "polariscope_leak": ([round(v, 4) for v in info["polariscope_leak"]]
                                     if info.get("polariscope_leak") is not None else None),
-               "polariscope_leak_source": info.get("polariscope_leak_source")}
+               "polariscope_leak_source": info.get("polariscope_leak_source"),
+               "blur_px": info.get("blur_px"), "blur_px_source": info.get("blur_px_source")}
         rows.append(row)
         print(json.dumps(row), flush=True)
     if len(pooled) > 1:
