@@ -146,6 +146,10 @@ def estimate_blur_px(image, x_px, y_px, r_px, *, info=None):
     image = np.asarray(image)
     if image.ndim != 2:
         raise InputError(f"image: expected one channel (M, N), got shape {image.shape}")
+    if not (len(x_px) == len(y_px) == len(r_px)):
+        raise InputError(f"x_px, y_px, r_px: expected one value per disk, got {len(x_px)}, {len(y_px)}, {len(r_px)}")
+    if len(x_px) == 0:
+        raise InputError("cannot measure the camera's blur: no disks (give the blur in px, --blur-px SIGMA)")
     image = image.astype(np.float64)
     low, high = np.percentile(image, [1, 99])
     profiles = [p for p in edge_profiles(image, x_px, y_px, r_px) if len(p[2]) >= 20]

@@ -69,6 +69,14 @@ def test_disks_as_dark_as_the_background_say_to_give_the_blur():
         estimate_blur_px(image, x, y, r)
 
 
+def test_no_disks_or_mismatched_columns_are_input_errors():
+    image = np.full((60, 60), 0.5)
+    with pytest.raises(InputError, match="no disks"):
+        estimate_blur_px(image, [], [], [])
+    with pytest.raises(InputError, match="one value per disk"):
+        estimate_blur_px(image, [30.0], [30.0, 31.0], [20.0])
+
+
 def test_auto_in_the_pipeline_records_the_blur_and_falls_back_with_a_warning():
     psm1 = load_material("psm1")
     spec = synthetic_scene(6, 70.0, mean_force_N=20.0, rng=3)
