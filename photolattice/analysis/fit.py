@@ -317,7 +317,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         ``forces_N`` (K, 2), ``uncertainty_N`` (K,) (one standard deviation of the force
         vector, from the Jacobian at the optimum, the misfit's variance scaled by its
         correlation area: :func:`residual_correlation_area`), ``residual`` (RMS intensity misfit over
-        the disk's intensity scale), ``scale`` and ``offset`` (b and a), ``success``,
+        the disk's intensity scale), ``scale`` and ``offset`` (b and a), ``unloaded_level``
+        (the model's intensity at order 0: a + b in light field, a in dark), ``success``,
         ``message``, ``pixels``, ``max_order`` (the largest fitted fringe order over the
         fitted pixels); with ``with_leak_jacobian`` also ``fun`` (the misfit at the optimum),
         ``jacobian`` (its Jacobian in the balanced coordinates), ``leak_jacobian`` (in the
@@ -333,8 +334,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     k = len(points_px)
     if k < 2:
         return dict(forces_N=np.full((k, 2), np.nan), uncertainty_N=np.full(k, np.nan), residual=np.nan,
-                    scale=np.nan, offset=np.nan, success=False, message="fewer than two contacts", pixels=0,
-                    max_order=np.nan)
+                    scale=np.nan, offset=np.nan, unloaded_level=np.nan, success=False,
+                    message="fewer than two contacts", pixels=0, max_order=np.nan)
     center_m = np.asarray(center_px, dtype=np.float64) / scale
     radius_m = float(radius_px) / scale
     points_m = points_px / scale
@@ -666,10 +667,13 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     shape = model_shape(best.x)
     offset, amplitude = solve_linear(shape)
     max_order = float(np.max(orders(best.x)[2]))
+    # An unloaded pixel's intensity: a + b in light field (cos^2 = 1 at order 0), a in dark.
+    unloaded = offset + amplitude if field == "light" else offset
     if np.std(shape) < FLAT_MODEL:
         # No fringes in the model (every force ~0): the scale is undetermined, and the misfit
         # is measured against the image's own scatter instead (about 1 for a fringed disk).
         offset, amplitude = float(np.mean(values)), max(float(np.std(values)), 1e-12)
+        unloaded = offset
     forces = (basis @ best.x).reshape(-1, 2)
     # The isochromatics do not change when every force reverses (they see |sigma_1 - sigma_2|);
     # contacts push, so take the sign that makes the disk's contacts compressive overall.
@@ -689,7 +693,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         uncertainty = np.full(k, np.nan)
     rms = float(np.sqrt(2 * best.cost / len(values)))
     result = dict(forces_N=forces, uncertainty_N=uncertainty, residual=rms / max(abs(float(amplitude)), 1e-12),
-                  scale=float(amplitude), offset=float(offset), success=bool(best.success),
+                  scale=float(amplitude), offset=float(offset), unloaded_level=float(unloaded),
+                  success=bool(best.success),
                   message=str(best.message), pixels=int(len(values)), max_order=max_order)
     if with_leak_jacobian:
         # For a frame-level estimate of the leak (pipeline._estimate_leak): the misfit and its

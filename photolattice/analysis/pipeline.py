@@ -24,13 +24,19 @@ from .roi import roi_force
 #: A disk fit whose relative residual exceeds this is tried again by a global search.
 RETRY_RESIDUAL = 0.15
 #: The scale check (_check_scales): disks that reach this fringe order (an extremum of
-#: cos^2 / sin^2 at 0.5) with a good residual measure the frame's intensity scale, if at
-#: least SCALE_MIN_DISKS do; a disk whose scale is off theirs by more than SCALE_FACTOR is
-#: refitted with it, kept unless its RMS misfit grows by more than SCALE_SLACK x the scale.
+#: cos^2 / sin^2 at 0.5) with a good residual measure the frame's intensity scale (dark
+#: field) or contrast (light), if at least SCALE_MIN_DISKS do; a disk whose scale is off theirs
+#: by more than SCALE_FACTOR is refitted with it, kept unless its RMS misfit grows by more than
+#: SCALE_SLACK x the scale.
 SCALE_ORDER = 0.5
 SCALE_MIN_DISKS = 3
 SCALE_FACTOR = 1.5
 SCALE_SLACK = 0.05
+#: In light field the check compares contrasts b / (a + b), which vignetting does not change
+#: (_light_field_scales): a disk's b may be off the frame's contrast times its own unloaded
+#: level by CONTRAST_FACTOR, and a contrast above CONTRAST_MAX (a dark level below 0) is none.
+CONTRAST_FACTOR = 1.1
+CONTRAST_MAX = 1.05
 #: A disk fitted flat is refitted with the frame's scale from this fraction of the frame's
 #: typical force along each normal (the start of contacts the ROI method could not read).
 FLAT_START = 0.1
@@ -434,10 +440,12 @@ def _check_scales(tasks, results, fringes, options):
     b (an unloaded disk, or one below half a fringe, where ``b sin^2(pi N) ~ b pi^2 N^2`` is
     fixed, not b and N apart), b can run off to a small value with large forces behind it, or
     the other way: on PeGS Step09 b ran from 0.06 to 1.33 where the fringed, well-fitted disks
-    agree on 0.2-0.35, and unloaded-looking disks were given strong patterns. The frame's b is
-    the median over the disks that reached SCALE_ORDER with a good residual; a disk whose b is
-    off it by more than SCALE_FACTOR either way (vignetting changes b by ~15 %) is refitted
-    with it, and the refit kept unless its RMS misfit grows by more than SCALE_SLACK x b. The
+    agree on 0.2-0.35, and unloaded-looking disks were given strong patterns. In dark field the
+    frame's b is the median over the disks that reached SCALE_ORDER with a good residual; a disk
+    whose b is off it by more than SCALE_FACTOR either way (vignetting changes b by ~15 %) is
+    refitted with it. In light field each disk's b is the frame's contrast times its own
+    unloaded level, within CONTRAST_FACTOR (:func:`_light_field_scales`). The refit is kept
+    unless its RMS misfit grows by more than SCALE_SLACK x b. The
     refit starts from the disk's own forces and from a push of FLAT_START x its task's typical
     force along each normal, and the lower misfit of the two counts (a disk fitted flat, every
     force 0, only from the push: from its zeros the fit cannot move).
@@ -452,9 +460,13 @@ def _check_scales(tasks, results, fringes, options):
     trusted = fitted & (order >= SCALE_ORDER) & (residual <= RETRY_RESIDUAL) & (scale > 0)
     if trusted.sum() < SCALE_MIN_DISKS:
         return results
-    frame_scale = float(np.median(scale[trusted]))
+    if options.get("field", "light") == "light":
+        target, factor = _light_field_scales(results, scale, residual, trusted, fitted)
+    else:
+        target = np.full(len(results), float(np.median(scale[trusted])))
+        factor = np.full(len(results), SCALE_FACTOR)
     with np.errstate(invalid="ignore", divide="ignore"):
-        off = fitted & ~(np.abs(np.log(scale / frame_scale)) <= np.log(SCALE_FACTOR))
+        off = fitted & np.isfinite(target) & ~(np.abs(np.log(scale / target)) <= np.log(factor))
     results = list(results)
     for j in np.flatnonzero(off):
         centre, radius, points = tasks[j][:3]
@@ -470,16 +482,49 @@ def _check_scales(tasks, results, fringes, options):
         push = FLAT_START * tasks[j][5] * _inward_normals(centre, points)
         refit, rms_frame = None, np.inf
         for start in ((push,) if not np.any(own) else (own, push)):
-            trial = fit_disk_forces(fringes, centre, radius, points, start, fixed_scale=frame_scale, **options)
+            trial = fit_disk_forces(fringes, centre, radius, points, start, fixed_scale=target[j], **options)
             trial_rms = _rms_misfit(trial)
             if trial["success"] and trial_rms < rms_frame:
                 refit, rms_frame = trial, trial_rms
         if refit is None:
             continue
         rms_own = _rms_misfit(results[j])
-        if rms_frame <= rms_own + SCALE_SLACK * frame_scale:
+        if rms_frame <= rms_own + SCALE_SLACK * target[j]:
             results[j] = refit
     return results
+
+
+def _light_field_scales(results, scale, residual, trusted, fitted):
+    """Each light-field disk's intensity scale b from the frame's contrast, and the factor a
+    disk's own b may be off it (_check_scales).
+
+    In light field an unloaded pixel shows a + b (``unloaded_level``), and the contrast
+    b / (a + b) is the polariscope's and the camera's (its dark level a), the same over the
+    frame: vignetting scales a and b alike (held-out frames with 30 % fall-off: b 0.77-0.96
+    over the disks, the contrast 0.973-0.995). A fit that matches its image fixes a + b whatever
+    its forces (below half a fringe the image is a + b - b pi^2 N^2), so such a disk's b is the
+    frame's contrast times its own unloaded level, and it may be off that by CONTRAST_FACTOR,
+    not the SCALE_FACTOR that vignetting asks of one b for all. A disk whose fit misses its
+    image (relative residual above RETRY_RESIDUAL) has no level to trust: it gets the contrast
+    times the good disks' median level, within SCALE_FACTOR, as in dark field.
+    A fit that let its b fall where its fringes do not fix it (b sin^2(pi N) fixes b N^2)
+    reads high orders from weak fringes, so passes the order test, but a low contrast (weak
+    held-out frames, 5 N: 0.39-0.66 beside 0.96-0.97): the frame's contrast is the median over
+    the trusted disks within CONTRAST_FACTOR of the highest, and contrasts above CONTRAST_MAX
+    (a < 0) are not the polariscope's."""
+    count = len(results)
+    level = np.array([r.get("unloaded_level", np.nan) for r in results], dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        contrast = np.where(level > 0, scale / level, np.nan)
+    usable = trusted & fitted & (contrast > 0) & (contrast <= CONTRAST_MAX)
+    good = fitted & (level > 0) & (residual <= RETRY_RESIDUAL)
+    if not usable.any():
+        return np.full(count, np.nan), np.full(count, SCALE_FACTOR)
+    top = usable & (contrast >= np.max(contrast[usable]) / CONTRAST_FACTOR)
+    frame_contrast = float(np.median(contrast[top]))
+    typical_level = float(np.median(level[good])) if good.any() else np.nan
+    target = frame_contrast * np.where(good, level, typical_level)
+    return target, np.where(good, CONTRAST_FACTOR, SCALE_FACTOR)
 
 
 def _leak_fits(tasks, results, trusted, options, leak, mapper):

@@ -227,6 +227,40 @@ def test_a_disk_without_fringes_whose_scale_ran_off_with_large_forces_is_refitte
     assert after[j]["residual"] * abs(after[j]["scale"]) <= ran_off["residual"] * abs(ran_off["scale"]) + 1e-4
 
 
+def test_light_field_scales_follow_the_frames_contrast_and_each_disks_unloaded_level():
+    """In light field the check compares contrasts b / (a + b): the frame's is the median of the
+    trusted disks near the highest (a collapsed b reads a low contrast), each well-fitted disk's
+    b is that times its own unloaded level (vignetting scales both), and a disk whose fit
+    misses its image gets the good disks' median level, with the looser SCALE_FACTOR."""
+    from photolattice.analysis import pipeline
+
+    contrasts = [0.43, 0.958, 0.972, 0.663, 0.389, 1.30, 0.5]
+    levels = [0.9, 0.95, 0.8, 0.7, 0.85, 0.9, 0.6]
+    residuals = [0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.9]
+    results = [dict(scale=c * lv, unloaded_level=lv, residual=r) for c, lv, r in zip(contrasts, levels, residuals)]
+    scale = np.array([r["scale"] for r in results])
+    trusted = np.array([True, True, True, True, True, True, False])      # 1.30 is above CONTRAST_MAX
+    target, factor = pipeline._light_field_scales(results, scale, np.array(residuals), trusted,
+                                                  np.ones(len(results), bool))
+    frame_contrast = np.median([0.958, 0.972])
+    assert target[:6] == pytest.approx(frame_contrast * np.array(levels[:6]))
+    assert target[6] == pytest.approx(frame_contrast * np.median(levels[:6]))
+    assert list(factor) == [pipeline.CONTRAST_FACTOR] * 6 + [pipeline.SCALE_FACTOR]
+
+
+def test_a_weak_light_field_frame_keeps_its_disks_scales_to_the_frames_contrast():
+    """Held-out seed 21 at a mean force of 5 N (orders below about 0.3 away from the contacts):
+    five disks reach order 0.5, three of them because their b collapsed (contrast 0.39-0.66
+    beside 0.96-0.97), and the median b of the five (0.60 where the disks' true b is 0.8-1.0)
+    pulled the rest down: a median error of 27 %. With the frame's contrast 8.6 %; the truth's
+    b given to every disk gives 6.8 % (the noise limit of 2 % noise on such weak fringes)."""
+    spec, image = synthetic_frame(21, mean_force_N=5.0)
+    _, contacts = fit_frame(spec, image)
+    share, rel, _ = frame_errors(spec, contacts)
+    assert share == 1.0
+    assert np.median(rel) < 0.12
+
+
 def _disk_grid(radius, stride):
     yy, xx = np.mgrid[-radius:radius + 1:stride, -radius:radius + 1:stride].astype(float)
     inside = xx**2 + yy**2 <= radius**2

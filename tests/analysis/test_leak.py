@@ -173,11 +173,12 @@ def test_the_leak_stage_gives_the_same_result_in_a_pool(leaky_frame):
 def test_a_weak_frame_cannot_estimate_its_leak_and_needs_it_given():
     """Below order 0.8 everywhere no disk fixes the leak, yet there it is first order in N where
     the fringes are second: given (from a well-loaded frame of the same set-up), it cuts the
-    error by several times (measured: median 0.74 taken as ideal, 0.18 given)."""
+    error by several times (measured: median 0.51 taken as ideal, 0.18 given; 0.74 taken as ideal
+    before the light-field scale check compared contrasts, which took some of the gap)."""
     spec = synthetic_scene(12, 70.0, mean_force_N=5.0, rng=6)
     image = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.01, rng=6, leak=LEAK)
     auto, info = _analyze(spec, image)
     assert info["polariscope_leak"] is None
     given, _ = _analyze(spec, image, leak=LEAK)
     assert _median_error(spec, given) < 0.3
-    assert _median_error(spec, auto) > 3 * _median_error(spec, given)
+    assert _median_error(spec, auto) > 2.5 * _median_error(spec, given)
