@@ -316,7 +316,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     dict
         ``forces_N`` (K, 2), ``uncertainty_N`` (K,) (one standard deviation of the force
         vector, from the Jacobian at the optimum, the misfit's variance scaled by its
-        correlation area: :func:`residual_correlation_area`), ``residual`` (RMS intensity misfit over
+        correlation area: :func:`residual_correlation_area`), ``covariance_N2`` (2K, 2K) (the
+        forces' covariance behind it, in the order F_1x, F_1y, F_2x, ...), ``residual`` (RMS intensity misfit over
         the disk's intensity scale), ``scale`` and ``offset`` (b and a), ``unloaded_level``
         (the model's intensity at order 0: a + b in light field, a in dark), ``success``,
         ``message``, ``pixels``, ``max_order`` (the largest fitted fringe order over the
@@ -333,7 +334,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     points_px = np.asarray(contact_px, dtype=np.float64).reshape(-1, 2)
     k = len(points_px)
     if k < 2:
-        return dict(forces_N=np.full((k, 2), np.nan), uncertainty_N=np.full(k, np.nan), residual=np.nan,
+        return dict(forces_N=np.full((k, 2), np.nan), uncertainty_N=np.full(k, np.nan),
+                    covariance_N2=np.full((2 * k, 2 * k), np.nan), residual=np.nan,
                     scale=np.nan, offset=np.nan, unloaded_level=np.nan, success=False,
                     message="fewer than two contacts", pixels=0, max_order=np.nan)
     center_m = np.asarray(center_px, dtype=np.float64) / scale
@@ -691,11 +693,13 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         uncertainty = np.sqrt(np.maximum(cov_f[0::2, 0::2].diagonal() + cov_f[1::2, 1::2].diagonal(), 0.0))
     except np.linalg.LinAlgError:
         uncertainty = np.full(k, np.nan)
+        cov_f = np.full((2 * k, 2 * k), np.nan)
     rms = float(np.sqrt(2 * best.cost / len(values)))
     result = dict(forces_N=forces, uncertainty_N=uncertainty, residual=rms / max(abs(float(amplitude)), 1e-12),
                   scale=float(amplitude), offset=float(offset), unloaded_level=float(unloaded),
                   success=bool(best.success),
-                  message=str(best.message), pixels=int(len(values)), max_order=max_order)
+                  message=str(best.message), pixels=int(len(values)), max_order=max_order,
+                  covariance_N2=cov_f)
     if with_leak_jacobian:
         # For a frame-level estimate of the leak (pipeline._estimate_leak): the misfit and its
         # Jacobians in the forces' coordinates and in the leak at the optimum.

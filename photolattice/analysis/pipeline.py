@@ -16,6 +16,7 @@ from .contacts import box_tilt, find_contacts, packing_box, wall_segments
 from .disks import cut_by_border, detect_disks
 from .fit import fit_disk_forces
 from .fringe_density import density_forces, mean_gradient_energy
+from .joint import joint_forces
 from .gradient import disk_gradient_squared, g2_pressure_rank_correlation
 from .stress import STRESS_COLUMNS, disk_stresses
 from .preprocess import to_float_image
@@ -76,6 +77,13 @@ NEIGHBOUR_PASSES = 3
 #: which are right to be flat, out (held-out synthetic frames: 1.0 at most, PeGS Step09's
 #: worst fits 1.57 and 1.85, disks whose wall contacts the walls at the packing's box missed).
 POOR_RESIDUAL = 1.1
+#: The packing-level step (joint.joint_forces) takes a disk's fit, and holds the disk to balance,
+#: only where its relative residual is at most this (the search's threshold for a good fit). At
+#: 8 x the load without the blur given, some disks fit at 0.16-0.24 (six on seed 20), the model
+#: missing the blur: their covariances are small at tens of fringes, and taken with the rest they
+#: moved four frames' median errors from 0.07-0.16 % to 1.0-4.4 % (with this limit 0.07-0.12 %).
+#: The other disks' sides are weighted by their residuals, as before the step.
+JOINT_RESIDUAL = 0.15
 
 #: The polariscope's leak (fit.fit_disk_forces ``leak``, optics.intensity), estimated per frame
 #: (_estimate_leak) from the disks that reach LEAK_ORDER with a residual <= RETRY_RESIDUAL, at
@@ -783,6 +791,24 @@ def _pushing(tasks, results, fringes, options, mapper):
     return _check_scales(tasks, out, fringes, held)
 
 
+def _joint_step(contacts, tasks, task_rows, results):
+    """The contact forces of the packing-level step (:func:`.joint.joint_forces`): every fit with a
+    covariance informs its contacts, and the disks fitted well (method ``fit``) are held to
+    balance; None where the joint system is singular (the weighted sides then stand)."""
+    methods = contacts["method"].astype(str)
+    blocks = []
+    for task, rows, result in zip(tasks, task_rows, results):
+        covariance = result.get("covariance_N2")
+        if (not result["success"] or covariance is None or not np.all(np.isfinite(result["forces_N"]))
+                or not np.all(np.isfinite(covariance)) or not np.all(methods[rows] == "fit")
+                or not result["residual"] <= JOINT_RESIDUAL):
+            continue
+        blocks.append((rows, result["forces_N"], covariance, task[0], task[2], True))
+    if not blocks:
+        return None
+    return joint_forces(contacts["disk"], contacts["other"], blocks)
+
+
 def _touching_radius(disks, row_of, d, others):
     """Disk d's radius as its touching neighbours imply it: touching disks touch, so each
     neighbour at centre distance D says ``R_d = D R_d / (R_d + R_o)``; their median, or the
@@ -899,9 +925,10 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
         else:
             contacts["method"][rows] = "fit"
     # Newton's third law: each disk pair's two fits become one force, opposite on the two
-    # disks, the sides weighted by how well their disks' fringe patterns were matched
+    # disks. First the sides weighted by how well their disks' fringe patterns were matched
     # (inverse square of the relative residual): a side stuck in a wrong minimum hardly counts.
-    # A side with no fitted force (skipped, or failed without one) counts for nothing.
+    # A side with no fitted force (skipped, or failed without one) counts for nothing. Then, where
+    # the fits' covariances allow it, the joint estimate (joint.joint_forces) replaces that.
     fx = contacts["fx_raw_N"].astype(float).copy()
     fy = contacts["fy_raw_N"].astype(float).copy()
     known = np.isfinite(fx) & np.isfinite(fy)
@@ -921,5 +948,9 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
             fx[k], fy[k], fx[mate], fy[mate] = mx, my, -mx, -my
             known[k] = known[mate] = True
     fx[~known], fy[~known] = np.nan, np.nan
+    joint = _joint_step(contacts, tasks, task_rows, results)
+    if joint is not None:
+        have = np.all(np.isfinite(joint), axis=1)
+        fx[have], fy[have] = joint[have, 0], joint[have, 1]
     contacts["fx_N"] = fx
     contacts["fy_N"] = fy

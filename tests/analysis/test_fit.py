@@ -431,7 +431,9 @@ def test_a_disk_cut_by_the_image_border_is_skipped_and_its_pairs_take_the_other_
     assert set(method[skipped]) == {"fit-skipped"} and all("image border" in n for n in note[skipped])
     assert np.all(np.isnan(np.asarray(contacts["fx_raw_N"], float)[skipped]))
     assert "fit" in set(method[~skipped])
-    # Each pair of a skipped disk and a fitted one: the final force is the fitted side's.
+    # Each pair of a skipped disk and a fitted one: the final force is the fitted side's, as the
+    # packing-level step left it (opposite to it exactly, and within its uncertainty of that
+    # side's own fit: the step balances the fitted disk with its other neighbours).
     other = np.asarray(contacts["other"]).astype(str)
     row = {(str(d), o): k for k, (d, o) in enumerate(zip(contacts["disk"], other))}
     pairs = 0
@@ -439,8 +441,10 @@ def test_a_disk_cut_by_the_image_border_is_skipped_and_its_pairs_take_the_other_
         mate = row.get((other[k], str(contacts["disk"][k])))
         if mate is not None and method[mate] == "fit":
             pairs += 1
-            np.testing.assert_allclose(float(contacts["fx_N"][k]), -float(contacts["fx_raw_N"][mate]))
-            np.testing.assert_allclose(float(contacts["fy_N"][k]), -float(contacts["fy_raw_N"][mate]))
+            final = np.array([contacts["fx_N"][k], contacts["fy_N"][k]], dtype=float)
+            np.testing.assert_allclose(final, -np.array([contacts["fx_N"][mate], contacts["fy_N"][mate]], float))
+            raw = np.array([contacts["fx_raw_N"][mate], contacts["fy_raw_N"][mate]], dtype=float)
+            assert np.hypot(*(final + raw)) <= 2.0 * float(contacts["uncertainty_N"][mate])
     assert pairs >= 1
 
 
