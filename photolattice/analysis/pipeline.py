@@ -16,7 +16,7 @@ from .contacts import box_tilt, find_contacts, packing_box, wall_segments
 from .disks import cut_by_border, detect_disks
 from .fit import fit_disk_forces
 from .fringe_density import density_forces, mean_gradient_energy
-from .joint import joint_forces
+from .joint import contact_unknowns, joint_forces
 from .gradient import disk_gradient_squared, g2_pressure_rank_correlation
 from .stress import STRESS_COLUMNS, disk_stresses
 from .preprocess import to_float_image
@@ -929,25 +929,18 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
     # (inverse square of the relative residual): a side stuck in a wrong minimum hardly counts.
     # A side with no fitted force (skipped, or failed without one) counts for nothing. Then, where
     # the fits' covariances allow it, the joint estimate (joint.joint_forces) replaces that.
-    fx = contacts["fx_raw_N"].astype(float).copy()
-    fy = contacts["fy_raw_N"].astype(float).copy()
-    known = np.isfinite(fx) & np.isfinite(fy)
+    raw = np.column_stack([contacts["fx_raw_N"], contacts["fy_raw_N"]]).astype(float)
+    known = np.all(np.isfinite(raw), axis=1)
     weight = np.where(known, 1.0 / np.maximum(np.nan_to_num(contacts["residual"].astype(float), nan=1.0), 1e-3) ** 2,
                       0.0)
-    fx[~known], fy[~known] = 0.0, 0.0
-    other = contacts["other"].astype(str)
-    key = {(str(d), o): k for k, (d, o) in enumerate(zip(contacts["disk"], other))}
-    for k, (d, o) in enumerate(zip(contacts["disk"], other)):
-        mate = key.get((o, str(d)))
-        if mate is not None and mate > k:
-            wk, wm = weight[k], weight[mate]
-            if wk + wm == 0:
-                continue
-            mx = (wk * fx[k] - wm * fx[mate]) / (wk + wm)
-            my = (wk * fy[k] - wm * fy[mate]) / (wk + wm)
-            fx[k], fy[k], fx[mate], fy[mate] = mx, my, -mx, -my
-            known[k] = known[mate] = True
-    fx[~known], fy[~known] = np.nan, np.nan
+    unknown, sign, count = contact_unknowns(contacts["disk"], contacts["other"])
+    total = np.bincount(unknown, weights=weight, minlength=count)
+    signed = np.where(known[:, None], raw, 0.0) * (weight * sign)[:, None]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.column_stack([np.bincount(unknown, weights=signed[:, i], minlength=count) for i in (0, 1)]) \
+            / total[:, None]
+    forces = np.where((total[unknown] > 0)[:, None], sign[:, None] * mean[unknown], np.nan)
+    fx, fy = forces[:, 0].copy(), forces[:, 1].copy()
     joint = _joint_step(contacts, tasks, task_rows, results)
     if joint is not None:
         have = np.all(np.isfinite(joint), axis=1)
