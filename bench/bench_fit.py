@@ -22,6 +22,9 @@ as that time less the same analysis with ``method="roi"``. Run from the reposito
                                                # 8 x the load, pixels that integrate, the blur given
     python bench/bench_fit.py --mean-force 480 --blur-px auto
                                                # the blur measured from each frame's disk edges
+    python bench/bench_fit.py --field dark     # dark-field fringes, the disks from a light-field
+                                               # render of the same scene (a two-colour set-up's
+                                               # disk channel, as on the PeGS frames)
 
 Each frame's polariscope leak is estimated and, when not negligible, applied (the pipeline's
 ``leak="auto"``); the line ends with what was estimated.
@@ -81,35 +84,53 @@ def synthetic_frame(seed, n_disks=20, rotate_deg=None, leak=None, mean_force_N=6
     return spec, image
 
 
-def fit_frame(spec, image, method="fit", info=None, leak="auto", box_auto=False, blur_px=0.0):
+def dark_field_frame(seed, n_disks=20, mean_force_N=60.0):
+    """The held-out scene of ``seed`` rendered in dark field, and in light field for its disks:
+    (spec, disk image, fringe image). Dark-field disks are as dark as the background where they
+    carry no load, so a two-colour set-up shows them in another channel (PeGS: red)."""
+    spec, disks_image = synthetic_frame(seed, n_disks, mean_force_N=mean_force_N)
+    spec = dict(spec, field="dark")
+    fringes = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02,
+                           vignetting=0.3, rng=seed)
+    return spec, disks_image, fringes
+
+
+def fit_frame(spec, image, method="fit", info=None, leak="auto", box_auto=False, blur_px=0.0, disk_image=None):
     """``analyze_frame(..., method=method)`` on a synthetic frame, walls at the scene's box
     (or its turned walls, ``spec["walls_px"]``), or found from the disks (``box_auto``:
-    ``box_px="auto"``, the box turned to the packing's tilt)."""
+    ``box_px="auto"``, the box turned to the packing's tilt); the disks from ``disk_image`` where
+    given (dark field), else from the frame."""
     height, width = spec["shape"]
     walls = dict(walls_px=spec["walls_px"]) if "walls_px" in spec else dict(
         box_px=(12.0, width - 12.0, 12.0, height - 12.0))
     if box_auto:
         walls = dict(box_px="auto")
-    return analyze_frame(image, image, radius_range=(60, 105), pnd_N_per_m=PSM1.theoretical_pnd_N_per_m,
+    return analyze_frame(image if disk_image is None else disk_image, image, radius_range=(60, 105),
+                         pnd_N_per_m=PSM1.theoretical_pnd_N_per_m, field=spec.get("field", "light"),
                          px_per_m=spec["px_per_m"], method=method, fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m,
                          thickness_m=PSM1.thickness_m, info=info, leak=leak, blur_px=blur_px, **walls)
 
 
 def run(seed, n_disks=20, repeat=1, rotate_deg=None, leak=None, analysis_leak="auto", mean_force_N=60.0,
-        box_auto=False, blur_px=0.0, supersample=1):
+        box_auto=False, blur_px=0.0, supersample=1, field="light"):
     """Errors and time of one frame; the time is the best of ``repeat`` identical analyses
     (the machine's timing scatters by +-30 % from run to run; the result does not change)."""
-    spec, image = synthetic_frame(seed, n_disks, rotate_deg, leak, mean_force_N, supersample)
+    disk_image = None
+    if field == "dark":
+        spec, disk_image, image = dark_field_frame(seed, n_disks, mean_force_N)
+    else:
+        spec, image = synthetic_frame(seed, n_disks, rotate_deg, leak, mean_force_N, supersample)
     elapsed = roi_elapsed = np.inf
     for _ in range(max(int(repeat), 1)):
         start = time.perf_counter()
         info = {}
-        disks, contacts = fit_frame(spec, image, info=info, leak=analysis_leak, box_auto=box_auto, blur_px=blur_px)
+        disks, contacts = fit_frame(spec, image, info=info, leak=analysis_leak, box_auto=box_auto, blur_px=blur_px,
+                                    disk_image=disk_image)
         elapsed = min(elapsed, time.perf_counter() - start)
         # The same analysis up to the fit's start (detection, contacts, ROI readings): the
         # difference is the fit stage, the part that pepe and PeGS time per particle.
         start = time.perf_counter()
-        fit_frame(spec, image, method="roi", box_auto=box_auto)
+        fit_frame(spec, image, method="roi", box_auto=box_auto, disk_image=disk_image)
         roi_elapsed = min(roi_elapsed, time.perf_counter() - start)
     share, rel, angle = frame_errors(spec, contacts)
     n = max(len(disks["disk"]), 1)
@@ -150,7 +171,12 @@ def main():
     parser.add_argument("--supersample", type=int, default=1, metavar="S",
                         help="render each pixel as the mean of S x S samples, as a camera's pixels integrate "
                              "(1: the pixel's centre, the held-out frames of the targets)")
+    parser.add_argument("--field", choices=["light", "dark"], default="light",
+                        help="dark: the fringes rendered in dark field, the disks detected on a light-field "
+                             "render of the same scene (with --rotate, --leak and --supersample not combined)")
     args = parser.parse_args()
+    if args.field == "dark" and (args.rotate is not None or args.leak is not None or args.supersample != 1):
+        parser.error("--field dark is rendered upright, through an ideal polariscope, with point samples")
     print(machine_line(), flush=True)
     rows = []
     for seed in args.seeds:
@@ -158,7 +184,7 @@ def main():
                   analysis_leak=None if args.no_leak else (tuple(args.given_leak) if args.given_leak else "auto"),
                   mean_force_N=args.mean_force, box_auto=args.box_auto,
                   blur_px=args.blur_px if args.blur_px == "auto" else float(args.blur_px),
-                  supersample=args.supersample)
+                  supersample=args.supersample, field=args.field)
         rows.append(row)
         print(f"seed {seed}: {row['disks']} disks, forces for {row['share']:.2f} of loaded contacts, median "
               f"{100 * row['median']:.2f} %, p90 {100 * row['p90']:.2f} %, direction {row['angle']:.2f} deg; "

@@ -9,7 +9,7 @@ from photolattice.analysis.joint import contact_unknowns, joint_forces
 from photolattice.elastic import equilibrium_matrix
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
-from bench_fit import fit_frame, frame_errors, synthetic_frame  # noqa: E402  (the benchmark's frames and scoring)
+from bench_fit import dark_field_frame, fit_frame, frame_errors, synthetic_frame  # noqa: E402  (the benchmark's frames and scoring)
 
 
 def _spd(rng, size, scale):
@@ -126,3 +126,14 @@ def test_the_joint_step_beats_the_weighted_sides_on_a_weak_frame():
     share, rel, _ = frame_errors(spec, contacts)
     assert share == 1.0
     assert np.median(rel) < 0.014
+
+
+def test_a_weak_dark_field_frame_is_measured_within_two_percent():
+    """Held-out seed 17 at a mean force of 10 N in dark field (the disks found on a light-field
+    render of the scene, as a two-colour set-up's red channel shows them): median error 2.61 %
+    with the weighted sides, 0.80 % with the joint step."""
+    spec, disk_image, fringes = dark_field_frame(17, mean_force_N=10.0)
+    _, contacts = fit_frame(spec, fringes, disk_image=disk_image)
+    share, rel, _ = frame_errors(spec, contacts)
+    assert share >= 0.95
+    assert np.median(rel) < 0.02
