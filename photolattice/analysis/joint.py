@@ -75,8 +75,10 @@ def joint_forces(disk, other, blocks):
 
     Returns
     -------
-    forces : (n, 2) ndarray
-        The force on each row's disk; NaN where no block informs the contact.
+    forces : (n, 2) ndarray or None
+        The force on each row's disk; NaN where no block informs the contact. None where the
+        system's solve fails (not finite, or a residual above 1e-8): the caller keeps what it
+        had.
     """
     unknown, sign, count = contact_unknowns(disk, other)
     n_rows = len(unknown)
