@@ -317,8 +317,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         ``forces_N`` (K, 2), ``uncertainty_N`` (K,) (one standard deviation of the force
         vector, from the Jacobian at the optimum, the misfit's variance scaled by its
         correlation area: :func:`residual_correlation_area`), ``covariance_N2`` (2K, 2K) (the
-        forces' covariance behind it, in the order F_1x, F_1y, F_2x, ...), ``residual`` (RMS intensity misfit over
-        the disk's intensity scale), ``scale`` and ``offset`` (b and a), ``unloaded_level``
+        forces' covariance behind it, in the order F_1x, F_1y, F_2x, ...), ``residual`` (RMS
+        intensity misfit over the disk's intensity scale), ``scale`` and ``offset`` (b and a), ``unloaded_level``
         (the model's intensity at order 0: a + b in light field, a in dark), ``success``,
         ``message``, ``pixels``, ``max_order`` (the largest fitted fringe order over the
         fitted pixels); with ``with_leak_jacobian`` also ``fun`` (the misfit at the optimum),
@@ -696,10 +696,9 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         cov_f = np.full((2 * k, 2 * k), np.nan)
     rms = float(np.sqrt(2 * best.cost / len(values)))
     result = dict(forces_N=forces, uncertainty_N=uncertainty, residual=rms / max(abs(float(amplitude)), 1e-12),
-                  scale=float(amplitude), offset=float(offset), unloaded_level=float(unloaded),
-                  success=bool(best.success),
-                  message=str(best.message), pixels=int(len(values)), max_order=max_order,
-                  covariance_N2=cov_f)
+                  covariance_N2=cov_f, scale=float(amplitude), offset=float(offset),
+                  unloaded_level=float(unloaded), success=bool(best.success), message=str(best.message),
+                  pixels=int(len(values)), max_order=max_order)
     if with_leak_jacobian:
         # For a frame-level estimate of the leak (pipeline._estimate_leak): the misfit and its
         # Jacobians in the forces' coordinates and in the leak at the optimum.

@@ -17,8 +17,10 @@ that force than a side whose do not (below half a fringe the intensity fixes b F
 covariance is long in the overall magnitude), and a side stuck in a wrong minimum, whose misfit
 is large, counts for little (the covariance scales with the misfit). Balancing every well-fitted
 disk in the joint solution carries what one disk's fringes say about a contact to its
-neighbours' other contacts. A disk fitted poorly still informs its contacts but is not held to
-balance (a contact it lacks, such as a wall not given, is the usual reason for a poor fit).
+neighbours' other contacts. Which fits count and which disks are held to balance is the
+caller's choice (``blocks``): the pipeline takes only the disks fitted well, and holds each of
+them to balance (pipeline.JOINT_RESIDUAL: a poor fit in a wrong basin can state a small
+covariance, and balance would carry its error to its neighbours).
 """
 
 import numpy as np

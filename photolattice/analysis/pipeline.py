@@ -792,9 +792,10 @@ def _pushing(tasks, results, fringes, options, mapper):
 
 
 def _joint_step(contacts, tasks, task_rows, results):
-    """The contact forces of the packing-level step (:func:`.joint.joint_forces`): every fit with a
-    covariance informs its contacts, and the disks fitted well (method ``fit``) are held to
-    balance; None where the joint system is singular (the weighted sides then stand)."""
+    """The contact forces of the packing-level step (:func:`.joint.joint_forces`): the disks fitted
+    well (method ``fit``, relative residual <= JOINT_RESIDUAL, a finite covariance) inform their
+    contacts and are held to balance; None where no disk qualifies or the solve fails (the
+    weighted sides then stand)."""
     methods = contacts["method"].astype(str)
     blocks = []
     for task, rows, result in zip(tasks, task_rows, results):
