@@ -2,8 +2,11 @@
 
 ``uncertainty_N`` is one standard deviation of a contact's force vector from the Jacobian at the
 optimum, with the misfit's variance scaled by its correlation area
-(:func:`photolattice.analysis.fit.residual_correlation_area`). Were it exact, |error| / u for
-a 2-D Gaussian error would have a median of 0.83 and a 90th percentile of 2.15. Printed:
+(:func:`photolattice.analysis.fit.residual_correlation_area`): u^2 = var(F_x) + var(F_y). Were
+it exact, |error| / u for a 2-D Gaussian error would have a median of 0.83 and a 90th
+percentile of 1.52 where the error is isotropic, and 0.67 and 1.64 where it lies along one
+direction (a Rayleigh and a half-normal distribution; before session 42 this said 2.15, the
+90th percentile for a u that is the standard deviation of each component). Printed:
 - held-out synthetic frames (seeds 21-23, as ``bench_fit.py``): |F_raw - F_true| / u over the
   contacts carrying >= 5 % of the frame's mean force;
 - the real PeGS Step09 frames (needs ../shared/data; skipped without it): for each disk-disk
@@ -65,7 +68,7 @@ def real_ratios(path):
 
 def summary(name, ratios):
     print(f"{name}: {len(ratios)} contacts, median {np.median(ratios):.2f}, 90th percentile "
-          f"{np.percentile(ratios, 90):.2f} (exact: 0.83, 2.15)", flush=True)
+          f"{np.percentile(ratios, 90):.2f} (exact: median 0.67-0.83, 90th percentile 1.52-1.64)", flush=True)
 
 
 def main():
