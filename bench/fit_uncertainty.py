@@ -6,7 +6,9 @@ optimum, with the misfit's variance scaled by its correlation area
 it exact, |error| / u for a 2-D Gaussian error would have a median of 0.83 and a 90th
 percentile of 1.52 where the error is isotropic, and 0.67 and 1.64 where it lies along one
 direction (a Rayleigh and a half-normal distribution; before session 42 this said 2.15, the
-90th percentile for a u that is the standard deviation of each component). Printed:
+90th percentile for a u that is the standard deviation of each component). The magnitude's own
+uncertainty (``magnitude_uncertainty_N``, sqrt(n^T C n)) against the magnitude's error is a
+one-dimensional ratio: calibrated, a median of 0.67 and a 90th percentile of 1.64. Printed:
 - held-out synthetic frames (seeds 21-23, as ``bench_fit.py``): |F_raw - F_true| / u over the
   contacts carrying >= 5 % of the frame's mean force;
 - the real PeGS Step09 frames (needs ../shared/data; skipped without it): for each disk-disk
@@ -32,6 +34,7 @@ from photolattice import io as plio  # noqa: E402
 
 
 def synthetic_ratios(seed):
+    """(vector, magnitude) ratios: |F_raw - F_true| / u and ||F_raw| - |F_true|| / u_magnitude."""
     spec, image = bench_fit.synthetic_frame(seed)
     _, contacts = bench_fit.fit_frame(spec, image)
     truth_xy = np.array([[c["x_px"], c["y_px"]] for c in spec["contacts"]])
@@ -42,43 +45,59 @@ def synthetic_ratios(seed):
     true = truth[index]
     # The nearest truth row may be the other side of the contact (the opposite force).
     error = np.minimum(np.hypot(*(raw - true).T), np.hypot(*(raw + true).T))
+    magnitude_error = np.abs(np.hypot(*raw.T) - np.hypot(*true.T))
     u = np.asarray(contacts["uncertainty_N"], float)
+    u_magnitude = np.asarray(contacts["magnitude_uncertainty_N"], float)
     keep = ((dist < 3.0) & (np.asarray(contacts["method"]).astype(str) == "fit") & np.isfinite(u) & (u > 0)
-            & (np.hypot(*true.T) >= 0.05 * np.hypot(*truth.T).mean()))
-    return error[keep] / u[keep]
+            & (u_magnitude > 0) & (np.hypot(*true.T) >= 0.05 * np.hypot(*truth.T).mean()))
+    return error[keep] / u[keep], magnitude_error[keep] / u_magnitude[keep]
 
 
 def real_ratios(path):
+    """(vector, magnitude) ratios over the pairs fitted on both sides: |F_a + F_b| / sqrt(u_a^2 +
+    u_b^2) and ||F_a| - |F_b|| over the magnitude uncertainties' likewise."""
     _, contacts = real_fit_pegs.fit_frame(plio.read_image(path))
     disk = np.asarray(contacts["disk"]).astype(str)
     other = np.asarray(contacts["other"]).astype(str)
     raw = np.column_stack([contacts["fx_raw_N"], contacts["fy_raw_N"]]).astype(float)
     u = np.asarray(contacts["uncertainty_N"], float)
+    u_magnitude = np.asarray(contacts["magnitude_uncertainty_N"], float)
     row = {(d, o): k for k, (d, o) in enumerate(zip(disk, other))}
-    out = []
+    vector, magnitude = [], []
     for k, (d, o) in enumerate(zip(disk, other)):
         mate = row.get((o, d))
         if mate is None or mate < k:
             continue
         combined = np.hypot(u[k], u[mate])
-        if np.isfinite(combined) and combined > 0 and np.all(np.isfinite(raw[[k, mate]])):
-            out.append(float(np.hypot(*(raw[k] + raw[mate])) / combined))
-    return np.array(out)
+        combined_magnitude = np.hypot(u_magnitude[k], u_magnitude[mate])
+        if (np.isfinite(combined) and combined > 0 and combined_magnitude > 0
+                and np.all(np.isfinite(raw[[k, mate]]))):
+            vector.append(float(np.hypot(*(raw[k] + raw[mate])) / combined))
+            magnitude.append(float(abs(np.hypot(*raw[k]) - np.hypot(*raw[mate])) / combined_magnitude))
+    return np.array(vector), np.array(magnitude)
 
 
-def summary(name, ratios):
+def summary(name, ratios, exact="median 0.67-0.83, 90th percentile 1.52-1.64"):
     print(f"{name}: {len(ratios)} contacts, median {np.median(ratios):.2f}, 90th percentile "
-          f"{np.percentile(ratios, 90):.2f} (exact: median 0.67-0.83, 90th percentile 1.52-1.64)", flush=True)
+          f"{np.percentile(ratios, 90):.2f} (exact: {exact})", flush=True)
+
+
+#: A calibrated one-dimensional error (the magnitude's): the half-normal's median and p90.
+EXACT_MAGNITUDE = "median 0.67, 90th percentile 1.64"
 
 
 def main():
     warnings.simplefilter("ignore", RuntimeWarning)
-    summary("synthetic seeds 21-23, |F_raw - F_true| / u",
-            np.concatenate([synthetic_ratios(seed) for seed in (21, 22, 23)]))
+    synthetic = [synthetic_ratios(seed) for seed in (21, 22, 23)]
+    summary("synthetic seeds 21-23, |F_raw - F_true| / u", np.concatenate([v for v, _ in synthetic]))
+    summary("synthetic seeds 21-23, ||F_raw| - |F_true|| / u_magnitude", np.concatenate([m for _, m in synthetic]),
+            EXACT_MAGNITUDE)
     frames = [real_fit_pegs.DATA / f"Step09-000{k}.jpg" for k in (1, 2, 3, 4)]
     if all(path.exists() for path in frames):
-        summary("PeGS Step09-0001..4, |F_a + F_b| / sqrt(u_a^2 + u_b^2)",
-                np.concatenate([real_ratios(path) for path in frames]))
+        real = [real_ratios(path) for path in frames]
+        summary("PeGS Step09-0001..4, |F_a + F_b| / sqrt(u_a^2 + u_b^2)", np.concatenate([v for v, _ in real]))
+        summary("PeGS Step09-0001..4, ||F_a| - |F_b|| / sqrt(u_magnitude_a^2 + u_magnitude_b^2)",
+                np.concatenate([m for _, m in real]), EXACT_MAGNITUDE)
     else:
         print("PeGS frames not found (../shared/data): real-frame figures skipped")
 

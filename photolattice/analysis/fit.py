@@ -244,6 +244,36 @@ def residual_correlation_area(xs, ys, residual, stride):
     return float(max(1.0, 1.0 + np.sum(sums[1:last + 1])))
 
 
+def force_uncertainties(forces_N, covariance_N2):
+    """One standard deviation of each contact force's magnitude and direction.
+
+    ``covariance_N2`` (2K, 2K) is the forces' covariance in the order F_1x, F_1y, F_2x, ...
+    (:func:`fit_disk_forces`). To first order a force F's magnitude varies along its unit
+    vector n and its direction along the unit normal t: sd(|F|) = sqrt(n^T C n) and
+    sd(angle) = sqrt(t^T C t) / |F|, with C the contact's 2 x 2 block. Returns
+    ``(magnitude_N, direction_deg)``, each (K,); NaN where the covariance is not finite, and the
+    direction NaN for a zero force.
+    """
+    forces = np.asarray(forces_N, dtype=np.float64).reshape(-1, 2)
+    covariance = np.asarray(covariance_N2, dtype=np.float64)
+    k = len(forces)
+    if covariance.shape != (2 * k, 2 * k):
+        raise ValueError(f"covariance_N2 must be ({2 * k}, {2 * k}) for {k} forces, got {covariance.shape}")
+    blocks = np.stack([covariance[0::2, 0::2].diagonal(), covariance[0::2, 1::2].diagonal(),
+                       covariance[1::2, 1::2].diagonal()], axis=1)   # (K, 3): var x, cov xy, var y
+    magnitude = np.hypot(forces[:, 0], forces[:, 1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        n = forces / magnitude[:, None]
+        along = n[:, 0] ** 2 * blocks[:, 0] + 2 * n[:, 0] * n[:, 1] * blocks[:, 1] + n[:, 1] ** 2 * blocks[:, 2]
+        across = n[:, 1] ** 2 * blocks[:, 0] - 2 * n[:, 0] * n[:, 1] * blocks[:, 1] + n[:, 0] ** 2 * blocks[:, 2]
+        direction = np.degrees(np.sqrt(np.maximum(across, 0.0)) / magnitude)
+    # A zero force has no direction, and |F| is not linear about it: its sd is the vector's,
+    # sqrt(var x + var y), as uncertainty_N gives it.
+    zero = magnitude == 0
+    along = np.where(zero, blocks[:, 0] + blocks[:, 2], along)
+    return np.sqrt(np.maximum(along, 0.0)), np.where(zero, np.nan, direction)
+
+
 def disk_pixels(shape, center_px, radius_px, contact_px, *, rim=0.05, exclusion=0.08, stride=1):
     """Pixel centres used in a disk's fit: inside ``(1 - rim) R``, away from every contact."""
     cx, cy = center_px

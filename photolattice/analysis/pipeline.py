@@ -14,7 +14,7 @@ from ..elastic import equilibrium_matrix, normal_tangential
 from ..optics import leak_coefficients
 from .contacts import box_tilt, find_contacts, packing_box, wall_segments
 from .disks import cut_by_border, detect_disks
-from .fit import fit_disk_forces
+from .fit import fit_disk_forces, force_uncertainties
 from .fringe_density import density_forces, mean_gradient_energy
 from .joint import contact_unknowns, joint_forces
 from .gradient import disk_gradient_squared, g2_pressure_rank_correlation
@@ -101,6 +101,7 @@ LEAK_NEGLIGIBLE = 0.02
 #: Columns of the contacts table written by the analysis (ARCHITECTURE.md plus these).
 ANALYSIS_CONTACT_COLUMNS = CONTACT_COLUMNS + ("fringe_order", "roi_d_px", "order_counted", "ambiguous",
                                                "residual", "evidence", "fx_raw_N", "fy_raw_N", "uncertainty_N",
+                                               "magnitude_uncertainty_N", "direction_uncertainty_deg",
                                                "fit_note")
 
 
@@ -289,6 +290,8 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         out["fx_raw_N"].append(fx)
         out["fy_raw_N"].append(fy)
         out["uncertainty_N"].append(np.nan)
+        out["magnitude_uncertainty_N"].append(np.nan)
+        out["direction_uncertainty_deg"].append(np.nan)
         out["fit_note"].append("")
     contacts = {c: np.array(v, dtype=object if c in ("other", "method", "fit_note") else None)
                 for c, v in out.items()}
@@ -913,6 +916,10 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
         contacts["fx_raw_N"][rows] = forces[:, 0]
         contacts["fy_raw_N"][rows] = forces[:, 1]
         contacts["uncertainty_N"][rows] = result["uncertainty_N"]
+        covariance = result.get("covariance_N2")
+        if covariance is not None:
+            contacts["magnitude_uncertainty_N"][rows], contacts["direction_uncertainty_deg"][rows] = (
+                force_uncertainties(forces, covariance))
         contacts["residual"][rows] = result["residual"]
         if not ok:
             contacts["method"][rows] = "fit-failed"

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from photolattice.analysis import analyze_frame
-from photolattice.analysis.fit import _levenberg_marquardt, fit_disk_forces
+from photolattice.analysis.fit import _levenberg_marquardt, fit_disk_forces, force_uncertainties
 from photolattice.optics import load_material
 from photolattice.render import render_scene, scene_from_dict, synthetic_scene
 
@@ -67,7 +67,52 @@ def test_frame_fit_reads_nearly_every_contact_with_a_small_median_error(frame):
     assert share >= 0.9
     assert np.median(rel) <= 0.02
     assert np.nanmedian(angle) <= 2.0
-    assert {"fx_raw_N", "fy_raw_N", "uncertainty_N"} <= set(contacts)
+    assert {"fx_raw_N", "fy_raw_N", "uncertainty_N", "magnitude_uncertainty_N", "direction_uncertainty_deg"} <= set(contacts)
+    fitted = contacts["method"].astype(str) == "fit"
+    magnitude_sd = contacts["magnitude_uncertainty_N"][fitted].astype(float)
+    vector_sd = contacts["uncertainty_N"][fitted].astype(float)
+    # The magnitude's variance is part of the vector's (n^T C n <= trace C).
+    assert np.all(np.isfinite(magnitude_sd)) and np.all(magnitude_sd <= vector_sd * (1 + 1e-12))
+    assert np.all(np.isfinite(contacts["direction_uncertainty_deg"][fitted].astype(float)))
+
+
+def test_force_uncertainties_closed_forms():
+    # Isotropic: sd(|F|) = sigma and sd(angle) = sigma / |F| whatever the direction.
+    forces = np.array([[3.0, 4.0], [0.0, -2.0]])
+    sigma = 0.1
+    magnitude, direction = force_uncertainties(forces, sigma ** 2 * np.eye(4))
+    np.testing.assert_allclose(magnitude, [sigma, sigma], rtol=1e-12)
+    np.testing.assert_allclose(direction, np.degrees(sigma / np.array([5.0, 2.0])), rtol=1e-12)
+    # Axes along and across the force: each part reads its own axis (F along x: var x is along).
+    covariance = np.diag([0.04, 0.09, 0.09, 0.04])
+    magnitude, direction = force_uncertainties(np.array([[10.0, 0.0], [0.0, 10.0]]), covariance)
+    np.testing.assert_allclose(magnitude, [0.2, 0.2], rtol=1e-12)
+    np.testing.assert_allclose(direction, np.degrees([0.3 / 10, 0.3 / 10]), rtol=1e-12)
+    # The other contacts' entries and the cross-contact covariance do not enter.
+    coupled = covariance.copy()
+    coupled[0, 2] = coupled[2, 0] = 0.05
+    np.testing.assert_array_equal(force_uncertainties(np.array([[10.0, 0.0], [0.0, 10.0]]), coupled)[0], magnitude)
+
+
+def test_force_uncertainties_match_sampled_forces():
+    # A correlated covariance, small against the force: the first-order sd's against 200,000 draws.
+    rng = np.random.default_rng(5)
+    force = np.array([[6.0, -2.5]])
+    root = np.array([[0.30, 0.0], [-0.20, 0.12]])
+    covariance = root @ root.T
+    magnitude, direction = force_uncertainties(force, covariance)
+    draws = force + rng.standard_normal((200_000, 2)) @ root.T
+    np.testing.assert_allclose(magnitude[0], np.std(np.hypot(*draws.T)), rtol=0.01)
+    angles = np.degrees(np.arctan2(draws[:, 1], draws[:, 0]))
+    np.testing.assert_allclose(direction[0], np.std(angles), rtol=0.01)
+
+
+def test_force_uncertainties_of_a_zero_or_unknown_force():
+    magnitude, direction = force_uncertainties(np.zeros((2, 2)), np.diag([0.09, 0.16, np.nan, np.nan]))
+    assert magnitude[0] == pytest.approx(0.5) and np.isnan(direction[0])
+    assert np.isnan(magnitude[1]) and np.isnan(direction[1])
+    with pytest.raises(ValueError, match=r"\(4, 4\)"):
+        force_uncertainties(np.zeros((2, 2)), np.eye(3))
 
 
 def test_frame_fit_90th_percentile_error_is_within_5_percent(frame):
