@@ -25,6 +25,9 @@ as that time less the same analysis with ``method="roi"``. Run from the reposito
     python bench/bench_fit.py --field dark     # dark-field fringes, the disks from a light-field
                                                # render of the same scene (a two-colour set-up's
                                                # disk channel, as on the PeGS frames)
+    python bench/bench_fit.py --field dark --black-level 0.05
+                                               # the same with a camera's dark offset under the
+                                               # noise, which is then not cut at 0
 
 Each frame's polariscope leak is estimated and, when not negligible, applied (the pipeline's
 ``leak="auto"``); the line ends with what was estimated.
@@ -84,14 +87,16 @@ def synthetic_frame(seed, n_disks=20, rotate_deg=None, leak=None, mean_force_N=6
     return spec, image
 
 
-def dark_field_frame(seed, n_disks=20, mean_force_N=60.0):
+def dark_field_frame(seed, n_disks=20, mean_force_N=60.0, black_level=0.0):
     """The held-out scene of ``seed`` rendered in dark field, and in light field for its disks:
     (spec, disk image, fringe image). Dark-field disks are as dark as the background where they
-    carry no load, so a two-colour set-up shows them in another channel (PeGS: red)."""
+    carry no load, so a two-colour set-up shows them in another channel (PeGS: red). With
+    ``black_level`` the fringes have a camera's dark offset under their noise, which is then not
+    cut at 0 (render_packing)."""
     spec, disks_image = synthetic_frame(seed, n_disks, mean_force_N=mean_force_N)
     spec = dict(spec, field="dark")
     fringes = render_scene(scene_from_dict(spec), bit_depth=16, rim_px=3.0, blur_px=0.8, noise=0.02,
-                           vignetting=0.3, rng=seed)
+                           vignetting=0.3, rng=seed, black_level=black_level)
     return spec, disks_image, fringes
 
 
@@ -112,12 +117,12 @@ def fit_frame(spec, image, method="fit", info=None, leak="auto", box_auto=False,
 
 
 def run(seed, n_disks=20, repeat=1, rotate_deg=None, leak=None, analysis_leak="auto", mean_force_N=60.0,
-        box_auto=False, blur_px=0.0, supersample=1, field="light"):
+        box_auto=False, blur_px=0.0, supersample=1, field="light", black_level=0.0):
     """Errors and time of one frame; the time is the best of ``repeat`` identical analyses
     (the machine's timing scatters by +-30 % from run to run; the result does not change)."""
     disk_image = None
     if field == "dark":
-        spec, disk_image, image = dark_field_frame(seed, n_disks, mean_force_N)
+        spec, disk_image, image = dark_field_frame(seed, n_disks, mean_force_N, black_level)
     else:
         spec, image = synthetic_frame(seed, n_disks, rotate_deg, leak, mean_force_N, supersample)
     elapsed = roi_elapsed = np.inf
@@ -174,7 +179,12 @@ def main():
     parser.add_argument("--field", choices=["light", "dark"], default="light",
                         help="dark: the fringes rendered in dark field, the disks detected on a light-field "
                              "render of the same scene (with --rotate, --leak and --supersample not combined)")
+    parser.add_argument("--black-level", type=float, default=0.0, metavar="LEVEL",
+                        help="with --field dark: a camera's dark offset under the fringes' noise, fraction of "
+                             "full scale (0: none, and the noise on the dark background is cut at 0)")
     args = parser.parse_args()
+    if args.black_level and args.field != "dark":
+        parser.error("--black-level is for --field dark (the light field's background is at full scale)")
     if args.field == "dark" and (args.rotate is not None or args.leak is not None or args.supersample != 1):
         parser.error("--field dark is rendered upright, through an ideal polariscope, with point samples")
     print(machine_line(), flush=True)
@@ -184,7 +194,7 @@ def main():
                   analysis_leak=None if args.no_leak else (tuple(args.given_leak) if args.given_leak else "auto"),
                   mean_force_N=args.mean_force, box_auto=args.box_auto,
                   blur_px=args.blur_px if args.blur_px == "auto" else float(args.blur_px),
-                  supersample=args.supersample, field=args.field)
+                  supersample=args.supersample, field=args.field, black_level=args.black_level)
         rows.append(row)
         print(f"seed {seed}: {row['disks']} disks, forces for {row['share']:.2f} of loaded contacts, median "
               f"{100 * row['median']:.2f} %, p90 {100 * row['p90']:.2f} %, direction {row['angle']:.2f} deg; "

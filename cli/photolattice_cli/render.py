@@ -22,6 +22,9 @@ from ._options import leak_pair
               help="Polariscope field; default: the scene's 'field'.")
 @click.option("--blur-px", type=float, default=0.0, help="Gaussian optical blur, standard deviation in px.")
 @click.option("--noise", type=float, default=0.0, help="Additive Gaussian noise, std as a fraction of full scale.")
+@click.option("--black-level", type=float, default=0.0,
+              help="The camera's dark offset, fraction of full scale, added before the noise (so that the "
+                   "noise on dark pixels is not cut at 0).")
 @click.option("--rim-px", type=float, default=0.0, help="Width of a dark band inside each disk edge, px.")
 @click.option("--vignetting", type=float, default=0.0,
               help="Lens fall-off towards the corners, fraction of the centre level (0: none).")
@@ -34,8 +37,8 @@ from ._options import leak_pair
                    "added to the fringes (an analyser or quarter-wave plate slightly off; what "
                    "'analyze --method fit' estimates).")
 @user_errors
-def render_command(scene_path, output, bit_depth, field, blur_px, noise, rim_px, vignetting, background, supersample,
-                   seed, leak):
+def render_command(scene_path, output, bit_depth, field, blur_px, noise, black_level, rim_px, vignetting, background,
+                   supersample, seed, leak):
     """Render SCENE.json as a circular-polariscope fringe image."""
     start = time.perf_counter()
     suffix = output.suffix.lower()
@@ -45,8 +48,8 @@ def render_command(scene_path, output, bit_depth, field, blur_px, noise, rim_px,
     if bit_depth == "16" and suffix not in (".png", ".tif", ".tiff"):
         raise UsageFailure(f"--bit-depth 16: {suffix} holds 8 bits only; write a .png or .tif")
     scene = scene_from_dict(plio.read_json(scene_path, what="scene"))
-    options = dict(bit_depth=int(bit_depth), blur_px=blur_px, noise=noise, rim_px=rim_px, vignetting=vignetting,
-                   background=background, supersample=supersample, rng=seed)
+    options = dict(bit_depth=int(bit_depth), blur_px=blur_px, noise=noise, black_level=black_level, rim_px=rim_px,
+                   vignetting=vignetting, background=background, supersample=supersample, rng=seed)
     if leak is not None:
         options["leak"] = list(leak_pair(leak))
     if field is not None:

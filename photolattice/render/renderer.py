@@ -24,7 +24,8 @@ def _subpixel_offsets(supersample):
 
 def render_packing(shape, disks, contacts, *, px_per_m, thickness_m, fringe_constant_N_per_m,
                    field="light", bit_depth=None, background=None, peak=1.0, blur_px=0.0,
-                   noise=0.0, rim_px=0.0, vignetting=0.0, supersample=1, rng=None, leak=None):
+                   noise=0.0, rim_px=0.0, vignetting=0.0, supersample=1, rng=None, leak=None,
+                   black_level=0.0):
     """Synthetic circular-polariscope image of disks under rim point forces.
 
     Parameters
@@ -52,6 +53,11 @@ def render_packing(shape, disks, contacts, *, px_per_m, thickness_m, fringe_cons
         Standard deviation of a Gaussian optical blur, px (0: none).
     noise : float
         Standard deviation of additive Gaussian noise, fraction of full scale.
+    black_level : float
+        A camera's dark offset, fraction of full scale, added to every pixel before the noise
+        (0: none). The image is clipped to [0, 1] after the noise. Without an offset, the noise
+        on a dark pixel is cut at 0, and half of it is lost, which no real sensor gives: a
+        dark-field frame then looks cleaner than it is.
     rim_px : float
         Width of a dark band just inside each disk's edge, px (0: none).
     vignetting : float
@@ -83,6 +89,9 @@ def render_packing(shape, disks, contacts, *, px_per_m, thickness_m, fringe_cons
     peak = positive_number(peak, "peak")
     blur_px = positive_number(blur_px, "blur_px", allow_zero=True)
     noise = positive_number(noise, "noise", allow_zero=True)
+    black_level = positive_number(black_level, "black_level", allow_zero=True)
+    if black_level >= 1:
+        raise InputError(f"black_level: must be in [0, 1), got {black_level!r}")
     rim_px = positive_number(rim_px, "rim_px", allow_zero=True)
     vignetting = positive_number(vignetting, "vignetting", allow_zero=True)
     if vignetting >= 1:
@@ -160,6 +169,8 @@ def render_packing(shape, disks, contacts, *, px_per_m, thickness_m, fringe_cons
         rho2 = ((xx - (width - 1) / 2) ** 2 + (yy - (height - 1) / 2) ** 2) / (((width - 1) / 2) ** 2
                                                                               + ((height - 1) / 2) ** 2 + 1e-12)
         image = image * (1.0 - vignetting * rho2)
+    if black_level > 0:
+        image = image + black_level
     if noise > 0:
         image = image + np.random.default_rng(rng).normal(0.0, noise, size=image.shape)
     image = np.clip(image, 0.0, 1.0)

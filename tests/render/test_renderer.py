@@ -115,3 +115,22 @@ def test_vignetting_darkens_the_corners_only():
     assert vig[0, 0] == pytest.approx(0.8 * 0.7, rel=1e-9)
     with pytest.raises(InputError, match="vignetting"):
         render_diametral(300.0, vignetting=1.0)
+
+
+def test_black_level_lifts_the_image_and_keeps_the_noise_on_dark_pixels():
+    clean, *_ = render_diametral(300.0, field="dark")
+    lifted, *_ = render_diametral(300.0, field="dark", black_level=0.05)
+    np.testing.assert_allclose(lifted, np.minimum(clean + 0.05, 1.0), atol=1e-15)
+    # The dark background (outside the disk) with 2 % noise: without an offset the noise is cut
+    # at 0: half the pixels 0, the others half-normal; mean sigma / sqrt(2 pi), spread
+    # sigma sqrt(1/2 - 1/(2 pi)) = 0.58 sigma. On an offset it stays Gaussian about it.
+    cut, *_ = render_diametral(300.0, field="dark", noise=0.02, rng=3)
+    kept, *_ = render_diametral(300.0, field="dark", noise=0.02, rng=3, black_level=0.1)
+    corner = (slice(0, 8), slice(0, 300))   # above the disk (r = 120 px at y = 130)
+    assert np.mean(cut[corner]) == pytest.approx(0.02 / np.sqrt(2 * np.pi), rel=0.1)
+    assert np.std(cut[corner]) < 0.7 * 0.02
+    assert np.mean(kept[corner]) == pytest.approx(0.1, abs=1e-3)
+    assert np.std(kept[corner]) == pytest.approx(0.02, rel=0.05)
+    for bad in (-0.1, 1.0):
+        with pytest.raises(InputError, match="black_level"):
+            render_diametral(300.0, black_level=bad)
