@@ -35,8 +35,10 @@ from photolattice import io as plio  # noqa: E402
 
 
 def synthetic_ratios(seed):
-    """(vector, magnitude, direction) ratios: |F_raw - F_true| / u, ||F_raw| - |F_true|| /
-    u_magnitude and the angle between their lines of action over u_direction."""
+    """(vector, magnitude, direction, final magnitude) ratios: |F_raw - F_true| / u, ||F_raw| -
+    |F_true|| / u_magnitude, the angle between their lines of action over u_direction, and the
+    final force's ||F| - |F_true|| over final_magnitude_uncertainty_N (where the packing-level
+    step gave it)."""
     spec, image = bench_fit.synthetic_frame(seed)
     _, contacts = bench_fit.fit_frame(spec, image)
     truth_xy = np.array([[c["x_px"], c["y_px"]] for c in spec["contacts"]])
@@ -49,12 +51,17 @@ def synthetic_ratios(seed):
     error = np.minimum(np.hypot(*(raw - true).T), np.hypot(*(raw + true).T))
     magnitude_error = np.abs(np.hypot(*raw.T) - np.hypot(*true.T))
     angle_error = _line_angle_deg(raw, true)
+    final = np.column_stack([contacts["fx_N"], contacts["fy_N"]]).astype(float)
+    final_error = np.abs(np.hypot(*final.T) - np.hypot(*true.T))
+    u_final = np.asarray(contacts["final_magnitude_uncertainty_N"], float)
     u = np.asarray(contacts["uncertainty_N"], float)
     u_magnitude = np.asarray(contacts["magnitude_uncertainty_N"], float)
     u_direction = np.asarray(contacts["direction_uncertainty_deg"], float)
     keep = ((dist < 3.0) & (np.asarray(contacts["method"]).astype(str) == "fit") & np.isfinite(u) & (u > 0)
             & (u_magnitude > 0) & (u_direction > 0) & (np.hypot(*true.T) >= 0.05 * np.hypot(*truth.T).mean()))
-    return error[keep] / u[keep], magnitude_error[keep] / u_magnitude[keep], angle_error[keep] / u_direction[keep]
+    joint = keep & np.isfinite(u_final) & (u_final > 0)
+    return (error[keep] / u[keep], magnitude_error[keep] / u_magnitude[keep], angle_error[keep] / u_direction[keep],
+            final_error[joint] / u_final[joint])
 
 
 def _line_angle_deg(a, b):
@@ -108,6 +115,8 @@ def main():
             EXACT_ONE_DIMENSIONAL)
     summary("synthetic seeds 21-23, line-of-action angle / u_direction", np.concatenate([r[2] for r in synthetic]),
             EXACT_ONE_DIMENSIONAL)
+    summary("synthetic seeds 21-23, final ||F| - |F_true|| / final_magnitude_uncertainty_N",
+            np.concatenate([r[3] for r in synthetic]), EXACT_ONE_DIMENSIONAL)
     frames = [real_fit_pegs.DATA / f"Step09-000{k}.jpg" for k in (1, 2, 3, 4)]
     if all(path.exists() for path in frames):
         real = [real_ratios(path) for path in frames]

@@ -248,7 +248,7 @@ def force_uncertainties(forces_N, covariance_N2):
     """One standard deviation of each contact force's magnitude and direction.
 
     ``covariance_N2`` (2K, 2K) is the forces' covariance in the order F_1x, F_1y, F_2x, ...
-    (:func:`fit_disk_forces`). To first order a force F's magnitude varies along its unit
+    (:func:`fit_disk_forces`), or (K, 2, 2) each force's own block. To first order a force F's magnitude varies along its unit
     vector n and its direction along the unit normal t: sd(|F|) = sqrt(n^T C n) and
     sd(angle) = sqrt(t^T C t) / |F|, with C the contact's 2 x 2 block. Returns
     ``(magnitude_N, direction_deg)``, each (K,); NaN where the covariance is not finite, and the
@@ -257,10 +257,14 @@ def force_uncertainties(forces_N, covariance_N2):
     forces = np.asarray(forces_N, dtype=np.float64).reshape(-1, 2)
     covariance = np.asarray(covariance_N2, dtype=np.float64)
     k = len(forces)
-    if covariance.shape != (2 * k, 2 * k):
-        raise ValueError(f"covariance_N2 must be ({2 * k}, {2 * k}) for {k} forces, got {covariance.shape}")
-    blocks = np.stack([covariance[0::2, 0::2].diagonal(), covariance[0::2, 1::2].diagonal(),
-                       covariance[1::2, 1::2].diagonal()], axis=1)   # (K, 3): var x, cov xy, var y
+    if covariance.shape == (k, 2, 2):
+        blocks = np.stack([covariance[:, 0, 0], covariance[:, 0, 1], covariance[:, 1, 1]], axis=1)
+    elif covariance.shape == (2 * k, 2 * k):
+        blocks = np.stack([covariance[0::2, 0::2].diagonal(), covariance[0::2, 1::2].diagonal(),
+                           covariance[1::2, 1::2].diagonal()], axis=1)   # (K, 3): var x, cov xy, var y
+    else:
+        raise ValueError(f"covariance_N2 must be ({2 * k}, {2 * k}) or ({k}, 2, 2) for {k} forces, "
+                         f"got {covariance.shape}")
     magnitude = np.hypot(forces[:, 0], forces[:, 1])
     with np.errstate(invalid="ignore", divide="ignore"):
         n = forces / magnitude[:, None]

@@ -63,7 +63,7 @@ def contact_unknowns(disk, other):
     return unknown, sign, count
 
 
-def joint_forces(disk, other, blocks):
+def joint_forces(disk, other, blocks, *, with_covariance=False):
     """The contact forces of every row after the packing-level step.
 
     Parameters
@@ -74,6 +74,10 @@ def joint_forces(disk, other, blocks):
         One per fitted disk: its contact rows (K,), fitted forces (K, 2) on it, their covariance
         (2K, 2K) in the order (F_1x, F_1y, F_2x, ...), its centre and contact points (px), and
         whether to hold it to balance in the joint solution.
+    with_covariance : bool
+        Also return each row's 2 x 2 covariance of its force (N^2): the Gauss-Markov estimate's,
+        the top-left block of the inverse of the system (the constrained normal equations) at
+        the unknown's two entries.
 
     Returns
     -------
@@ -81,6 +85,8 @@ def joint_forces(disk, other, blocks):
         The force on each row's disk; NaN where no block informs the contact. None where the
         system's solve fails (not finite, or a residual above 1e-8): the caller keeps what it
         had.
+    covariance : (n, 2, 2) ndarray or None
+        With ``with_covariance``: (forces, covariance), NaN where no block informs the contact.
     """
     unknown, sign, count = contact_unknowns(disk, other)
     n_rows = len(unknown)
@@ -129,21 +135,53 @@ def joint_forces(disk, other, blocks):
         right = np.concatenate([rhs, np.zeros(n_c)])
     else:
         system, right = normal.tocsc(), rhs
-    solution = _solve(system, right)
-    if solution is None:
-        return None
+    solved = _solve(system, right)
+    if solved is None:
+        return (None, None) if with_covariance else None
+    solution, factors = solved
     x = solution[:m].reshape(-1, 2)
     forces = np.full((n_rows, 2), np.nan)
     have = informed[unknown]
     forces[have] = sign[have, None] * x[unknown[have]]
-    return forces
+    if not with_covariance:
+        return forces
+    blocks_2x2 = _inverse_diagonal_blocks(factors, system.shape[0], count)
+    covariance = np.full((n_rows, 2, 2), np.nan)
+    # A row's force is its unknown times +-1: the same covariance.
+    covariance[have] = blocks_2x2[unknown[have]]
+    return forces, covariance
+
+
+#: Columns of the system's inverse computed at a time (:func:`_inverse_diagonal_blocks`); even,
+#: so that an unknown's two columns fall in one chunk.
+INVERSE_CHUNK = 256
+
+
+def _inverse_diagonal_blocks(factors, size, count):
+    """The 2 x 2 blocks of the system's inverse at each unknown's two entries, (count, 2, 2).
+
+    In chunks of INVERSE_CHUNK columns, so that a frame of thousands of contacts never holds
+    the whole inverse. The block is symmetrised (the LU solve leaves rounding asymmetry).
+    """
+    m = 2 * count
+    out = np.empty((count, 2, 2))
+    for start in range(0, m, INVERSE_CHUNK):
+        stop = min(start + INVERSE_CHUNK, m)
+        unit = np.zeros((size, stop - start))
+        unit[np.arange(start, stop), np.arange(stop - start)] = 1.0
+        columns = factors.solve(unit)
+        for j in range(start // 2, (stop + 1) // 2):
+            block = columns[2 * j:2 * j + 2, 2 * j - start:2 * j - start + 2]
+            out[j] = 0.5 * (block + block.T)
+    return out
 
 
 def _solve(system, right):
-    """The system's solution by sparse LU, or None where it fails (not finite, or a residual
-    above 1e-8 of the right-hand side)."""
+    """The system's solution and its LU factors by sparse LU, or None where it fails (not
+    finite, or a residual above 1e-8 of the right-hand side)."""
     try:
-        solution = spla.splu(system).solve(right)
+        factors = spla.splu(system)
+        solution = factors.solve(right)
     except RuntimeError:
         return None
     if not np.all(np.isfinite(solution)):
@@ -151,4 +189,4 @@ def _solve(system, right):
     residual = np.linalg.norm(system @ solution - right)
     if residual > 1e-8 * max(np.linalg.norm(right), 1e-300):
         return None
-    return solution
+    return solution, factors

@@ -102,6 +102,7 @@ LEAK_NEGLIGIBLE = 0.02
 ANALYSIS_CONTACT_COLUMNS = CONTACT_COLUMNS + ("fringe_order", "roi_d_px", "order_counted", "ambiguous",
                                                "residual", "evidence", "fx_raw_N", "fy_raw_N", "uncertainty_N",
                                                "magnitude_uncertainty_N", "direction_uncertainty_deg",
+                                               "final_magnitude_uncertainty_N", "final_direction_uncertainty_deg",
                                                "fit_note")
 
 
@@ -292,6 +293,8 @@ def analyze_frame(disk_image, fringe_image, *, radius_range, pnd_N_per_m, field=
         out["uncertainty_N"].append(np.nan)
         out["magnitude_uncertainty_N"].append(np.nan)
         out["direction_uncertainty_deg"].append(np.nan)
+        out["final_magnitude_uncertainty_N"].append(np.nan)
+        out["final_direction_uncertainty_deg"].append(np.nan)
         out["fit_note"].append("")
     contacts = {c: np.array(v, dtype=object if c in ("other", "method", "fit_note") else None)
                 for c, v in out.items()}
@@ -798,7 +801,8 @@ def _joint_step(contacts, tasks, task_rows, results):
     """The contact forces of the packing-level step (:func:`.joint.joint_forces`): the disks fitted
     well (method ``fit``, relative residual <= JOINT_RESIDUAL, a finite covariance) inform their
     contacts and are held to balance; None where no disk qualifies or the solve fails (the
-    weighted sides then stand)."""
+    weighted sides then stand). Returns (forces, covariance) as :func:`.joint.joint_forces` with
+    its covariance, or None."""
     methods = contacts["method"].astype(str)
     blocks = []
     for task, rows, result in zip(tasks, task_rows, results):
@@ -810,7 +814,8 @@ def _joint_step(contacts, tasks, task_rows, results):
         blocks.append((rows, result["forces_N"], covariance, task[0], task[2], True))
     if not blocks:
         return None
-    return joint_forces(contacts["disk"], contacts["other"], blocks)
+    forces, covariance = joint_forces(contacts["disk"], contacts["other"], blocks, with_covariance=True)
+    return None if forces is None else (forces, covariance)
 
 
 def _touching_radius(disks, row_of, d, others):
@@ -951,7 +956,12 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
     fx, fy = forces[:, 0].copy(), forces[:, 1].copy()
     joint = _joint_step(contacts, tasks, task_rows, results)
     if joint is not None:
+        joint, covariance = joint
         have = np.all(np.isfinite(joint), axis=1)
         fx[have], fy[have] = joint[have, 0], joint[have, 1]
+        # The final force's error bars where the joint step gave it (the weighted sides have none).
+        rows = np.flatnonzero(have)
+        (contacts["final_magnitude_uncertainty_N"][rows],
+         contacts["final_direction_uncertainty_deg"][rows]) = force_uncertainties(joint[rows], covariance[rows])
     contacts["fx_N"] = fx
     contacts["fy_N"] = fy

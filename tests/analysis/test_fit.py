@@ -74,6 +74,13 @@ def test_frame_fit_reads_nearly_every_contact_with_a_small_median_error(frame):
     # The magnitude's variance is part of the vector's (n^T C n <= trace C).
     assert np.all(np.isfinite(magnitude_sd)) and np.all(magnitude_sd <= vector_sd * (1 + 1e-12))
     assert np.all(np.isfinite(contacts["direction_uncertainty_deg"][fitted].astype(float)))
+    # The packing-level step's error bars: where it gave the final force, the final force is
+    # known at least as well as the disk's own fit says (it adds the other side and balance).
+    final = contacts["final_magnitude_uncertainty_N"].astype(float)
+    joint = np.isfinite(final)
+    assert joint.sum() >= 0.9 * fitted.sum()
+    assert np.all(final[joint & fitted] <= contacts["magnitude_uncertainty_N"][joint & fitted].astype(float) * (1 + 1e-6))
+    assert np.all(np.isfinite(contacts["final_direction_uncertainty_deg"][joint].astype(float)))
 
 
 def test_force_uncertainties_closed_forms():

@@ -32,6 +32,54 @@ def test_the_two_sides_of_a_contact_combine_as_gauss_markov_says():
     np.testing.assert_allclose(forces[1], -expected, rtol=1e-9)
 
 
+def test_the_combined_force_has_the_gauss_markov_covariance():
+    # The same contact: the estimate's covariance is (C1^-1 + C2^-1)^-1 on both rows (a row's
+    # force is the unknown times +-1); a contact no fit informs has none.
+    rng = np.random.default_rng(4)
+    c1, c2 = _spd(rng, 2, 0.5), _spd(rng, 2, 2.0)
+    blocks = [([0], np.array([[3.0, -1.0]]), c1, (0.0, 0.0), [[1.0, 0.0]], False),
+              ([1], np.array([[-2.6, 1.3]]), c2, (2.0, 0.0), [[1.0, 0.0]], False)]
+    forces, covariance = joint_forces(["a", "b", "a"], ["b", "a", "left"], blocks, with_covariance=True)
+    expected = np.linalg.inv(np.linalg.inv(c1) + np.linalg.inv(c2))
+    np.testing.assert_allclose(covariance[0], expected, rtol=1e-9)
+    np.testing.assert_allclose(covariance[1], expected, rtol=1e-9)
+    assert np.all(np.isnan(covariance[2])) and np.all(np.isnan(forces[2]))
+    np.testing.assert_array_equal(forces, joint_forces(["a", "b", "a"], ["b", "a", "left"], blocks))
+
+
+def test_the_covariance_of_balanced_disks_matches_the_scatter_of_their_joint_forces():
+    # Two disks on a floor between two walls, touching each other, each held to balance and
+    # fitted 2,000 times with noise of its stated covariance (balanced sets only, as a disk's fit
+    # gives): the joint forces' scatter is the covariance the step states, to the sampling error
+    # of 2,000 draws (a variance's: 3 %).
+    rng = np.random.default_rng(11)
+    centres = [np.array([0.0, 0.0]), np.array([2.0, 0.0])]
+    disk = [0, 0, 0, 1, 1, 1]
+    other = ["left", "bottom", "1", "0", "right", "bottom"]
+    points = [[[-1.0, 0.0], [0.0, -1.0], [1.0, 0.0]], [[1.0, 0.0], [3.0, 0.0], [2.0, -1.0]]]
+    truth = [np.array([[4.0, 0.5], [0.0, 9.0], [-4.0, -0.5]]), np.array([[4.0, 0.5], [-4.0, 0.5], [0.0, 8.0]])]
+    roots, covariances, balanced_truth = [], [], []
+    for j in range(2):
+        null = np.linalg.svd(equilibrium_matrix(centres[j], points[j]))[2][3:].T     # 6 x 3
+        root = null @ rng.normal(size=(3, 3)) * (0.3 + 0.4 * j)
+        roots.append(root)
+        covariances.append(root @ root.T)
+        balanced_truth.append(null @ (null.T @ truth[j].reshape(-1)))
+    stated, draws = None, []
+    for _ in range(2000):
+        blocks = [([3 * j, 3 * j + 1, 3 * j + 2], (balanced_truth[j] + roots[j] @ rng.normal(size=3)).reshape(-1, 2),
+                   covariances[j], centres[j], points[j], True) for j in range(2)]
+        forces, covariance = joint_forces(disk, other, blocks, with_covariance=True)
+        stated = covariance if stated is None else stated
+        draws.append(forces)
+    draws = np.array(draws)
+    for row in range(len(disk)):
+        scatter = np.cov(draws[:, row].T)
+        np.testing.assert_allclose(np.diag(scatter), np.diag(stated[row]), rtol=0.1)
+    # The shared contact is better known than either disk alone says.
+    assert np.trace(stated[2]) < np.trace(covariances[0][4:6, 4:6])
+
+
 def test_contact_unknowns_pair_the_two_rows_of_a_contact_and_leave_walls_alone():
     unknown, sign, count = contact_unknowns([1, 1, 2, 2], ["2", "left", "1", "bottom"])
     assert count == 3
