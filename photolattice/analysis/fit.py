@@ -248,9 +248,10 @@ def force_uncertainties(forces_N, covariance_N2):
     """One standard deviation of each contact force's magnitude and direction.
 
     ``covariance_N2`` (2K, 2K) is the forces' covariance in the order F_1x, F_1y, F_2x, ...
-    (:func:`fit_disk_forces`), or (K, 2, 2) each force's own block. To first order a force F's magnitude varies along its unit
-    vector n and its direction along the unit normal t: sd(|F|) = sqrt(n^T C n) and
-    sd(angle) = sqrt(t^T C t) / |F|, with C the contact's 2 x 2 block. Returns
+    (:func:`fit_disk_forces`), or (K, 2, 2) each force's own block. To first order a force F's
+    magnitude varies along its unit vector n and its direction along the unit normal t:
+    sd(|F|) = sqrt(n^T C n) and sd(angle) = sqrt(t^T C t) / |F|, with C the contact's 2 x 2
+    block (so they hold while the bars are small against |F|). Returns
     ``(magnitude_N, direction_deg)``, each (K,); NaN where the covariance is not finite, and the
     direction NaN for a zero force.
     """

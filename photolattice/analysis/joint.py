@@ -86,7 +86,9 @@ def joint_forces(disk, other, blocks, *, with_covariance=False):
         system's solve fails (not finite, or a residual above 1e-8): the caller keeps what it
         had.
     covariance : (n, 2, 2) ndarray or None
-        With ``with_covariance``: (forces, covariance), NaN where no block informs the contact.
+        Only with ``with_covariance``, which returns the pair ``(forces, covariance)``: each
+        row's covariance, NaN where no block informs the contact; ``(None, None)`` where the
+        solve fails.
     """
     unknown, sign, count = contact_unknowns(disk, other)
     n_rows = len(unknown)
@@ -170,7 +172,7 @@ def _inverse_diagonal_blocks(factors, size, count):
         unit = np.zeros((size, stop - start))
         unit[np.arange(start, stop), np.arange(stop - start)] = 1.0
         columns = factors.solve(unit)
-        for j in range(start // 2, (stop + 1) // 2):
+        for j in range(start // 2, stop // 2):
             block = columns[2 * j:2 * j + 2, 2 * j - start:2 * j - start + 2]
             out[j] = 0.5 * (block + block.T)
     return out

@@ -56,8 +56,9 @@ def render_packing(shape, disks, contacts, *, px_per_m, thickness_m, fringe_cons
     black_level : float
         A camera's dark offset, fraction of full scale, added to every pixel before the noise
         (0: none). The image is clipped to [0, 1] after the noise. Without an offset, the noise
-        on a dark pixel is cut at 0, and half of it is lost, which no real sensor gives: a
-        dark-field frame then looks cleaner than it is.
+        on a dark pixel is cut at 0: half of it is lost, and what is left sits on a bias of
+        noise / sqrt(2 pi). A dark-field frame then looks cleaner than a camera's, and its
+        weakest fringes sit on that bias (bench/RESULTS.md, session 42).
     rim_px : float
         Width of a dark band just inside each disk's edge, px (0: none).
     vignetting : float
