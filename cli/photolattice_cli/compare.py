@@ -20,6 +20,7 @@ from ._figures import figure_png
 
 HEADLINE = ("matched_disks", "unmatched_disks", "matched_contacts", "matched_contacts_with_measured_force",
             "contacts_in_error_statistics", "magnitude_err_median", "magnitude_err_p90", "angle_err_deg_median",
+            "contacts_with_error_bars", "abs_z_median", "predicted_within_2_sigma",
             "rank_correlation", "strong_chain_overlap", "measured_chains", "predicted_chains", "measured_chain_disks",
             "predicted_chain_disks", "chain_disk_overlap", "measured_balance_median", "measured_balance_max",
             "alignment_rms_m")
@@ -276,7 +277,8 @@ def build_report(outputs, out_dir, *, measured, predicted, image=None, material=
          "predicted frame)", table_html(network_side_by_side)),
         ("Per-contact comparison", table_html(table, ["disk", "other", "predicted_disk", "predicted_other",
                                                       "measured_N", "predicted_N", "magnitude_err",
-                                                      "angle_err_deg", "method"])),
+                                                      "angle_err_deg", "measured_uncertainty_N", "z",
+                                                      "method"])),
         ("Not matched", "<pre>" + json.dumps(lists, indent=1) + "</pre>"),
         ("Provenance: measured", provenance_html(m_summary)),
         ("Provenance: predicted", provenance_html(p_summary)),

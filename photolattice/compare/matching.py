@@ -178,9 +178,13 @@ def compare_tables(measured_disks, measured_contacts, predicted_disks, predicted
     meas_disk = np.asarray(measured_contacts["disk"]).astype(int)
     vectors = alignment.vectors(measured_contacts["fx_N"], measured_contacts["fy_N"])
     points = alignment.points(measured_contacts["x_px"], measured_contacts["y_px"])
+    # The measured final force's magnitude bar (analyze --method fit, where the packing-level step
+    # gave the force); absent in tables without it (ROI, older analyses).
+    bars = (np.asarray(measured_contacts["final_magnitude_uncertainty_N"], float)
+            if "final_magnitude_uncertainty_N" in measured_contacts else np.full(len(meas_disk), np.nan))
     out = {k: [] for k in ("disk", "other", "predicted_disk", "predicted_other", "x_m", "y_m", "measured_N",
-                           "predicted_N", "magnitude_err", "angle_err_deg", "measured_fx_N", "measured_fy_N",
-                           "predicted_fx_N", "predicted_fy_N", "method")}
+                           "predicted_N", "magnitude_err", "angle_err_deg", "measured_uncertainty_N", "z",
+                           "measured_fx_N", "measured_fy_N", "predicted_fx_N", "predicted_fy_N", "method")}
     unmatched_mc, seen_pred = [], set()
     for k, (d, o) in enumerate(zip(meas_disk, meas_other)):
         is_wall = _is_wall(o)
@@ -214,6 +218,10 @@ def compare_tables(measured_disks, measured_contacts, predicted_disks, predicted
         out["predicted_N"].append(mag_p)
         out["magnitude_err"].append((mag_m - mag_p) / mag_p if mag_p > 0 else np.nan)
         out["angle_err_deg"].append(angle)
+        bar = float(bars[k]) if np.isfinite(bars[k]) and bars[k] > 0 else np.nan
+        out["measured_uncertainty_N"].append(bar)
+        # How many of the measurement's own standard deviations the prediction is away.
+        out["z"].append((mag_m - mag_p) / bar)
         out["measured_fx_N"].append(fm[0])
         out["measured_fy_N"].append(fm[1])
         out["predicted_fx_N"].append(fp[0])
@@ -291,6 +299,8 @@ def frame_metrics(comparison, measured_contacts, predicted_contacts):
     strong_p = both & (p > np.mean(p[both])) if both.any() else both
     union = int(np.sum(strong_m | strong_p))
     overlap = float(np.sum(strong_m & strong_p) / union) if union else float("nan")
+    z = np.abs(t["z"].astype(float)[judged]) if "z" in t else np.array([])
+    z = z[np.isfinite(z)]
     balance = _measured_balance(measured_contacts)
     walls = {}
     for wall in WALLS:
@@ -311,6 +321,11 @@ def frame_metrics(comparison, measured_contacts, predicted_contacts):
         "magnitude_err_median": float(np.median(err)) if len(err) else float("nan"),
         "magnitude_err_p90": float(np.percentile(err, 90)) if len(err) else float("nan"),
         "angle_err_deg_median": float(np.median(ang[np.isfinite(ang)])) if np.isfinite(ang).any() else float("nan"),
+        # Against the measured final forces' own bars (final_magnitude_uncertainty_N): whether the
+        # prediction differs from the measurement by more than the measurement can tell.
+        "contacts_with_error_bars": int(len(z)),
+        "abs_z_median": float(np.median(z)) if len(z) else float("nan"),
+        "predicted_within_2_sigma": float(np.mean(z <= 2.0)) if len(z) else float("nan"),
         "rank_correlation": rank,
         "strong_chain_overlap": overlap,
         "measured_balance_median": balance[0],

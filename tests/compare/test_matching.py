@@ -96,6 +96,29 @@ def test_a_uniform_force_error_shows_as_the_median_magnitude_error():
     assert m["rank_correlation"] == pytest.approx(1.0)
 
 
+def test_the_prediction_is_judged_against_the_measurements_own_error_bars():
+    # Measured 10 % over the prediction, with final bars of 0.04 x and 0.2 x the prediction on
+    # alternate rows: each contact is z = 2.5 or 0.5 measured sigma off.
+    p_disks, p_contacts = _predicted()
+    m_disks, m_contacts = _measured_from(p_disks, p_contacts, force_factor=1.1)
+    magnitude = np.hypot(m_contacts["fx_N"].astype(float), m_contacts["fy_N"].astype(float))
+    ratio = np.where(np.arange(len(magnitude)) % 2 == 0, 0.04, 0.2) / 1.1
+    bars = dict(m_contacts, final_magnitude_uncertainty_N=ratio * magnitude)
+    result = compare_tables(m_disks, bars, p_disks, p_contacts)
+    z = result.contacts["z"].astype(float)
+    assert np.all(np.isclose(z, 2.5, rtol=1e-9) | np.isclose(z, 0.5, rtol=1e-9))
+    assert 0 < np.sum(np.isclose(z, 0.5)) < len(z)
+    np.testing.assert_allclose(result.contacts["measured_uncertainty_N"].astype(float) * z,
+                               result.contacts["measured_N"] - result.contacts["predicted_N"], rtol=1e-9)
+    m = result.metrics
+    assert m["contacts_with_error_bars"] == m["contacts_in_error_statistics"] == len(z)
+    assert m["predicted_within_2_sigma"] == pytest.approx(np.mean(np.isclose(z, 0.5)))
+    assert m["abs_z_median"] == pytest.approx(np.median(z))
+    # Without bars (ROI tables, older analyses) nothing is judged.
+    m = compare_tables(m_disks, m_contacts, p_disks, p_contacts).metrics
+    assert m["contacts_with_error_bars"] == 0 and np.isnan(m["predicted_within_2_sigma"])
+
+
 def test_a_missing_disk_is_listed_not_dropped_silently():
     p_disks, p_contacts = _predicted()
     m_disks, m_contacts = _measured_from(p_disks, p_contacts, shuffle=False)
