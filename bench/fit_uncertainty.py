@@ -13,7 +13,10 @@ one-dimensional ratios: calibrated, a median of 0.67 and a 90th percentile of 1.
 - held-out synthetic frames (seeds 21-23, as ``bench_fit.py``): |F_raw - F_true| / u over the
   contacts carrying >= 5 % of the frame's mean force;
 - the real PeGS Step09 frames (needs ../shared/data; skipped without it): for each disk-disk
-  pair fitted on both sides, |F_a + F_b| / sqrt(u_a^2 + u_b^2), which needs no truth.
+  pair fitted on both sides, |F_a + F_b| / sqrt(u_a^2 + u_b^2), which needs no truth. Since
+  session 42 each frame widens its bars by this ratio's median over sqrt(ln 2) (pipeline
+  ``_calibrate_bars``), so this median is 0.83 or below by construction; the magnitude's and the
+  direction's ratios are not set by it.
 Run from the repository root:
 
     python bench/fit_uncertainty.py

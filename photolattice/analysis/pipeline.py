@@ -84,6 +84,15 @@ POOR_RESIDUAL = 1.1
 #: moved four frames' median errors from 0.07-0.16 % to 1.0-4.4 % (with this limit 0.07-0.12 %).
 #: The other disks' sides are weighted by their residuals, as before the step.
 JOINT_RESIDUAL = 0.15
+#: The fits' bars carry the image noise (scaled by the misfit's correlation area) but not the
+#: model's own error, which dominates on clean frames (bench/RESULTS.md, session 42: 2.5-6 x too
+#: narrow on the demo's closed loop). Each frame calibrates them against what needs no model:
+#: its disk pairs fitted on both sides. Were the bars right, |F_a + F_b| / sqrt(u_a^2 + u_b^2)
+#: would have a median of at most BAR_PAIR_MEDIAN (an isotropic 2-D error's; 0.67 along one
+#: direction), so every bar of the frame is widened by its median over that, never narrowed;
+#: from BAR_MIN_PAIRS pairs on.
+BAR_PAIR_MEDIAN = float(np.sqrt(np.log(2.0)))
+BAR_MIN_PAIRS = 8
 
 #: The polariscope's leak (fit.fit_disk_forces ``leak``, optics.intensity), estimated per frame
 #: (_estimate_leak) from the disks that reach LEAK_ORDER with a residual <= RETRY_RESIDUAL, at
@@ -965,3 +974,40 @@ def _fit_all(contacts, disks, fringes, *, field, fringe_constant, thickness, px_
          contacts["final_direction_uncertainty_deg"][rows]) = force_uncertainties(joint[rows], covariance[rows])
     contacts["fx_N"] = fx
     contacts["fy_N"] = fy
+    _calibrate_bars(contacts, info)
+
+
+#: The error-bar columns that :func:`_calibrate_bars` widens (each scales as the covariance's root).
+BAR_COLUMNS = ("uncertainty_N", "magnitude_uncertainty_N", "direction_uncertainty_deg",
+               "final_magnitude_uncertainty_N", "final_direction_uncertainty_deg")
+
+
+def _calibrate_bars(contacts, info):
+    """Widen the frame's error bars by what its two-sided pairs say (BAR_PAIR_MEDIAN); the
+    factor and the pairs behind it go into ``info`` (1 where too few pairs or none too wide).
+
+    A covariance scaled by s^2 leaves the packing-level step's forces as they are (its weights
+    all scale alike) and its own covariance scaled by s^2, so every bar scales by s.
+    """
+    unknown, _, count = contact_unknowns(contacts["disk"], contacts["other"])
+    raw = np.column_stack([contacts["fx_raw_N"], contacts["fy_raw_N"]]).astype(float)
+    u = contacts["uncertainty_N"].astype(float)
+    usable = ((contacts["method"].astype(str) == "fit") & np.all(np.isfinite(raw), axis=1) & np.isfinite(u)
+              & (u > 0))
+    # The two rows of a pair share an unknown; a pair counts where both rows are usable.
+    first = np.full(count, -1)
+    ratios = []
+    for k in np.flatnonzero(usable):
+        j = unknown[k]
+        if first[j] < 0:
+            first[j] = k
+        else:
+            a = first[j]
+            ratios.append(float(np.hypot(*(raw[a] + raw[k])) / np.hypot(u[a], u[k])))
+    scale = 1.0
+    if len(ratios) >= BAR_MIN_PAIRS:
+        scale = max(1.0, float(np.median(ratios)) / BAR_PAIR_MEDIAN)
+    for column in BAR_COLUMNS:
+        contacts[column] = contacts[column].astype(float) * scale
+    if info is not None:
+        info.update(uncertainty_scale=scale, uncertainty_scale_pairs=len(ratios))

@@ -4,8 +4,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from photolattice.analysis.joint import contact_unknowns, joint_forces
+from photolattice.analysis.pipeline import BAR_COLUMNS, BAR_MIN_PAIRS, _calibrate_bars
 from photolattice.elastic import equilibrium_matrix
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
@@ -185,3 +187,45 @@ def test_a_weak_dark_field_frame_is_measured_within_two_percent():
     share, rel, _ = frame_errors(spec, contacts)
     assert share >= 0.95
     assert np.median(rel) < 0.02
+
+
+def _pairs_table(n_pairs, disagreement, bar):
+    """n_pairs disk pairs (each seen from both sides) and a wall row each: raw sides that differ
+    by ``disagreement`` N (|F_a + F_b|), each side's vector bar ``bar`` N."""
+    disk, other, fx, fy = [], [], [], []
+    for p in range(n_pairs):
+        a, b = 2 * p, 2 * p + 1
+        disk += [a, b, a]
+        other += [str(b), str(a), "left"]
+        fx += [10.0, -10.0 + disagreement, 5.0]
+        fy += [0.0, 0.0, 0.0]
+    n = len(disk)
+    table = {"disk": np.array(disk), "other": np.array(other, dtype=object), "fx_raw_N": np.array(fx),
+             "fy_raw_N": np.array(fy), "method": np.array(["fit"] * n, dtype=object)}
+    for column in BAR_COLUMNS:
+        table[column] = np.full(n, bar)
+    return table
+
+
+def test_a_frames_bars_are_widened_to_what_its_two_sided_pairs_say():
+    # Sides 1 N apart with bars of 0.5 N: |F_a + F_b| / sqrt(u_a^2 + u_b^2) = 1.414, so every
+    # bar of the frame grows by 1.414 / sqrt(ln 2); bars already wide enough stay; too few pairs
+    # say nothing.
+    table, info = _pairs_table(10, 1.0, 0.5), {}
+    _calibrate_bars(table, info)
+    factor = np.sqrt(2.0) / np.sqrt(np.log(2.0))
+    assert info == {"uncertainty_scale": pytest.approx(factor), "uncertainty_scale_pairs": 10}
+    for column in BAR_COLUMNS:
+        np.testing.assert_allclose(table[column], 0.5 * factor)
+    wide, info = _pairs_table(10, 0.1, 0.5), {}
+    _calibrate_bars(wide, info)
+    assert info["uncertainty_scale"] == 1.0 and np.all(wide["uncertainty_N"] == 0.5)
+    few, info = _pairs_table(BAR_MIN_PAIRS - 1, 1.0, 0.5), {}
+    _calibrate_bars(few, info)
+    assert info == {"uncertainty_scale": 1.0, "uncertainty_scale_pairs": BAR_MIN_PAIRS - 1}
+    # A side not fitted (method fit-poor) leaves its pair out.
+    table = _pairs_table(10, 1.0, 0.5)
+    table["method"][0] = "fit-poor"
+    info = {}
+    _calibrate_bars(table, info)
+    assert info["uncertainty_scale_pairs"] == 9

@@ -50,9 +50,10 @@ def test_every_fitted_disk_balances_and_reports_its_residual(step09):
     "7-17 pairs before session 5), target 0.15: orders mostly below 1, per-disk residual "
     "0.08-0.10; the magnitudes alone 0.10-0.17, the lines of action 5.4-7.7 deg apart; over the "
     "pairs of at least the mean force 0.10-0.14; the same to the digit in sessions 35-42. The "
-    "fits' own Jacobian uncertainties account for most of it: |F_a + F_b| / sqrt(u_a^2 + u_b^2) has "
-    "a median of 1.02 where a calibrated error gives 0.67-0.83 (bench/fit_uncertainty.py). So it is "
-    "these frames' noise, plus an error of up to about the same size that the fits do not state"))
+    "fits' own Jacobian uncertainties account for most of it: |F_a + F_b| / sqrt(u_a^2 + u_b^2) had "
+    "a median of 1.02 where a calibrated error gives 0.67-0.83 (bench/fit_uncertainty.py; since "
+    "session 42 each frame widens its bars by 1.14-1.37 to match). So it is these frames' noise, "
+    "plus an error of up to about the same size that the fits do not state"))
 def test_two_sides_of_each_contact_agree_within_15_percent(step09):
     _, contacts = step09
     agreement = two_sided_agreement(contacts)
