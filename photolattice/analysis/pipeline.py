@@ -994,20 +994,15 @@ def _calibrate_bars(contacts, info):
     u = contacts["uncertainty_N"].astype(float)
     usable = ((contacts["method"].astype(str) == "fit") & np.all(np.isfinite(raw), axis=1) & np.isfinite(u)
               & (u > 0))
-    # The two rows of a pair share an unknown; a pair counts where both rows are usable.
-    first = np.full(count, -1)
-    ratios = []
-    for k in np.flatnonzero(usable):
-        j = unknown[k]
-        if first[j] < 0:
-            first[j] = k
-        else:
-            a = first[j]
-            ratios.append(float(np.hypot(*(raw[a] + raw[k])) / np.hypot(u[a], u[k])))
+    # The two rows of a pair share an unknown (a wall contact has one row): sums over each
+    # unknown's usable rows, kept where both rows are usable, give F_a + F_b and u_a^2 + u_b^2.
+    rows = unknown[usable]
+    pair = np.bincount(rows, minlength=count) == 2
+    total = [np.bincount(rows, raw[usable, i], minlength=count)[pair] for i in (0, 1)]
+    ratios = np.hypot(*total) / np.sqrt(np.bincount(rows, u[usable] ** 2, minlength=count)[pair])
     scale = 1.0
     if len(ratios) >= BAR_MIN_PAIRS:
         scale = max(1.0, float(np.median(ratios)) / BAR_PAIR_MEDIAN)
     for column in BAR_COLUMNS:
         contacts[column] = contacts[column].astype(float) * scale
-    if info is not None:
-        info.update(uncertainty_scale=scale, uncertainty_scale_pairs=len(ratios))
+    info.update(uncertainty_scale=scale, uncertainty_scale_pairs=int(len(ratios)))
