@@ -6,6 +6,11 @@ relative magnitude error <= 8 %, median direction error <= 5 degrees). Run from 
 repository root:  python bench/bench_analyze.py
 """
 
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
+
 import sys
 import time
 from pathlib import Path

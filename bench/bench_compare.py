@@ -11,6 +11,11 @@ Run from the repository root:
     python bench/bench_compare.py
 """
 
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
+
 import sys
 import tempfile
 import time

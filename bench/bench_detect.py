@@ -5,6 +5,11 @@ analysed in < 2 s); today only the detection stage exists. Run from the
 repository root:  python bench/bench_detect.py
 """
 
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
+
 import sys
 import time
 from pathlib import Path

@@ -33,6 +33,11 @@ Each frame's polariscope leak is estimated and, when not negligible, applied (th
 ``leak="auto"``); the line ends with what was estimated.
 """
 
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
+
 import argparse
 import sys
 import time

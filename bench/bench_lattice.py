@@ -15,6 +15,11 @@ The random packings' times are a lottery of paths (bench/RESULTS.md): one packin
 says little, so ``--seeds`` runs several and prints their median and range.
 """
 
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
+
 import argparse
 import json
 import statistics

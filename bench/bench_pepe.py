@@ -18,6 +18,11 @@ two- and three-force sets): a contact at beta sits at image angle theta = pi/2 -
 (x right, y down), and its force points inward rotated by +alpha.
 """
 
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
+
 import argparse
 import json
 import subprocess

@@ -4,6 +4,11 @@ Target (issue "Foundation"): < 1 s on this machine (2 cores). Run from the
 repository root:  python bench/bench_render.py
 """
 
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
+
 import sys
 import time
 from pathlib import Path

@@ -14,6 +14,11 @@ both sides, and the time of each stage. Run from the repository root:
     python bench/bench_sequence.py --strain 0.002 --frames 5 --method roi
 """
 
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
+
 import argparse
 import json
 import sys

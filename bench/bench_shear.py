@@ -17,6 +17,11 @@ Each row also gives ``placement_s``: the time spent placing the disks after the 
 increments (``shear._advance``, timed from outside).
 """
 
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
+
 import argparse
 import json
 import sys

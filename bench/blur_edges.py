@@ -11,6 +11,11 @@ repository root:
     python bench/blur_edges.py
 """
 
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
+
 import sys
 import time
 from pathlib import Path

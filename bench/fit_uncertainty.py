@@ -22,6 +22,11 @@ Run from the repository root:
     python bench/fit_uncertainty.py
 """
 
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
+
 import sys
 import warnings
 from pathlib import Path

@@ -8,6 +8,11 @@ model meets these data. Needs ../shared/data. Run from the repository root:
     python bench/inverse_pegs.py            # the four Step09 frames
 """
 
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
+
 import json
 import sys
 import time

@@ -42,6 +42,15 @@ def _openblas_cores():
     return cores
 
 
+def _numpy_simd():
+    """NumPy's SIMD dispatch targets in use (None where this NumPy does not say)."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+    except ImportError:
+        return None
+    return [target for target in __cpu_dispatch__ if __cpu_features__.get(target)]
+
+
 def describe():
     """A dict: cpu, python, numpy, scipy, openblas (core per package; empty if not OpenBLAS)."""
     cpu = platform.processor() or platform.machine()
@@ -51,7 +60,10 @@ def describe():
     except OSError:
         pass
     return {"cpu": cpu, "python": platform.python_version(), "numpy": np.__version__, "scipy": scipy.__version__,
-            "openblas": _openblas_cores(), "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE")}
+            "openblas": _openblas_cores(), "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE"),
+            # NumPy's SIMD loops in use (the benchmarks ask for the command line's, AVX2's:
+            # bench/pinned_arithmetic.py), and what asked for them.
+            "numpy_simd": _numpy_simd(), "NPY_DISABLE_CPU_FEATURES": os.environ.get("NPY_DISABLE_CPU_FEATURES")}
 
 
 def _best_of(work, repeat):

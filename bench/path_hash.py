@@ -15,6 +15,11 @@ From the repository root:
     python bench/path_hash.py dense 0.05 --root ../other-checkout
 """
 
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
+
 import argparse
 import hashlib
 import sys

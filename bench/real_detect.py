@@ -12,6 +12,11 @@ the repository root:
     python bench/real_detect.py
 """
 
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
+
 import sys
 import time
 from pathlib import Path

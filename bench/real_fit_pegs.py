@@ -25,6 +25,11 @@ walls (LARGE_WALLS_PX); the block at the outlet is not, so the few disks on it a
 without that contact. The pairs between disks are what its row measures.
 """
 
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
+
 import json
 import sys
 import time

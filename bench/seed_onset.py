@@ -20,6 +20,11 @@ with the Hertz cores of the disk's own normal forces). Run from the repository r
     python bench/seed_onset.py --packings loose
 """
 
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
+
 import argparse
 import json
 import sys

@@ -9,6 +9,11 @@ given fraction of them) would give (a mix by contact ends: about). Run from the 
     python bench/sliding_vs_cr.py
 """
 
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
+
 import sys
 from pathlib import Path
 

@@ -11,6 +11,11 @@ repository root:
     python bench/square_heavy.py --loads 134 300
 """
 
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
+
 import argparse
 import sys
 import warnings

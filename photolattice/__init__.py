@@ -7,7 +7,10 @@ ROI method or a full-field fit), ``lattice`` (the lattice type model), ``plot``
 (force pictures), ``io`` (files); ``compare`` is still to come.
 """
 
+# Neither import loads NumPy: pin_arithmetic must be callable before it is (the command line's first step).
+from ._shared.arithmetic import numpy_simd, pin_arithmetic
 from ._shared.errors import InputError, NumericalError, PhotolatticeError, UnbalancedForcesError
 from ._version import __version__
 
-__all__ = ["InputError", "NumericalError", "PhotolatticeError", "UnbalancedForcesError", "__version__"]
+__all__ = ["InputError", "NumericalError", "PhotolatticeError", "UnbalancedForcesError", "__version__",
+           "numpy_simd", "pin_arithmetic"]

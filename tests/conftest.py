@@ -1,6 +1,12 @@
-from pathlib import Path
+# First, before anything imports NumPy: the floating-point loops the command line uses
+# (photolattice.pin_arithmetic), so that the tests take the paths a user's run takes.
+import photolattice
 
-import pytest
+ARITHMETIC = photolattice.pin_arithmetic()
+
+from pathlib import Path  # noqa: E402
+
+import pytest  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 FIXTURES = REPO / "fixtures"

@@ -7,16 +7,22 @@ message on stderr and exit code 2; nothing is left half-written.
 
 import logging
 
-import click
+# First, before anything loads NumPy: the same floating-point loops on every x86-64 machine
+# with AVX2, so that a lattice run takes the same path on each (photolattice.pin_arithmetic).
+from photolattice import pin_arithmetic
 
-from photolattice import __version__
+ARITHMETIC = pin_arithmetic()
 
-from .analyze import analyze_command
-from .calibrate import calibrate_group
-from .compare import compare_command
-from .demo import demo_command
-from .render import render_command
-from .simulate import simulate_command
+import click  # noqa: E402
+
+from photolattice import __version__  # noqa: E402
+
+from .analyze import analyze_command  # noqa: E402
+from .calibrate import calibrate_group  # noqa: E402
+from .compare import compare_command  # noqa: E402
+from .demo import demo_command  # noqa: E402
+from .render import render_command  # noqa: E402
+from .simulate import simulate_command  # noqa: E402
 
 CONTEXT_SETTINGS = {"help_option_names": ["-h", "--help"], "show_default": True}
 

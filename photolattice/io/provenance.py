@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import scipy
 
+from .._shared.arithmetic import numpy_simd
 from .._shared.blas import openblas_kernels
 from .._version import __version__
 
@@ -46,6 +47,8 @@ def provenance(command, parameters, *, inputs=(), timings=None, results=None):
         "scipy": scipy.__version__,
         # The BLAS kernels set the last digits, which the lattice's iterations follow.
         "openblas_kernels": openblas_kernels(),
+        # And NumPy's SIMD loops (the command line asks for AVX2's: photolattice.pin_arithmetic).
+        "numpy_simd": numpy_simd(),
         "parameters": parameters,
         "inputs": {str(p): file_sha256(p) for p in inputs if Path(p).is_file()},
         "timings_s": timings or {},
