@@ -7,11 +7,6 @@ it continues from the last checkpoint to the result an uninterrupted run gives, 
 bit (tests/lattice/test_checkpoint.py). Each sitting appends JSON lines to ``log.jsonl``: the
 packing's time, one line per area iteration (this sitting's seconds, the analysis's
 seconds over every sitting, max RSS), and at the end the whole analysis's figures. Run
-import importlib
-
-# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
-importlib.import_module("pinned_arithmetic")
-
 from the repository root, pinned to one core as the curve's other points were:
 
     taskset -c 1 python bench/lattice_resumable.py --disks 100000 --dir ../runs/lattice_1e5
@@ -20,6 +15,11 @@ The directory (outside the repository) holds ``checkpoint.npz`` and ``log.jsonl`
 of the analysis is the sum over sittings of the time inside ``solve_vertical_load``; each
 sitting also rebuilds the packing and its lattice (printed, not counted).
 """
+
+import importlib
+
+# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py).
+importlib.import_module("pinned_arithmetic")
 
 import argparse
 import json
