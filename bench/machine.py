@@ -11,15 +11,19 @@ session's at the same reference times. ``python bench/machine.py`` prints the li
 
 import ctypes
 import glob
+import importlib
 import json
 import os
 import platform
 import time
 
-import numpy as np
-import scipy
-from scipy import sparse
-from scipy.sparse import linalg as splinalg
+# First, before NumPy (as every benchmark does; its numpy_simd says which loops NumPy took).
+pinned_arithmetic = importlib.import_module("pinned_arithmetic")
+
+import numpy as np  # noqa: E402
+import scipy  # noqa: E402
+from scipy import sparse  # noqa: E402
+from scipy.sparse import linalg as splinalg  # noqa: E402
 
 
 def _openblas_cores():
@@ -42,15 +46,6 @@ def _openblas_cores():
     return cores
 
 
-def _numpy_simd():
-    """NumPy's SIMD dispatch targets in use (None where this NumPy does not say)."""
-    try:
-        from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
-    except ImportError:
-        return None
-    return [target for target in __cpu_dispatch__ if __cpu_features__.get(target)]
-
-
 def describe():
     """A dict: cpu, python, numpy, scipy, openblas (core per package; empty if not OpenBLAS)."""
     cpu = platform.processor() or platform.machine()
@@ -63,7 +58,7 @@ def describe():
             "openblas": _openblas_cores(), "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE"),
             # NumPy's SIMD loops in use (the benchmarks ask for the command line's, AVX2's:
             # bench/pinned_arithmetic.py), and what asked for them.
-            "numpy_simd": _numpy_simd(), "NPY_DISABLE_CPU_FEATURES": os.environ.get("NPY_DISABLE_CPU_FEATURES")}
+            "numpy_simd": pinned_arithmetic.numpy_simd(), "NPY_DISABLE_CPU_FEATURES": os.environ.get("NPY_DISABLE_CPU_FEATURES")}
 
 
 def _best_of(work, repeat):

@@ -5,7 +5,8 @@
 benchmark measures what the command line runs. This loads ``photolattice/_shared/arithmetic.py``
 of this checkout by its path, not the package, so that ``--root`` can still import another
 checkout's photolattice afterwards. The environment it sets is inherited by the subprocesses
-a benchmark starts. ``PINNED`` is what the call returned.
+a benchmark starts. ``PINNED`` is what the call returned; ``numpy_simd`` is the module's (the
+loops NumPy took, for the benchmarks' machine line).
 """
 
 import importlib.util
@@ -17,3 +18,4 @@ _MODULE = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(_MODULE)
 
 PINNED = _MODULE.pin_arithmetic()
+numpy_simd = _MODULE.numpy_simd
