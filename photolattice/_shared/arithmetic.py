@@ -1,8 +1,9 @@
 """The same floating-point loops on every x86-64 machine with AVX2, chosen before NumPy loads.
 
 NumPy picks its SIMD loops when it is imported, from what the CPU offers: on a machine with
-AVX-512 it takes AVX-512 loops for some reductions and functions, and their last digits
-differ from those of its AVX2 loops. OpenBLAS picks its kernels when it is loaded (Haswell
+AVX-512 its exp, log, power, arctan2, arccos, tan, cbrt, log1p and expm1 take AVX-512 loops
+whose last digits differ from those of its AVX2 loops (its sums, products, sqrt, hypot, sin
+and cos do not differ). OpenBLAS picks its kernels when it is loaded (Haswell
 on AVX2, SkylakeX on an Intel CPU with AVX-512). The lattice type model's tension, friction
 and area iterations follow those digits to other paths (bench/RESULTS.md, "Session 43"): on
 one machine the dense shear test to 50 % took 900 steps with NumPy's AVX-512 loops, its
