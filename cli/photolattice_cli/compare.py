@@ -4,6 +4,7 @@ Writes ``DIR/contacts.csv`` (the matched contacts), ``DIR/metrics.json``, the pi
 ``DIR/report.html`` (self-contained), all at once or not at all.
 """
 
+import html
 import json
 import time
 from pathlib import Path
@@ -23,7 +24,7 @@ HEADLINE = ("matched_disks", "unmatched_disks", "matched_contacts", "matched_con
             "contacts_with_error_bars", "abs_z_median", "predicted_within_2_sigma",
             "rank_correlation", "strong_chain_overlap", "measured_chains", "predicted_chains", "measured_chain_disks",
             "predicted_chain_disks", "chain_disk_overlap", "measured_balance_median", "measured_balance_max",
-            "alignment_rms_m")
+            "lateral_share_measured", "lateral_share_predicted", "boundaries_differ", "alignment_rms_m")
 #: The contact network's measures shown side by side (compare.network; all of them in metrics.json).
 NETWORK_SHOWN = ("disks", "rattlers", "contacts", "wall_contacts", "coordination", "backbone_coordination",
                  "fabric_anisotropy", "fabric_angle_deg", "force_anisotropy", "force_angle_deg", "stress_ratio",
@@ -272,7 +273,7 @@ def build_report(outputs, out_dir, *, measured, predicted, image=None, material=
     sections = [
         ("Metrics", metrics_html(metrics, HEADLINE)),
         ("Pictures", "".join(figure_html(png, caption) for png, caption in figures)),
-        ("Wall loads (sum of normal forces)", table_html(walls)),
+        ("Wall loads (sum of normal forces)", table_html(walls) + _boundaries_html(metrics)),
         ("The contact network (force-bearing contacts: at least 5 % of the mean force; angles in the "
          "predicted frame)", table_html(network_side_by_side)),
         ("Per-contact comparison", table_html(table, ["disk", "other", "predicted_disk", "predicted_other",
@@ -292,6 +293,22 @@ def build_report(outputs, out_dir, *, measured, predicted, image=None, material=
     for k, (png, _) in enumerate(figures):
         outputs.add(out_dir / f"figure_{k + 1}.png", png)
     return comparison, metrics
+
+
+def boundaries_note(metrics):
+    """A sentence where the frame's side walls carry another share of its top wall's load than
+    the prediction's (``boundaries_differ``), else None."""
+    if not metrics.get("boundaries_differ"):
+        return None
+    return (f"the frame's side walls carry {metrics['lateral_share_measured']:.2f} of its top wall's load, the "
+            f"prediction's {metrics['lateral_share_predicted']:.2f}: the frame was loaded otherwise than the "
+            "lattice (frictionless side walls, the whole load on the top platen: Part I 4.4), so its forces differ "
+            "from the prediction's for that reason too")
+
+
+def _boundaries_html(metrics):
+    note = boundaries_note(metrics)
+    return "" if note is None else f"<p>Note: {html.escape(note)}.</p>"
 
 
 def _overlay_predicted(ax, contacts_px, shape):
@@ -388,3 +405,6 @@ def compare_command(measured_dir, predicted_dir, image, frame, step, shear_strai
     click.echo(f"wrote {out_dir}: {metrics['matched_disks']} disks and {metrics['matched_contacts']} contacts "
                f"matched; median magnitude error {metrics['magnitude_err_median']:.1%}, strong-chain overlap "
                f"{metrics['strong_chain_overlap']:.1%}, rank correlation {metrics['rank_correlation']:.3f}")
+    note = boundaries_note(metrics)
+    if note is not None:
+        click.echo(f"note: {note}", err=True)

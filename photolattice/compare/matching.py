@@ -29,6 +29,13 @@ from .._shared.tables import WALLS
 from .chains import chain_overlap, force_chains
 from .network import NETWORK_COLUMNS, closed_contacts, contact_network
 
+#: The side walls' share of the top wall's load (mean side-wall normal load over the top's) in the
+#: frame and in the prediction differing by more than this factor, either way: the frame was
+#: loaded otherwise than the lattice is (its side walls frictionless rollers and the load on the
+#: platen alone, Part I 4.4), and its forces differ from the prediction's for that reason too
+#: (``boundaries_differ``; the PeGS Step09 frames: 0.85 against 0.26).
+LATERAL_SHARE_FACTOR = 2.0
+
 #: The network measures given in the metrics beside each other (all of them under ``network``).
 NETWORK_HEADLINE = ("backbone_coordination", "rattlers", "fabric_anisotropy", "force_anisotropy", "stress_ratio")
 
@@ -308,6 +315,9 @@ def frame_metrics(comparison, measured_contacts, predicted_contacts):
         wp = _wall_normal_sum(predicted_contacts, wall)
         walls[wall] = {"measured_N": wm, "predicted_N": wp,
                        "ratio": (wm / wp) if wp and np.isfinite(wm) else None}
+    share_m, share_p = _lateral_share(measured_contacts), _lateral_share(predicted_contacts)
+    differ = (None if share_m is None or share_p is None or not share_p > 0 else
+              not 1.0 / LATERAL_SHARE_FACTOR <= share_m / share_p <= LATERAL_SHARE_FACTOR)
     return {
         "matched_disks": len(comparison.disk_pairs),
         "unmatched_disks": len(comparison.unmatched_measured_disks) + len(comparison.unmatched_predicted_disks),
@@ -331,6 +341,11 @@ def frame_metrics(comparison, measured_contacts, predicted_contacts):
         "measured_balance_median": balance[0],
         "measured_balance_max": balance[1],
         "wall_loads": walls,
+        # The side walls' load over the top wall's, measured and predicted, and whether they
+        # differ by more than LATERAL_SHARE_FACTOR (None where either has no such walls).
+        "lateral_share_measured": share_m,
+        "lateral_share_predicted": share_p,
+        "boundaries_differ": differ,
         "alignment_rms_m": comparison.alignment.rms_m,
         "alignment_scale_m_per_px": comparison.alignment.scale,
     }
@@ -350,6 +365,17 @@ def _measured_balance(contacts):
     if not values:
         return float("nan"), float("nan")
     return float(np.median(values)), float(np.max(values))
+
+
+def _lateral_share(contacts):
+    """The side walls' mean normal load over the top wall's: None without a loaded top wall
+    or without any side-wall contact (a frame analysed without its side walls)."""
+    other = np.asarray(contacts["other"]).astype(str)
+    top = _wall_normal_sum(contacts, "top")
+    sides = [_wall_normal_sum(contacts, wall) for wall in ("left", "right") if np.any(other == wall)]
+    if not sides or not top > 0:
+        return None
+    return float(np.mean(sides)) / top
 
 
 def _wall_normal_sum(contacts, wall):

@@ -59,6 +59,30 @@ def test_compare_writes_report_metrics_and_table(folders, tmp_path):
     assert len(table["disk"]) == metrics["matched_contacts"]
 
 
+def test_compare_says_where_the_frames_side_walls_carry_another_share_of_the_load(folders, tmp_path):
+    measured, predicted = folders
+    # As predicted (a few per cent off): no note.
+    result = CliRunner().invoke(main, ["compare", str(measured), str(predicted), "--out", str(tmp_path / "same")])
+    assert result.exit_code == 0 and "note:" not in result.output
+    assert json.loads((tmp_path / "same" / "metrics.json").read_text())["boundaries_differ"] is False
+    # The side walls pressing five times as hard as the lattice's (a frame loaded from the sides too).
+    pressed = tmp_path / "pressed"
+    pressed.mkdir()
+    shutil.copy(measured / "disks.csv", pressed / "disks.csv")
+    contacts = plio.read_table(measured / "contacts.csv")
+    side = np.isin(np.asarray(contacts["other"]).astype(str), ("left", "right"))
+    contacts["fx_N"] = np.where(side, 5.0, 1.0) * contacts["fx_N"]
+    plio.write_table(pressed / "contacts.csv", contacts)
+    out = tmp_path / "cmp"
+    result = CliRunner().invoke(main, ["compare", str(pressed), str(predicted), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["boundaries_differ"] is True
+    assert metrics["lateral_share_measured"] == pytest.approx(5 * metrics["lateral_share_predicted"], rel=0.05)
+    assert "note: the frame's side walls carry" in result.output
+    assert "Note: the frame&#x27;s side walls carry" in (out / "report.html").read_text()
+
+
 @pytest.mark.parametrize("extra, message", [(["--step", "7"], "has no step 7"),
                                             (["--shear-strain", "0.3"], "no step at shear strain 0.3")])
 def test_compare_refuses_a_missing_step_and_writes_nothing(folders, tmp_path, extra, message):

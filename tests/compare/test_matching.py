@@ -173,3 +173,41 @@ def test_the_same_contact_network_is_found_through_the_frames_transform():
     for key, value in predicted.items():
         assert measured[key] == pytest.approx(value, rel=1e-9, abs=1e-6), key
     assert result.metrics["measured_stress_ratio"] == pytest.approx(result.metrics["predicted_stress_ratio"])
+
+
+def _with_side_walls(contacts, disks, load_N, n_side=4, r=0.01):
+    """``contacts`` with each disk of the left and right columns pressed by its wall with
+    ``load_N`` (these tables need not balance: only the wall loads are compared)."""
+    rows = {k: list(v) for k, v in contacts.items()}
+    for d in range(n_side * n_side):
+        column = d % n_side
+        for wall, sign, edge in (("left", 1.0, 0), ("right", -1.0, n_side - 1)):
+            if column != edge:
+                continue
+            rows["step"].append(0)
+            rows["shear_strain"].append(0.0)
+            rows["disk"].append(d)
+            rows["other"].append(wall)
+            rows["x_m"].append(disks["x_m"][d] - sign * r)
+            rows["y_m"].append(disks["y_m"][d])
+            rows["fx_N"].append(sign * load_N)
+            rows["fy_N"].append(0.0)
+    return {k: np.asarray(v, dtype=object if k == "other" else None) for k, v in rows.items()}
+
+
+def test_side_walls_that_carry_another_share_of_the_load_say_the_boundaries_differ():
+    p_disks, p_contacts = _predicted()
+    top = float(np.sum(np.abs(p_contacts["fy_N"][p_contacts["other"] == "top"].astype(float))))
+    # The prediction's side walls carry 2 N on each of their four disks (8 N a wall).
+    predicted = _with_side_walls(p_contacts, p_disks, 2.0)
+    cases = {2.0: False, 3.5: False, 7.0: True, 0.9: True}   # measured N a disk: differ?
+    for side_load, differ in cases.items():
+        m_disks, m_contacts = _measured_from(p_disks, _with_side_walls(p_contacts, p_disks, side_load), angle_deg=0.0)
+        m = compare_tables(m_disks, m_contacts, p_disks, predicted).metrics
+        assert m["lateral_share_predicted"] == pytest.approx(8.0 / top)
+        assert m["lateral_share_measured"] == pytest.approx(4 * side_load / top)
+        assert m["boundaries_differ"] is differ, side_load
+    # A frame analysed without its side walls has no share to compare: None, not a difference.
+    m_disks, m_contacts = _measured_from(p_disks, p_contacts, angle_deg=0.0)
+    m = compare_tables(m_disks, m_contacts, p_disks, predicted).metrics
+    assert m["lateral_share_measured"] is None and m["boundaries_differ"] is None
