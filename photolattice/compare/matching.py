@@ -315,7 +315,8 @@ def frame_metrics(comparison, measured_contacts, predicted_contacts):
         wp = _wall_normal_sum(predicted_contacts, wall)
         walls[wall] = {"measured_N": wm, "predicted_N": wp,
                        "ratio": (wm / wp) if wp and np.isfinite(wm) else None}
-    share_m, share_p = _lateral_share(measured_contacts), _lateral_share(predicted_contacts)
+    share_m = _lateral_share({w: v["measured_N"] for w, v in walls.items()}, measured_contacts)
+    share_p = _lateral_share({w: v["predicted_N"] for w, v in walls.items()}, predicted_contacts)
     differ = (None if share_m is None or share_p is None or not share_p > 0 else
               not 1.0 / LATERAL_SHARE_FACTOR <= share_m / share_p <= LATERAL_SHARE_FACTOR)
     return {
@@ -367,15 +368,15 @@ def _measured_balance(contacts):
     return float(np.median(values)), float(np.max(values))
 
 
-def _lateral_share(contacts):
-    """The side walls' mean normal load over the top wall's: None without a loaded top wall
-    or without any side-wall contact (a frame analysed without its side walls)."""
+def _lateral_share(loads, contacts):
+    """The side walls' mean normal load over the top wall's (``loads``: the wall loads of
+    ``contacts`` by wall): None without a loaded top wall or without any side-wall contact (a
+    frame analysed without its side walls)."""
     other = np.asarray(contacts["other"]).astype(str)
-    top = _wall_normal_sum(contacts, "top")
-    sides = [_wall_normal_sum(contacts, wall) for wall in ("left", "right") if np.any(other == wall)]
-    if not sides or not top > 0:
+    sides = [loads[wall] for wall in ("left", "right") if np.any(other == wall)]
+    if not sides or not loads["top"] > 0:
         return None
-    return float(np.mean(sides)) / top
+    return float(np.mean(sides)) / loads["top"]
 
 
 def _wall_normal_sum(contacts, wall):
