@@ -2,7 +2,7 @@
 # (photolattice.pin_arithmetic), so that the tests take the paths a user's run takes.
 import photolattice
 
-ARITHMETIC = photolattice.pin_arithmetic()
+photolattice.pin_arithmetic()
 
 from pathlib import Path  # noqa: E402
 

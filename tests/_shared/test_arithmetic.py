@@ -64,10 +64,10 @@ def _cli_simd(env):
 def test_the_command_line_takes_numpys_avx2_loops_where_the_cpu_has_more():
     if "avx512f" not in arithmetic._cpu_flags() or numpy_simd() is None:
         pytest.skip("this CPU has no AVX-512 (or NumPy does not say which loops it took)")
-    env = {k: v for k, v in os.environ.items() if k != "NPY_DISABLE_CPU_FEATURES"}
-    result, simd = _cli_simd(env)
     if arithmetic._numpy_version() < arithmetic.NUMPY_TARGET_NAMES_SINCE:
         pytest.skip("NumPy before 2.4 names its targets otherwise")
+    env = {k: v for k, v in os.environ.items() if k != "NPY_DISABLE_CPU_FEATURES"}
+    result, simd = _cli_simd(env)
     assert result["pinned"], result
     assert "X86_V4" not in simd and "X86_V3" in simd
     # The user's own choice wins: an empty variable keeps every loop.
