@@ -96,6 +96,14 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
                    **{k: v for k, v in network_tab.items() if k != "step"}}
     bars = lattice.lattice_bar_table(last.state)
     mechanism_steps = [s for s in steps if s.mechanism]
+    # 3.2.1's measure of the elastic increments: how far each raised the loaded contacts' shear
+    # ratios, in units of mu (the seed chose 1e-5 to keep that below SEED_RATIO_RISE). The first
+    # increment, from the vertical load, is the one the rule is judged by: later ones can jump
+    # at contacts that start to slide or let go whatever the increment.
+    rise_all = steps_tab["ratio_rise"] / record.friction_coefficient
+    elastic_phase = np.arange(len(steps)) <= (steps.index(mechanism_steps[0]) if mechanism_steps else len(steps))
+    rise = rise_all[elastic_phase & np.isfinite(rise_all)]
+    first_rise = float(rise_all[1]) if len(steps) > 1 and np.isfinite(rise_all[1]) else None
     peak = int(np.nanargmax(steps_tab["ratio_vertical"])) if len(steps) > 1 else 0
     results = {
         "steps": len(steps),
@@ -119,6 +127,10 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
         "wall_normal_placements": int(np.sum(steps_tab["wall_normal_placements"])),
         "newton_placements": int(np.sum(steps_tab["newton_placements"])),
         "force_limit_refusals": int(np.sum(steps_tab["force_limit_refusals"])),
+        "first_increment_ratio_rise_mu": first_rise,
+        "ratio_rise_median_mu": float(np.median(rise)) if rise.size else None,
+        "ratio_rise_p90_mu": float(np.percentile(rise, 90)) if rise.size else None,
+        "ratio_rise_max_mu": float(np.nanmax(rise_all)) if np.isfinite(rise_all).any() else None,
         "network_at_last_step": {k: v[-1].item() for k, v in network_tab.items()
                                  if k not in ("step", "shear_strain", "contacts_made", "contacts_broken")},
     }
@@ -178,6 +190,11 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
                    f"{int(steps_tab['step'][refused[0]])}) carried a contact force over "
                    f"{lattice.shear.FORCE_LIMIT_LOADS:g} times the platen load and were refused (the increment "
                    "halved or dropped; steps.csv: force_limit_refusals)", err=True)
+    if first_rise is not None and first_rise > lattice.shear.SEED_RATIO_RISE:
+        click.echo(f"note: the first elastic increment raised a loaded contact's shear ratio by {first_rise:.2g} mu, "
+                   f"more than the {lattice.shear.SEED_RATIO_RISE:g} mu the seed chose its 1e-5 for (Part I 3.2.1): "
+                   "a smaller --elastic-increment follows the elastic phase more closely (steps.csv: ratio_rise)",
+                   err=True)
     if failure is not None:
         raise ComputationFailure(f"{failure}; the {len(steps)} steps before it are written to {out_dir}")
 

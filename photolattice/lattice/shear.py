@@ -49,6 +49,11 @@ from .tables import constraint_ratio, contact_states, lattice_contact_table
 ELASTIC_INCREMENT = 1e-5
 #: Shear-strain increment of the mechanism framework (3.2.2).
 MECHANISM_INCREMENT = 1e-3
+#: The seed's reason for its elastic increment (3.2.1): 1e-5 was "chosen in order to keep the
+#: increase in the value of the shear stress ratios below 20% of the coefficient of friction".
+#: Each step records the largest such rise (``measures["ratio_rise"]``, :func:`largest_ratio_rise`);
+#: the command line says when the increments rise by more than this fraction of mu.
+SEED_RATIO_RISE = 0.2
 #: Mechanism when the shear load grows by less than this fraction of its first increment (3.3.2).
 LOAD_INCREMENT_RATIO = 5e-3
 #: Mechanism by the sliding rule only while CR is below this (3.2.2).
@@ -430,6 +435,10 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         dropped = sorted(set(current.disk_id.tolist()) - set(held.disk_id.tolist()))
         return state, dropped, current
 
+    # The largest rise of a loaded contact's shear ratio over the elastic increments since the
+    # last recorded step (3.2.1's measure of an increment; NaN if there was none).
+    rises = []
+
     def record(step, gamma, phase, mechanism, current, state, dropped, framework=None):
         table = lattice_contact_table(state, step=step, shear_strain=gamma)
         measures = assembly_measures(table, current, thickness, core_ids=core, initial_area_m2=area0)
@@ -450,6 +459,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         fallbacks["wall_normal"] = fallbacks["force_limit"] = 0
         # Placements found by Newton's method since then (the others were the sweeps').
         measures["newton_placements"] = newton.placed_since_asked()
+        measures["ratio_rise"] = max(rises) if rises else np.nan
+        rises.clear()
         result = ShearStep(step, gamma, phase, bool(mechanism), current, state, table, measures, framework,
                            dropped)
         if progress is not None:
@@ -507,6 +518,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                     f"{max_elastic_increments} elastic increments of {elastic_increment:g}; raise "
                     "max_elastic_increments or check the packing", step, gamma)
             load_before = shear_load(state)
+            before = state
             try:
                 state, dropped, current = solve(current, d_gamma, keep, open_rtol_for(cr), step, gamma)
             except _RecoverableStepError:
@@ -525,6 +537,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             increment = (shear_load(state) - load_before) * elastic_increment / d_gamma
             if first_increment is None:
                 first_increment = increment
+            rises.append(largest_ratio_rise(before, state))
             remember(state)
             cr = constraint_ratio(state)
             in_mechanism = _is_mechanism(state, increment, first_increment) or back_at_flow_load(state)
@@ -599,6 +612,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                 mechanism = True
                 break
             gamma += elastic_increment
+            rises.append(largest_ratio_rise(state, trial))
             state, dropped, current = trial, trial_dropped, trial_current
             remember(state)
             cr = constraint_ratio(state)
@@ -614,6 +628,41 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             in_mechanism = False
             elastic_run = 0
         yield record(step, gamma, "mechanism", mechanism, current, state, dropped, framework)
+
+
+def _contact_ratios(state, loaded_rtol):
+    """Shear stress ratio |S| / N (3.14), capped at mu, of each contact of ``state`` with a
+    normal force above ``loaded_rtol`` of the largest, keyed by disk ids (a wall by its code)."""
+    contacts = state.lattice.contacts
+    ids = state.packing.disk_id
+    normal, shear = state.normal_N[:, 0], state.shear_N[:, 0]
+    mu = state.material.friction_coefficient
+    largest = float(np.nanmax(normal, initial=0.0))
+    if not largest > 0:
+        return {}
+    ratios = {}
+    for c in np.flatnonzero(normal > loaded_rtol * largest).tolist():
+        a, b = int(ids[contacts.disk[c]]), int(contacts.other[c])
+        key = (min(a, int(ids[b])), max(a, int(ids[b]))) if b >= 0 else (a, b)
+        ratios[key] = min(mu, abs(float(shear[c])) / float(normal[c]))
+    return ratios
+
+
+def largest_ratio_rise(before, after):
+    """The largest rise of a contact's shear stress ratio |S| / N from state ``before`` to state
+    ``after`` (0 if none rose).
+
+    Over the contacts of ``before`` loaded above OPEN_RTOL_AT_CR1 (2 %) of its largest normal
+    force, whose ratios are not lost in the noise of a vanishing normal force. A contact that
+    lets go by ``after`` (no compression left) has, in effect, reached mu: it holds no shear.
+    Ratios are taken up to mu (below the critical normal force a contact is exempt from
+    friction, 3.3.2). 3.2.1 chose the seed's elastic increment "to keep the increase in the
+    value of the shear stress ratios below 20% of the coefficient of friction" (SEED_RATIO_RISE).
+    """
+    mu = after.material.friction_coefficient
+    old, new = _contact_ratios(before, OPEN_RTOL_AT_CR1), _contact_ratios(after, 0.0)
+    rises = [new.get(key, mu) - ratio for key, ratio in old.items()]
+    return max(0.0, max(rises, default=0.0))
 
 
 def _closed_count(state):
@@ -1349,7 +1398,7 @@ STEP_COLUMNS = (
     "ratio_horizontal_core", "bottom_ratio", "bottom_ratio_middle", "max_contact_N", "shear_load_N",
     "disks_left_out", "rounding_floor_solves", "extended_precision_solves", "friction_unsettled_solves",
     "capped_area_updates",
-    "wall_normal_placements", "newton_placements", "force_limit_refusals",
+    "wall_normal_placements", "newton_placements", "force_limit_refusals", "ratio_rise",
 )
 
 

@@ -431,3 +431,23 @@ def test_simulate_takes_the_contacts_of_the_analysis_that_wrote_the_disks_table(
     result = runner.invoke(main, ["simulate", "--packing", str(analysed), "--no-plots", "--out", str(tmp_path / "o4"), "-q"])
     assert result.exit_code == 0, result.output
     assert "warning: the analysis's contacts with wall1 are left out" in result.output
+
+
+def test_simulate_shear_says_when_the_elastic_increment_is_coarse_by_the_seeds_rule(runner, tmp_path):
+    # 3.2.1: the seed's 1e-5 keeps the rise of the shear ratios per increment below 0.2 mu. The
+    # loose packing's first 1e-5 raises them by about 0.04 mu; 5e-4 takes its column contacts to mu.
+    fine, coarse = tmp_path / "fine", tmp_path / "coarse"
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.0002", "--no-plots",
+                                  "--out", str(fine), "-q"])
+    assert result.exit_code == 0, result.output
+    assert "0.2 mu the seed chose" not in result.output
+    rise = json.loads((fine / "summary.json").read_text())["results"]["first_increment_ratio_rise_mu"]
+    assert 0.02 < rise < 0.2
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.001", "--no-plots",
+                                  "--elastic-increment", "5e-4", "--mechanism-increment", "1e-3", "--out",
+                                  str(coarse), "-q"])
+    assert result.exit_code == 0, result.output
+    assert "0.2 mu the seed chose its 1e-5 for (Part I 3.2.1)" in result.output
+    results = json.loads((coarse / "summary.json").read_text())["results"]
+    assert results["first_increment_ratio_rise_mu"] > 0.2
+    assert "ratio_rise" in plio.read_table(coarse / "steps.csv")

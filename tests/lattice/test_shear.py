@@ -908,3 +908,55 @@ def test_the_steps_run_with_one_blas_thread_and_the_caller_between_them_with_its
         between.append(set(blas.blas_thread_counts()))
     assert len(inside) == len(between) == 4     # step 0 and three elastic increments
     assert all(s == {1} for s in inside) and all(s == {2} for s in between)
+
+
+def _ratio_state(disk, other, normal, shear, mu=0.5):
+    """A stand-in for a solved state: contacts ``disk``-``other`` (row numbers; a wall by its
+    code) with normal and shear forces on their first side."""
+    from types import SimpleNamespace
+
+    n = len(normal)
+    return SimpleNamespace(
+        lattice=SimpleNamespace(contacts=SimpleNamespace(disk=np.asarray(disk), other=np.asarray(other))),
+        packing=SimpleNamespace(disk_id=np.arange(10, 20)),
+        normal_N=np.column_stack([normal, np.full(n, np.nan)]),
+        shear_N=np.column_stack([shear, np.full(n, np.nan)]),
+        material=SimpleNamespace(friction_coefficient=mu))
+
+
+def test_largest_ratio_rise_closed_forms():
+    rise = shear_module.largest_ratio_rise
+    disk, other = [0, 1, 2, 3], [1, 2, 3, WALL_CODES["bottom"]]
+    before = _ratio_state(disk, other, [10.0, 10.0, 0.1, 10.0], [1.0, 4.0, 0.0, 0.0])
+    # |S| / N: 0.1 -> 0.3 on the first contact, 0.4 -> 0.2 on the second; the third carries 1 %
+    # of the largest force, so its jump to 0.5 is not counted; the wall contact stays at 0.
+    after = _ratio_state(disk, other, [10.0, 10.0, 0.1, 10.0], [3.0, 2.0, 0.05, 0.0])
+    assert rise(before, after) == pytest.approx(0.2, rel=1e-12)
+    # Nothing rose: 0, not negative.
+    relaxed = _ratio_state(disk, other, [10.0, 10.0, 0.1, 10.0], [0.5, 2.0, 0.0, 0.0])
+    assert rise(before, relaxed) == 0.0
+    # The first contact lets go (no compression left): it has in effect reached mu, 0.5 - 0.1.
+    opened = _ratio_state(disk, other, [0.0, 10.0, 0.1, 10.0], [0.0, 4.0, 0.0, 0.0])
+    assert rise(before, opened) == pytest.approx(0.4, rel=1e-12)
+    # A ratio above mu (a contact below the critical force, exempt from friction) counts as mu.
+    exempt = _ratio_state(disk, other, [10.0, 10.0, 0.1, 0.2], [1.0, 4.0, 0.0, 0.16])
+    assert rise(before, exempt) == pytest.approx(0.5, rel=1e-12)
+    # Contacts are matched by disk ids, not by their rows: the same pair listed the other way
+    # round and in another order gives the same rise.
+    swapped = _ratio_state([3, 2, 1, 0], [WALL_CODES["bottom"], 3, 2, 1], [10.0, 0.1, 10.0, 10.0],
+                           [0.0, 0.05, 2.0, 3.0])
+    assert rise(before, swapped) == pytest.approx(0.2, rel=1e-12)
+
+
+def test_each_elastic_step_records_the_rise_of_its_shear_ratios(loose_steps):
+    table = steps_table(loose_steps)
+    assert "ratio_rise" in STEP_COLUMNS
+    assert np.isnan(table["ratio_rise"][0])     # the vertical load: no increment
+    first = loose_steps[1]
+    assert first.phase == "elastic"
+    assert first.measures["ratio_rise"] == shear_module.largest_ratio_rise(loose_steps[0].state, first.state)
+    # The loose packing's first 1e-5 turns its column contacts by about 1.2 deg (bench/RESULTS.md,
+    # session 20): a rise of about 0.02, a tenth of the 0.2 mu the seed chose 1e-5 for (3.2.1).
+    assert 0.01 < first.measures["ratio_rise"] < shear_module.SEED_RATIO_RISE * QUARTZ.friction_coefficient
+    elastic = table["phase"] == "elastic"
+    assert np.all(table["ratio_rise"][elastic] >= 0)
