@@ -63,3 +63,22 @@ def test_solving_a_packing_with_a_floating_disk_names_it():
     with pytest.raises(FloatingDisksError, match=r"not held by any load path.*: 2;") as info:
         solve_vertical_load(_column_with_a_loose_disk(), QUARTZ, 10.0)
     assert info.value.disks == [2]
+
+
+def test_contacts_under_shear_split_beyond_two_percent_and_form_within_the_tolerance():
+    # 3.3.2 and beyond the seed (its recommendation 1 of 5.1): a contact that existed stays until
+    # its gap passes 2 % of the sum of the radii; a pair that never touched becomes a contact once
+    # its gap is within the contact tolerance. Two disks of radius 0.5 (sum 1), the walls far away.
+    def pair_at(gap):
+        return Packing(np.array([1.0, 2.0 + gap]), np.array([1.0, 1.0]), np.array([0.5, 0.5]), (0.0, 3.2, 0.0, 2.0))
+
+    def touching(gap, keep=None):
+        c = find_contacts(pair_at(gap), gap_rtol=2e-3, keep=keep)
+        return bool(np.any(c.other >= 0))
+
+    kept = {(0, 1)}
+    # Never in contact: only within the tolerance (0.2 % of the sum of the radii).
+    assert touching(0.0015) and not touching(0.0025)
+    # Once in contact: kept through gaps the tolerance would not take, split beyond 2 %.
+    assert touching(0.0025, kept) and touching(0.019, kept)
+    assert not touching(0.021, kept)
