@@ -130,7 +130,7 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
         "first_increment_ratio_rise_mu": first_rise,
         "ratio_rise_median_mu": float(np.median(rise)) if rise.size else None,
         "ratio_rise_p90_mu": float(np.percentile(rise, 90)) if rise.size else None,
-        "ratio_rise_max_mu": float(np.nanmax(rise_all)) if np.isfinite(rise_all).any() else None,
+        "ratio_rise_max_mu": float(np.max(rise)) if rise.size else None,
         "network_at_last_step": {k: v[-1].item() for k, v in network_tab.items()
                                  if k not in ("step", "shear_strain", "contacts_made", "contacts_broken")},
     }

@@ -956,7 +956,7 @@ def test_each_elastic_step_records_the_rise_of_its_shear_ratios(loose_steps):
     assert first.phase == "elastic"
     assert first.measures["ratio_rise"] == shear_module.largest_ratio_rise(loose_steps[0].state, first.state)
     # The loose packing's first 1e-5 turns its column contacts by about 1.2 deg (bench/RESULTS.md,
-    # session 20): a rise of about 0.02, a tenth of the 0.2 mu the seed chose 1e-5 for (3.2.1).
+    # session 20): a rise of about 0.022, a fifth of the 0.2 mu (0.1) the seed chose 1e-5 for (3.2.1).
     assert 0.01 < first.measures["ratio_rise"] < shear_module.SEED_RATIO_RISE * QUARTZ.friction_coefficient
     elastic = table["phase"] == "elastic"
     assert np.all(table["ratio_rise"][elastic] >= 0)
