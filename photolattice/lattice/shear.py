@@ -633,19 +633,41 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
 def _contact_ratios(state, loaded_rtol):
     """Shear stress ratio |S| / N (3.14), capped at mu, of each contact of ``state`` with a
     normal force above ``loaded_rtol`` of the largest, keyed by disk ids (a wall by its code)."""
+    keys, ratio, normal, largest = _ratio_table(state)
+    if not largest > 0:
+        return {}
+    loaded = normal > loaded_rtol * largest
+    return dict(zip(keys[loaded].tolist(), ratio[loaded].tolist()))
+
+
+def _ratio_table(state):
+    """Every compressed contact of ``state``: its key (disk ids, or disk id and wall code), its
+    ratio |S| / N up to mu and its normal force, with the largest normal force.
+
+    Kept on the state: each step's state is the ``after`` of one :func:`largest_ratio_rise`
+    and the ``before`` of the next. The same numbers, element by element, as a loop over the
+    contacts in Python floats (IEEE division, abs and min are the same operations).
+    """
+    kept = getattr(state, "_ratio_table_kept", None)
+    if kept is not None:
+        return kept
     contacts = state.lattice.contacts
     ids = state.packing.disk_id
     normal, shear = state.normal_N[:, 0], state.shear_N[:, 0]
     mu = state.material.friction_coefficient
     largest = float(np.nanmax(normal, initial=0.0))
-    if not largest > 0:
-        return {}
-    ratios = {}
-    for c in np.flatnonzero(normal > loaded_rtol * largest).tolist():
-        a, b = int(ids[contacts.disk[c]]), int(contacts.other[c])
-        key = (min(a, int(ids[b])), max(a, int(ids[b]))) if b >= 0 else (a, b)
-        ratios[key] = min(mu, abs(float(shear[c])) / float(normal[c]))
-    return ratios
+    pressed = np.flatnonzero(normal > 0) if largest > 0 else np.zeros(0, dtype=np.int64)
+    a = ids[contacts.disk[pressed]].astype(np.int64)
+    b = contacts.other[pressed].astype(np.int64)
+    pair = b >= 0
+    other = np.where(pair, ids[np.maximum(b, 0)], b).astype(np.int64)
+    keys = np.empty(len(pressed), dtype=object)
+    keys[:] = list(zip(np.where(pair, np.minimum(a, other), a).tolist(),
+                       np.where(pair, np.maximum(a, other), b).tolist()))
+    ratio = np.minimum(mu, np.abs(shear[pressed]) / normal[pressed])
+    kept = (keys, ratio, normal[pressed], largest)
+    state._ratio_table_kept = kept
+    return kept
 
 
 def largest_ratio_rise(before, after):

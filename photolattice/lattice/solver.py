@@ -179,13 +179,20 @@ def matvec(matrix, x):
     lattices (about 20 us a call; the shear test makes millions). The result is bit for bit
     that of ``@`` (``tests/lattice/test_model.py``).
     """
-    if _sparsetools is None or matrix.format not in ("csr", "csc"):
+    kernel = _MATVEC_KERNELS.get(matrix.format)
+    if kernel is None:
         return matrix @ x
     rows, cols = matrix.shape
     out = np.zeros(rows)
-    getattr(_sparsetools, matrix.format + "_matvec")(rows, cols, matrix.indptr, matrix.indices,
-                                                      matrix.data, np.ascontiguousarray(x, dtype=np.float64), out)
+    if not (type(x) is np.ndarray and x.dtype == np.float64 and x.flags.c_contiguous):
+        x = np.ascontiguousarray(x, dtype=np.float64)
+    kernel(rows, cols, matrix.indptr, matrix.indices, matrix.data, x, out)
     return out
+
+
+#: The kernels :func:`matvec` calls, by sparse format (none without SciPy's private module).
+_MATVEC_KERNELS = ({} if _sparsetools is None else
+                   {"csr": _sparsetools.csr_matvec, "csc": _sparsetools.csc_matvec})
 
 
 _ExtendedMaps = collections.namedtuple("_ExtendedMaps", "T T_t G G_red_t")

@@ -948,6 +948,27 @@ def test_largest_ratio_rise_closed_forms():
     assert rise(before, swapped) == pytest.approx(0.2, rel=1e-12)
 
 
+def test_the_contact_ratios_are_a_loop_over_the_contacts(loose_steps):
+    # _contact_ratios works on arrays (and keeps them on the state); it must give, key for key
+    # and bit for bit, what the plain loop over the contacts in Python floats gives.
+    def looped(state, loaded_rtol):
+        contacts, ids = state.lattice.contacts, state.packing.disk_id
+        normal, shear = state.normal_N[:, 0], state.shear_N[:, 0]
+        mu = state.material.friction_coefficient
+        largest = float(np.nanmax(normal, initial=0.0))
+        ratios = {}
+        for c in np.flatnonzero(normal > loaded_rtol * largest).tolist():
+            a, b = int(ids[contacts.disk[c]]), int(contacts.other[c])
+            key = (min(a, int(ids[b])), max(a, int(ids[b]))) if b >= 0 else (a, b)
+            ratios[key] = min(mu, abs(float(shear[c])) / float(normal[c]))
+        return ratios
+
+    for step in loose_steps[:6] + loose_steps[-2:]:
+        for rtol in (0.0, shear_module.OPEN_RTOL_AT_CR1):
+            ours = shear_module._contact_ratios(step.state, rtol)
+            assert ours == looped(step.state, rtol) and len(ours) > 0
+
+
 def test_each_elastic_step_records_the_rise_of_its_shear_ratios(loose_steps):
     table = steps_table(loose_steps)
     assert "ratio_rise" in STEP_COLUMNS
