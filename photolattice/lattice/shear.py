@@ -29,6 +29,7 @@ analysis, and the areas iterate (eq. 3.19) only a few times per step, continuing
 previous step's.
 """
 
+import itertools
 import warnings
 from dataclasses import dataclass, field
 
@@ -329,11 +330,15 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         keys = bar_keys(state.lattice, state.packing)
         disk_bar = ~state.lattice.is_platen_bar
         weak = state.weak[disk_bar]
-        areas.update(zip(keys, np.where(weak, np.nan, state.areas[disk_bar])))
-        forces.update(zip(keys, np.where(weak, 0.0, state.bar_forces[disk_bar])))
+        # As Python floats (tolist): the same numbers, without a NumPy scalar per bar.
+        areas.update(zip(keys, np.where(weak, np.nan, state.areas[disk_bar]).tolist()))
+        forces.update(zip(keys, np.where(weak, 0.0, state.bar_forces[disk_bar]).tolist()))
 
     def carried(table, held):
-        return lambda lattice: np.array([table.get(k, np.nan) for k in bar_keys(lattice, held)])
+        def of(lattice):
+            keys = bar_keys(lattice, held)
+            return np.fromiter(map(table.get, keys, itertools.repeat(np.nan)), dtype=np.float64, count=len(keys))
+        return of
 
     # The last positions solved, with the keys kept there, the disks held, their contacts and
     # lattice tables: the elastic increments before the first mechanism and the reloads after
