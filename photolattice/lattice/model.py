@@ -35,6 +35,7 @@ from .._shared.errors import InputError, NumericalError
 from .._shared.validation import positive_number
 from ..elastic import RimDisplacements, diametral_shortening, hertz_core_radius, hertz_half_width
 from .contacts import DEFAULT_GAP_RTOL, WALL_CODES, find_contacts, require_held
+from .eigen2x2 import eigenvalues_2x2, eigh_2x2
 from .solver import TrussGeometry, TrussSolver, bond_map, matvec
 from .truss import build_lattice
 
@@ -921,22 +922,6 @@ def _strong_bar_count(lattice, weak):
             + np.bincount(lattice.bar_slots[strong, 1], minlength=n_slots))
 
 
-def _eigenvalues_2x2(local):
-    """Eigenvalues (ascending) of a stack of symmetric 2 x 2 matrices, from their lower
-    triangles as ``np.linalg.eigvalsh`` reads them, in closed form.
-
-    The larger is ``(a + c) / 2 + hypot((a - c) / 2, b)``; the smaller is the determinant over
-    it, which keeps its accuracy (about eps times the larger, as LAPACK's) where the two are
-    far apart. Five times faster than LAPACK's loop over 2 x 2 problems, and every area
-    iteration asks for them at every node (:class:`_FloppySlots`).
-    """
-    a, b, c = local[:, 0, 0], local[:, 1, 0], local[:, 1, 1]
-    high = 0.5 * (a + c) + np.hypot(0.5 * (a - c), b)
-    positive = high > 0
-    low = np.where(positive, (a * c - b * b) / np.where(positive, high, 1.0), 0.0)
-    return np.column_stack([low, high])
-
-
 class _FloppySlots:
     """Disk-node slots whose bars (weak ones aside) span less than two directions.
 
@@ -959,14 +944,14 @@ class _FloppySlots:
         if self._values is not None:
             changed = np.flatnonzero((strong != self._strong) | (strong & (areas != self._areas)))
         if changed is None or changed.size > lattice.n_bars // 4:
-            values = _eigenvalues_2x2(_node_stiffness(lattice, areas, self.direction, np.flatnonzero(strong)))
+            values = eigenvalues_2x2(_node_stiffness(lattice, areas, self.direction, np.flatnonzero(strong)))
         else:
             slots = lattice.bar_slots
             touched = np.unique(slots[changed].ravel())
             at_touched = strong & _at_slots(slots, touched, lattice.disk_nodes.size)
             local = _node_stiffness(lattice, areas, self.direction, np.flatnonzero(at_touched))
             values = self._values.copy()
-            values[touched] = _eigenvalues_2x2(local[touched])
+            values[touched] = eigenvalues_2x2(local[touched])
         self._areas, self._strong, self._values = areas.copy(), strong, values
         return self.used & (values[:, 0] <= 1e-6 * np.maximum(values[:, 1], 1e-300))
 
@@ -1058,10 +1043,18 @@ class _ShearTransfer:
     def _inverses(local):
         # Pseudo-inverse with a cut-off: a node with one stiff bar (the others thin) takes only
         # the part of the change along it, not a huge push into the thin bars.
-        values, vectors = np.linalg.eigh(local)
+        values, vectors = eigh_2x2(local)
         keep = values > 1e-3 * values[:, 1:2]
         inv_values = np.where(keep, 1.0 / np.where(keep, values, 1.0), 0.0)
-        return np.einsum("nij,nj,nkj->nik", vectors, inv_values, vectors)
+        # V diag(1 / lambda) V^T entry by entry: np.einsum("nij,nj,nkj->nik")'s sums, term by
+        # term in its order from a zero start (the same bits), without its slow three-operand loop.
+        inverse = np.empty_like(vectors)
+        for i in range(2):
+            scaled0 = vectors[:, i, 0] * inv_values[:, 0]
+            scaled1 = vectors[:, i, 1] * inv_values[:, 1]
+            for k in range(2):
+                inverse[:, i, k] = (0.0 + scaled0 * vectors[:, k, 0]) + scaled1 * vectors[:, k, 1]
+        return inverse
 
     def _bar_map(self, k, e):
         from scipy import sparse

@@ -469,7 +469,8 @@ def test_the_friction_transfer_updated_for_changed_bars_equals_a_rebuilt_one(dep
 
 
 def test_the_floppy_node_test_recomputed_at_changed_bars_equals_a_full_one(deposited):
-    from photolattice.lattice.model import _eigenvalues_2x2, _FloppySlots, _node_stiffness
+    from photolattice.lattice.eigen2x2 import eigenvalues_2x2
+    from photolattice.lattice.model import _FloppySlots, _node_stiffness
 
     lattice = deposited.lattice
     _, direction = lattice.bar_geometry()
@@ -485,7 +486,7 @@ def test_the_floppy_node_test_recomputed_at_changed_bars_equals_a_full_one(depos
     fresh = _FloppySlots(lattice, direction)(areas)
     assert kept._values is not None and np.array_equal(again, fresh)
     full = _node_stiffness(lattice, areas, direction, np.flatnonzero(kept._strong))
-    assert np.array_equal(kept._values, _eigenvalues_2x2(full))
+    assert np.array_equal(kept._values, eigenvalues_2x2(full))
     assert again[slot]
 
 
@@ -493,7 +494,8 @@ def test_the_closed_form_2x2_eigenvalues_agree_with_lapack(deposited):
     # The floppy-node test reads the ratio of a node's two eigenvalues against 1e-6: the
     # closed form must hold the smaller one to about eps of the larger, as LAPACK does,
     # also where the node hangs by one direction (the smaller near 0).
-    from photolattice.lattice.model import _eigenvalues_2x2, _node_stiffness
+    from photolattice.lattice.eigen2x2 import eigenvalues_2x2
+    from photolattice.lattice.model import _node_stiffness
 
     lattice = deposited.lattice
     _, direction = lattice.bar_geometry()
@@ -503,7 +505,7 @@ def test_the_closed_form_2x2_eigenvalues_agree_with_lapack(deposited):
     areas[disk_bars] *= np.where(rng.random(len(disk_bars)) < 0.4, 1e-8, 1.0)
     local = _node_stiffness(lattice, areas, direction, disk_bars)
     local = local[lattice.disk_nodes.ravel() >= 0]
-    ours, lapack = _eigenvalues_2x2(local), np.linalg.eigvalsh(local)
+    ours, lapack = eigenvalues_2x2(local), np.linalg.eigvalsh(local)
     scale = lapack[:, 1:2]
     assert np.all(np.abs(ours - lapack) <= 1e-14 * scale)
     near_one_direction = lapack[:, 0] < 1e-6 * lapack[:, 1]
@@ -511,7 +513,7 @@ def test_the_closed_form_2x2_eigenvalues_agree_with_lapack(deposited):
     assert np.array_equal(ours[:, 0] <= 1e-6 * ours[:, 1], near_one_direction)
     # A bar along x alone, and the zero matrix of an unused slot.
     single = np.array([[[2.0, 0.0], [0.0, 0.0]], [[0.0, 0.0], [0.0, 0.0]]])
-    assert np.array_equal(_eigenvalues_2x2(single), [[0.0, 2.0], [0.0, 0.0]])
+    assert np.array_equal(eigenvalues_2x2(single), [[0.0, 2.0], [0.0, 0.0]])
 
 
 def test_a_solve_that_misses_the_residual_by_rounding_says_so(loose, monkeypatch):
