@@ -649,13 +649,9 @@ def _ratio_table(state):
     """Every compressed contact of ``state``: its key (disk ids, or disk id and wall code), its
     ratio |S| / N up to mu and its normal force, with the largest normal force.
 
-    Kept on the state: each step's state is the ``after`` of one :func:`largest_ratio_rise`
-    and the ``before`` of the next. The same numbers, element by element, as a loop over the
-    contacts in Python floats (IEEE division, abs and min are the same operations).
+    On arrays: the same numbers, element by element, as a loop over the contacts in Python
+    floats (IEEE division, abs and min are the same operations), at a fifth of its cost.
     """
-    kept = getattr(state, "_ratio_table_kept", None)
-    if kept is not None:
-        return kept
     contacts = state.lattice.contacts
     ids = state.packing.disk_id
     normal, shear = state.normal_N[:, 0], state.shear_N[:, 0]
@@ -670,9 +666,7 @@ def _ratio_table(state):
     keys[:] = list(zip(np.where(pair, np.minimum(a, other), a).tolist(),
                        np.where(pair, np.maximum(a, other), b).tolist()))
     ratio = np.minimum(mu, np.abs(shear[pressed]) / normal[pressed])
-    kept = (keys, ratio, normal[pressed], largest)
-    state._ratio_table_kept = kept
-    return kept
+    return keys, ratio, normal[pressed], largest
 
 
 def largest_ratio_rise(before, after):

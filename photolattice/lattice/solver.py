@@ -171,6 +171,11 @@ def bond_map(lattice):
                              shape=(2 * n_nodes, nq))
 
 
+#: The kernels :func:`matvec` calls, by sparse format (none without SciPy's private module).
+_MATVEC_KERNELS = ({} if _sparsetools is None else
+                   {"csr": _sparsetools.csr_matvec, "csc": _sparsetools.csc_matvec})
+
+
 def matvec(matrix, x):
     """``matrix @ x`` for a CSR or CSC matrix and a float64 vector.
 
@@ -188,11 +193,6 @@ def matvec(matrix, x):
         x = np.ascontiguousarray(x, dtype=np.float64)
     kernel(rows, cols, matrix.indptr, matrix.indices, matrix.data, x, out)
     return out
-
-
-#: The kernels :func:`matvec` calls, by sparse format (none without SciPy's private module).
-_MATVEC_KERNELS = ({} if _sparsetools is None else
-                   {"csr": _sparsetools.csr_matvec, "csc": _sparsetools.csc_matvec})
 
 
 _ExtendedMaps = collections.namedtuple("_ExtendedMaps", "T T_t G G_red_t")
