@@ -899,10 +899,12 @@ def _node_stiffness(lattice, weights, direction, bars):
     # np.add.at passes over the ends would (the same sums to the last bit, 3 x faster).
     ends = np.concatenate([lattice.bar_slots[bars, 0], lattice.bar_slots[bars, 1]])
     local = np.empty((n_slots, 2, 2))
-    for i in range(2):
-        for j in range(2):
-            term = weighted[:, i] * e[:, j]
-            local[:, i, j] = np.bincount(ends, np.concatenate([term, term]), minlength=n_slots)
+    # The lower triangle, which every reader takes (eigen2x2, as np.linalg.eigh); the upper
+    # entry is the lower one (summed on its own it differs only in its last bits).
+    for i, j in ((0, 0), (1, 0), (1, 1)):
+        term = weighted[:, i] * e[:, j]
+        local[:, i, j] = np.bincount(ends, np.concatenate([term, term]), minlength=n_slots)
+    local[:, 0, 1] = local[:, 1, 0]
     return local
 
 

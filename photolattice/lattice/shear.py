@@ -1297,6 +1297,7 @@ def _sweep_placement(packing, framework, platen_dx, u, dv, *, sweeps=300, wall_n
     both_pairs = np.concatenate([ends_pairs, ends_pairs + n])
     bar_counts = np.ones(2 * len(sa))
     limit = PLACE_RTOL * r_mean
+    count_for = [None, None, None]   # the overlapping pairs, whether with the bars, the counts
     for sweep in range(2 * sweeps):
         # A framework that is not quite a mechanism cannot keep every stiff bar at length: after
         # ``sweeps`` sweeps the stiff lengths are let go and only overlaps and walls are fixed.
@@ -1334,7 +1335,12 @@ def _sweep_placement(packing, framework, platen_dx, u, dv, *, sweeps=300, wall_n
         else:
             ends, both = ends_pairs, both_pairs
         if len(ends):
-            count = np.maximum(np.bincount(ends, np.concatenate(counted), minlength=n), 1)
+            # Each disk's number of pushes changes only with the set of overlapping pairs (and
+            # when the lengths are let go): from one sweep to the next it mostly does not.
+            with_bars = ends is ends_with_bars
+            if count_for[0] is None or count_for[1] != with_bars or not np.array_equal(count_for[0], deep):
+                count_for[:] = [deep, with_bars, np.maximum(np.bincount(ends, np.concatenate(counted), minlength=n), 1)]
+            count = count_for[2]
             # Plain averaged (Jacobi) steps: over-relaxing by 1.6 was faster on the dense
             # packing but bent the loose packing's rigid columns.
             sums = np.bincount(both, np.concatenate(pushes, axis=1).ravel(), minlength=2 * n)
