@@ -4,14 +4,14 @@ Every area iteration asks, at every disk node, for the eigen-decomposition of th
 stiffness ``sum k e e^T`` (a 2 x 2 matrix): the floppy-node test (which nodes hang by one
 direction) and the pseudo-inverses of the friction transfer (Part I 3.1.7, Fig. 3.8). NumPy
 loops over them one LAPACK call at a time, which costs ten times the arithmetic on the dense
-packing's 832 nodes, and the shear test makes 30,000 such calls.
+packing's 832 nodes, and the dense shear test makes tens of thousands of such calls.
 
 :func:`eigh_2x2` is LAPACK's own arithmetic for a 2 x 2 matrix, vectorised: ``dsyevd`` reduces
 nothing (a 2 x 2 matrix is tridiagonal; its Householder scalar is 0), and ``dsteqr`` either
 finds the off-diagonal entry negligible or takes the eigenvalues and the rotation of ``dlaev2``
 and turns the identity by it (``dlasr``), then sorts. The same operations in the same order
 give the same bits as ``np.linalg.eigh`` (tests: random, singular, diagonal, badly scaled and
-zero matrices, signed zeros, and the node stiffnesses of the seed's and a 1,000-disk lattice).
+zero matrices, signed zeros, and the node stiffnesses of the seed's and a 300-disk lattice).
 So the lattice's paths, which hang on the last digits (bench/RESULTS.md), do not move. Outside
 the range where LAPACK scales a matrix first (its largest entry below 1.2e-122 or above 6.7e145)
 it hands the stack to ``np.linalg.eigh``.

@@ -650,7 +650,7 @@ def _ratio_table(state):
     ratio |S| / N up to mu and its normal force, with the largest normal force.
 
     On arrays: the same numbers, element by element, as a loop over the contacts in Python
-    floats (IEEE division, abs and min are the same operations), at a fifth of its cost.
+    floats (IEEE division, abs and min are the same operations), at a seventh of its cost.
     """
     contacts = state.lattice.contacts
     ids = state.packing.disk_id
