@@ -12,7 +12,10 @@ peak memory (max RSS) is its own. Run from the repository root:
     python bench/bench_lattice.py --kinds deposited --seeds 0-5   # six random packings a size
 
 The random packings' times are a lottery of paths (bench/RESULTS.md): one packing's figure
-says little, so ``--seeds`` runs several and prints their median and range.
+says little, so ``--seeds`` runs several and prints their median and range. Run it alone
+(``taskset -c 0``, the other core idle) for the target's figure: at 10,000 disks the SuperLU
+solves stream their factors from memory, and two runs at once take about a fifth longer each
+(median 64.8 s against 50.1 s over twelve seeds, session 45).
 """
 
 import importlib
