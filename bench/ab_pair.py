@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-LINE = re.compile(r"(?P<steps>\d+) steps?, (?P<seconds>[0-9.]+) s, sha256 (?P<hash>[0-9a-f]+)")
+LINE = re.compile(r"(?P<steps>\d+) steps?, [0-9.]+ s, sha256 (?P<hash>[0-9a-f]+)")
 
 
 #: Runs path_hash in the child and prints the child's own CPU time after it (resource usage
@@ -51,7 +51,7 @@ def run_once(root, kind, amount, core):
     if done.returncode != 0 or match is None or cpu is None:
         raise SystemExit(f"path_hash failed for {root} on core {core}:\n{done.stdout}{done.stderr}")
     return {"root": str(root), "core": core, "hash": match["hash"], "steps": int(match["steps"]),
-            "run_s": float(match["seconds"]), "wall_s": wall, "cpu_s": float(cpu[1])}
+            "wall_s": wall, "cpu_s": float(cpu[1])}
 
 
 def main():
@@ -68,7 +68,7 @@ def main():
         if not (root / "photolattice" / "lattice").is_dir():
             raise SystemExit(f"checkout {label}: {root} has no photolattice/lattice; give a checkout's root")
     cores = [int(c) for c in args.cores.split(",") if c.strip()]
-    labelled = [(label, root) for label, root in roots.items()]
+    labelled = list(roots.items())
     runs = []
     with concurrent.futures.ThreadPoolExecutor(max_workers=len(cores)) as pool:
         jobs = []
