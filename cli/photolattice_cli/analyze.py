@@ -239,8 +239,9 @@ def _borrow_leak(done, frames, settings, jobs, keep):
         keep(index, label, outcome)
 
 
-def _parse_blur(text):
-    """--blur-px: a number of pixels >= 0 or 'auto' -> what analyze_frame's ``blur_px`` takes."""
+def _parse_blur(text, option="--blur-px"):
+    """--blur-px (or ``option``): a number of pixels >= 0 or 'auto' -> what analyze_frame's
+    ``blur_px`` takes."""
     value = str(text).strip().lower()
     if value == "auto":
         return "auto"
@@ -249,7 +250,7 @@ def _parse_blur(text):
     except ValueError:
         sigma = float("nan")
     if not (np.isfinite(sigma) and sigma >= 0):
-        raise UsageFailure(f"--blur-px: expected a number of pixels >= 0 or auto, got {text!r}")
+        raise UsageFailure(f"{option}: expected a number of pixels >= 0 or auto, got {text!r}")
     return sigma
 
 

@@ -19,6 +19,7 @@ from photolattice.optics import load_material
 from photolattice.render import render_scene, scene_from_dict
 
 from ._errors import user_errors
+from .analyze import _parse_blur
 from .compare import build_report
 
 #: Part II 3.3: 0.75-in. PSM-1 disks, 145 lb normal load.
@@ -68,12 +69,16 @@ def scene_of_prediction(packing, contacts, record, *, radius_px, margin_px=30.0)
 @click.option("--radius-px", type=float, default=70.0, show_default=True, help="Disk radius in the frame, px.")
 @click.option("--noise", type=float, default=0.01, show_default=True, help="Camera noise, fraction of full scale.")
 @click.option("--blur", type=float, default=0.8, show_default=True, help="Optical blur (Gaussian sigma), px.")
+@click.option("--fit-blur-px", "fit_blur_text", default="auto", show_default=True, metavar="SIGMA|auto",
+              help="The blur the full-field fit models (analyze --blur-px): 'auto' measures it from the "
+                   "frame's disk edges, as a lab that does not know its camera's would; 0 fits ideal pixels.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the camera noise.")
 @click.option("--jobs", type=int, default=1, show_default=True, help="Processes for the full-field fits.")
 @user_errors
-def demo_command(out_dir, packings, radius_px, noise, blur, seed, jobs):
+def demo_command(out_dir, packings, radius_px, noise, blur, fit_blur_text, seed, jobs):
     """The closed loop on the seed's Part II experiment: predict, render, analyse, compare."""
     started = time.perf_counter()
+    fit_blur = _parse_blur(fit_blur_text, "--fit-blur-px")
     record = load_material("psm1")
     material = lattice.DiskMaterial(record.youngs_modulus_Pa, record.poisson_ratio, record.friction_coefficient,
                                     record.thickness_m, record.name)
@@ -104,15 +109,23 @@ def demo_command(out_dir, packings, radius_px, noise, blur, seed, jobs):
                          "px_per_m": spec["px_per_m"]}
         for method in ("fit", "roi"):
             t1 = time.perf_counter()
+            info = {}
+            # The camera's blur, which the fit models (the fringes fade where they are finer than
+            # it): measured from the frame itself by default, not taken from the renderer.
             disks, contacts = analyze_frame(
                 frame, frame, radius_range=(0.8 * radius_px, 1.25 * radius_px), pnd_N_per_m=record.pnd_N_per_m,
                 field="light", px_per_m=spec["px_per_m"], box_px=box, method=method,
-                fringe_constant_N_per_m=record.fringe_constant_N_per_m, thickness_m=record.thickness_m, jobs=jobs)
-            m_summary = plio.provenance(
-                "photolattice demo: analysis", {"image": str(base / "frame.png"), "material": record.name,
-                                                "method": method, "field": "light", "px_per_m": spec["px_per_m"],
-                                                "box_px": list(box)},
-                timings={"total": time.perf_counter() - t1})
+                fringe_constant_N_per_m=record.fringe_constant_N_per_m, thickness_m=record.thickness_m, jobs=jobs,
+                blur_px=fit_blur if method == "fit" else 0.0, info=info)
+            parameters = {"image": str(base / "frame.png"), "material": record.name, "method": method,
+                          "field": "light", "px_per_m": spec["px_per_m"], "box_px": list(box)}
+            results = {}
+            if method == "fit":
+                parameters["blur_px"] = fit_blur
+                results = {k: info[k] for k in ("blur_px", "blur_px_source", "uncertainty_scale",
+                                                "uncertainty_scale_pairs") if k in info}
+            m_summary = plio.provenance("photolattice demo: analysis", parameters, results=results,
+                                        timings={"total": time.perf_counter() - t1})
             outputs = plio.OutputSet()
             outputs.add(base / f"measured_{method}" / "disks.csv", plio.encode_csv(disks).encode())
             outputs.add(base / f"measured_{method}" / "contacts.csv",
@@ -125,15 +138,20 @@ def demo_command(out_dir, packings, radius_px, noise, blur, seed, jobs):
             outputs.commit()
             summary[kind][method] = {k: metrics[k] for k in (
                 "matched_disks", "unmatched_disks", "matched_contacts", "magnitude_err_median", "magnitude_err_p90",
-                "angle_err_deg_median", "rank_correlation", "strong_chain_overlap")}
+                "angle_err_deg_median", "rank_correlation", "strong_chain_overlap", "abs_z_median",
+                "predicted_within_2_sigma")}
+            if method == "fit":
+                summary[kind][method]["blur_px"] = info.get("blur_px")
             summary[kind][method]["seconds"] = round(time.perf_counter() - t1, 2)
             m = summary[kind][method]
+            blur_note = f", camera blur {m['blur_px']:.2f} px" if method == "fit" and m.get("blur_px") else ""
             click.echo(f"{kind} packing, {method}: {m['matched_contacts']} contacts matched, median magnitude "
                        f"error {m['magnitude_err_median']:.1%} (p90 {m['magnitude_err_p90']:.1%}), direction "
                        f"{m['angle_err_deg_median']:.2f} deg, strong-chain overlap {m['strong_chain_overlap']:.0%}, "
-                       f"rank correlation {m['rank_correlation']:.3f} -> {base / f'compare_{method}' / 'report.html'}")
+                       f"rank correlation {m['rank_correlation']:.3f}{blur_note} -> "
+                       f"{base / f'compare_{method}' / 'report.html'}")
     elapsed = time.perf_counter() - started
     plio.write_json(out_dir / "summary.json", plio.provenance(
         "photolattice demo", {"packings": kinds, "radius_px": radius_px, "noise": noise, "blur_px": blur,
-                              "seed": seed, "load_N": LOAD_N}, timings={"total": elapsed}, results=summary))
+                              "fit_blur_px": fit_blur, "seed": seed, "load_N": LOAD_N}, timings={"total": elapsed}, results=summary))
     click.echo(f"demo done in {elapsed:.1f} s: {out_dir}")

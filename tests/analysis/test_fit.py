@@ -9,7 +9,7 @@ import pytest
 from photolattice.analysis import analyze_frame
 from photolattice.analysis.fit import _levenberg_marquardt, fit_disk_forces, force_uncertainties
 from photolattice.optics import load_material
-from photolattice.render import render_scene, scene_from_dict, synthetic_scene
+from photolattice.render import render_packing, render_scene, scene_from_dict, synthetic_scene
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 from bench_fit import fit_frame, frame_errors, synthetic_frame  # noqa: E402  (the benchmark's frames and scoring)
@@ -676,3 +676,36 @@ def test_a_start_a_few_per_cent_off_at_tens_of_fringes_finds_its_basin(factors, 
     monkeypatch.setattr(fit_module, "FINE_SCAN_MIN_ORDER", np.inf)
     coarse_only = fit(start)
     assert np.abs(coarse_only["forces_N"] - truth).max() > 0.02 * 1656.0
+
+
+def test_the_blur_model_takes_out_most_of_what_a_camera_blur_does_to_the_forces():
+    # One disk pressed at its poles (80 N) and held at its sides (1.25 N), as in a column of the
+    # demo's loose packing, rendered through a Gaussian blur of 0.8 px with a 2 px dark rim (the
+    # renderer blurs the image; the fit models the blur as the fringes' local loss of contrast,
+    # exp(-2 pi^2 sigma^2 |grad N|^2)). Fitted as sharp pixels, the blurred fringes read as
+    # weaker forces: -0.38 % at the poles and -9.8 % at the sides. With the blur modelled,
+    # -0.07 % and -1.0 %. What is left is the model's own approximation (the fringes' curvature
+    # it leaves out), an error both sides of a contact share (bench/RESULTS.md, session 46).
+    radius, centre = 70.0, 100.0
+    px_per_m = 2 * radius / (0.75 * 0.0254)
+    points = np.array([[centre, centre - radius], [centre, centre + radius], [centre + radius, centre],
+                       [centre - radius, centre]])
+    forces = np.array([[0.0, 80.0], [0.0, -80.0], [-1.25, 0.0], [1.25, 0.0]])
+    disks = {"disk": np.array([0]), "x_px": np.array([centre]), "y_px": np.array([centre]),
+             "r_px": np.array([radius])}
+    contacts = {"disk": np.zeros(4, dtype=int), "x_px": points[:, 0], "y_px": points[:, 1],
+                "fx_N": forces[:, 0], "fy_N": forces[:, 1]}
+    image = render_packing((201, 201), disks, contacts, px_per_m=px_per_m, thickness_m=PSM1.thickness_m,
+                           fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m, field="light", blur_px=0.8,
+                           rim_px=2.0)
+    errors = {}
+    for blur in (0.0, 0.8):
+        fitted = fit_disk_forces(image, (centre, centre), radius, points, forces * 1.02, field="light",
+                                 fringe_constant_N_per_m=PSM1.fringe_constant_N_per_m, thickness_m=PSM1.thickness_m,
+                                 px_per_m=px_per_m, blur_px=blur)["forces_N"]
+        magnitude = np.hypot(*fitted.T) / np.hypot(*forces.T) - 1
+        errors[blur] = (magnitude[:2].mean(), magnitude[2:].mean())
+    (poles_sharp, sides_sharp), (poles_blur, sides_blur) = errors[0.0], errors[0.8]
+    assert poles_sharp < -0.002 and sides_sharp < -0.05        # the blur's bias, unmodelled
+    assert abs(poles_blur) < 0.25 * abs(poles_sharp) and abs(poles_blur) < 0.0015
+    assert abs(sides_blur) < 0.25 * abs(sides_sharp)

@@ -24,3 +24,18 @@ def test_demo_closes_the_loop_on_the_dense_packing(tmp_path):
     assert fit["strong_chain_overlap"] >= 0.95
     summary = json.loads((out / "summary.json").read_text())
     assert summary["results"]["dense"]["roi"]["matched_contacts"] > 0
+    # The fit modelled the camera's blur it measured on the frame's disk edges (rendered: 0.8 px),
+    # and says so in the analysis's summary.
+    measured = json.loads((out / "dense" / "measured_fit" / "summary.json").read_text())
+    assert measured["parameters"]["blur_px"] == "auto"
+    assert abs(measured["results"]["blur_px"] - 0.8) < 0.1, measured["results"]
+    assert "measured" in measured["results"]["blur_px_source"]
+    assert abs(summary["results"]["dense"]["fit"]["blur_px"] - measured["results"]["blur_px"]) < 1e-12
+
+
+def test_demo_refuses_a_fit_blur_that_is_not_a_number_of_pixels(tmp_path):
+    result = CliRunner().invoke(main, ["demo", "--packing", "dense", "--fit-blur-px", "soft", "--out",
+                                       str(tmp_path / "demo")])
+    assert result.exit_code == 2
+    assert "--fit-blur-px: expected a number of pixels >= 0 or auto, got 'soft'" in result.output
+    assert not (tmp_path / "demo").exists()
