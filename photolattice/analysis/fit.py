@@ -9,7 +9,9 @@ polariscope, ``I = a + b cos^2(pi N)`` (light field; ``sin^2`` dark), with the d
 intensity offset a and scale b solved linearly for each trial (variable projection); an
 imperfect polariscope's first-order leak ``b sin(2 pi N) (k1 cos 2 theta + k2 sin 2 theta)``
 is in the model when given (``leak``; the pipeline estimates it per frame), and so is a
-camera's blur (``blur_px``: the fringes' contrast falls as exp(-2 pi^2 sigma^2 |grad N|^2)).
+camera's blur (``blur_px``: a Gaussian's average of the fringes over the locally quadratic
+order field, which lowers their contrast, exp(-2 pi^2 sigma^2 |grad N|^2) where the order is
+linear, and shifts them by about sigma^2 lap N / 2 where it curves).
 The residual runs over the pixels inside the rim, leaving out a small neighbourhood of
 each contact (where the point-force solution is singular and real contacts are
 Hertzian). The initial guess comes from the ROI method; a scan of its overall magnitude
@@ -29,10 +31,19 @@ from scipy.fft import irfft2, next_fast_len, rfft2
 from .._shared.periodic import cos_2pi, sin_2pi
 from .._shared.validation import choice, positive_number
 from ..elastic import (equilibrium_matrix, isochromatic_unit_fields, isochromatic_unit_gradients,
+                       isochromatic_unit_hessians,
                        project_to_equilibrium)
 from ..optics import leak_coefficients
 
 
+
+#: The fit leaves out the disk's rim, this fraction of the radius (the dark rim of light-field
+#: frames, the edge's anti-aliasing) and, where it models a camera's blur, BLUR_RIM_SIGMAS of the
+#: blur more: what the blur carries in from the dark rim and the background. One disk blurred
+#: by 0.8 px with a 2 px dark rim, its side forces: -0.06 % with the margin, +1.6 % without
+#: (bench/RESULTS.md, session 46).
+FIT_RIM = 0.05
+BLUR_RIM_SIGMAS = 3.0
 
 #: Fitted pixels lie this many radii apart (every 2nd pixel at R = 70 px, every 4th at 125 px):
 #: the fringe pattern scales with the disk, so a spacing in radii resolves the same fringes at
@@ -279,7 +290,7 @@ def force_uncertainties(forces_N, covariance_N2):
     return np.sqrt(np.maximum(along, 0.0)), np.where(zero, np.nan, direction)
 
 
-def disk_pixels(shape, center_px, radius_px, contact_px, *, rim=0.05, exclusion=0.08, stride=1):
+def disk_pixels(shape, center_px, radius_px, contact_px, *, rim=FIT_RIM, exclusion=0.08, stride=1):
     """Pixel centres used in a disk's fit: inside ``(1 - rim) R``, away from every contact."""
     cx, cy = center_px
     r = float(radius_px)
@@ -336,10 +347,16 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         an ideal polariscope.
     blur_px : float
         The camera's blur, the standard deviation of a Gaussian in pixels (0: ideal pixels).
-        The model's fringes then lose contrast where they are fine,
-        ``1/2 +- 1/2 cos(2 pi N) exp(-2 pi^2 sigma^2 |grad N|^2)`` (:func:`..optics.blur_attenuation`,
-        the order's gradient from :func:`..elastic.isochromatic_unit_gradients`): near a strong
-        contact, where the image shows grey, the model no longer draws fringes.
+        The model's fringes are then the Gaussian's average of ``cos(2 pi N)`` over the order
+        field expanded to second order about each pixel (its gradient and Hessian from
+        :func:`..elastic.isochromatic_unit_gradients` and
+        :func:`..elastic.isochromatic_unit_hessians`; ``curvature_of`` below): they lose
+        contrast where they are fine, ``exp(-2 pi^2 sigma^2 |grad N|^2)`` where the order is
+        linear (:func:`..optics.blur_attenuation`), so that near a strong contact, where the
+        image shows grey, the model no longer draws fringes; and they shift where the order
+        curves. The rim left out grows by BLUR_RIM_SIGMAS sigma. One disk blurred by 0.8 px:
+        its forces within 0.06 %, against 0.38-9.8 % low fitted as sharp pixels and 0.07-1.0 %
+        with the contrast alone (``tests/analysis/test_fit.py``).
     push_only : bool
         Hold every contact to pushing: a residual row per contact against a normal force that
         pulls (signed so that the disk's contacts push overall, the sign the fit takes anyway),
@@ -380,7 +397,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     points_m = center_m + offsets * (radius_m / np.hypot(offsets[:, 0], offsets[:, 1]))[:, None]
     if stride is None:
         stride = max(1, int(round(FIT_PIXEL_SPACING * float(radius_px))))
-    xs, ys = disk_pixels(image.shape, center_px, radius_px, points_px, stride=stride)
+    xs, ys = disk_pixels(image.shape, center_px, radius_px, points_px, stride=stride,
+                         rim=FIT_RIM + BLUR_RIM_SIGMAS * blur / float(radius_px))
     values = np.asarray(image, dtype=np.float64)[ys.astype(int), xs.astype(int)]
     x_m, y_m = xs / scale, ys / scale
     basis = _balanced_basis(center_m, points_m)
@@ -396,9 +414,13 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     to_order = t / fsig
     # The blur's exponent per squared order gradient (per metre): -2 pi^2 sigma^2, sigma in m.
     blur_rate = -2.0 * np.pi ** 2 * (blur / scale) ** 2
+    blur_variance = (blur / scale) ** 2              # the blur's variance, m^2
     if blur > 0:
-        # dD/dx, dD/dy, dT/dx, dT/dy of each basis set (4, m, n).
+        # dD/dx, dD/dy, dT/dx, dT/dy of each basis set (4, m, n), and the second derivatives
+        # D_xx, D_xy, D_yy, T_xx, T_xy, T_yy (6, m, n).
         gradient_fields = np.stack([basis.T @ g for g in isochromatic_unit_gradients(
+            x_m, y_m, center=center_m, radius=radius_m, thickness=t, contact_points=points_m)])
+        hessian_fields = np.stack([basis.T @ h for h in isochromatic_unit_hessians(
             x_m, y_m, center=center_m, radius=radius_m, thickness=t, contact_points=points_m)])
 
     def order_of(difference, shear2):
@@ -417,8 +439,58 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         return np.exp(blur_rate * to_order * to_order * (sx * sx + sy * sy))
 
     def attenuation_of(difference, shear2, gradients):
-        """The blur's contrast factor per pixel (None without blur)."""
+        """The blur's contrast factor per pixel for a locally linear order (None without
+        blur): what the scans and the search rank their trials by."""
         return None if blur == 0 else contrast_from(stress_gradient(difference, shear2, gradients))
+
+    def curvature_of(difference, shear2, gradients, hessians):
+        """A Gaussian blur's effect on the fringes where the order is locally quadratic.
+
+        With phi = 2 pi N = phi0 + k . x + x^T H x / 2 about a pixel (k = 2 pi grad N, H = 2 pi
+        times N's Hessian), the Gaussian average of exp(i phi) is exactly
+        exp(i phi0) det(A)^(-1/2) exp(-sigma^2 k^T A^-1 k / 2), A = I - i sigma^2 H: the fringes'
+        contrast m = |.| and their phase shift psi = arg(.) - phi0. With H = 0 it is the plane
+        wave's exp(-2 pi^2 sigma^2 |grad N|^2); to first order in H, psi = pi sigma^2 lap N. In
+        tau = sigma^2 tr H, delta = sigma^4 det H, P = |k|^2 and W = k^T adj(H) k:
+        log m = -log D / 4 - sigma^2 (P u + sigma^2 W tau) / (2 D) and psi = atan2(tau, u) / 2
+        - sigma^2 (P tau - sigma^2 W u) / (2 D), u = 1 - delta, D = u^2 + tau^2 (det(A)^(-1/2)
+        as the product over H's eigenvalues of (1 - i sigma^2 lambda)^(-1/2), each on its
+        principal branch: atan2 takes the sum of their arguments).
+
+        Returns the per-pixel terms, with ``contrast`` (m) and ``shift`` (psi / 2 pi, in
+        fringes) and what the Jacobian needs: S (floored) and its derivatives, k, H, the
+        four invariants and the partial derivatives of log m and psi in them.
+        """
+        dx, dy, tx, ty = gradients
+        dxx, dxy, dyy, txx, txy, tyy = hessians
+        # S's curvature grows as 1 / S towards an isotropic point (D = T = 0, the tip of a cone
+        # of N), where no quadratic expansion holds over the blur's width: S is taken there as
+        # sqrt(S^2 + eps^2), eps = sigma |grad (D, T)| (the cone's tip rounded over one sigma),
+        # which changes nothing where S >> eps and keeps the curvature finite.
+        spread = blur_variance * (dx * dx + dy * dy + tx * tx + ty * ty)
+        magnitude = np.sqrt(difference * difference + shear2 * shear2 + spread)
+        magnitude = np.maximum(magnitude, 1e-300)
+        sx = (difference * dx + shear2 * tx) / magnitude
+        sy = (difference * dy + shear2 * ty) / magnitude
+        sxx = (difference * dxx + shear2 * txx + dx * dx + tx * tx - sx * sx) / magnitude
+        sxy = (difference * dxy + shear2 * txy + dx * dy + tx * ty - sx * sy) / magnitude
+        syy = (difference * dyy + shear2 * tyy + dy * dy + ty * ty - sy * sy) / magnitude
+        to_phase = 2.0 * np.pi * to_order
+        k1, k2 = to_phase * sx, to_phase * sy
+        hxx, hxy, hyy = to_phase * sxx, to_phase * sxy, to_phase * syy
+        p_ = k1 * k1 + k2 * k2
+        tau = blur_variance * (hxx + hyy)
+        delta = blur_variance * blur_variance * (hxx * hyy - hxy * hxy)
+        w_ = k1 * k1 * hyy + k2 * k2 * hxx - 2.0 * k1 * k2 * hxy
+        u = 1.0 - delta
+        d_ = u * u + tau * tau
+        a_ = p_ * u + blur_variance * w_ * tau
+        b_ = p_ * tau - blur_variance * w_ * u
+        log_m = -0.25 * np.log(d_) - 0.5 * blur_variance * a_ / d_
+        psi = 0.5 * np.arctan2(tau, u) - 0.5 * blur_variance * b_ / d_
+        return dict(magnitude=magnitude, sx=sx, sy=sy, sxx=sxx, sxy=sxy, syy=syy, k1=k1, k2=k2, hxx=hxx,
+                    hxy=hxy, hyy=hyy, p=p_, tau=tau, w=w_, u=u, d=d_, a=a_, b=b_,
+                    contrast=np.exp(log_m), shift=psi / (2.0 * np.pi))
 
     last = {}
 
@@ -431,15 +503,26 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         result = difference, shear2, order_of(difference, shear2)
         last["p"], last["orders"] = np.array(p, copy=True), result
         if blur > 0:
-            # The gradients and grad S, kept for the Jacobian at the same point.
+            # The gradients and the Hessians, and the blur's terms, kept for the Jacobian at
+            # the same point.
             last["gradients"] = gradient_fields.transpose(0, 2, 1) @ p     # (4, n)
-            last["stress_slope"] = stress_gradient(difference, shear2, last["gradients"])
-            last["attenuation"] = contrast_from(last["stress_slope"])
+            last["hessians"] = hessian_fields.transpose(0, 2, 1) @ p       # (6, n)
+            last["curvature"] = curvature_of(difference, shear2, last["gradients"], last["hessians"])
+            last["attenuation"] = last["curvature"]["contrast"]
         return result
 
     def attenuation(p):
         orders(p)
         return last.get("attenuation")
+
+    def shifted(p, order):
+        """The order the blurred fringes show: N plus the blur's phase shift (N without blur)."""
+        return order if blur == 0 else order + last["curvature"]["shift"]
+
+    def plane_contrast(p):
+        """The plane-wave contrast at p (the scans' and the search's model of the blur)."""
+        orders(p)
+        return None if blur == 0 else contrast_from(stress_gradient(*last["orders"][:2], last["gradients"]))
 
     def wave_of(order, direction=None):
         # cos^2(pi N) = (1 + cos 2 pi N) / 2 (light), sin^2(pi N) = (1 - cos 2 pi N) / 2 (dark):
@@ -465,7 +548,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     def model_shape(p):
         difference, shear2, order = orders(p)
         if last.get("shape_for") is not order:   # the image of the orders in hand, once
-            last["shape_for"], last["shape"] = order, shape_of(order, direction_of(difference, shear2, order),
+            last["shape_for"], last["shape"] = order, shape_of(shifted(p, order),
+                                                               direction_of(difference, shear2, order),
                                                                attenuation(p))
         return last["shape"]
 
@@ -506,6 +590,9 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         # weights first, so the (m, n) arrays are touched a few times in place: a third of the
         # time of forming d_order and d_shapes one product at a time.
         difference, shear2, order, magnitude, shape, amplitude, fun = state_at(p)
+        if blur > 0:
+            return projected_columns(blurred_shape_derivatives(difference, shear2, order, magnitude), shape,
+                                     amplitude, fun)
         weight = sin_2pi(order)
         weight *= (-np.pi if field == "light" else np.pi) * to_order
         weight /= magnitude
@@ -518,31 +605,99 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
             wave_over = sin_2pi(order) / magnitude
             along_difference += turn * difference + wave_over * (leak[0] - g * difference / magnitude)
             along_shear += turn * shear2 + wave_over * (leak[1] - g * shear2 / magnitude)
-        if blur > 0:
-            # s = 1/2 + m W (W the wave, m the blur's contrast): ds = m dW + W dm, and
-            # dm = m c d|grad S|^2 (c = -2 pi^2 sigma^2 (t/f)^2), grad S = (D grad D + T grad T) / S:
-            # d|grad S|^2 = 2 grad S . d grad S, whose parts fall on the fields dD_j, dT_j and
-            # their gradients' fields.
-            m = attenuation(p)
-            gradients = last["gradients"]
-            sx, sy, floored = last["stress_slope"]
-            g2 = sx * sx + sy * sy
-            k_blur = 2.0 * blur_rate * to_order * to_order * (shape - 0.5)     # 2 c W m
-            along_difference *= m
-            along_shear *= m
-            # (g2 / S) (D / S), not g2 D / S^2: S^2 underflows where every force is 0.
-            along_difference += k_blur * ((sx * gradients[0] + sy * gradients[1] - g2 * difference / floored)
-                                          / floored)
-            along_shear += k_blur * ((sx * gradients[2] + sy * gradients[3] - g2 * shear2 / floored) / floored)
         d_shapes = np.multiply(diff_fields, along_difference)     # ds_j, (m, n)
         d_shapes += shear_fields * along_shear
-        if blur > 0:
-            for field_of_gradient, weight_of in zip(gradient_fields, (k_blur * difference * sx / floored,
-                                                                     k_blur * difference * sy / floored,
-                                                                     k_blur * shear2 * sx / floored,
-                                                                     k_blur * shear2 * sy / floored)):
-                d_shapes += field_of_gradient * weight_of
         return projected_columns(d_shapes, shape, amplitude, fun)
+
+    def blurred_shape_derivatives(difference, shear2, order, magnitude):
+        """ds_j (m, n) of the blurred model s = 1/2 + m W(N + psi / 2 pi) (curvature_of).
+
+        ds = m W' (dN + dpsi / 2 pi) + W m dlog m (+ m sin(2 pi N') dg with a leak, g its
+        isoclinic factor), and log m and psi depend on P, tau, delta and W, themselves on
+        grad S and S's Hessian (k = 2 pi (t/f) grad S, H = 2 pi (t/f) Hess S). The per-pixel
+        factors of d grad S and d Hess S are carried back to those of dD_j, dT_j and their
+        first and second derivatives' fields (d grad S and d Hess S by the product rule of
+        grad S = (D grad D + T grad T) / S and S_ab = (D D_ab + T T_ab + D_a D_b + T_a T_b -
+        S_a S_b) / S, with curvature_of's S = sqrt(D^2 + T^2 + sigma^2 |grad (D, T)|^2)).
+        """
+        c = last["curvature"]
+        m = c["contrast"]
+        shifted_order = order + c["shift"]
+        cos_e, sin_e = cos_2pi(shifted_order), sin_2pi(shifted_order)
+        half = 0.5 if field == "light" else -0.5
+        wave = half * cos_e
+        slope = -2.0 * np.pi * half * sin_e                  # dW / dN
+        g = None
+        if leak is not None:
+            g = _leak_direction(difference, shear2, magnitude, leak)
+            wave = wave + sin_e * g
+            slope = slope + 2.0 * np.pi * cos_e * g
+        s2 = blur_variance
+        p_, tau, w_, u, d_, a_, b_ = (c[key] for key in ("p", "tau", "w", "u", "d", "a", "b"))
+        k1, k2, hxx, hxy, hyy = (c[key] for key in ("k1", "k2", "hxx", "hxy", "hyy"))
+        # log m and psi's partial derivatives in P, W, tau and delta (curvature_of's formulas).
+        log_m_parts = (-0.5 * s2 * u / d_, -0.5 * s2 * s2 * tau / d_,
+                       -tau / (2.0 * d_) - 0.5 * s2 * (s2 * w_ - 2.0 * tau * a_ / d_) / d_,
+                       u / (2.0 * d_) - 0.5 * s2 * (-p_ + 2.0 * u * a_ / d_) / d_)
+        psi_parts = (-0.5 * s2 * tau / d_, 0.5 * s2 * s2 * u / d_,
+                     u / (2.0 * d_) - 0.5 * s2 * (p_ - 2.0 * tau * b_ / d_) / d_,
+                     tau / (2.0 * d_) - 0.5 * s2 * (s2 * w_ + 2.0 * u * b_ / d_) / d_)
+
+        def in_k_and_h(x_p, x_w, x_tau, x_delta):
+            # d x = a1 dk1 + a2 dk2 + bxx dHxx + bxy dHxy + byy dHyy
+            return (x_p * 2.0 * k1 + x_w * (2.0 * k1 * hyy - 2.0 * k2 * hxy),
+                    x_p * 2.0 * k2 + x_w * (2.0 * k2 * hxx - 2.0 * k1 * hxy),
+                    x_tau * s2 + x_delta * s2 * s2 * hyy + x_w * k2 * k2,
+                    -2.0 * x_delta * s2 * s2 * hxy - 2.0 * x_w * k1 * k2,
+                    x_tau * s2 + x_delta * s2 * s2 * hxx + x_w * k1 * k1)
+
+        to_phase = 2.0 * np.pi * to_order
+        c_sx, c_sy, c_sxx, c_sxy, c_syy = (m * to_phase * (slope * of_psi / (2.0 * np.pi) + wave * of_log_m)
+                                           for of_log_m, of_psi in zip(in_k_and_h(*log_m_parts),
+                                                                       in_k_and_h(*psi_parts)))
+        floored = c["magnitude"]
+        sx, sy, sxx, sxy, syy = (c[key] for key in ("sx", "sy", "sxx", "sxy", "syy"))
+        dx, dy, tx, ty = last["gradients"]
+        dxx, dxy, dyy, txx, txy, tyy = last["hessians"]
+        # Back through S's Hessian, then its gradient, then S (the rounded S of curvature_of).
+        c_s = np.zeros_like(m)
+        on_d, on_t = np.zeros_like(m), np.zeros_like(m)
+        on_grad = [np.zeros_like(m) for _ in range(4)]       # dD_x, dD_y, dT_x, dT_y
+        on_hess = [c_sxx * difference / floored, c_sxy * difference / floored, c_syy * difference / floored,
+                   c_sxx * shear2 / floored, c_sxy * shear2 / floored, c_syy * shear2 / floored]
+        on_d += (c_sxx * dxx + c_sxy * dxy + c_syy * dyy) / floored
+        on_t += (c_sxx * txx + c_sxy * txy + c_syy * tyy) / floored
+        on_grad[0] += (2.0 * c_sxx * dx + c_sxy * dy) / floored
+        on_grad[1] += (2.0 * c_syy * dy + c_sxy * dx) / floored
+        on_grad[2] += (2.0 * c_sxx * tx + c_sxy * ty) / floored
+        on_grad[3] += (2.0 * c_syy * ty + c_sxy * tx) / floored
+        c_sx = c_sx - (2.0 * c_sxx * sx + c_sxy * sy) / floored
+        c_sy = c_sy - (2.0 * c_syy * sy + c_sxy * sx) / floored
+        c_s -= (c_sxx * sxx + c_sxy * sxy + c_syy * syy) / floored
+        on_d += (c_sx * dx + c_sy * dy) / floored
+        on_t += (c_sx * tx + c_sy * ty) / floored
+        on_grad[0] += c_sx * difference / floored
+        on_grad[1] += c_sy * difference / floored
+        on_grad[2] += c_sx * shear2 / floored
+        on_grad[3] += c_sy * shear2 / floored
+        c_s -= (c_sx * sx + c_sy * sy) / floored
+        on_d += c_s * difference / floored
+        on_t += c_s * shear2 / floored
+        for i, gradient in enumerate(last["gradients"]):      # S's eps^2 = sigma^2 |grad (D, T)|^2
+            on_grad[i] += c_s * blur_variance * gradient / floored
+        # The order itself, dN = (t/f) (D dD + T dT) / S (unfloored S, as without blur).
+        along = m * slope * to_order / magnitude
+        on_d += along * difference
+        on_t += along * shear2
+        if g is not None:
+            on_d += m * sin_e * (leak[0] - g * difference / magnitude) / magnitude
+            on_t += m * sin_e * (leak[1] - g * shear2 / magnitude) / magnitude
+        d_shapes = np.multiply(diff_fields, on_d)
+        d_shapes += shear_fields * on_t
+        for fields, weights in ((gradient_fields, on_grad), (hessian_fields, on_hess)):
+            for field_of, weight_of in zip(fields, weights):
+                d_shapes += field_of * weight_of
+        return d_shapes
 
     def projected_columns(d_shapes, shape, amplitude, fun):
         """The variable-projection Jacobian columns (n, m) of shape derivatives ``d_shapes``
@@ -567,7 +722,7 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         """d misfit / d (k1, k2) at p (n, 2), a and b re-solved: the leak's shapes
         ``sin(2 pi N) cos 2 theta`` and ``sin(2 pi N) sin 2 theta``, projected as the forces' are."""
         difference, shear2, order, magnitude, shape, amplitude, fun = state_at(p)
-        wave = sin_2pi(order)
+        wave = sin_2pi(shifted(p, order))
         if blur > 0:
             wave *= attenuation(p)
         return projected_columns(np.vstack([wave * difference / magnitude, wave * shear2 / magnitude]), shape,
@@ -620,8 +775,9 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     sub_order, sub_values = order0[sub], values[sub]
     sub_direction = None if direction0 is None else direction0[sub]
     sub_centred = sub_values - float(np.mean(sub_values))
-    # A blur's contrast at the scale s is m0^(s^2) (the gradient scales with the forces).
-    contrast0 = attenuation(p0)
+    # A blur's contrast at the scale s is m0^(s^2) (the gradient scales with the forces), for the
+    # plane-wave part of the blur's model that the scan ranks its trials by.
+    contrast0 = plane_contrast(p0)
     log_contrast0 = None if contrast0 is None else np.log(np.maximum(contrast0, 1e-300))
 
     def scaled_contrast(factors, where):

@@ -335,6 +335,17 @@ def isochromatic_unit_fields(x, y, *, center, radius, thickness, contact_points)
     return difference, shear
 
 
+def _conjugate_offsets(points, x, y, radius):
+    """Per rim point k: ``k, rx, ry`` (the offsets of x, y from it) and ``zb = rx - i ry``,
+    kept off zero by 1e-9 of the radius (the fields' closed forms divide by its powers)."""
+    floor = 1e-9 * radius
+    for k, (px, py) in enumerate(points):
+        rx = x - px
+        ry = y - py
+        zb = rx - 1j * ry
+        yield k, rx, ry, np.where(np.abs(zb) < floor, floor, zb)
+
+
 def isochromatic_unit_gradients(x, y, *, center, radius, thickness, contact_points):
     """The spatial gradients of :func:`isochromatic_unit_fields`: d/dx and d/dy of
     ``sxx - syy`` and of ``2 sxy`` for the unit forces along x, then y, at each rim point.
@@ -354,12 +365,7 @@ def isochromatic_unit_gradients(x, y, *, center, radius, thickness, contact_poin
     along_x = np.empty((2 * len(points),) + shape, dtype=np.complex128)
     along_y = np.empty_like(along_x)
     scale = 2.0 / (np.pi * thickness)
-    floor = 1e-9 * radius
-    for k, (px, py) in enumerate(points):
-        rx = x - px
-        ry = y - py
-        zb = rx - 1j * ry
-        zb = np.where(np.abs(zb) < floor, floor, zb)
+    for k, rx, ry, zb in _conjugate_offsets(points, x, y, radius):
         inv2 = 1.0 / (zb * zb)
         inv3 = inv2 / zb
         along_x[2 * k] = -scale * (inv2 - 2.0 * rx * inv3)
@@ -367,6 +373,38 @@ def isochromatic_unit_gradients(x, y, *, center, radius, thickness, contact_poin
         along_x[2 * k + 1] = scale * 2.0 * ry * inv3
         along_y[2 * k + 1] = -scale * (inv2 + 2j * ry * inv3)
     return along_x.real, along_y.real, along_x.imag, along_y.imag
+
+
+def isochromatic_unit_hessians(x, y, *, center, radius, thickness, contact_points):
+    """The second spatial derivatives of :func:`isochromatic_unit_fields`.
+
+    From the complex form of :func:`isochromatic_unit_gradients` (W = D + i T, zb = conj z,
+    d zb / dx = 1, d zb / dy = -i): for F = e_x, ``W_xx = -s (6 rx zb^-4 - 4 zb^-3)``,
+    ``W_xy = -s (2 i zb^-3 - 6 i rx zb^-4)``, ``W_yy = 6 s rx zb^-4``; for F = e_y,
+    ``W_xx = -6 s ry zb^-4``, ``W_xy = 2 s (zb^-3 + 3 i ry zb^-4)``,
+    ``W_yy = -s (4 i zb^-3 - 6 ry zb^-4)``. What the fit's model of a camera's blur needs for
+    the curvature of the fringe order (a Gaussian's average over a quadratic order field).
+
+    Returns
+    -------
+    d_difference_dxx, d_difference_dxy, d_difference_dyy, d_shear_dxx, d_shear_dxy, d_shear_dyy : (2K, ...) ndarray
+        Rows as in :func:`isochromatic_unit_fields`, per length unit squared.
+    """
+    points, x, y, shape, radius, thickness = _unit_field_inputs(x, y, center, radius, thickness, contact_points)
+    xx = np.empty((2 * len(points),) + shape, dtype=np.complex128)
+    xy = np.empty_like(xx)
+    yy = np.empty_like(xx)
+    scale = 2.0 / (np.pi * thickness)
+    for k, rx, ry, zb in _conjugate_offsets(points, x, y, radius):
+        inv3 = 1.0 / (zb * zb * zb)
+        inv4 = inv3 / zb
+        xx[2 * k] = -scale * (6.0 * rx * inv4 - 4.0 * inv3)
+        xy[2 * k] = -scale * (2j * inv3 - 6j * rx * inv4)
+        yy[2 * k] = 6.0 * scale * rx * inv4
+        xx[2 * k + 1] = -6.0 * scale * ry * inv4
+        xy[2 * k + 1] = 2.0 * scale * (inv3 + 3j * ry * inv4)
+        yy[2 * k + 1] = -scale * (4j * inv3 - 6.0 * ry * inv4)
+    return xx.real, xy.real, yy.real, xx.imag, xy.imag, yy.imag
 
 
 def principal_stress_difference(sxx, syy, sxy):

@@ -390,8 +390,10 @@ def test_levenberg_marquardt_says_when_its_budget_runs_out():
                                                             ("dark", 0.8, (-0.2, 0.15), 1.5)])
 def test_the_fits_jacobian_is_the_derivative_of_its_residual(frame, monkeypatch, field, fixed_scale, leak, blur):
     """The variable-projection Jacobian handed to the solver, against central differences of
-    the residual it is handed with (a step of 1e-3 of the unknowns: the float32 cosines put
-    ~1e-7 of noise on the residual, which smaller steps would amplify)."""
+    the residual it is handed with, extrapolated from the steps h and h / 2 (Richardson:
+    (4 D(h / 2) - D(h)) / 3 takes out the h^2 term, which the blur's curvature terms make 4e-3
+    of the derivative at 1.5 px and a step of 1e-3). h = 2e-4 of the unknowns: the float32
+    cosines put ~1e-7 of noise on the residual, which steps below 1e-4 amplify past 1e-3."""
     from photolattice.analysis import fit as fit_module
 
     spec, image = frame
@@ -415,8 +417,12 @@ def test_the_fits_jacobian_is_the_derivative_of_its_residual(frame, monkeypatch,
     residual, jacobian, x = captured[0]
     assert len(x) >= 3
     analytic = jacobian(x).copy()
-    h = 1e-3 * np.linalg.norm(x)
-    numeric = np.column_stack([(residual(x + h * e) - residual(x - h * e)) / (2 * h) for e in np.eye(len(x))])
+    h = 2e-4 * np.linalg.norm(x)
+
+    def central(step):
+        return np.column_stack([(residual(x + step * e) - residual(x - step * e)) / (2 * step) for e in np.eye(len(x))])
+
+    numeric = (4.0 * central(h / 2) - central(h)) / 3.0
     assert np.linalg.norm(analytic - numeric) <= 1e-3 * np.linalg.norm(numeric)
 
 
@@ -678,14 +684,15 @@ def test_a_start_a_few_per_cent_off_at_tens_of_fringes_finds_its_basin(factors, 
     assert np.abs(coarse_only["forces_N"] - truth).max() > 0.02 * 1656.0
 
 
-def test_the_blur_model_takes_out_most_of_what_a_camera_blur_does_to_the_forces():
+def test_the_blur_model_takes_out_what_a_camera_blur_does_to_the_forces():
     # One disk pressed at its poles (80 N) and held at its sides (1.25 N), as in a column of the
     # demo's loose packing, rendered through a Gaussian blur of 0.8 px with a 2 px dark rim (the
-    # renderer blurs the image; the fit models the blur as the fringes' local loss of contrast,
-    # exp(-2 pi^2 sigma^2 |grad N|^2)). Fitted as sharp pixels, the blurred fringes read as
-    # weaker forces: -0.38 % at the poles and -9.8 % at the sides. With the blur modelled,
-    # -0.07 % and -1.0 %. What is left is the model's own approximation (the fringes' curvature
-    # it leaves out), an error both sides of a contact share (bench/RESULTS.md, session 46).
+    # renderer blurs the image; the fit models the blur as a Gaussian's average over the locally
+    # quadratic order field, and leaves out 3 sigma more of the rim). Fitted as sharp pixels,
+    # the blurred fringes read as weaker forces: -0.38 % at the poles and -9.8 % at the sides.
+    # With the blur modelled, -0.0025 % and -0.06 % (the plane-wave model of sessions 31-45,
+    # exp(-2 pi^2 sigma^2 |grad N|^2) alone, left -0.07 % and -1.0 %: bench/RESULTS.md,
+    # session 46).
     radius, centre = 70.0, 100.0
     px_per_m = 2 * radius / (0.75 * 0.0254)
     points = np.array([[centre, centre - radius], [centre, centre + radius], [centre + radius, centre],
@@ -707,5 +714,4 @@ def test_the_blur_model_takes_out_most_of_what_a_camera_blur_does_to_the_forces(
         errors[blur] = (magnitude[:2].mean(), magnitude[2:].mean())
     (poles_sharp, sides_sharp), (poles_blur, sides_blur) = errors[0.0], errors[0.8]
     assert poles_sharp < -0.002 and sides_sharp < -0.05        # the blur's bias, unmodelled
-    assert abs(poles_blur) < 0.25 * abs(poles_sharp) and abs(poles_blur) < 0.0015
-    assert abs(sides_blur) < 0.25 * abs(sides_sharp)
+    assert abs(poles_blur) < 2e-4 and abs(sides_blur) < 5e-3

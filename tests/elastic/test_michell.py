@@ -205,18 +205,24 @@ def test_unit_fields_superpose_to_disk_stress(seed, k):
     assert difference.shape == shear.shape == (2 * k, 200)
 
 
-def test_the_isochromatic_gradients_are_the_fields_own_derivatives():
-    # The closed form (complex Flamant, d/dx and d/dy of -(2/(pi t)) (F.r) / conj(z)^2) against
-    # central differences of isochromatic_unit_fields, on a disk with three contacts.
-    from photolattice.elastic import isochromatic_unit_gradients
-
-    rng = np.random.default_rng(1)
+def _three_contact_disk(seed):
+    """50 random points inside a disk of radius 1 cm with three contacts, and the unit fields'
+    keyword arguments for it."""
+    rng = np.random.default_rng(seed)
     R, center = 0.01, (0.001, -0.002)
     points = np.array([[center[0] + R, center[1]], [center[0], center[1] + R],
                        [center[0] - 0.6 * R, center[1] - 0.8 * R]])
     x = center[0] + rng.uniform(-0.7, 0.7, 50) * R
     y = center[1] + rng.uniform(-0.7, 0.7, 50) * R
-    options = dict(center=center, radius=R, thickness=0.006, contact_points=points)
+    return x, y, dict(center=center, radius=R, thickness=0.006, contact_points=points)
+
+
+def test_the_isochromatic_gradients_are_the_fields_own_derivatives():
+    # The closed form (complex Flamant, d/dx and d/dy of -(2/(pi t)) (F.r) / conj(z)^2) against
+    # central differences of isochromatic_unit_fields, on a disk with three contacts.
+    from photolattice.elastic import isochromatic_unit_gradients
+
+    x, y, options = _three_contact_disk(seed=1)
     h = 1e-7
     plus_x, minus_x = isochromatic_unit_fields(x + h, y, **options), isochromatic_unit_fields(x - h, y, **options)
     plus_y, minus_y = isochromatic_unit_fields(x, y + h, **options), isochromatic_unit_fields(x, y - h, **options)
@@ -225,3 +231,25 @@ def test_the_isochromatic_gradients_are_the_fields_own_derivatives():
     for closed, difference in zip(isochromatic_unit_gradients(x, y, **options), numeric):
         assert closed.shape == (6, 50)
         np.testing.assert_allclose(closed, difference, rtol=0, atol=1e-6 * np.abs(difference).max())
+
+
+def test_the_isochromatic_hessians_are_the_gradients_own_derivatives():
+    # The closed form (the second derivatives of -(2/(pi t)) (F.r) / conj(z)^2) against central
+    # differences of the closed-form gradients, on the same disk; d/dy of d/dx and d/dx of d/dy
+    # both give the mixed derivative.
+    from photolattice.elastic import isochromatic_unit_gradients, isochromatic_unit_hessians
+
+    x, y, options = _three_contact_disk(seed=2)
+    h = 1e-7
+    px, mx = isochromatic_unit_gradients(x + h, y, **options), isochromatic_unit_gradients(x - h, y, **options)
+    py, my = isochromatic_unit_gradients(x, y + h, **options), isochromatic_unit_gradients(x, y - h, **options)
+    closed = isochromatic_unit_hessians(x, y, **options)
+    for part, (dx_of, dy_of) in enumerate(((0, 1), (2, 3))):     # D's gradients, then T's
+        xx = (px[dx_of] - mx[dx_of]) / (2 * h)
+        xy_from_x = (py[dx_of] - my[dx_of]) / (2 * h)
+        xy_from_y = (px[dy_of] - mx[dy_of]) / (2 * h)
+        yy = (py[dy_of] - my[dy_of]) / (2 * h)
+        for got, numeric in zip(closed[3 * part:3 * part + 3], (xx, xy_from_x, yy)):
+            assert got.shape == (6, 50)
+            np.testing.assert_allclose(got, numeric, rtol=0, atol=1e-6 * np.abs(numeric).max())
+        np.testing.assert_allclose(closed[3 * part + 1], xy_from_y, rtol=0, atol=1e-6 * np.abs(xy_from_y).max())
