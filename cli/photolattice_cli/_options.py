@@ -1,5 +1,7 @@
 """Option values shared by several commands."""
 
+import numpy as np
+
 from photolattice import InputError
 from photolattice.optics import leak_coefficients
 
@@ -25,3 +27,18 @@ def frame_selection(text, option="--frames"):
         return plio.FrameSelection.parse(text)
     except InputError as exc:
         raise UsageFailure(str(exc).replace("--frames", option, 1)) from None
+
+
+def blur_sigma(text, option="--blur-px"):
+    """A camera blur's option: a number of pixels >= 0 or 'auto' -> what analyze_frame's
+    ``blur_px`` takes, or a UsageFailure that says what was expected."""
+    value = str(text).strip().lower()
+    if value == "auto":
+        return "auto"
+    try:
+        sigma = float(value)
+    except ValueError:
+        sigma = float("nan")
+    if not (np.isfinite(sigma) and sigma >= 0):
+        raise UsageFailure(f"{option}: expected a number of pixels >= 0 or auto, got {text!r}")
+    return sigma

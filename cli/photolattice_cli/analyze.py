@@ -16,7 +16,7 @@ from photolattice.optics import load_material, material_from_dict, theoretical_p
 from ._errors import UsageFailure, user_errors
 from ._figures import figure_png
 from ._network import network_line, network_png, network_rows
-from ._options import frame_selection, leak_pair
+from ._options import blur_sigma, frame_selection, leak_pair
 
 
 def _overlay_png(image, contacts, title, box_px=None, box_tilt_deg=0.0, walls_px=None, disks=None):
@@ -237,21 +237,6 @@ def _borrow_leak(done, frames, settings, jobs, keep):
         report["polariscope_leak_source"] = f"{reason}; the median of the {len(applied)} other frames"
         report["polariscope_leak_disks"] = 0
         keep(index, label, outcome)
-
-
-def _parse_blur(text, option="--blur-px"):
-    """--blur-px (or ``option``): a number of pixels >= 0 or 'auto' -> what analyze_frame's
-    ``blur_px`` takes."""
-    value = str(text).strip().lower()
-    if value == "auto":
-        return "auto"
-    try:
-        sigma = float(value)
-    except ValueError:
-        sigma = float("nan")
-    if not (np.isfinite(sigma) and sigma >= 0):
-        raise UsageFailure(f"{option}: expected a number of pixels >= 0 or auto, got {text!r}")
-    return sigma
 
 
 def _used_blur(report, blur_px):
@@ -504,7 +489,7 @@ def analyze_command(image_path, out_dir, material, material_file, fringe_constan
     leak = _parse_leak(leak_text)
     if method != "fit" and leak != "auto":
         raise UsageFailure("--polariscope-leak: only the full-field fit models the polariscope; add --method fit")
-    blur_px = _parse_blur(blur_text)
+    blur_px = blur_sigma(blur_text)
     if blur_px != 0 and method != "fit":
         raise UsageFailure("--blur-px: only the full-field fit models the camera's blur; add --method fit")
     settings = dict(disk_channel=disk_channel, fringe_channel=fringe_channel, radius_range=radius_range, pnd=pnd,

@@ -19,7 +19,7 @@ from photolattice.optics import load_material
 from photolattice.render import render_scene, scene_from_dict
 
 from ._errors import user_errors
-from .analyze import _parse_blur
+from ._options import blur_sigma
 from .compare import build_report
 
 #: Part II 3.3: 0.75-in. PSM-1 disks, 145 lb normal load.
@@ -78,7 +78,7 @@ def scene_of_prediction(packing, contacts, record, *, radius_px, margin_px=30.0)
 def demo_command(out_dir, packings, radius_px, noise, blur, fit_blur_text, seed, jobs):
     """The closed loop on the seed's Part II experiment: predict, render, analyse, compare."""
     started = time.perf_counter()
-    fit_blur = _parse_blur(fit_blur_text, "--fit-blur-px")
+    fit_blur = blur_sigma(fit_blur_text, "--fit-blur-px")
     record = load_material("psm1")
     material = lattice.DiskMaterial(record.youngs_modulus_Pa, record.poisson_ratio, record.friction_coefficient,
                                     record.thickness_m, record.name)
@@ -153,5 +153,6 @@ def demo_command(out_dir, packings, radius_px, noise, blur, fit_blur_text, seed,
     elapsed = time.perf_counter() - started
     plio.write_json(out_dir / "summary.json", plio.provenance(
         "photolattice demo", {"packings": kinds, "radius_px": radius_px, "noise": noise, "blur_px": blur,
-                              "fit_blur_px": fit_blur, "seed": seed, "load_N": LOAD_N}, timings={"total": elapsed}, results=summary))
+                              "fit_blur_px": fit_blur, "seed": seed, "load_N": LOAD_N},
+        timings={"total": elapsed}, results=summary))
     click.echo(f"demo done in {elapsed:.1f} s: {out_dir}")

@@ -412,9 +412,9 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     diff_fields = basis.T @ unit_difference                      # (m, n)
     shear_fields = basis.T @ unit_shear
     to_order = t / fsig
-    # The blur's exponent per squared order gradient (per metre): -2 pi^2 sigma^2, sigma in m.
-    blur_rate = -2.0 * np.pi ** 2 * (blur / scale) ** 2
     blur_variance = (blur / scale) ** 2              # the blur's variance, m^2
+    # The blur's exponent per squared order gradient (per metre): -2 pi^2 sigma^2, sigma in m.
+    blur_rate = -2.0 * np.pi ** 2 * blur_variance
     if blur > 0:
         # dD/dx, dD/dy, dT/dx, dT/dy of each basis set (4, m, n), and the second derivatives
         # D_xx, D_xy, D_yy, T_xx, T_xy, T_yy (6, m, n).
@@ -458,8 +458,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         principal branch: atan2 takes the sum of their arguments).
 
         Returns the per-pixel terms, with ``contrast`` (m) and ``shift`` (psi / 2 pi, in
-        fringes) and what the Jacobian needs: S (floored) and its derivatives, k, H, the
-        four invariants and the partial derivatives of log m and psi in them.
+        fringes) and what the Jacobian needs: S (rounded, below) and its derivatives, k, H
+        and the invariants.
         """
         dx, dy, tx, ty = gradients
         dxx, dxy, dyy, txx, txy, tyy = hessians
@@ -515,8 +515,10 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         orders(p)
         return last.get("attenuation")
 
-    def shifted(p, order):
-        """The order the blurred fringes show: N plus the blur's phase shift (N without blur)."""
+    def shifted(p):
+        """The order the blurred fringes show at p: N plus the blur's phase shift (N without
+        blur)."""
+        order = orders(p)[2]
         return order if blur == 0 else order + last["curvature"]["shift"]
 
     def plane_contrast(p):
@@ -548,7 +550,7 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
     def model_shape(p):
         difference, shear2, order = orders(p)
         if last.get("shape_for") is not order:   # the image of the orders in hand, once
-            last["shape_for"], last["shape"] = order, shape_of(shifted(p, order),
+            last["shape_for"], last["shape"] = order, shape_of(shifted(p),
                                                                direction_of(difference, shear2, order),
                                                                attenuation(p))
         return last["shape"]
@@ -722,7 +724,7 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         """d misfit / d (k1, k2) at p (n, 2), a and b re-solved: the leak's shapes
         ``sin(2 pi N) cos 2 theta`` and ``sin(2 pi N) sin 2 theta``, projected as the forces' are."""
         difference, shear2, order, magnitude, shape, amplitude, fun = state_at(p)
-        wave = sin_2pi(shifted(p, order))
+        wave = sin_2pi(shifted(p))
         if blur > 0:
             wave *= attenuation(p)
         return projected_columns(np.vstack([wave * difference / magnitude, wave * shear2 / magnitude]), shape,
