@@ -33,7 +33,7 @@ from .._shared.validation import choice, positive_number
 from ..elastic import (equilibrium_matrix, isochromatic_unit_fields, isochromatic_unit_gradients,
                        isochromatic_unit_hessians,
                        project_to_equilibrium)
-from ..optics import leak_coefficients
+from ..optics import leak_coefficients, quadratic_blur
 
 
 
@@ -350,7 +350,7 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         The model's fringes are then the Gaussian's average of ``cos(2 pi N)`` over the order
         field expanded to second order about each pixel (its gradient and Hessian from
         :func:`..elastic.isochromatic_unit_gradients` and
-        :func:`..elastic.isochromatic_unit_hessians`; ``curvature_of`` below): they lose
+        :func:`..elastic.isochromatic_unit_hessians`; :func:`..optics.quadratic_blur`): they lose
         contrast where they are fine, ``exp(-2 pi^2 sigma^2 |grad N|^2)`` where the order is
         linear (:func:`..optics.blur_attenuation`), so that near a strong contact, where the
         image shows grey, the model no longer draws fringes; and they shift where the order
@@ -444,22 +444,11 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         return None if blur == 0 else contrast_from(stress_gradient(difference, shear2, gradients))
 
     def curvature_of(difference, shear2, gradients, hessians):
-        """A Gaussian blur's effect on the fringes where the order is locally quadratic.
-
-        With phi = 2 pi N = phi0 + k . x + x^T H x / 2 about a pixel (k = 2 pi grad N, H = 2 pi
-        times N's Hessian), the Gaussian average of exp(i phi) is exactly
-        exp(i phi0) det(A)^(-1/2) exp(-sigma^2 k^T A^-1 k / 2), A = I - i sigma^2 H: the fringes'
-        contrast m = |.| and their phase shift psi = arg(.) - phi0. With H = 0 it is the plane
-        wave's exp(-2 pi^2 sigma^2 |grad N|^2); to first order in H, psi = pi sigma^2 lap N. In
-        tau = sigma^2 tr H, delta = sigma^4 det H, P = |k|^2 and W = k^T adj(H) k:
-        log m = -log D / 4 - sigma^2 (P u + sigma^2 W tau) / (2 D) and psi = atan2(tau, u) / 2
-        - sigma^2 (P tau - sigma^2 W u) / (2 D), u = 1 - delta, D = u^2 + tau^2 (det(A)^(-1/2)
-        as the product over H's eigenvalues of (1 - i sigma^2 lambda)^(-1/2), each on its
-        principal branch: atan2 takes the sum of their arguments).
-
-        Returns the per-pixel terms, with ``contrast`` (m) and ``shift`` (psi / 2 pi, in
-        fringes) and what the Jacobian needs: S (rounded, below) and its derivatives, k, H
-        and the invariants.
+        """A Gaussian blur's effect on the fringes where the order is locally quadratic
+        (:func:`..optics.quadratic_blur`, the exact Gaussian average of exp(2 pi i N) over the
+        order expanded to second order about each pixel), from D, T and their first and second
+        derivatives. Returns quadratic_blur's terms with S (rounded, below) and its gradient
+        (``sx, sy``) and Hessian (``sxx, sxy, syy``), which the Jacobian needs.
         """
         dx, dy, tx, ty = gradients
         dxx, dxy, dyy, txx, txy, tyy = hessians
@@ -475,22 +464,10 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         sxx = (difference * dxx + shear2 * txx + dx * dx + tx * tx - sx * sx) / magnitude
         sxy = (difference * dxy + shear2 * txy + dx * dy + tx * ty - sx * sy) / magnitude
         syy = (difference * dyy + shear2 * tyy + dy * dy + ty * ty - sy * sy) / magnitude
-        to_phase = 2.0 * np.pi * to_order
-        k1, k2 = to_phase * sx, to_phase * sy
-        hxx, hxy, hyy = to_phase * sxx, to_phase * sxy, to_phase * syy
-        p_ = k1 * k1 + k2 * k2
-        tau = blur_variance * (hxx + hyy)
-        delta = blur_variance * blur_variance * (hxx * hyy - hxy * hxy)
-        w_ = k1 * k1 * hyy + k2 * k2 * hxx - 2.0 * k1 * k2 * hxy
-        u = 1.0 - delta
-        d_ = u * u + tau * tau
-        a_ = p_ * u + blur_variance * w_ * tau
-        b_ = p_ * tau - blur_variance * w_ * u
-        log_m = -0.25 * np.log(d_) - 0.5 * blur_variance * a_ / d_
-        psi = 0.5 * np.arctan2(tau, u) - 0.5 * blur_variance * b_ / d_
-        return dict(magnitude=magnitude, sx=sx, sy=sy, sxx=sxx, sxy=sxy, syy=syy, k1=k1, k2=k2, hxx=hxx,
-                    hxy=hxy, hyy=hyy, p=p_, tau=tau, w=w_, u=u, d=d_, a=a_, b=b_,
-                    contrast=np.exp(log_m), shift=psi / (2.0 * np.pi))
+        terms = quadratic_blur((to_order * sx, to_order * sy), (to_order * sxx, to_order * sxy, to_order * syy),
+                               blur_variance)
+        terms.update(magnitude=magnitude, sx=sx, sy=sy, sxx=sxx, sxy=sxy, syy=syy)
+        return terms
 
     last = {}
 
@@ -637,7 +614,7 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
         s2 = blur_variance
         p_, tau, w_, u, d_, a_, b_ = (c[key] for key in ("p", "tau", "w", "u", "d", "a", "b"))
         k1, k2, hxx, hxy, hyy = (c[key] for key in ("k1", "k2", "hxx", "hxy", "hyy"))
-        # log m and psi's partial derivatives in P, W, tau and delta (curvature_of's formulas).
+        # log m and psi's partial derivatives in P, W, tau and delta (optics.quadratic_blur's formulas).
         log_m_parts = (-0.5 * s2 * u / d_, -0.5 * s2 * s2 * tau / d_,
                        -tau / (2.0 * d_) - 0.5 * s2 * (s2 * w_ - 2.0 * tau * a_ / d_) / d_,
                        u / (2.0 * d_) - 0.5 * s2 * (-p_ + 2.0 * u * a_ / d_) / d_)

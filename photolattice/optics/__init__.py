@@ -6,7 +6,7 @@ from .stress_optic import (
     stress_difference_from_order,
     theoretical_pnd,
 )
-from .polariscope import FIELDS, blur_attenuation, intensity, leak_coefficients
+from .polariscope import FIELDS, blur_attenuation, intensity, leak_coefficients, quadratic_blur
 from .materials import Material, list_materials, load_material, material_from_dict
 from .calibration import fsigma_from_series, pnd_from_half_plane
 
@@ -23,6 +23,7 @@ __all__ = [
     "load_material",
     "material_from_dict",
     "pnd_from_half_plane",
+    "quadratic_blur",
     "stress_difference_from_order",
     "theoretical_pnd",
 ]

@@ -79,3 +79,56 @@ def blur_attenuation(order_gradient_squared, blur_px):
     if not np.isfinite(sigma) or sigma < 0:
         raise InputError(f"blur_px: expected a number >= 0 (px), got {blur_px!r}")
     return np.exp(-2.0 * np.pi ** 2 * sigma * sigma * np.asarray(order_gradient_squared, dtype=np.float64))
+
+
+def quadratic_blur(gradient, hessian, blur_variance):
+    """A Gaussian blur's effect on fringes ``exp(2 pi i N)`` where the order is locally quadratic.
+
+    With N = N0 + g . x + x^T G x / 2 about a point (g the order's gradient, G its Hessian, in
+    fringes per length unit and per length unit squared) and phi = 2 pi N, k = 2 pi g,
+    H = 2 pi G, the average of exp(i phi) over a Gaussian of variance s^2 (``blur_variance``,
+    the same length unit squared) is exactly
+    ``exp(i phi0) det(A)^(-1/2) exp(-s^2 k^T A^-1 k / 2)``, A = I - i s^2 H (a Gaussian integral).
+    Its modulus m is the fringes' contrast and its argument psi their phase shift: the blurred
+    fringes are ``m cos(2 pi (N0 + psi / 2 pi))``. In tau = s^2 tr H, delta = s^4 det H,
+    P = |k|^2 and W = k^T adj(H) k, with u = 1 - delta and D = u^2 + tau^2:
+
+        log m = -log D / 4 - s^2 (P u + s^2 W tau) / (2 D)
+        psi   = atan2(tau, u) / 2 - s^2 (P tau - s^2 W u) / (2 D)
+
+    (det(A)^(-1/2) as the product over H's eigenvalues of (1 - i s^2 lambda)^(-1/2), each on its
+    principal branch: atan2 takes the sum of their arguments. It never meets its cut: u < 0
+    needs both eigenvalues of one sign and large, and then tau is far from 0). With G = 0 it
+    is :func:`blur_attenuation` and no shift; to first order in G, psi = pi s^2 lap N.
+
+    Parameters
+    ----------
+    gradient : (gx, gy) of array_like
+    hessian : (gxx, gxy, gyy) of array_like
+    blur_variance : float
+        s^2 >= 0.
+
+    Returns
+    -------
+    dict
+        ``contrast`` (m), ``shift`` (psi / 2 pi, fringes), and what derivatives of them need:
+        ``k1, k2, hxx, hxy, hyy`` (the phase's gradient and Hessian), ``p, tau, w, u, d`` and
+        ``a = P u + s^2 W tau``, ``b = P tau - s^2 W u``.
+    """
+    s2 = float(blur_variance)
+    if not np.isfinite(s2) or s2 < 0:
+        raise InputError(f"blur_variance: expected a number >= 0, got {blur_variance!r}")
+    k1, k2 = (2.0 * np.pi * np.asarray(v, dtype=np.float64) for v in gradient)
+    hxx, hxy, hyy = (2.0 * np.pi * np.asarray(v, dtype=np.float64) for v in hessian)
+    p = k1 * k1 + k2 * k2
+    tau = s2 * (hxx + hyy)
+    delta = s2 * s2 * (hxx * hyy - hxy * hxy)
+    w = k1 * k1 * hyy + k2 * k2 * hxx - 2.0 * k1 * k2 * hxy
+    u = 1.0 - delta
+    d = u * u + tau * tau
+    a = p * u + s2 * w * tau
+    b = p * tau - s2 * w * u
+    log_m = -0.25 * np.log(d) - 0.5 * s2 * a / d
+    psi = 0.5 * np.arctan2(tau, u) - 0.5 * s2 * b / d
+    return dict(contrast=np.exp(log_m), shift=psi / (2.0 * np.pi), k1=k1, k2=k2, hxx=hxx, hxy=hxy, hyy=hyy,
+                p=p, tau=tau, w=w, u=u, d=d, a=a, b=b)

@@ -101,3 +101,40 @@ def test_blur_attenuation_rejects_a_negative_blur():
 
     with pytest.raises(InputError, match="blur_px"):
         blur_attenuation(0.1, -1.0)
+
+
+@pytest.mark.parametrize("gradient, hessian, sigma", [
+    ((0.3, -0.2), (0.0, 0.0, 0.0), 1.2),           # a plane wave: blur_attenuation, no shift
+    ((0.3, -0.2), (0.05, 0.02, -0.03), 1.2),       # gently curved fringes
+    ((0.1, 0.25), (0.4, -0.1, 0.3), 1.0),          # curved over the blur's width (tau ~ 4)
+    ((0.0, 0.1), (0.9, 0.0, -0.8), 1.5),           # a saddle with det(s^2 H) < -1
+    ((0.2, 0.0), (1.2, 0.3, 1.1), 1.1),            # delta > 1: u < 0, the branch atan2 keeps
+])
+def test_quadratic_blur_is_the_gaussian_average_of_the_fringes(gradient, hessian, sigma):
+    # The closed form against the Gaussian average itself: the Gaussian-weighted exp(2 pi i N)
+    # summed on a grid over +-8 sigma, 801 points a side (the trapezoid rule, which converges
+    # fast on this smooth, decaying integrand; Gauss-Hermite nodes do not, once the fringes
+    # curve within the blur's width).
+    from photolattice.optics import blur_attenuation, quadratic_blur
+
+    t = np.linspace(-8.0, 8.0, 801) * sigma
+    x, y = np.meshgrid(t, t, indexing="ij")
+    w = np.exp(-(x * x + y * y) / (2 * sigma ** 2)) / (2 * np.pi * sigma ** 2) * (t[1] - t[0]) ** 2
+    (gx, gy), (gxx, gxy, gyy) = gradient, hessian
+    n0 = 0.37
+    order = n0 + gx * x + gy * y + 0.5 * (gxx * x * x + 2 * gxy * x * y + gyy * y * y)
+    average = np.sum(w * np.exp(2j * np.pi * order))
+    terms = quadratic_blur(gradient, hessian, sigma * sigma)
+    closed = terms["contrast"] * np.exp(2j * np.pi * (n0 + terms["shift"]))
+    assert abs(closed - average) < 1e-10 * max(abs(average), 1e-3)
+    if not any(hessian):
+        assert terms["shift"] == 0.0
+        np.testing.assert_allclose(terms["contrast"], blur_attenuation(gx * gx + gy * gy, sigma), rtol=1e-12)
+
+
+def test_quadratic_blur_rejects_a_negative_variance():
+    from photolattice import InputError
+    from photolattice.optics import quadratic_blur
+
+    with pytest.raises(InputError, match="blur_variance"):
+        quadratic_blur((0.1, 0.1), (0.0, 0.0, 0.0), -1.0)
