@@ -500,8 +500,8 @@ def fit_disk_forces(image, center_px, radius_px, contact_px, initial_forces_N, *
 
     def plane_contrast(p):
         """The plane-wave contrast at p (the scans' and the search's model of the blur)."""
-        orders(p)
-        return None if blur == 0 else contrast_from(stress_gradient(*last["orders"][:2], last["gradients"]))
+        difference, shear2, _ = orders(p)
+        return attenuation_of(difference, shear2, last.get("gradients"))
 
     def wave_of(order, direction=None):
         # cos^2(pi N) = (1 + cos 2 pi N) / 2 (light), sin^2(pi N) = (1 - cos 2 pi N) / 2 (dark):
