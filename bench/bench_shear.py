@@ -12,6 +12,7 @@ strains, initial shear modulus). Run from the repository root:
     python bench/bench_shear.py --no-mechanism-at-flow-load   # reloading until 3.2.2's rules hold
     python bench/bench_shear.py --packings dense --load-change 1e-12   # the load x (1 + 1e-12): another path
     python bench/bench_shear.py --packings loose --root ../other-checkout  # another checkout's code (A/B)
+    python bench/bench_shear.py --elastic-phase total   # elastic increments solved whole (session 47)
 
 Each row also gives ``placement_s``: the time spent placing the disks after the framework
 increments (``shear._advance``, timed from outside).
@@ -43,7 +44,8 @@ SEED_MAX_FORCE = {"loose": {2e-5: 24.639, 0.1: 30.904, 0.3: 36.690},
                   "dense": {1e-4: 28.069, 4e-4: 50.248, 0.1: 53.608}}
 
 
-def run(kind, strain, elastic_per_step=10, area_iterations=None, mechanism_at_flow_load=True, load_change=0.0):
+def run(kind, strain, elastic_per_step=10, area_iterations=None, mechanism_at_flow_load=True, load_change=0.0,
+        elastic_phase=None):
     packing = L.loose_packing() if kind == "loose" else L.dense_packing()
     steps, failure = [], None
     shear = sys.modules[L.simple_shear.__module__]
@@ -62,6 +64,8 @@ def run(kind, strain, elastic_per_step=10, area_iterations=None, mechanism_at_fl
     try:
         extra = {} if area_iterations is None else {"area_iterations": area_iterations}
         extra["mechanism_at_flow_load"] = mechanism_at_flow_load
+        if elastic_phase is not None:   # (a checkout before session 47 has only the carried phase)
+            extra["elastic_phase"] = elastic_phase
         # The dense test's path is chaotic (bench/RESULTS.md): a load changed in its last digits
         # takes another path through the same physics, as another packing would.
         load = 268.0 * (1.0 + load_change)
@@ -78,6 +82,7 @@ def run(kind, strain, elastic_per_step=10, area_iterations=None, mechanism_at_fl
     first = next((s for s in steps if s.mechanism), None)
     row = {"packing": kind, "elastic_per_step": elastic_per_step, "area_iterations": area_iterations,
            "mechanism_at_flow_load": mechanism_at_flow_load, "load_change": load_change,
+           "elastic_phase": elastic_phase or "carried",
            "seconds": round(elapsed, 1), "placement_s": round(placing["s"], 1),
            "steps": len(steps),
            "reached_shear_strain": float(g[-1]), "failure": failure,
@@ -144,6 +149,8 @@ def main():
                         help="without simple_shear's mechanism_at_flow_load rule (on by default)")
     parser.add_argument("--load-change", type=float, default=0.0, metavar="EPS",
                         help="shear under 268 N x (1 + EPS): the same test on another path")
+    parser.add_argument("--elastic-phase", choices=["carried", "total"], default=None,
+                        help="simple_shear's elastic_phase (default: its own, carried)")
     parser.add_argument("--root", default=str(Path(__file__).resolve().parents[1]),
                         help="the checkout whose photolattice to run (default: this one)")
     args = parser.parse_args()
@@ -154,7 +161,7 @@ def main():
     print(machine_line(), flush=True)
     for kind in args.packings:
         print(json.dumps(run(kind, args.strain, args.elastic_per_step, args.area_iterations,
-                             args.mechanism_at_flow_load, args.load_change)), flush=True)
+                             args.mechanism_at_flow_load, args.load_change, args.elastic_phase)), flush=True)
 
 
 if __name__ == "__main__":

@@ -18,6 +18,15 @@ with the Hertz cores of the disk's own normal forces). Run from the repository r
 
     python bench/seed_onset.py                      # both packings (about 3 minutes)
     python bench/seed_onset.py --packings loose
+    python bench/seed_onset.py --elastic-phase total  # the elastic increments solved whole (session 47)
+
+It also prints, for the same disk over the first elastic increment, how much its truss's strong
+bars changed length against how much the elastic disk's chords change under the change of its
+forces (``increment_truss_over_elastic``). Loose: 9.1 carried (each increment on the previous
+step's bar forces, the truss at the areas eq. 3.19 sized for the vertical load), 1.0 solved
+whole. The lengths are the truss's geometry: where the friction redistribution has left initial
+bar forces (the dense packing's 88 contacts at mu from step 0), a bar's length is (F - F0) L / (E A)
+while eq. 3.19 sizes it by F, so the figure is no measure of the dense disk.
 """
 
 import importlib
@@ -46,6 +55,10 @@ RUNS = {
     "loose": (4.5e-4, 65, [
         ("vertical-plane obliquity >= atan 0.5", 2e-5,
          lambda r: r["obliquity_deg"] >= np.degrees(np.arctan(0.5)) - 0.05),
+        # The median of contacts sliding at mu (1 + 1e-4) and of a few just short of it: the seed
+        # gives the angle to three figures (26.5 deg).
+        ("vertical-plane obliquity within 0.5 deg of atan 0.5", 2e-5,
+         lambda r: r["obliquity_deg"] >= np.degrees(np.arctan(0.5)) - 0.5),
         ("max contact force >= 24.639 N", 2e-5, lambda r: r["max_contact_N"] >= 24.639),
         ("first mechanism", 2e-5, lambda r: r["mechanism"]),
     ]),
@@ -110,20 +123,44 @@ def disk_compliances(state, disk):
     return out
 
 
-def run(kind):
+def chord_shortenings(state, disk):
+    """The disk's bars: their shortenings (m) in the truss and as chords of the elastic disk
+    (``lattice.bar_shortenings``), and whether each is strong (a weak bar's length is the
+    truss's geometry's, not eq. 3.19's)."""
+    bars, truss, elastic = L.bar_shortenings(state)
+    mine = state.lattice.bar_disk[bars] == disk
+    return truss[mine], elastic[mine], ~state.weak[bars[mine]]
+
+
+def increment_ratio(before, after, disk, elastic_phase):
+    """|change of the truss's strong bars' lengths| / |change of the elastic disk's chords| over
+    one increment. Carried, ``after.u`` is the increment itself (from the carried bar forces);
+    whole, the total."""
+    truss0, elastic0, strong0 = chord_shortenings(before, disk)
+    truss1, elastic1, strong1 = chord_shortenings(after, disk)
+    both = strong0 & strong1
+    truss = truss1 if elastic_phase == "carried" else truss1 - truss0
+    return float(np.linalg.norm(truss[both]) / np.linalg.norm((elastic1 - elastic0)[both]))
+
+
+def run(kind, elastic_phase="carried"):
     strain, disk, targets = RUNS[kind]
     packing = L.loose_packing() if kind == "loose" else L.dense_packing()
     start = time.perf_counter()
     state = L.solve_vertical_load(packing, QUARTZ, 268.0)
-    rows = []
-    for step in L.simple_shear(packing, QUARTZ, 268.0, strain):
+    rows, states = [], []
+    for step in L.simple_shear(packing, QUARTZ, 268.0, strain, elastic_phase=elastic_phase):
+        if len(states) < 2:
+            states.append(step.state)
         rows.append({"shear_strain": step.shear_strain, "mechanism": bool(step.mechanism),
                      "max_contact_N": float(step.measures["max_contact_N"]),
                      "ratio_vertical": float(step.measures["ratio_vertical"]),
                      "obliquity_deg": vertical_plane_obliquity(step.table)})
-    out = {"packing": kind, "sheared_to": rows[-1]["shear_strain"], "steps": len(rows),
+    out = {"packing": kind, "elastic_phase": elastic_phase, "sheared_to": rows[-1]["shear_strain"],
+           "steps": len(rows),
            "seconds": round(time.perf_counter() - start, 1), "figures": [],
-           "disk": disk, "disk_compliance": disk_compliances(state, disk)}
+           "disk": disk, "disk_compliance": disk_compliances(state, disk),
+           "increment_truss_over_elastic": round(increment_ratio(*states, disk, elastic_phase), 3)}
     for name, seed_strain, reached in targets:
         hit = next((r for r in rows if reached(r)), None)
         ours = None if hit is None else hit["shear_strain"]
@@ -136,10 +173,12 @@ def run(kind):
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--packings", nargs="+", default=["loose", "dense"], choices=sorted(RUNS))
+    parser.add_argument("--elastic-phase", choices=["carried", "total"], default="carried",
+                        help="simple_shear's elastic_phase")
     args = parser.parse_args()
     print(machine_line(), flush=True)
     for kind in args.packings:
-        print(json.dumps(run(kind)), flush=True)
+        print(json.dumps(run(kind, args.elastic_phase)), flush=True)
 
 
 if __name__ == "__main__":

@@ -153,6 +153,11 @@ def _analysis_hint(contacts, summary_path):
                    "mechanism (a mechanism flows at constant stress): the loose test stays near the seed's "
                    "forces, and the dense and loose tests take 5 and 15 x fewer steps (bench/RESULTS.md). "
                    "--no-mechanism-at-flow-load reloads until one of 3.2.2's two rules holds.")
+@click.option("--elastic-phase", type=click.Choice(lattice.ELASTIC_PHASES), default="carried", show_default=True,
+              help="How the elastic increments before the first mechanism are solved: 'carried', each "
+                   "increment on top of the previous step's bar forces; 'total', the whole distortion so far "
+                   "solved afresh with the bar areas (eq. 3.19) to convergence, so that every disk's truss "
+                   "follows the elastic disk (8-9 x stiffer in shear than carried; bench/RESULTS.md, session 47).")
 @click.option("--picture-strains", default="0.0001,0.0004,0.1,0.3", show_default=True,
               help="Shear strains (comma separated) at which to draw forces, frameworks and boundaries "
                    "(besides the start, the first mechanism and the end).")
@@ -167,8 +172,8 @@ def _analysis_hint(contacts, summary_path):
 @user_errors
 def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_per_m, frame, disk_diameter,
                      contact_tolerance, drop_floating, shear_strain, elastic_increment, mechanism_increment,
-                     elastic_per_step, mechanism_at_flow_load, picture_strains, no_plots, out_dir, checkpoint_path,
-                     quiet):
+                     elastic_per_step, mechanism_at_flow_load, elastic_phase, picture_strains, no_plots, out_dir,
+                     checkpoint_path, quiet):
     """Contact forces of a packing under a vertical load (and simple shear) by the lattice type model
     (seed Part I)."""
     start = time.perf_counter()
@@ -230,7 +235,7 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
         return run_shear(packing, disk_material, record, vertical_load, shear_strain,
                          elastic_increment=elastic_increment, mechanism_increment=mechanism_increment,
                          elastic_per_step=elastic_per_step, mechanism_at_flow_load=mechanism_at_flow_load,
-                         picture_strains=picture_strains,
+                         elastic_phase=elastic_phase, picture_strains=picture_strains,
                          contact_tolerance=contact_tolerance,
                          no_plots=no_plots, out_dir=out_dir, quiet=quiet, source=source, dropped=dropped,
                          pairs=pairs,
@@ -240,6 +245,7 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
                                      "mechanism_increment": mechanism_increment,
                                      "elastic_per_step": elastic_per_step,
                                      "mechanism_at_flow_load": mechanism_at_flow_load,
+                                     "elastic_phase": elastic_phase,
                                      "n_disks": n_disks if packing_spec == "random" else None, "seed": seed,
                                      "px_per_m": px_per_m, "frame": frame, "disk_diameter_m": disk_diameter,
                                      "contact_tolerance": contact_tolerance,

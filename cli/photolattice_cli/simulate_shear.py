@@ -41,7 +41,7 @@ def _label(gamma):
 
 def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic_increment, mechanism_increment,
               elastic_per_step, picture_strains, contact_tolerance, no_plots, out_dir, quiet, source, dropped,
-              parameters, started, mechanism_at_flow_load, pairs=None):
+              parameters, started, mechanism_at_flow_load, elastic_phase="carried", pairs=None):
     """Run the test, write its tables and pictures (also when a step fails), and report."""
     wanted = _parse_strains(picture_strains)
     # Bad strains or increments are said before anything is printed or computed.
@@ -55,6 +55,7 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
                                      elastic_increment=elastic_increment,
                                      mechanism_increment=mechanism_increment, elastic_per_step=elastic_per_step,
                                      gap_rtol=contact_tolerance, mechanism_at_flow_load=mechanism_at_flow_load,
+                                     elastic_phase=elastic_phase,
                                      contacts=None if pairs is None else lattice.contacts_from_pairs(packing, pairs))
     length = 1000
 

@@ -20,7 +20,7 @@ from .contacts import (
     require_held,
 )
 from .model import (AWBAR_RATIO, PLATEN_RATIO, CheckpointMismatchError, DiskMaterial, LatticeState, LatticeTables,
-                    solve_held_disks, solve_vertical_load)
+                    bar_shortenings, solve_held_disks, solve_vertical_load)
 from .packings import (
     SEED_DIAMETER_M,
     Packing,
@@ -32,6 +32,7 @@ from .packings import (
 )
 from .measures import assembly_measures, boundary_distribution, hill_stress, principal_stresses
 from .shear import (
+    ELASTIC_PHASES,
     STEP_COLUMNS,
     ShearStep,
     ShearStepError,
@@ -57,7 +58,7 @@ from .truss import Lattice, build_lattice
 __all__ = [
     "AWBAR_RATIO", "PLATEN_RATIO", "DEFAULT_GAP_RTOL", "SEED_DIAMETER_M", "WALL_CODES",
     "CheckpointMismatchError", "Contacts", "DiskMaterial", "FloatingDisksError", "Lattice", "LatticeState", "LatticeTables", "Packing",
-    "STEP_COLUMNS", "ShearStep", "ShearStepError", "SingularLatticeError", "TrussSolver",
+    "ELASTIC_PHASES", "STEP_COLUMNS", "ShearStep", "ShearStepError", "SingularLatticeError", "TrussSolver",
     "assembly_measures", "boundary_distribution", "check_shear_inputs", "framework_table", "hill_stress",
     "initial_shear_modulus", "mechanism_framework", "principal_stresses", "simple_shear",
     "step_disk_table", "steps_table",
@@ -65,6 +66,6 @@ __all__ = [
     "dense_packing", "deposited_packing",
     "find_contacts", "floating_disks", "lattice_bar_table", "lattice_contact_table",
     "lattice_disk_table", "loose_packing", "packing_from_table", "remove_floating", "require_held",
-    "solve_held_disks", "solve_vertical_load",
+    "bar_shortenings", "solve_held_disks", "solve_vertical_load",
     "wall_force_sums",
 ]

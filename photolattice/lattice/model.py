@@ -319,6 +319,53 @@ def _rim_points(lattice, packing, material, slot_offset, slot_valid):
                             poisson_ratio=material.poisson_ratio, thickness=material.thickness_m)
 
 
+def _elastic_shortenings(slot_forces, lattice, packing, material, direction, rim, contact_radius):
+    """The disk bars (indices) and their chords' shortenings (m) in the elastic disks under the
+    slot forces: the rim displacements of eqs. 3.15-3.18, each contact's own force taken at the
+    Hertz core of its normal force. ``rim`` is :func:`_rim_points` of the lattice."""
+    n_disks, n_max = lattice.disk_nodes.shape
+    nu, t = material.poisson_ratio, material.thickness_m
+    offsets = rim.offsets
+    forces = slot_forces.reshape(n_disks, n_max, 2)
+    radius = packing.r_m
+    normal_force = np.clip(-(forces * offsets).sum(axis=-1) / radius[:, None], 0.0, None)
+    # Hertz half-width a = sqrt(4 P R* / (pi t E*)) (elastic.hertz_half_width), one per contact.
+    e_star = material.youngs_modulus_Pa / (2 * (1 - nu**2))
+    half_width = np.sqrt(4 * normal_force * contact_radius.reshape(n_disks, n_max) / (np.pi * t * e_star))
+    core = hertz_core_radius(np.maximum(half_width, 1e-9 * radius[:, None]), nu)
+    u = rim(forces, core).reshape(-1, 2)
+    disk_bar = np.flatnonzero(~lattice.is_platen_bar)
+    s0, s1 = lattice.bar_slots[disk_bar, 0], lattice.bar_slots[disk_bar, 1]
+    return disk_bar, ((u[s0] - u[s1]) * direction[disk_bar]).sum(axis=1)
+
+
+def bar_shortenings(state):
+    """Each disk bar's shortening (m) in the truss and as a chord of the elastic disk it stands for.
+
+    The truss's: ``g . u`` from the state's nodal displacements (for a shear step solved on
+    carried bar forces, the increment's own). The elastic disk's: the chord's shortening under
+    the state's contact forces, the delta that eq. 3.19 sizes the bar by (:func:`_disk_bar_areas`,
+    the same arithmetic). Where the areas have settled the two agree on every strong bar without
+    an initial force (a bar's length is (F - F0) L / (E A), and eq. 3.19 takes F).
+
+    Returns
+    -------
+    bars : (n,) int ndarray
+        The disk bars (platen bars left out).
+    truss, elastic : (n,) ndarray
+    """
+    tables = LatticeTables(state.packing, state.lattice.contacts, state.material)
+    lattice = state.lattice
+    if not np.array_equal(tables.lattice.bar_nodes, lattice.bar_nodes):   # pragma: no cover - build_lattice is deterministic
+        raise ValueError("bar_shortenings: the state's lattice is not the one its packing and contacts build")
+    bars, elastic = _elastic_shortenings(state.slot_forces, lattice, state.packing, state.material,
+                                         tables.direction, tables.rim, tables.contact_radius)
+    u = state.u.reshape(-1, 2)
+    ends = lattice.bar_nodes[bars]
+    truss = ((u[ends[:, 0]] - u[ends[:, 1]]) * tables.direction[bars]).sum(axis=1)
+    return bars, truss, elastic
+
+
 def _disk_bar_areas(state_parts, lattice, packing, material, length, direction, rim, contact_radius):
     """Areas of eq. 3.19 from the elastic disks' chord shortenings under the current forces.
 
@@ -327,20 +374,10 @@ def _disk_bar_areas(state_parts, lattice, packing, material, length, direction, 
     of a disk that carries nothing.
     """
     slot_forces, bar_forces = state_parts
-    n_disks, n_max = lattice.disk_nodes.shape
-    e, nu, t = material.youngs_modulus_Pa, material.poisson_ratio, material.thickness_m
-    offsets = rim.offsets
-    forces = slot_forces.reshape(n_disks, n_max, 2)
-    radius = packing.r_m
-    normal_force = np.clip(-(forces * offsets).sum(axis=-1) / radius[:, None], 0.0, None)
-    # Hertz half-width a = sqrt(4 P R* / (pi t E*)) (elastic.hertz_half_width), one per contact.
-    e_star = e / (2 * (1 - nu**2))
-    half_width = np.sqrt(4 * normal_force * contact_radius.reshape(n_disks, n_max) / (np.pi * t * e_star))
-    core = hertz_core_radius(np.maximum(half_width, 1e-9 * radius[:, None]), nu)
-    u = rim(forces, core).reshape(-1, 2)
-    disk_bar = np.flatnonzero(~lattice.is_platen_bar)
-    s0, s1 = lattice.bar_slots[disk_bar, 0], lattice.bar_slots[disk_bar, 1]
-    shortening = ((u[s0] - u[s1]) * direction[disk_bar]).sum(axis=1)
+    n_disks = lattice.disk_nodes.shape[0]
+    e = material.youngs_modulus_Pa
+    disk_bar, shortening = _elastic_shortenings(slot_forces, lattice, packing, material, direction, rim,
+                                                contact_radius)
     f = bar_forces[disk_bar]
     with np.errstate(divide="ignore", invalid="ignore"):
         area = f * length[disk_bar] / (e * shortening)

@@ -50,6 +50,19 @@ from .tables import constraint_ratio, contact_states, lattice_contact_table
 ELASTIC_INCREMENT = 1e-5
 #: Shear-strain increment of the mechanism framework (3.2.2).
 MECHANISM_INCREMENT = 1e-3
+#: How an elastic increment before the first mechanism is solved (``simple_shear(elastic_phase=)``):
+#: "carried", the increment of the boundary distortion on top of the previous step's bar forces
+#: (the initial-load analysis of 3.2.2, as after a framework increment); "total", the vertical
+#: load and the whole distortion so far solved afresh as step 0 is (from Fig. 3.2's areas, eq.
+#: 3.19 to convergence: the analysis of Fig. 3.13 repeated). Carried, the increment meets the
+#: truss's stiffness at its areas, which eq. 3.19 sized for the forces it carries, not for a
+#: change of them: an interior disk's truss is 8-9 x softer than the elastic disk under
+#: pure-shear rim forces (bench/seed_onset.py). Total, each step's truss again reproduces the
+#: elastic disks under all their forces, so the increments follow the elastic disks
+#: (tests/lattice/test_shear.py; bench/RESULTS.md, session 47).
+ELASTIC_PHASES = ("carried", "total")
+#: Eq. 3.19 iterations at most for an elastic increment solved whole ("total"): step 0's.
+TOTAL_AREA_ITERATIONS = 300
 #: The seed's reason for its elastic increment (3.2.1): 1e-5 was "chosen in order to keep the
 #: increase in the value of the shear stress ratios below 20% of the coefficient of friction".
 #: Each step records the largest such rise (``measures["ratio_rise"]``, :func:`largest_ratio_rise`);
@@ -246,7 +259,7 @@ def check_shear_inputs(shear_strain, elastic_increment=ELASTIC_INCREMENT, mechan
 def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                  elastic_increment=ELASTIC_INCREMENT, mechanism_increment=MECHANISM_INCREMENT,
                  max_elastic_increments=1000, elastic_per_step=10, area_iterations=5, gap_rtol=2e-3,
-                 mechanism_at_flow_load=True, progress=None, contacts=None):
+                 mechanism_at_flow_load=True, progress=None, contacts=None, elastic_phase="carried"):
     """Simple shear of ``packing`` under a constant vertical load, step by step (a generator).
 
     Parameters
@@ -293,6 +306,21 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         The contacts of step 0 (default: :func:`.contacts.find_contacts` within ``gap_rtol``),
         e.g. the ones an analysis of a frame confirmed (:func:`.contacts.contacts_from_pairs`);
         later steps keep those that stay closed, until their gap passes 3.3.2's 2 %.
+    elastic_phase : {"carried", "total"}
+        How the elastic increments before the first mechanism are solved (ELASTIC_PHASES).
+        "carried" (the default, every figure of bench/RESULTS.md before session 47): each
+        increment's distortion on top of the previous step's bar forces, ``area_iterations``
+        of eq. 3.19. "total": the vertical load and the whole distortion so far, from no
+        initial forces, as step 0 is solved (from Fig. 3.2's areas, eq. 3.19 to convergence, at
+        most TOTAL_AREA_ITERATIONS), so that every disk's truss reproduces the
+        elastic disk (eq. 3.19) under all its forces, the shear's included. The increments then
+        follow the elastic disks' shear stiffness, 8-9 x the carried truss's: the loose
+        packing's vertical-plane obliquity reaches 19 deg at 0.002 % (seed 26.5 deg; 2.5 deg
+        carried), the dense packing's first mechanism comes at 0.017 % (seed 0.04 %; 0.473 %
+        carried), where it loses 14-85 contacts. Each such step is a function of its strain
+        alone (no state carried but the closed contacts and 3.3.2's critical force), so the
+        loads changed by 1e-12 of themselves give the same onset, where the carried test takes
+        other paths. After the first mechanism both solve the same way.
 
     Yields
     ------
@@ -308,6 +336,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         already yielded stand.
     """
     check_shear_inputs(shear_strain, elastic_increment, mechanism_increment)
+    if elastic_phase not in ELASTIC_PHASES:
+        raise InputError(f"elastic_phase: must be one of {', '.join(ELASTIC_PHASES)}, got {elastic_phase!r}")
     whole = isinstance(elastic_per_step, (int, np.integer)) and not isinstance(elastic_per_step, bool)
     if not whole or elastic_per_step < 0:
         raise InputError(f"elastic_per_step: must be a whole number >= 0, got {elastic_per_step!r}")
@@ -351,9 +381,15 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
     # Whether the Newton placement is still tried first (until it first fails).
     newton = NewtonSwitch()
 
-    def solve(current, d_gamma, keep, open_rtol, step, gamma):
+    def solve(current, d_gamma, keep, open_rtol, step, gamma, whole=False):
         """The lattice at ``current`` positions, on the disks a load path holds, continuing
-        from the carried bar forces with a boundary distortion increment ``d_gamma``.
+        from the carried bar forces with a boundary distortion increment ``d_gamma``; with
+        ``whole`` (elastic_phase "total"), afresh as step 0 under the whole distortion ``gamma``:
+        no initial forces, Fig. 3.2's areas, eq. 3.19 to convergence. Started from the previous
+        step's areas instead, a whole solve lands on another of the iterations' fixed points
+        (re-solving the dense packing's vertical load from its own converged areas leaves
+        296 weak bars instead of 504, forces up to 0.89 N apart), and the first increment then
+        carries that jump besides the distortion's.
 
         Disks that no load path holds are left out (Fig. 3.15): first those that
         :func:`floating_disks` finds, then any group that still makes the lattice singular
@@ -411,9 +447,11 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                     with warnings.catch_warnings():
                         warnings.simplefilter("ignore", RuntimeWarning)
                         state = solve_vertical_load(
-                            held, material, vertical_load_N, contacts=contacts, boundary_shear=d_gamma,
-                            start_areas=carried(areas, held), start_forces=carried(forces, held),
-                            open_rtol=open_rtol, max_area_iterations=area_iterations,
+                            held, material, vertical_load_N, contacts=contacts,
+                            boundary_shear=gamma if whole else d_gamma,
+                            start_areas=None if whole else carried(areas, held),
+                            start_forces=None if whole else carried(forces, held), open_rtol=open_rtol,
+                            max_area_iterations=TOTAL_AREA_ITERATIONS if whole else area_iterations,
                             area_mixing=SHEAR_AREA_MIXING, warn=False, tables=tables,
                             friction_fallback_rtol=FRICTION_FALLBACK_RTOL)
                     break
@@ -525,7 +563,10 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             load_before = shear_load(state)
             before = state
             try:
-                state, dropped, current = solve(current, d_gamma, keep, open_rtol_for(cr), step, gamma)
+                # Before the first mechanism the disks have not moved: "total" solves the whole
+                # distortion on them (ELASTIC_PHASES).
+                state, dropped, current = solve(current, d_gamma, keep, open_rtol_for(cr), step, gamma,
+                                                whole=elastic_phase == "total" and flow_load is None)
             except _RecoverableStepError:
                 if flow_load is None:
                     raise

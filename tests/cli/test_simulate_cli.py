@@ -151,9 +151,8 @@ def test_simulate_shear_passes_the_cap_on_elastic_increments(runner, tmp_path):
     assert bad.exit_code == 2 and not (tmp_path / "bad").exists()
 
 
-@pytest.mark.parametrize("flag, expected", [((), True), (("--no-mechanism-at-flow-load",), False),
-                                            (("--mechanism-at-flow-load",), True)])
-def test_simulate_shear_passes_the_flow_load_rule(runner, tmp_path, monkeypatch, flag, expected):
+def _record_simple_shear(monkeypatch):
+    """The keyword arguments the command passes to simple_shear (filled as it runs)."""
     from photolattice.lattice import shear as shear_module
 
     seen = {}
@@ -164,12 +163,34 @@ def test_simulate_shear_passes_the_flow_load_rule(runner, tmp_path, monkeypatch,
         return real(*args, **kwargs)
 
     monkeypatch.setattr("photolattice.lattice.simple_shear", recording)
+    return seen
+
+
+@pytest.mark.parametrize("flag, expected", [((), True), (("--no-mechanism-at-flow-load",), False),
+                                            (("--mechanism-at-flow-load",), True)])
+def test_simulate_shear_passes_the_flow_load_rule(runner, tmp_path, monkeypatch, flag, expected):
+    seen = _record_simple_shear(monkeypatch)
     out = tmp_path / "flow"
     result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.0002", "--no-plots",
                                   *flag, "--out", str(out), "-q"])
     assert result.exit_code == 0, result.output
     assert seen["mechanism_at_flow_load"] is expected
     assert json.loads((out / "summary.json").read_text())["parameters"]["mechanism_at_flow_load"] is expected
+
+
+@pytest.mark.parametrize("flag, expected", [((), "carried"), (("--elastic-phase", "total"), "total"),
+                                            (("--elastic-phase", "carried"), "carried")])
+def test_simulate_shear_passes_the_elastic_phase(runner, tmp_path, monkeypatch, flag, expected):
+    seen = _record_simple_shear(monkeypatch)
+    out = tmp_path / "phase"
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.00003", "--no-plots",
+                                  *flag, "--out", str(out), "-q"])
+    assert result.exit_code == 0, result.output
+    assert seen["elastic_phase"] == expected
+    assert json.loads((out / "summary.json").read_text())["parameters"]["elastic_phase"] == expected
+    bad = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.00003",
+                               "--elastic-phase", "whole", "--out", str(tmp_path / "bad")])
+    assert bad.exit_code == 2 and "--elastic-phase" in bad.output and not (tmp_path / "bad").exists()
 
 
 @pytest.mark.parametrize("strain, extra, message", [

@@ -12,11 +12,13 @@ from photolattice.lattice import (
     WALL_CODES,
     DiskMaterial,
     ShearStepError,
+    bar_shortenings,
     find_contacts,
     hill_stress,
     loose_packing,
     principal_stresses,
     simple_shear,
+    solve_vertical_load,
     steps_table,
 )
 from photolattice.lattice import shear as shear_module
@@ -981,3 +983,76 @@ def test_each_elastic_step_records_the_rise_of_its_shear_ratios(loose_steps):
     assert 0.01 < first.measures["ratio_rise"] < shear_module.SEED_RATIO_RISE * QUARTZ.friction_coefficient
     elastic = table["phase"] == "elastic"
     assert np.all(table["ratio_rise"][elastic] >= 0)
+
+
+def _chord_shortenings(state, disk):
+    """One disk's bars: their shortenings (m) in the truss and as chords of the elastic disk
+    (:func:`bar_shortenings`), and whether each is strong (not AWBAR)."""
+    bars, truss, elastic = bar_shortenings(state)
+    mine = state.lattice.bar_disk[bars] == disk
+    return truss[mine], elastic[mine], ~state.weak[bars[mine]]
+
+
+def test_settled_areas_make_the_truss_shorten_as_the_elastic_disks_under_the_vertical_load():
+    # Eq. 3.19's fixed point, A = F L / (E delta): each strong bar shortens by F L / (E A) = delta,
+    # its elastic disk's chord under the disk's forces (the loose packing: no contact at mu, so
+    # no bar carries an initial force from the friction redistribution).
+    state = solve_vertical_load(loose_packing(), QUARTZ, LOAD)
+    assert state.report["areas_converged"] and not np.any(state.initial_forces)
+    bars, truss, elastic = bar_shortenings(state)
+    strong = ~state.weak[bars]
+    assert strong.sum() > 0.7 * len(bars)
+    assert np.max(np.abs(truss[strong] - elastic[strong])) < 1e-4 * np.max(np.abs(elastic[strong]))
+    # A weak bar's length is the truss's geometry's, not eq. 3.19's (the loose disks' tension
+    # chords, free to lengthen as their determinate rims let them).
+    assert np.all(elastic[~strong] < 1e-3 * np.max(np.abs(elastic)))
+
+
+@pytest.mark.parametrize("disk", [53, 65])
+def test_solved_whole_an_elastic_increment_deforms_each_disk_as_the_elastic_disk(disk):
+    # Eq. 3.19 sizes each bar so that it shortens as the elastic disk's chord does under the
+    # forces the truss carries. Solved whole ("total"), every step's truss meets that under all
+    # its forces, so the change of its strong bars' lengths over an increment is the elastic
+    # disk's change under the change of its forces. Carried, the increment meets the truss at
+    # the areas sized for the vertical load: the interior disks' bars change 9 x as much
+    # (bench/seed_onset.py: an interior disk's truss is that much softer in pure shear).
+    total = [s.state for s in simple_shear(loose_packing(), QUARTZ, LOAD, 1e-5, elastic_phase="total")]
+    carried = [s.state for s in simple_shear(loose_packing(), QUARTZ, LOAD, 1e-5)]
+    assert total[1].report["areas_converged"]
+    truss0, elastic0, strong0 = _chord_shortenings(total[0], disk)
+    truss1, elastic1, strong1 = _chord_shortenings(total[1], disk)
+    both = strong0 & strong1
+    assert both.sum() >= 5        # the four rim chords and the column's diameter
+    change = (elastic1 - elastic0)[both]
+    assert np.linalg.norm(change) > 1e-3 * np.linalg.norm(elastic1[both])     # the shear changed them
+    assert np.linalg.norm((truss1 - truss0)[both] - change) < 0.02 * np.linalg.norm(change)
+    # Carried, state.u of the increment is the change itself (from the carried bar forces).
+    carried_truss, carried_elastic1, strong = _chord_shortenings(carried[1], disk)
+    carried_change = (carried_elastic1 - _chord_shortenings(carried[0], disk)[1])[strong]
+    assert np.linalg.norm(carried_truss[strong]) > 4 * np.linalg.norm(carried_change)
+
+
+def test_solved_whole_the_loose_columns_slide_on_their_vertical_planes_within_the_seeds_strains():
+    # Seed Fig. 4.9b: at 0.002 % the vertical-plane contact forces of the loose packing lean at
+    # atan 0.5 = 26.6 deg (sliding). With the elastic disks' stiffness ("total") they lean at
+    # 19 deg at 0.002 % and slide by 0.004 %; carried, 2.5 deg (bench/RESULTS.md, session 47).
+    def obliquity(step):
+        t = step.table
+        disks = np.array([str(o).isdigit() for o in t["other"]])
+        across = disks & (np.abs(t["fx_N"]) > np.abs(t["fy_N"]))
+        return np.degrees(np.median(np.arctan2(np.abs(t["fy_N"][across]), np.abs(t["fx_N"][across]))))
+
+    total = list(simple_shear(loose_packing(), QUARTZ, LOAD, 4e-5, elastic_phase="total"))
+    carried = list(simple_shear(loose_packing(), QUARTZ, LOAD, 2e-5))
+    assert 15.0 < obliquity(total[2]) < 26.6
+    assert obliquity(total[4]) == pytest.approx(np.degrees(np.arctan(0.5)), abs=0.5)
+    assert obliquity(carried[2]) < 5.0
+    # Both are exact equilibria of the same load: the bottom wall carries the platen's.
+    for step in total:
+        bottom = step.state.lattice.contacts.other == WALL_CODES["bottom"]
+        assert step.state.normal_N[bottom, 0].sum() == pytest.approx(LOAD, rel=1e-6)
+
+
+def test_an_unknown_elastic_phase_is_refused_before_any_work():
+    with pytest.raises(InputError, match="elastic_phase: must be one of carried, total"):
+        next(simple_shear(loose_packing(), QUARTZ, LOAD, 0.1, elastic_phase="whole"))
