@@ -381,10 +381,10 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
     # Whether the Newton placement is still tried first (until it first fails).
     newton = NewtonSwitch()
 
-    def solve(current, d_gamma, keep, open_rtol, step, gamma, whole=False):
+    def solve(current, d_gamma, keep, open_rtol, step, gamma, afresh=False):
         """The lattice at ``current`` positions, on the disks a load path holds, continuing
         from the carried bar forces with a boundary distortion increment ``d_gamma``; with
-        ``whole`` (elastic_phase "total"), afresh as step 0 under the whole distortion ``gamma``:
+        ``afresh`` (elastic_phase "total"), as step 0 is under the whole distortion ``gamma``:
         no initial forces, Fig. 3.2's areas, eq. 3.19 to convergence. Started from the previous
         step's areas instead, a whole solve lands on another of the iterations' fixed points
         (re-solving the dense packing's vertical load from its own converged areas leaves
@@ -448,10 +448,10 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                         warnings.simplefilter("ignore", RuntimeWarning)
                         state = solve_vertical_load(
                             held, material, vertical_load_N, contacts=contacts,
-                            boundary_shear=gamma if whole else d_gamma,
-                            start_areas=None if whole else carried(areas, held),
-                            start_forces=None if whole else carried(forces, held), open_rtol=open_rtol,
-                            max_area_iterations=TOTAL_AREA_ITERATIONS if whole else area_iterations,
+                            boundary_shear=gamma if afresh else d_gamma,
+                            start_areas=None if afresh else carried(areas, held),
+                            start_forces=None if afresh else carried(forces, held), open_rtol=open_rtol,
+                            max_area_iterations=TOTAL_AREA_ITERATIONS if afresh else area_iterations,
                             area_mixing=SHEAR_AREA_MIXING, warn=False, tables=tables,
                             friction_fallback_rtol=FRICTION_FALLBACK_RTOL)
                     break
@@ -563,10 +563,10 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
             load_before = shear_load(state)
             before = state
             try:
-                # Before the first mechanism the disks have not moved: "total" solves the whole
-                # distortion on them (ELASTIC_PHASES).
+                # Before the first mechanism no framework has moved the disks: "total" solves the
+                # whole distortion on them (ELASTIC_PHASES).
                 state, dropped, current = solve(current, d_gamma, keep, open_rtol_for(cr), step, gamma,
-                                                whole=elastic_phase == "total" and flow_load is None)
+                                                afresh=elastic_phase == "total" and flow_load is None)
             except _RecoverableStepError:
                 if flow_load is None:
                     raise
