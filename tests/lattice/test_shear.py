@@ -1003,8 +1003,8 @@ def test_settled_areas_make_the_truss_shorten_as_the_elastic_disks_under_the_ver
     strong = ~state.weak[bars]
     assert strong.sum() > 0.7 * len(bars)
     assert np.max(np.abs(truss[strong] - elastic[strong])) < 1e-4 * np.max(np.abs(elastic[strong]))
-    # A weak bar's length is the truss's geometry's, not eq. 3.19's (the loose disks' tension
-    # chords, free to lengthen as their determinate rims let them).
+    # The weak bars are chords the elastic disk lengthens (the loose disks' tension chords,
+    # 3.1.6), which eq. 3.19 cannot size: their length is the truss's geometry's.
     assert np.all(elastic[~strong] < 1e-3 * np.max(np.abs(elastic)))
 
 
