@@ -356,7 +356,8 @@ def bar_shortenings(state):
     """
     tables = LatticeTables(state.packing, state.lattice.contacts, state.material)
     lattice = state.lattice
-    if not np.array_equal(tables.lattice.bar_nodes, lattice.bar_nodes):   # pragma: no cover - build_lattice is deterministic
+    # build_lattice is deterministic: the same packing and contacts give the same bars.
+    if not np.array_equal(tables.lattice.bar_nodes, lattice.bar_nodes):   # pragma: no cover
         raise ValueError("bar_shortenings: the state's lattice is not the one its packing and contacts build")
     bars, elastic = _elastic_shortenings(state.slot_forces, lattice, state.packing, state.material,
                                          tables.direction, tables.rim, tables.contact_radius)
