@@ -61,8 +61,6 @@ MECHANISM_INCREMENT = 1e-3
 #: elastic disks under all their forces, so the increments follow the elastic disks
 #: (tests/lattice/test_shear.py; bench/RESULTS.md, session 47).
 ELASTIC_PHASES = ("carried", "total")
-#: Eq. 3.19 iterations at most for an elastic increment solved whole ("total"): step 0's.
-TOTAL_AREA_ITERATIONS = 300
 #: The seed's reason for its elastic increment (3.2.1): 1e-5 was "chosen in order to keep the
 #: increase in the value of the shear stress ratios below 20% of the coefficient of friction".
 #: Each step records the largest such rise (``measures["ratio_rise"]``, :func:`largest_ratio_rise`);
@@ -311,8 +309,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
         "carried" (the default, every figure of bench/RESULTS.md before session 47): each
         increment's distortion on top of the previous step's bar forces, ``area_iterations``
         of eq. 3.19. "total": the vertical load and the whole distortion so far, from no
-        initial forces, as step 0 is solved (from Fig. 3.2's areas, eq. 3.19 to convergence, at
-        most TOTAL_AREA_ITERATIONS), so that every disk's truss reproduces the
+        initial forces, as step 0 is solved (from Fig. 3.2's areas, eq. 3.19 to convergence
+        within :func:`.model.solve_vertical_load`'s limit), so that every disk's truss reproduces the
         elastic disk (eq. 3.19) under all its forces, the shear's included. The increments then
         follow the elastic disks' shear stiffness, 8-9 x the carried truss's: the loose
         packing's vertical-plane obliquity reaches 19 deg at 0.002 % (seed 26.5 deg; 2.5 deg
@@ -451,7 +449,8 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                             boundary_shear=gamma if afresh else d_gamma,
                             start_areas=None if afresh else carried(areas, held),
                             start_forces=None if afresh else carried(forces, held), open_rtol=open_rtol,
-                            max_area_iterations=TOTAL_AREA_ITERATIONS if afresh else area_iterations,
+                            # Afresh, step 0's limit on the area iterations (solve_vertical_load's).
+                            **({} if afresh else {"max_area_iterations": area_iterations}),
                             area_mixing=SHEAR_AREA_MIXING, warn=False, tables=tables,
                             friction_fallback_rtol=FRICTION_FALLBACK_RTOL)
                     break
