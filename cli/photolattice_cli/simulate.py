@@ -158,6 +158,13 @@ def _analysis_hint(contacts, summary_path):
                    "increment on top of the previous step's bar forces; 'total', the whole distortion so far "
                    "solved afresh with the bar areas (eq. 3.19) to convergence, so that every disk's truss "
                    "follows the elastic disk (8-9 x stiffer in shear than carried; bench/RESULTS.md, session 47).")
+@click.option("--paths", "n_paths", type=click.IntRange(min=1), default=1, show_default=True,
+              help="With --shear-strain: also run the test under loads changed by 1e-12, 2e-12, ... of "
+                   "themselves, PATHS paths in all, and write each figure's spread over them (paths.csv, "
+                   "paths.png, summary.json: paths). The dense test is chaotic: each such load takes another "
+                   "path through the same physics (bench/RESULTS.md).")
+@click.option("--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Processes for --paths (the paths do not depend on it).")
 @click.option("--picture-strains", default="0.0001,0.0004,0.1,0.3", show_default=True,
               help="Shear strains (comma separated) at which to draw forces, frameworks and boundaries "
                    "(besides the start, the first mechanism and the end).")
@@ -172,8 +179,8 @@ def _analysis_hint(contacts, summary_path):
 @user_errors
 def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_per_m, frame, disk_diameter,
                      contact_tolerance, drop_floating, shear_strain, elastic_increment, mechanism_increment,
-                     elastic_per_step, mechanism_at_flow_load, elastic_phase, picture_strains, no_plots, out_dir,
-                     checkpoint_path, quiet):
+                     elastic_per_step, mechanism_at_flow_load, elastic_phase, n_paths, jobs, picture_strains,
+                     no_plots, out_dir, checkpoint_path, quiet):
     """Contact forces of a packing under a vertical load (and simple shear) by the lattice type model
     (seed Part I)."""
     start = time.perf_counter()
@@ -215,6 +222,9 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
 
     if shear_strain is not None and checkpoint_path is not None:
         raise UsageFailure("--checkpoint: only for the vertical-load analysis (without --shear-strain)")
+    if n_paths > 1 and not shear_strain:
+        raise UsageFailure("--paths: only for a shear test (give --shear-strain > 0): under the vertical load "
+                           "alone every path is the same")
     if shear_strain is not None:
         from .simulate_shear import run_shear
 
@@ -238,14 +248,14 @@ def simulate_command(packing_spec, material, vertical_load, n_disks, seed, px_pe
                          elastic_phase=elastic_phase, picture_strains=picture_strains,
                          contact_tolerance=contact_tolerance,
                          no_plots=no_plots, out_dir=out_dir, quiet=quiet, source=source, dropped=dropped,
-                         pairs=pairs,
+                         pairs=pairs, n_paths=n_paths, jobs=jobs,
                          parameters={"packing": packing_spec, "material": record.name,
                                      "vertical_load_N": vertical_load, "shear_strain": shear_strain,
                                      "elastic_increment": elastic_increment,
                                      "mechanism_increment": mechanism_increment,
                                      "elastic_per_step": elastic_per_step,
                                      "mechanism_at_flow_load": mechanism_at_flow_load,
-                                     "elastic_phase": elastic_phase,
+                                     "elastic_phase": elastic_phase, "paths": n_paths,
                                      "n_disks": n_disks if packing_spec == "random" else None, "seed": seed,
                                      "px_per_m": px_per_m, "frame": frame, "disk_diameter_m": disk_diameter,
                                      "contact_tolerance": contact_tolerance,

@@ -41,22 +41,45 @@ def _label(gamma):
 
 def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic_increment, mechanism_increment,
               elastic_per_step, picture_strains, contact_tolerance, no_plots, out_dir, quiet, source, dropped,
-              parameters, started, mechanism_at_flow_load, elastic_phase="carried", pairs=None):
-    """Run the test, write its tables and pictures (also when a step fails), and report."""
+              parameters, started, mechanism_at_flow_load, elastic_phase="carried", pairs=None, n_paths=1, jobs=1):
+    """Run the test, write its tables and pictures (also when a step fails), and report.
+
+    With ``n_paths`` > 1 the test is also run under the loads of paths 1 .. n_paths - 1
+    (:func:`photolattice.lattice.shear_paths`), in ``jobs - 1`` processes beside this one while it
+    runs path 0 (the load as given, with all its outputs), or after it with ``jobs`` 1.
+    """
     wanted = _parse_strains(picture_strains)
     # Bad strains or increments are said before anything is printed or computed.
     lattice.check_shear_inputs(shear_strain, elastic_increment, mechanism_increment)
-    steps = []
-    failure = None
     if not quiet:
         click.echo(f"{packing.name}: {len(packing)} disks, load {vertical_load:g} N, simple shear to "
-                   f"{shear_strain:g}", err=True)
-    generator = lattice.simple_shear(packing, material, vertical_load, shear_strain,
-                                     elastic_increment=elastic_increment,
-                                     mechanism_increment=mechanism_increment, elastic_per_step=elastic_per_step,
-                                     gap_rtol=contact_tolerance, mechanism_at_flow_load=mechanism_at_flow_load,
-                                     elastic_phase=elastic_phase,
-                                     contacts=None if pairs is None else lattice.contacts_from_pairs(packing, pairs))
+                   f"{shear_strain:g}" + (f", {n_paths} paths" if n_paths > 1 else ""), err=True)
+    options = dict(elastic_increment=elastic_increment, mechanism_increment=mechanism_increment,
+                   elastic_per_step=elastic_per_step, gap_rtol=contact_tolerance,
+                   mechanism_at_flow_load=mechanism_at_flow_load, elastic_phase=elastic_phase,
+                   contacts=None if pairs is None else lattice.contacts_from_pairs(packing, pairs))
+    pool = futures = None
+    if n_paths > 1 and jobs > 1:
+        # The other paths start first, in their own processes, and run while this one runs path 0.
+        pool = lattice.path_pool(min(jobs - 1, n_paths - 1))
+        futures = lattice.submit_paths(pool, packing, material, vertical_load, shear_strain, range(1, n_paths),
+                                       options)
+    try:
+        return _run_and_write(packing, material, record, vertical_load, shear_strain, options, wanted, no_plots,
+                          out_dir, quiet, source, dropped, parameters, started, n_paths, futures)
+    finally:
+        if pool is not None:
+            # Every path collected, unless path 0 failed first: then the paths not started are
+            # cancelled and the running ones finish (a pool left running breaks its pipes at exit).
+            pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _run_and_write(packing, material, record, vertical_load, shear_strain, options, wanted, no_plots, out_dir, quiet,
+                   source, dropped, parameters, started, n_paths, futures):
+    steps = []
+    failure = None
+    path_started = time.perf_counter()
+    generator = lattice.simple_shear(packing, material, vertical_load, shear_strain, **options)
     length = 1000
 
     def label(step):
@@ -85,8 +108,11 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
             bar.__exit__(None, None, None)
     if not steps:
         raise ComputationFailure(str(failure))
-    elapsed = time.perf_counter() - started
+    path_seconds = time.perf_counter() - path_started
     steps_tab = lattice.steps_table(steps)
+    # The other paths (--paths): collected, or run here now, before anything is written.
+    others = _other_paths(packing, material, vertical_load, shear_strain, options, n_paths, futures, quiet)
+    elapsed = time.perf_counter() - started
     contacts = _concat([s.table for s in steps])
     disks = _concat([lattice.step_disk_table(s, packing) for s in steps])
     last = steps[-1]
@@ -160,6 +186,25 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
         outputs.add(out_dir / "network.png", network_png(
             network_tab, last_network, which=f"shear strain {100 * last.shear_strain:.4g} %", name=packing.name,
             y_down=False, x="shear_strain", xlabel="shear strain (%)", x_scale=100.0))
+    if n_paths > 1:
+        every = [{"path": 0, "load_N": vertical_load, "steps": steps_tab,
+                  "failure": None if failure is None else str(failure), "seconds": path_seconds}] + others
+        paths_tab = lattice.paths_table(every)
+        results["paths"] = {"count": n_paths, "load_step": lattice.PATH_LOAD_STEP,
+                            "completed": int(np.sum(paths_tab["completed"])),
+                            "spread": lattice.paths_spread(paths_tab)}
+        outputs.add(out_dir / "paths.csv", plio.encode_csv(paths_tab).encode())
+        for other in others:
+            if other["steps"] is not None:
+                outputs.add(out_dir / "paths" / f"path_{other['path']}_steps.csv",
+                            plio.encode_csv(other["steps"], lattice.STEP_COLUMNS).encode())
+        if not no_plots:
+            from photolattice.plot import plot_paths
+
+            drawn = [(_path_label(p), p["steps"]) for p in every if p["steps"] is not None]
+            outputs.add(out_dir / "paths.png", figure_png(
+                lambda axes: plot_paths(drawn, axes=axes, title=f"{packing.name}: {n_paths} paths"),
+                figsize=(15, 4.8), ncols=3))
     outputs.add(out_dir / "summary.json", plio.encode_json(summary))
     outputs.commit()
     first = results["first_mechanism_shear_strain"]
@@ -196,8 +241,67 @@ def run_shear(packing, material, record, vertical_load, shear_strain, *, elastic
                    f"more than the {lattice.shear.SEED_RATIO_RISE:g} mu the seed chose its 1e-5 for (Part I 3.2.1): "
                    "a smaller --elastic-increment follows the elastic phase more closely (steps.csv: ratio_rise)",
                    err=True)
+    if n_paths > 1:
+        click.echo(_spread_line(results["paths"]), err=quiet)
     if failure is not None:
         raise ComputationFailure(f"{failure}; the {len(steps)} steps before it are written to {out_dir}")
+
+
+def _path_label(result):
+    k = result["path"]
+    return "path 0 (the load as given)" if k == 0 else f"path {k} (load x (1 + {k:g}e-12))"
+
+
+def _other_paths(packing, material, vertical_load, shear_strain, options, n_paths, futures, quiet):
+    """Paths 1 .. n_paths - 1: from ``futures`` (their processes) or run here. A path whose process
+    fails outright is a row with its reason; the others go on."""
+    if n_paths < 2:
+        return []
+
+    def report(result):
+        if not quiet:
+            click.echo(f"  {_path_label(result)}: {_path_line(result)}", err=True)
+
+    if futures is None:
+        return lattice.shear_paths(packing, material, vertical_load, shear_strain, n_paths, first=1,
+                                   progress=report, **options)
+    others = []
+    for k, future in futures:
+        try:
+            result = future.result()
+        except Exception as exc:   # a worker that died or raised: said in its row, the others kept
+            result = {"path": k, "load_N": lattice.path_load(vertical_load, k), "steps": None,
+                      "failure": f"{type(exc).__name__}: {exc}", "seconds": float("nan")}
+        report(result)
+        others.append(result)
+    return others
+
+
+def _path_line(result):
+    steps = result["steps"]
+    if steps is None:
+        return f"failed: {result['failure']}"
+    figures = lattice.path_figures(steps)
+    first = figures["first_mechanism_shear_strain"]
+    line = (f"to {100 * figures['reached_shear_strain']:.4g} %, first mechanism at "
+            f"{'none' if not np.isfinite(first) else f'{100 * first:.4g} %'}, in {result['seconds']:.1f} s")
+    return line + (f"; stopped: {result['failure']}" if result["failure"] else "")
+
+
+def _spread_line(paths):
+    """One line: the first mechanism's strain and psi at it over the paths (paths.csv has the rest)."""
+    spread = paths["spread"]
+
+    def span(name, scale, unit):
+        s = spread.get(name, {})
+        if not s.get("paths"):
+            return "none"
+        return f"{scale * s['median']:.4g}{unit} (range {scale * s['min']:.4g}-{scale * s['max']:.4g})"
+
+    return (f"{paths['count']} paths ({paths['completed']} to the end): first mechanism at "
+            f"{span('first_mechanism_shear_strain', 100, ' %')}, psi at it "
+            f"{span('psi_deg_at_first_mechanism', 1, ' deg')}, largest force "
+            f"{span('largest_contact_N', 1, ' N')} (paths.csv)")
 
 
 def _concat(tables):

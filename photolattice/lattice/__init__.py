@@ -4,7 +4,8 @@ Build a packing (:func:`loose_packing`, :func:`dense_packing`,
 :func:`deposited_packing`, :func:`packing_from_table`), solve it under the
 vertical load (:func:`solve_vertical_load`), read the tables
 (:func:`lattice_contact_table`, ...), or shear it to large strain (:func:`simple_shear`)
-and take the assembly measures of each step (:func:`steps_table`, :mod:`.measures`).
+and take the assembly measures of each step (:func:`steps_table`, :mod:`.measures`), on
+several paths of a chaotic test (:func:`shear_paths`, :mod:`.paths`).
 Never touches images.
 """
 
@@ -44,6 +45,9 @@ from .shear import (
     step_disk_table,
     steps_table,
 )
+from .paths import (PATH_LOAD_STEP, PATH_STRAINS, path_figures, path_load, path_pool, paths_spread, paths_table,
+                    run_path, submit_paths,
+                    shear_paths)
 from .solver import SingularLatticeError, TrussSolver
 from .tables import (
     constraint_ratio,
@@ -67,5 +71,8 @@ __all__ = [
     "find_contacts", "floating_disks", "lattice_bar_table", "lattice_contact_table",
     "lattice_disk_table", "loose_packing", "packing_from_table", "remove_floating", "require_held",
     "bar_shortenings", "solve_held_disks", "solve_vertical_load",
+    "PATH_LOAD_STEP", "PATH_STRAINS", "path_figures", "path_load", "path_pool", "paths_spread", "paths_table",
+    "run_path", "submit_paths",
+    "shear_paths",
     "wall_force_sums",
 ]

@@ -9,6 +9,7 @@ from .shear import (
     plot_boundary_forces,
     plot_displacements,
     plot_framework,
+    plot_paths,
     plot_shear_ratios,
     plot_stresses,
     plot_volume_change,
@@ -17,5 +18,5 @@ from .shear import (
 __all__ = ["block_mean", "display_step", "force_magnitudes", "on_display_grid", "plot_boundary_forces",
            "plot_contact_rose", "plot_contact_values", "plot_displacements", "plot_force_chains",
            "plot_force_distribution", "plot_force_distributions", "plot_force_vectors", "plot_framework",
-           "plot_g2_against_pressure", "plot_network_series", "plot_overlay", "plot_sequence", "plot_sequence_comparison", "plot_shear_ratios",
+           "plot_g2_against_pressure", "plot_network_series", "plot_overlay", "plot_paths", "plot_sequence", "plot_sequence_comparison", "plot_shear_ratios",
            "plot_stresses", "plot_volume_change", "sequence_series"]

@@ -87,6 +87,35 @@ def plot_stresses(steps, *, ax=None, title=None):
     return _finish(ax, title)
 
 
+def plot_paths(paths, *, axes=None, title=None):
+    """Several paths of one test (:func:`photolattice.lattice.shear_paths`) against shear strain:
+    the vertical-plane shear stress ratio, the void ratio and the largest contact force.
+
+    ``paths`` is a sequence of ``(label, steps table)``; the first is drawn over the others, in
+    black. ``axes`` are three axes (a new row of three by default).
+    """
+    import matplotlib.pyplot as plt
+
+    if axes is None:
+        _, axes = plt.subplots(1, 3, figsize=(15, 4.5))
+    panels = (("ratio_vertical", "shear stress ratio, vertical planes"), ("void_ratio", "void ratio"),
+              ("max_contact_N", "largest contact force (N)"))
+    for ax, (column, label) in zip(axes, panels):
+        every = []
+        for k, (name, steps) in reversed(list(enumerate(paths))):
+            g = 100 * np.asarray(steps["shear_strain"], dtype=float)
+            keep = g > 0
+            every.append(g)
+            ax.plot(g[keep], np.asarray(steps[column], dtype=float)[keep], lw=1.6 if k == 0 else 0.9,
+                    color="k" if k == 0 else f"C{k % 10}", alpha=1.0 if k == 0 else 0.8, label=name, zorder=3 - (k > 0))
+        _strain_axis(ax, np.concatenate(every) if every else np.zeros(0))
+        ax.set_ylabel(label)
+    axes[0].legend(fontsize=8)
+    if title:
+        axes[1].set_title(title)
+    return axes
+
+
 def plot_framework(disks, links, *, ax=None, box=None, title=None):
     """A mechanism framework (Figs. 4.7, 4.13): bars between centroids, stiff ones thick.
 

@@ -472,3 +472,61 @@ def test_simulate_shear_says_when_the_elastic_increment_is_coarse_by_the_seeds_r
     results = json.loads((coarse / "summary.json").read_text())["results"]
     assert results["first_increment_ratio_rise_mu"] > 0.2
     assert "ratio_rise" in plio.read_table(coarse / "steps.csv")
+
+
+def test_simulate_shear_on_several_paths_writes_their_spread(runner, tmp_path):
+    out = tmp_path / "paths"
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.00004", "--paths", "3",
+                                  "--jobs", "2", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "path 1 (load x (1 + 1e-12))" in result.output and "path 2 (load x (1 + 2e-12))" in result.output
+    assert "3 paths (3 to the end)" in result.output
+    paths = plio.read_table(out / "paths.csv")
+    assert list(paths["path"]) == [0, 1, 2]
+    assert list(paths["completed"]) == [1, 1, 1]
+    steps = plio.read_table(out / "steps.csv")
+    assert paths["step_count"][0] == len(steps["step"])
+    for k in (1, 2):
+        other = plio.read_table(out / "paths" / f"path_{k}_steps.csv")
+        assert list(other["shear_strain"]) == pytest.approx(list(steps["shear_strain"]))
+    assert (out / "paths.png").stat().st_size > 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["parameters"]["paths"] == 3
+    spread = summary["results"]["paths"]["spread"]
+    assert spread["reached_shear_strain"]["paths"] == 3
+    assert spread["initial_shear_modulus_Pa"]["min"] <= spread["initial_shear_modulus_Pa"]["max"]
+
+
+def test_simulate_paths_need_a_shear_test(runner, tmp_path):
+    out = tmp_path / "never"
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--paths", "2", "--out", str(out), "-q"])
+    assert result.exit_code == 2, result.output
+    assert "--paths" in result.output and "--shear-strain" in result.output
+    assert not out.exists()
+    bad = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.00004", "--paths", "0",
+                               "--out", str(out), "-q"])
+    assert bad.exit_code == 2 and not out.exists()
+
+
+def test_simulate_a_failed_path_is_said_in_its_row_and_the_others_go_on(runner, tmp_path, monkeypatch):
+    from photolattice.lattice import SingularLatticeError
+    from photolattice.lattice import shear as shear_module
+
+    real = shear_module.solve_vertical_load
+
+    def failing_off_the_load(packing, material, load, *args, **kwargs):
+        if load != 268.0:
+            raise SingularLatticeError("planted singular lattice", [])
+        return real(packing, material, load, *args, **kwargs)
+
+    monkeypatch.setattr(shear_module, "solve_vertical_load", failing_off_the_load)
+    out = tmp_path / "paths"
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.00003", "--paths", "2",
+                                  "--no-plots", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "path 1 (load x (1 + 1e-12)): failed" in result.output and "planted singular lattice" in result.output
+    paths = plio.read_table(out / "paths.csv")
+    assert list(paths["completed"]) == [1, 0]
+    assert "planted singular lattice" in str(paths["failure"][1])
+    assert not (out / "paths" / "path_1_steps.csv").exists()
+    assert json.loads((out / "summary.json").read_text())["results"]["paths"]["completed"] == 1
