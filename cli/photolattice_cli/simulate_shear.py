@@ -263,10 +263,17 @@ def _other_paths(packing, material, vertical_load, shear_strain, options, n_path
             click.echo(f"  {_path_label(result)}: {_path_line(result)}", err=True)
 
     if futures is None:
-        return lattice.shear_paths(packing, material, vertical_load, shear_strain, n_paths, first=1,
-                                   progress=report, **options)
+        others = []
+        for k in range(1, n_paths):
+            if not quiet:
+                click.echo(f"  {_path_label({'path': k})}: running ({k} of {n_paths - 1} more)", err=True)
+            others += lattice.shear_paths(packing, material, vertical_load, shear_strain, k + 1, first=k,
+                                          progress=report, **options)
+        return others
     others = []
     for k, future in futures:
+        if not quiet and not future.done():
+            click.echo(f"  {_path_label({'path': k})}: waiting for its process", err=True)
         try:
             result = future.result()
         except Exception as exc:   # a worker that died or raised: said in its row, the others kept
@@ -283,8 +290,9 @@ def _path_line(result):
         return f"failed: {result['failure']}"
     figures = lattice.path_figures(steps)
     first = figures["first_mechanism_shear_strain"]
-    line = (f"to {100 * figures['reached_shear_strain']:.4g} %, first mechanism at "
-            f"{'none' if not np.isfinite(first) else f'{100 * first:.4g} %'}, in {result['seconds']:.1f} s")
+    line = (f"to {100 * figures['reached_shear_strain']:.4g} %, "
+            f"{'no mechanism' if not np.isfinite(first) else f'first mechanism at {100 * first:.4g} %'}, "
+            f"in {result['seconds']:.1f} s")
     return line + (f"; stopped: {result['failure']}" if result["failure"] else "")
 
 
@@ -293,15 +301,17 @@ def _spread_line(paths):
     spread = paths["spread"]
 
     def span(name, scale, unit):
-        s = spread.get(name, {})
-        if not s.get("paths"):
-            return "none"
+        s = spread[name]
         return f"{scale * s['median']:.4g}{unit} (range {scale * s['min']:.4g}-{scale * s['max']:.4g})"
 
-    return (f"{paths['count']} paths ({paths['completed']} to the end): first mechanism at "
-            f"{span('first_mechanism_shear_strain', 100, ' %')}, psi at it "
-            f"{span('psi_deg_at_first_mechanism', 1, ' deg')}, largest force "
-            f"{span('largest_contact_N', 1, ' N')} (paths.csv)")
+    mechanisms = spread["first_mechanism_shear_strain"]["paths"]
+    line = f"{paths['count']} paths ({paths['completed']} to the end): "
+    if mechanisms:
+        line += (f"first mechanism on {mechanisms} at {span('first_mechanism_shear_strain', 100, ' %')}, psi at it "
+                 f"{span('psi_deg_at_first_mechanism', 1, ' deg')}, ")
+    else:
+        line += "no mechanism on any, "
+    return line + f"largest force {span('largest_contact_N', 1, ' N')} (paths.csv)"
 
 
 def _concat(tables):

@@ -476,11 +476,12 @@ def test_simulate_shear_says_when_the_elastic_increment_is_coarse_by_the_seeds_r
 
 def test_simulate_shear_on_several_paths_writes_their_spread(runner, tmp_path):
     out = tmp_path / "paths"
-    result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.00004", "--paths", "3",
+    # Past the loose test's first mechanism (0.037 %), which every path reaches alike.
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.0004", "--paths", "3",
                                   "--jobs", "2", "--out", str(out)])
     assert result.exit_code == 0, result.output
     assert "path 1 (load x (1 + 1e-12))" in result.output and "path 2 (load x (1 + 2e-12))" in result.output
-    assert "3 paths (3 to the end)" in result.output
+    assert "3 paths (3 to the end): first mechanism on 3 at 0.037 % (range 0.037-0.037)" in result.output
     paths = plio.read_table(out / "paths.csv")
     assert list(paths["path"]) == [0, 1, 2]
     assert list(paths["completed"]) == [1, 1, 1]
@@ -497,7 +498,7 @@ def test_simulate_shear_on_several_paths_writes_their_spread(runner, tmp_path):
     assert spread["initial_shear_modulus_Pa"]["min"] <= spread["initial_shear_modulus_Pa"]["max"]
 
 
-def test_simulate_paths_need_a_shear_test(runner, tmp_path):
+def test_simulate_paths_need_a_shear_test_and_say_when_none_reaches_a_mechanism(runner, tmp_path):
     out = tmp_path / "never"
     result = runner.invoke(main, ["simulate", "--packing", "loose", "--paths", "2", "--out", str(out), "-q"])
     assert result.exit_code == 2, result.output
@@ -506,6 +507,10 @@ def test_simulate_paths_need_a_shear_test(runner, tmp_path):
     bad = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.00004", "--paths", "0",
                                "--out", str(out), "-q"])
     assert bad.exit_code == 2 and not out.exists()
+    short = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.00002", "--paths", "2",
+                                 "--no-plots", "--out", str(out)])
+    assert short.exit_code == 0, short.output
+    assert "2 paths (2 to the end): no mechanism on any, largest force" in short.output
 
 
 def test_simulate_a_failed_path_is_said_in_its_row_and_the_others_go_on(runner, tmp_path, monkeypatch):
