@@ -242,7 +242,7 @@ def _run_and_write(packing, material, record, vertical_load, shear_strain, optio
                    "a smaller --elastic-increment follows the elastic phase more closely (steps.csv: ratio_rise)",
                    err=True)
     if n_paths > 1:
-        click.echo(_spread_line(results["paths"]), err=quiet)
+        click.echo(_spread_line(results["paths"]))
     if failure is not None:
         raise ComputationFailure(f"{failure}; the {len(steps)} steps before it are written to {out_dir}")
 
@@ -253,8 +253,8 @@ def _path_label(result):
 
 
 def _other_paths(packing, material, vertical_load, shear_strain, options, n_paths, futures, quiet):
-    """Paths 1 .. n_paths - 1: from ``futures`` (their processes) or run here. A path whose process
-    fails outright is a row with its reason; the others go on."""
+    """Paths 1 .. n_paths - 1: from ``futures`` (their processes) or run here, one after the other.
+    A path that raises (or whose process dies) is a row with its reason; the others go on."""
     if n_paths < 2:
         return []
 
@@ -262,21 +262,17 @@ def _other_paths(packing, material, vertical_load, shear_strain, options, n_path
         if not quiet:
             click.echo(f"  {_path_label(result)}: {_path_line(result)}", err=True)
 
-    if futures is None:
-        others = []
-        for k in range(1, n_paths):
-            if not quiet:
-                click.echo(f"  {_path_label({'path': k})}: running ({k} of {n_paths - 1} more)", err=True)
-            others += lattice.shear_paths(packing, material, vertical_load, shear_strain, k + 1, first=k,
-                                          progress=report, **options)
-        return others
     others = []
-    for k, future in futures:
-        if not quiet and not future.done():
-            click.echo(f"  {_path_label({'path': k})}: waiting for its process", err=True)
+    for k in range(1, n_paths):
+        future = None if futures is None else dict(futures)[k]
+        if not quiet:
+            waiting = "running" if future is None else None if future.done() else "waiting for its process"
+            if waiting:
+                click.echo(f"  {_path_label({'path': k})}: {waiting} ({k} of {n_paths - 1} more)", err=True)
         try:
-            result = future.result()
-        except Exception as exc:   # a worker that died or raised: said in its row, the others kept
+            result = (lattice.run_path(packing, material, vertical_load, shear_strain, k, options) if future is None
+                      else future.result())
+        except Exception as exc:   # a path that raised, or a process that died: its row says why
             result = {"path": k, "load_N": lattice.path_load(vertical_load, k), "steps": None,
                       "failure": f"{type(exc).__name__}: {exc}", "seconds": float("nan")}
         report(result)

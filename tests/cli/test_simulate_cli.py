@@ -535,3 +535,22 @@ def test_simulate_a_failed_path_is_said_in_its_row_and_the_others_go_on(runner, 
     assert "planted singular lattice" in str(paths["failure"][1])
     assert not (out / "paths" / "path_1_steps.csv").exists()
     assert json.loads((out / "summary.json").read_text())["results"]["paths"]["completed"] == 1
+
+
+def test_simulate_a_path_that_raises_is_a_row_with_its_reason(runner, tmp_path, monkeypatch):
+    from photolattice.lattice import paths as paths_module
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("planted: this path's process broke")
+
+    # Paths 1 .. N - 1 only (path 0 is the command's own run of lattice.simple_shear).
+    monkeypatch.setattr(paths_module, "simple_shear", broken)
+    out = tmp_path / "paths"
+    result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.00002", "--paths", "3",
+                                  "--no-plots", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "path 2 (load x (1 + 2e-12)): running (2 of 2 more)" in result.output
+    paths = plio.read_table(out / "paths.csv")
+    assert list(paths["completed"]) == [1, 0, 0]
+    assert all("RuntimeError: planted" in str(f) for f in paths["failure"][1:])
+    assert "3 paths (1 to the end)" in result.output
