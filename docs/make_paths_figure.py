@@ -49,8 +49,6 @@ def main():
     for ax, column in zip(axes, ("ratio_vertical", "void_ratio", "max_contact_N")):
         for k, (gamma, value) in enumerate(SEED[column]):
             ax.plot([gamma], [value], "r*", ms=11, zorder=5, label="the seed" if k == 0 else None)
-    # The forces span 24 N to hundreds past 25 %: a log axis keeps the seed's early ones readable.
-    axes[2].set_yscale("log")
     # One legend, where the void ratio's panel is empty (small strains, above the start).
     axes[0].get_legend().remove()
     axes[1].legend(fontsize=7, loc="center left")

@@ -110,6 +110,12 @@ def plot_paths(paths, *, axes=None, title=None):
                     color="k" if k == 0 else f"C{k % 10}", alpha=1.0 if k == 0 else 0.8, label=name, zorder=3 - (k > 0))
         _strain_axis(ax, np.concatenate(every) if every else np.zeros(0))
         ax.set_ylabel(label)
+    # Past a path's collapse its largest force runs to hundreds of N: a log axis keeps the
+    # elastic phase's tens readable beside them.
+    forces = np.concatenate([np.asarray(steps["max_contact_N"], dtype=float) for _, steps in paths] or [np.zeros(0)])
+    forces = forces[np.isfinite(forces) & (forces > 0)]
+    if forces.size and forces.max() > 10 * forces.min():
+        axes[2].set_yscale("log")
     axes[0].legend(fontsize=8)
     if title:
         axes[1].set_title(title)

@@ -30,3 +30,14 @@ def test_each_path_is_one_line_per_panel_in_per_cent_with_the_first_on_top():
         assert ax.get_xscale() == "log"
     assert axes[1].get_title() == "two paths"
     plt.close(fig)
+
+
+def test_the_force_panel_turns_log_when_the_forces_span_a_decade():
+    calm = _steps([0.0, 1e-3, 0.1], [0, 1, 1], [0.165, 0.17, 0.2], [24, 30, 50])
+    wild = _steps([0.0, 1e-3, 0.4], [0, 1, -2], [0.165, 0.17, 0.25], [24, 30, 750])
+    for paths, scale in (([("calm", calm)], "linear"), ([("calm", calm), ("wild", wild)], "log")):
+        fig, axes = plt.subplots(1, 3)
+        plot_paths(paths, axes=axes)
+        assert axes[2].get_yscale() == scale
+        assert axes[0].get_yscale() == axes[1].get_yscale() == "linear"
+        plt.close(fig)
