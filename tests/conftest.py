@@ -33,3 +33,24 @@ def two_blas_threads():
     yield
     for (_, _, put), count in zip(libraries, before):
         put(count)
+
+
+@pytest.fixture
+def singular_after(monkeypatch):
+    """``singular_after(n)``: the shear test's lattice solves after its first ``n`` raise a planted
+    SingularLatticeError ("planted singular lattice"), as a lattice that turns singular mid-test."""
+    from photolattice.lattice import SingularLatticeError
+    from photolattice.lattice import shear as shear_module
+
+    def plant(n):
+        real = shear_module.solve_vertical_load
+        calls = iter(range(10**6))
+
+        def failing(*args, **kwargs):
+            if next(calls) >= n:
+                raise SingularLatticeError("planted singular lattice", [])
+            return real(*args, **kwargs)
+
+        monkeypatch.setattr(shear_module, "solve_vertical_load", failing)
+
+    return plant

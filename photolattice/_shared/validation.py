@@ -37,6 +37,14 @@ def positive_number(value, name, *, allow_zero=False):
     return value
 
 
+def whole_number(value, name, *, least=0):
+    """Return ``value`` as an int after checking it is a whole number >= ``least`` (not a bool,
+    not a float that happens to be whole)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < least:
+        raise InputError(f"{name}: must be a whole number >= {least}, got {value!r}")
+    return int(value)
+
+
 def choice(value, name, options):
     """Check that ``value`` is one of ``options``."""
     if value not in options:

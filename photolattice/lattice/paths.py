@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from .._shared.errors import InputError
+from .._shared.validation import whole_number
 from .shear import ShearStepError, simple_shear, steps_table
 
 #: Path k is loaded with ``vertical_load_N * (1 + k * PATH_LOAD_STEP)``: far under any physical
@@ -87,9 +87,9 @@ def shear_paths(packing, material, vertical_load_N, shear_strain, n_paths, *, jo
     progress : callable, optional
         Called with each path's result as it ends.
     """
-    n_paths = _whole(n_paths, "n_paths", 1)
-    jobs = _whole(jobs, "jobs", 1)
-    ks = list(range(_whole(first, "first", 0), n_paths))
+    n_paths = whole_number(n_paths, "n_paths", least=1)
+    jobs = whole_number(jobs, "jobs", least=1)
+    ks = list(range(whole_number(first, "first"), n_paths))
     results = {}
     if jobs == 1 or len(ks) <= 1:
         for k in ks:
@@ -110,7 +110,7 @@ def path_pool(jobs):
     """A process pool for :func:`submit_paths` (its workers inherit the pinned arithmetic)."""
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(max_workers=_whole(jobs, "jobs", 1))
+    return ProcessPoolExecutor(max_workers=whole_number(jobs, "jobs", least=1))
 
 
 def submit_paths(pool, packing, material, vertical_load_N, shear_strain, ks, shear_options=None):
@@ -200,8 +200,3 @@ def paths_spread(table, figures=SPREAD_FIGURES):
                         if values.size else {"median": None, "min": None, "max": None, "paths": 0})
     return spread
 
-
-def _whole(value, name, least):
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
-        raise InputError(f"{name}: must be a whole number >= {least}, got {value!r}")
-    return int(value)

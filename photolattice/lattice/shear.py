@@ -40,6 +40,7 @@ from scipy.spatial import cKDTree
 
 from .._shared.blas import generator_with_single_blas_thread
 from .._shared.errors import InputError, NumericalError
+from .._shared.validation import whole_number
 from .contacts import WALL_CODES, find_contacts, remove_floating, wall_clearance, wall_lines
 from .measures import assembly_measures, core_disks
 from .model import OPEN_RTOL, FrictionUnsettledError, LatticeTables, disk_bar_keys, solve_vertical_load
@@ -336,9 +337,7 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
     check_shear_inputs(shear_strain, elastic_increment, mechanism_increment)
     if elastic_phase not in ELASTIC_PHASES:
         raise InputError(f"elastic_phase: must be one of {', '.join(ELASTIC_PHASES)}, got {elastic_phase!r}")
-    whole = isinstance(elastic_per_step, (int, np.integer)) and not isinstance(elastic_per_step, bool)
-    if not whole or elastic_per_step < 0:
-        raise InputError(f"elastic_per_step: must be a whole number >= 0, got {elastic_per_step!r}")
+    whole_number(elastic_per_step, "elastic_per_step")
     height0 = packing.height_m
     area0 = packing.width_m * packing.height_m
     thickness = material.thickness_m

@@ -207,19 +207,8 @@ def test_simulate_shear_refuses_bad_strain_and_writes_nothing(runner, tmp_path, 
     assert not out.exists()
 
 
-def test_simulate_shear_failure_keeps_the_steps_so_far_and_exits_nonzero(runner, tmp_path, monkeypatch):
-    from photolattice.lattice import SingularLatticeError
-    from photolattice.lattice import shear as shear_module
-
-    real = shear_module.solve_vertical_load
-    calls = iter(range(10**6))
-
-    def failing(*args, **kwargs):
-        if next(calls) >= 4:
-            raise SingularLatticeError("planted singular lattice", [])
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(shear_module, "solve_vertical_load", failing)
+def test_simulate_shear_failure_keeps_the_steps_so_far_and_exits_nonzero(runner, tmp_path, singular_after):
+    singular_after(4)
     out = tmp_path / "partial"
     result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.01", "--no-plots",
                                   "--out", str(out), "-q"])

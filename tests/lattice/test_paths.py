@@ -120,19 +120,8 @@ def test_path_zero_is_the_test_itself_and_a_pool_gives_every_path_as_run_alone()
     _same_table(later[0]["steps"], serial[1]["steps"])
 
 
-def test_a_path_that_fails_keeps_its_steps_and_says_why(monkeypatch):
-    from photolattice.lattice import SingularLatticeError
-    from photolattice.lattice import shear as shear_module
-
-    real = shear_module.solve_vertical_load
-    calls = iter(range(10**6))
-
-    def failing(*args, **kwargs):
-        if next(calls) >= 3:
-            raise SingularLatticeError("planted singular lattice", [])
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(shear_module, "solve_vertical_load", failing)
+def test_a_path_that_fails_keeps_its_steps_and_says_why(singular_after):
+    singular_after(3)
     (result,) = shear_paths(dense_packing(), QUARTZ, 268.0, 1e-4, 1)
     assert "planted singular lattice" in result["failure"]
     assert list(result["steps"]["step"]) == [0, 1, 2]

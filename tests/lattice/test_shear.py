@@ -198,17 +198,8 @@ def test_elastic_increments_after_a_framework_increment_are_capped(per_step):
     assert extra.min() >= 0 and extra.max() <= per_step
 
 
-def test_a_step_that_fails_names_itself_and_keeps_the_steps_before(monkeypatch):
-    real = shear_module.solve_vertical_load
-    calls = itertools.count()
-
-    def failing(*args, **kwargs):
-        if next(calls) >= 3:
-            from photolattice.lattice import SingularLatticeError
-            raise SingularLatticeError("planted singular lattice", [])
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(shear_module, "solve_vertical_load", failing)
+def test_a_step_that_fails_names_itself_and_keeps_the_steps_before(singular_after):
+    singular_after(3)
     done = []
     with pytest.raises(ShearStepError, match=r"step 3 \(shear strain 3e-05\)") as info:
         for st in simple_shear(loose_packing(), QUARTZ, LOAD, 1e-3):
