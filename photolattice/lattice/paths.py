@@ -4,10 +4,10 @@ The dense packing's shear test is chaotic (bench/RESULTS.md, "Simple shear"): wh
 split, slide or rebond turns on the last digits of the arithmetic, so a load changed by 1e-12
 of itself takes another path through the same physics, as another packing built to the same
 drawing would. A figure read off one path is one draw. The spread over a few paths says how
-much of it belongs to the packing and how much to the path: on the dense packing the first
-mechanism came at 0.19-0.46 % and psi at it at 18-30 deg over seven paths, while the elastic
-phase's figures agree to four digits (bench/RESULTS.md, "Seven dense paths to 50 %"). The loose
-packing takes the same path under all of them.
+much of it belongs to the packing and how much to the path: over four paths of the dense
+packing the first mechanism came at 0.188-0.533 % and psi at it at 17.7-30.8 deg, while the
+elastic phase's figures agree to four digits (bench/RESULTS.md, session 48). The loose packing's
+figures are the same on every path (527-528 steps).
 
 :func:`shear_paths` runs them (in a process pool with ``jobs`` > 1: the result does not depend
 on it); :func:`path_figures` reads one path's figures off its steps table (:func:`.shear.steps_table`),
