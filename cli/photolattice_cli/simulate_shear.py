@@ -253,8 +253,13 @@ def _path_label(result):
 
 
 def _other_paths(packing, material, vertical_load, shear_strain, options, n_paths, futures, quiet):
-    """Paths 1 .. n_paths - 1: from ``futures`` (their processes) or run here, one after the other.
-    A path that raises (or whose process dies) is a row with its reason; the others go on."""
+    """Paths 1 .. n_paths - 1, in order of k.
+
+    Without ``futures`` they run here, one after the other. With them, this process (done with
+    path 0) takes paths from the end of the queue, each one the pool has not started yet (its
+    future cancelled), while the pool works from the front; then it collects the pool's. A path
+    that raises (or whose process dies) is a row with its reason; the others go on.
+    """
     if n_paths < 2:
         return []
 
@@ -262,22 +267,41 @@ def _other_paths(packing, material, vertical_load, shear_strain, options, n_path
         if not quiet:
             click.echo(f"  {_path_label(result)}: {_path_line(result)}", err=True)
 
-    others = []
-    for k in range(1, n_paths):
-        future = None if futures is None else dict(futures)[k]
-        if not quiet:
-            waiting = "running" if future is None else None if future.done() else "waiting for its process"
-            if waiting:
-                click.echo(f"  {_path_label({'path': k})}: {waiting} ({k} of {n_paths - 1} more)", err=True)
+    def outcome(k, compute):
         try:
-            result = (lattice.run_path(packing, material, vertical_load, shear_strain, k, options) if future is None
-                      else future.result())
+            return compute()
         except Exception as exc:   # a path that raised, or a process that died: its row says why
-            result = {"path": k, "load_N": lattice.path_load(vertical_load, k), "steps": None,
-                      "failure": f"{type(exc).__name__}: {exc}", "seconds": float("nan")}
-        report(result)
-        others.append(result)
-    return others
+            return {"path": k, "load_N": lattice.path_load(vertical_load, k), "steps": None,
+                    "failure": f"{type(exc).__name__}: {exc}", "seconds": float("nan")}
+
+    def here(k):
+        return lambda: lattice.run_path(packing, material, vertical_load, shear_strain, k, options)
+
+    results = {}
+    if futures is None:
+        for k in range(1, n_paths):
+            if not quiet:
+                click.echo(f"  {_path_label({'path': k})}: running ({k} of {n_paths - 1})", err=True)
+            results[k] = outcome(k, here(k))
+            report(results[k])
+        return [results[k] for k in range(1, n_paths)]
+    pending = dict(futures)
+    # From the last back, one at a time: a path is taken here only if its process has not
+    # started it by then (the pool starts them in order of k, so none before it is left).
+    for k in reversed(range(1, n_paths)):
+        if not pending[k].cancel():
+            break
+        del pending[k]
+        if not quiet:
+            click.echo(f"  {_path_label({'path': k})}: running in this process", err=True)
+        results[k] = outcome(k, here(k))
+        report(results[k])
+    for k in sorted(pending):
+        if not quiet and not pending[k].done():
+            click.echo(f"  {_path_label({'path': k})}: waiting for its process", err=True)
+        results[k] = outcome(k, pending[k].result)
+        report(results[k])
+    return [results[k] for k in range(1, n_paths)]
 
 
 def _path_line(result):

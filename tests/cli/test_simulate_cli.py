@@ -538,8 +538,24 @@ def test_simulate_a_path_that_raises_is_a_row_with_its_reason(runner, tmp_path, 
     result = runner.invoke(main, ["simulate", "--packing", "loose", "--shear-strain", "0.00002", "--paths", "3",
                                   "--no-plots", "--out", str(out)])
     assert result.exit_code == 0, result.output
-    assert "path 2 (load x (1 + 2e-12)): running (2 of 2 more)" in result.output
+    assert "path 2 (load x (1 + 2e-12)): running (2 of 2)" in result.output
     paths = plio.read_table(out / "paths.csv")
     assert list(paths["completed"]) == [1, 0, 0]
     assert all("RuntimeError: planted" in str(f) for f in paths["failure"][1:])
     assert "3 paths (1 to the end)" in result.output
+
+
+def test_simulate_paths_are_the_same_whatever_the_jobs(runner, tmp_path):
+    # With --jobs 2 this process, done with path 0, also takes the paths its worker has not
+    # started; every path must come out as it does run one after the other.
+    tables = {}
+    for jobs in ("1", "2"):
+        out = tmp_path / f"jobs{jobs}"
+        result = runner.invoke(main, ["simulate", "--packing", "dense", "--shear-strain", "0.0002", "--paths", "4",
+                                      "--jobs", jobs, "--no-plots", "--out", str(out)])
+        assert result.exit_code == 0, result.output
+        tables[jobs] = plio.read_table(out / "paths.csv")
+    assert list(tables["1"]["path"]) == [0, 1, 2, 3]
+    for column in tables["1"]:
+        if column != "seconds":
+            assert list(map(str, tables["1"][column])) == list(map(str, tables["2"][column])), column
