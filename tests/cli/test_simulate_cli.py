@@ -559,3 +559,15 @@ def test_simulate_paths_are_the_same_whatever_the_jobs(runner, tmp_path):
     for column in tables["1"]:
         if column != "seconds":
             assert list(map(str, tables["1"][column])) == list(map(str, tables["2"][column])), column
+
+
+def test_simulate_paths_of_an_analysed_packing_take_its_contacts_into_their_processes(runner, tmp_path):
+    # The analysis's contacts go to the workers with the packing (pickled): every path stands.
+    analysed = _detected_dense_packing(tmp_path / "analysed")
+    out = tmp_path / "paths"
+    result = runner.invoke(main, ["simulate", "--packing", str(analysed), "--shear-strain", "0.00003", "--paths", "3",
+                                  "--jobs", "2", "--no-plots", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    paths = plio.read_table(out / "paths.csv")
+    assert list(paths["completed"]) == [1, 1, 1]
+    assert list(paths["step_count"]) == [4, 4, 4]
