@@ -8,16 +8,15 @@ with the seed's figures marked (Figs. 4.14, 4.20-4.21). About 4 minutes on two c
 Run from the repository root:  python docs/make_paths_figure.py
 """
 
-import importlib
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "bench"))
-# First, before NumPy: the command line's floating-point loops (bench/pinned_arithmetic.py), so
-# that each path is the one photolattice simulate takes.
-importlib.import_module("pinned_arithmetic")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import photolattice  # noqa: E402
+
+# First, before NumPy: the command line's floating-point loops, so that each path is the one
+# photolattice simulate takes.
+photolattice.pin_arithmetic()
 
 import matplotlib  # noqa: E402
 
