@@ -14,6 +14,7 @@ from .contacts import (
     WALL_CODES,
     Contacts,
     FloatingDisksError,
+    OverlapError,
     contacts_from_pairs,
     find_contacts,
     floating_disks,
@@ -61,7 +62,7 @@ from .truss import Lattice, build_lattice
 
 __all__ = [
     "AWBAR_RATIO", "PLATEN_RATIO", "DEFAULT_GAP_RTOL", "SEED_DIAMETER_M", "WALL_CODES",
-    "CheckpointMismatchError", "Contacts", "DiskMaterial", "FloatingDisksError", "Lattice", "LatticeState", "LatticeTables", "Packing",
+    "CheckpointMismatchError", "Contacts", "DiskMaterial", "FloatingDisksError", "Lattice", "OverlapError", "LatticeState", "LatticeTables", "Packing",
     "ELASTIC_PHASES", "STEP_COLUMNS", "ShearStep", "ShearStepError", "SingularLatticeError", "TrussSolver",
     "assembly_measures", "boundary_distribution", "check_shear_inputs", "framework_table", "hill_stress",
     "initial_shear_modulus", "mechanism_framework", "principal_stresses", "simple_shear",

@@ -25,6 +25,20 @@ WALL_NORMALS = {-1: (0.0, -1.0), -2: (1.0, 0.0), -3: (0.0, 1.0), -4: (-1.0, 0.0)
 DEFAULT_GAP_RTOL = 2e-3
 
 
+class OverlapError(InputError):
+    """Disks overlapping each other, or a wall, by more than the contact tolerance.
+
+    Attributes
+    ----------
+    what : str
+        Which disks, and by how much (the message without its advice).
+    """
+
+    def __init__(self, what, advice):
+        super().__init__(f"packing: {what}; {advice}")
+        self.what = what
+
+
 class FloatingDisksError(InputError):
     """Disks that no load path holds: the lattice would be singular (Part I Fig. 3.15).
 
@@ -125,8 +139,8 @@ def find_contacts(packing, *, gap_rtol=DEFAULT_GAP_RTOL, wall_gap_m=None, keep=N
 
     Raises
     ------
-    InputError
-        Disks overlapping each other or a wall by more than the tolerance.
+    OverlapError
+        Disks overlapping each other or a wall by more than the tolerance (an InputError).
     """
     x, y, r = packing.x_m, packing.y_m, packing.r_m
     ids = packing.disk_id
@@ -145,10 +159,10 @@ def find_contacts(packing, *, gap_rtol=DEFAULT_GAP_RTOL, wall_gap_m=None, keep=N
     too_deep = gap < -gap_rtol * reach
     if np.any(too_deep):
         k = int(np.argmin(gap / reach))
-        raise InputError(
-            f"packing: disks {ids[a[k]]} and {ids[b[k]]} overlap by {-gap[k]:.3g} m "
+        raise OverlapError(
+            f"disks {ids[a[k]]} and {ids[b[k]]} overlap by {-gap[k]:.3g} m "
             f"({-gap[k] / reach[k]:.2%} of the sum of their radii, more than the contact tolerance "
-            f"{gap_rtol:.2%}); fix the disks table or raise the contact tolerance"
+            f"{gap_rtol:.2%})", "fix the disks table or raise the contact tolerance"
         )
     touch = np.abs(gap) <= gap_rtol * reach
     if keep:
@@ -169,10 +183,8 @@ def find_contacts(packing, *, gap_rtol=DEFAULT_GAP_RTOL, wall_gap_m=None, keep=N
         deep = wall_gap < -gap_rtol * 2 * r
         if np.any(deep):
             k = int(np.argmin(wall_gap / r))
-            raise InputError(
-                f"packing: disk {ids[k]} crosses the {WALL_NAMES[code]} wall by {-wall_gap[k]:.3g} m; "
-                "fix the box or the disks table"
-            )
+            raise OverlapError(f"disk {ids[k]} crosses the {WALL_NAMES[code]} wall by {-wall_gap[k]:.3g} m",
+                               "fix the box or the disks table")
         # A disk pressed into a wall touches it (a larger overlap was refused above).
         near = wall_gap <= wall_tol
         if keep:

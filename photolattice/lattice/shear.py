@@ -41,7 +41,7 @@ from scipy.spatial import cKDTree
 from .._shared.blas import generator_with_single_blas_thread
 from .._shared.errors import InputError, NumericalError
 from .._shared.validation import whole_number
-from .contacts import WALL_CODES, find_contacts, remove_floating, wall_clearance, wall_lines
+from .contacts import WALL_CODES, OverlapError, find_contacts, remove_floating, wall_clearance, wall_lines
 from .measures import assembly_measures, core_disks
 from .model import OPEN_RTOL, FrictionUnsettledError, LatticeTables, disk_bar_keys, solve_vertical_load
 from .solver import SingularLatticeError
@@ -195,6 +195,14 @@ class FrictionUnsettledStepError(_RecoverableStepError):
 
 class ForcesUnboundedStepError(_RecoverableStepError):
     """A step's solve carries a contact force over FORCE_LIMIT_LOADS platen loads (see ``simple_shear``)."""
+
+
+class PlacementOverlapError(_RecoverableStepError):
+    """The disks as a framework increment (or the platen coming down) placed them overlap by
+    more than the contact tolerance: the increment is halved, as for a placement that fails.
+    Before session 49 the re-formed lattice refused such positions as bad input ("fix the disks
+    table") and the test stopped: a scratch variant of the dense test, two area iterations in
+    its reloads, at 32.3 %, disks 22 and 34 placed 7.6 % into each other (bench/RESULTS.md)."""
 
 
 class _NoDiskUnderPlaten(InputError):
@@ -466,6 +474,10 @@ def simple_shear(packing, material, vertical_load_N, shear_strain, *,
                     f"the largest contact force is {largest:.3g} N, {largest / vertical_load_N:.3g} times the "
                     f"platen load (limit {FORCE_LIMIT_LOADS:g}): the lattice is near a mechanism and holds its "
                     "carried bar forces as a self-stress the disks cannot carry")
+        except OverlapError as exc:
+            raise PlacementOverlapError(
+                f"simple shear, step {step} (shear strain {gamma:.6g}): the disks as placed at this step's "
+                f"positions overlap: {exc.what}", step, gamma) from exc
         except (NumericalError, InputError) as exc:
             kind = (PlatenLostError if isinstance(exc, _NoDiskUnderPlaten) else
                     FrictionUnsettledStepError if isinstance(exc, FrictionUnsettledError) else

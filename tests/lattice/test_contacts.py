@@ -8,6 +8,7 @@ from photolattice.lattice import (
     WALL_CODES,
     FloatingDisksError,
     DiskMaterial,
+    OverlapError,
     Packing,
     find_contacts,
     floating_disks,
@@ -34,8 +35,19 @@ def test_loose_packing_has_every_neighbour_and_wall_contact():
 
 def test_overlapping_disks_are_named_in_the_error():
     p = Packing(np.array([1.0, 1.9]), np.array([1.0, 1.0]), np.array([0.5, 0.5]), (0.5, 2.4, 0.5, 1.5))
-    with pytest.raises(InputError, match="disks 0 and 1 overlap"):
+    with pytest.raises(InputError, match="disks 0 and 1 overlap") as info:
         find_contacts(p)
+    # An OverlapError, whose ``what`` leaves out the advice (the shear test words its own).
+    assert isinstance(info.value, OverlapError)
+    assert info.value.what.startswith("disks 0 and 1 overlap by 0.1 m (10.00% of the sum of their radii")
+    assert "fix" not in info.value.what and "fix the disks table" in str(info.value)
+
+
+def test_a_disk_through_a_wall_is_an_overlap_error_too():
+    p = Packing(np.array([0.9]), np.array([1.0]), np.array([0.5]), (0.5, 2.4, 0.5, 1.5))
+    with pytest.raises(OverlapError, match="disk 0 crosses the left wall") as info:
+        find_contacts(p)
+    assert info.value.what == "disk 0 crosses the left wall by 0.1 m"
 
 
 def test_near_contacts_within_tolerance_count_and_gaps_beyond_do_not():

@@ -235,16 +235,18 @@ def test_a_framework_increment_that_cannot_place_the_disks_is_halved(loose_steps
     height = loose_packing().height_m
     tried = _advance_limited_to(monkeypatch, 0.3e-3 * height)
     steps = list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.004))
-    framework = [st for st in steps if st.phase == "mechanism"]
-    assert framework
-    first = next(i for i, st in enumerate(steps) if st.phase == "mechanism")
-    gained, extra = _framework_gains(steps, 0.25e-3)
-    assert len(gained) >= 5
-    # Each framework step gains a quarter increment plus its elastic increments (1e-5 each).
-    assert np.allclose(gained, 0.25e-3 + extra * 1e-5, atol=1e-12) and np.all(extra >= 0)
+    _assert_framework_steps_take(steps, loose_steps, 0.25e-3, at_least=5)
     assert np.allclose(np.array(tried[:3]) / height, [1e-3, 0.5e-3, 0.25e-3])
-    # The steps before the first framework increment are those of the unhalved test.
-    assert [st.shear_strain for st in steps[:first]] == [st.shear_strain for st in loose_steps[:first]]
+
+
+def _assert_framework_steps_take(steps, unhalved, increment, *, at_least):
+    """Each framework step of ``steps`` gains ``increment`` plus its elastic increments (1e-5
+    each), and the steps before the first are those of the ``unhalved`` test."""
+    gained, extra = _framework_gains(steps, increment)
+    assert len(gained) >= at_least
+    assert np.allclose(gained, increment + extra * 1e-5, atol=1e-12) and np.all(extra >= 0)
+    first = next(i for i, st in enumerate(steps) if st.phase == "mechanism")
+    assert [st.shear_strain for st in steps[:first]] == [st.shear_strain for st in unhalved[:first]]
 
 
 def _until_framework_steps(test, count):
@@ -281,6 +283,54 @@ def test_an_increment_that_keeps_opening_contacts_is_taken_at_a_16th(monkeypatch
     steps = _until_framework_steps(simple_shear(loose_packing(), QUARTZ, LOAD, 0.01, elastic_per_step=0), 1)
     assert steps[-1].shear_strain - steps[-2].shear_strain == pytest.approx(1e-3 / 16, abs=1e-12)
     assert np.allclose(np.array(tried) / height, 1e-3 / 2.0 ** np.arange(5))
+
+
+def _place_overlapping_above(monkeypatch, largest_dx_m):
+    """Make framework placements of increments larger than ``largest_dx_m`` come back with two
+    interior disks 5 % of their radii into each other (as a scratch variant of the dense test
+    placed two, bench/RESULTS.md, session 49); count the tries."""
+    real = shear_module._place
+    tried = []
+
+    def overlapping(packing, framework, platen_dx, newton=None):
+        placed, fallback = real(packing, framework, platen_dx, newton)
+        if framework["a"].size:   # a framework increment, not the platen brought down
+            tried.append(platen_dx)
+        if platen_dx > largest_dx_m:
+            ids = list(placed.disk_id)
+            a, b = ids.index(53), ids.index(54)
+            x = placed.x_m.copy()
+            x[b] = x[a] + 0.95 * (placed.r_m[a] + placed.r_m[b])
+            placed = placed.moved(x, placed.y_m)
+        return placed, fallback
+
+    monkeypatch.setattr(shear_module, "_place", overlapping)
+    return tried
+
+
+def test_a_placement_that_leaves_disks_overlapping_halves_the_increment(loose_steps, monkeypatch):
+    # Planted: the whole 1e-3 increment comes back with disks 53 and 54 overlapping, half of it
+    # places cleanly. Without the check the re-formed lattice refused the positions as input
+    # ("fix the disks table") and the test stopped; now each framework step takes the half.
+    height = loose_packing().height_m
+    tried = _place_overlapping_above(monkeypatch, 0.6e-3 * height)
+    steps = list(simple_shear(loose_packing(), QUARTZ, LOAD, 0.004))
+    assert steps[-1].shear_strain >= 0.004 - 1e-9
+    _assert_framework_steps_take(steps, loose_steps, 0.5e-3, at_least=3)
+    assert np.allclose(np.array(tried[:2]) / height, [1e-3, 0.5e-3])
+
+
+def test_placements_that_always_overlap_stop_the_test_naming_the_overlap(monkeypatch):
+    _place_overlapping_above(monkeypatch, 0.0)
+    done = []
+    with pytest.raises(ShearStepError) as info:
+        for st in simple_shear(loose_packing(), QUARTZ, LOAD, 0.004):
+            done.append(st)
+    assert isinstance(info.value, shear_module.PlacementOverlapError)
+    message = str(info.value)
+    assert "as placed" in message and "disks 53 and 54 overlap" in message
+    assert "fix the disks table" not in message
+    assert info.value.step == done[-1].step + 1
 
 
 def test_steps_count_no_fallback_placements_where_every_first_placement_succeeds(loose_steps):
