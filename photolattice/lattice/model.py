@@ -559,6 +559,8 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
 
     loads = np.zeros(2 * lattice.n_nodes)
     loads[2 * lattice.top_chord + 1] = -vertical_load_N / len(lattice.top_chord)
+    # Read-only: every solve's right-hand side reuses its part by identity (TrussSolver._cached).
+    loads.flags.writeable = False
     n_top = len(lattice.top_chord)
 
     base_area = _initial_areas(packing, material, vertical_load_N / n_top)
@@ -567,6 +569,8 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         carried = np.asarray(start_areas(lattice), dtype=np.float64)
         disk_area = np.where(np.isfinite(carried) & (carried > 0), carried, base_area)
     offsets = _shear_offsets(lattice, packing, boundary_shear) if boundary_shear else None
+    if offsets is not None:
+        offsets.flags.writeable = False
     carried_forces = np.zeros(lattice.n_bars)
     if start_forces is not None:
         given = np.asarray(start_forces(lattice), dtype=np.float64)
@@ -653,6 +657,16 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     # with the same tables) share its structure.
     transfers = tables.transfers
 
+    # The disk bars' forces: build_lattice puts the platen's bars last, so a view (the friction
+    # passes read them after every solve; a copy through the mask cost 2-3 % of the shear test).
+    n_disk_bars = int(disk_bar.sum())
+    if disk_bar[:n_disk_bars].all():
+        def disk_bar_forces_of(bar_forces):
+            return bar_forces[:n_disk_bars]
+    else:
+        def disk_bar_forces_of(bar_forces):
+            return bar_forces[disk_bar]
+
     def equilibrate():
         """Tension (3.1.6) and friction (3.1.7) at the current areas.
 
@@ -676,9 +690,9 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
             # The fallback after the loop keeps the last pass's state, if that pass was a
             # friction pass (a tension pass or a debond changes the lattice and initial forces).
             last = None
-            scale = float(np.max(np.abs(bar_forces[disk_bar])))
+            scale = float(np.abs(disk_bar_forces_of(bar_forces)).max())
             tension = disk_bar & ~weak & (bar_forces < -tension_rtol * scale)
-            if np.any(tension):
+            if tension.any():
                 # 3.1.6: tension bars get AWBAR and zero force; solving again redistributes.
                 weak |= tension
                 prestress[tension] = 0.0
@@ -687,7 +701,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
                 continue
             excess = np.where(normal > 0, np.abs(shear) - mu * normal, -np.inf)
             # Contacts below OPEN_RTOL of the largest force are debonded (3.3.2): no friction test.
-            loaded = normal > open_rtol * float(np.max(normal))
+            loaded = normal > open_rtol * float(normal.max())
             # A contact whose side has no strong bar left is split in all but name: what it
             # carries goes through weak bars, and no friction limit applies to it.
             over = can_slide & loaded & held_contacts(weak) & (excess > friction_rtol * mu * normal)

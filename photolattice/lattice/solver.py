@@ -577,12 +577,19 @@ class TrussSolver:
         return _refined_further(q, residual, rhs, rhs_norm, self.lu.solve, lambda x: matvec(self.K_red, x))
 
     def _cached(self, name, key, compute):
-        """``compute()``, reused while ``key`` (an input vector) is unchanged."""
+        """``compute()``, reused while ``key`` (an input vector) is unchanged.
+
+        A read-only array that owns its data (the loads and offsets of an analysis,
+        :func:`.model.solve_vertical_load`) is kept as itself and known unchanged by identity;
+        any other is kept as a copy and compared entry by entry (about 3 us a comparison, two a
+        solve: 2-3 % of the dense shear test, which solves about 190,000 times).
+        """
         kept = getattr(self, name)
-        if kept is not None and kept[0].shape == key.shape and np.array_equal(kept[0], key):
+        if kept is not None and (kept[0] is key and _unchangeable(key) or
+                                 kept[0].shape == key.shape and np.array_equal(kept[0], key)):
             return kept[1]
         value = compute()
-        setattr(self, name, (key.copy(), value))
+        setattr(self, name, (key if _unchangeable(key) else key.copy(), value))
         return value
 
 
@@ -635,6 +642,12 @@ def _disks_of_nodes(lattice, nodes):
 def _disks_moving_most(lattice, u):
     """Disks holding the nodes of the 8 largest displacement components of ``u``."""
     return _disks_of_nodes(lattice, np.unique(np.argsort(np.abs(u))[::-1][:8] // 2))
+
+
+def _unchangeable(array):
+    """Whether ``array`` is read-only and owns its data (nothing writes to it unless its
+    owner sets it writeable again, which the analyses never do)."""
+    return not array.flags.writeable and array.base is None
 
 
 def _norm(x):

@@ -358,6 +358,32 @@ def test_a_shared_geometry_gives_the_same_solve_as_a_fresh_one(loose):
     np.testing.assert_allclose(changed[1], 2 * fresh[1], rtol=1e-9, atol=1e-9 * np.abs(fresh[1]).max())
 
 
+def test_kept_load_parts_follow_the_loads_read_only_by_identity_writeable_by_value(loose):
+    solver = TrussSolver(loose.lattice, loose.areas, E)
+    loads = _platen_loads(loose.lattice, 1.0)
+    fresh = TrussSolver(loose.lattice, loose.areas, E).solve(loads)
+    # A writeable array changed in place between solves: the kept part is a copy, compared.
+    writeable = loads.copy()
+    solver.solve(writeable)
+    writeable *= 2
+    np.testing.assert_allclose(solver.solve(writeable)[1], 2 * fresh[1], rtol=1e-9, atol=1e-9 * np.abs(fresh[1]).max())
+    # A read-only array (as the analyses pass theirs) is kept as itself, and serves again.
+    frozen = loads.copy()
+    frozen.flags.writeable = False
+    first = solver.solve(frozen)
+    assert solver._loads_part[0] is frozen
+    assert all(np.array_equal(a, b) for a, b in zip(first, fresh))
+    assert all(np.array_equal(a, b) for a, b in zip(solver.solve(frozen), fresh))
+    # A read-only view of a writeable array can still change through its base: compared by value.
+    base = loads.copy()
+    view = base[:]
+    view.flags.writeable = False
+    solver.solve(view)
+    base *= 3
+    # (Not a power of two: the solve rounds otherwise, within 1e-8; a stale part would be 3 x off.)
+    np.testing.assert_allclose(solver.solve(view)[1], 3 * fresh[1], rtol=1e-6, atol=1e-6 * np.abs(fresh[1]).max())
+
+
 def _platen_loads(lattice, per_node):
     """Nodal loads pressing each platen chord node down by ``per_node`` N."""
     loads = np.zeros(2 * lattice.n_nodes)
