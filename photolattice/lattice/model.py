@@ -657,15 +657,10 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
     # with the same tables) share its structure.
     transfers = tables.transfers
 
-    # The disk bars' forces: build_lattice puts the platen's bars last, so a view (the friction
-    # passes read them after every solve; a copy through the mask cost 2-3 % of the shear test).
+    # The disk bars: build_lattice puts the platen's bars last, so a slice, which reads them as a
+    # view where the mask makes a copy (the friction passes read them after every solve).
     n_disk_bars = int(disk_bar.sum())
-    if disk_bar[:n_disk_bars].all():
-        def disk_bar_forces_of(bar_forces):
-            return bar_forces[:n_disk_bars]
-    else:
-        def disk_bar_forces_of(bar_forces):
-            return bar_forces[disk_bar]
+    disk_bars = slice(0, n_disk_bars) if disk_bar[:n_disk_bars].all() else disk_bar
 
     def equilibrate():
         """Tension (3.1.6) and friction (3.1.7) at the current areas.
@@ -690,7 +685,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
             # The fallback after the loop keeps the last pass's state, if that pass was a
             # friction pass (a tension pass or a debond changes the lattice and initial forces).
             last = None
-            scale = float(np.abs(disk_bar_forces_of(bar_forces)).max())
+            scale = float(np.abs(bar_forces[disk_bars]).max())
             tension = disk_bar & ~weak & (bar_forces < -tension_rtol * scale)
             if tension.any():
                 # 3.1.6: tension bars get AWBAR and zero force; solving again redistributes.
