@@ -680,16 +680,24 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
         transfer = transfer_for = mixing = mixing_rows = None
         like = transfers[0]
         last = None
+        # The strong disk bars, and the contacts the friction test applies to on this weak set
+        # (None: the weak set changed since they were found).
+        strong_disk = testable = None
         for _ in range(max_friction_iterations):
             u, bar_forces, normal, shear = state_of(solver, prestress)
             # The fallback after the loop keeps the last pass's state, if that pass was a
             # friction pass (a tension pass or a debond changes the lattice and initial forces).
             last = None
+            if strong_disk is None:
+                # A contact whose side has no strong bar left is split in all but name: what it
+                # carries goes through weak bars, and no friction limit applies to it.
+                strong_disk, testable = disk_bar & ~weak, can_slide & held_contacts(weak)
             scale = float(np.abs(bar_forces[disk_bars]).max())
-            tension = disk_bar & ~weak & (bar_forces < -tension_rtol * scale)
+            tension = strong_disk & (bar_forces < -tension_rtol * scale)
             if tension.any():
                 # 3.1.6: tension bars get AWBAR and zero force; solving again redistributes.
                 weak |= tension
+                strong_disk = None
                 prestress[tension] = 0.0
                 counts["tension_passes"] += 1
                 solver = factorise(solver)
@@ -697,9 +705,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
             excess = np.where(normal > 0, np.abs(shear) - mu * normal, -np.inf)
             # Contacts below OPEN_RTOL of the largest force are debonded (3.3.2): no friction test.
             loaded = normal > open_rtol * float(normal.max())
-            # A contact whose side has no strong bar left is split in all but name: what it
-            # carries goes through weak bars, and no friction limit applies to it.
-            over = can_slide & loaded & held_contacts(weak) & (excess > friction_rtol * mu * normal)
+            over = testable & loaded & (excess > friction_rtol * mu * normal)
             if not over.any():
                 return prestress, (u, bar_forces, slot_forces_of(bar_forces), normal, shear)
             counts["friction_passes"] += 1
@@ -710,6 +716,7 @@ def solve_vertical_load(packing, material, vertical_load_N, *, gap_rtol=DEFAULT_
                 stuck = _single_bar_sides(lattice, weak, slot_of, np.flatnonzero(over))
                 if stuck.any():
                     weak |= stuck
+                    strong_disk = None
                     prestress[stuck] = 0.0
                     counts["friction_debonds"] += 1
                     solver = factorise(solver)
